@@ -1,0 +1,71 @@
+cmake_minimum_required(VERSION 3.25)
+project(snell VERSION 0.1.0 LANGUAGES C)
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(SNELL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+find_package(OpenCL REQUIRED)
+find_package(PNG REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OPENEXR REQUIRED IMPORTED_TARGET OpenEXR)
+pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
+
+# Messages are built with snprintf into fixed buffers; truncating an over-long path is intended.
+add_compile_options(-Wall -Wextra -Werror -Wno-format-truncation)
+add_compile_definitions(_POSIX_C_SOURCE=200809L SNELL_VERSION="${PROJECT_VERSION}")
+if(SNELL_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# Kernel sources, in the order they are concatenated into one program: the shared layout header,
+# helpers, primitives, scene traversal, materials, the entry kernel.
+set(SNELL_KERNELS
+  kernels/layout.h
+  kernels/real.cl
+  kernels/rng.cl
+  kernels/camera.cl
+  kernels/hit.cl
+  kernels/sphere.cl
+  kernels/plane.cl
+  kernels/scene.cl
+  kernels/diffuse.cl
+  kernels/render.cl)
+list(TRANSFORM SNELL_KERNELS PREPEND "${CMAKE_SOURCE_DIR}/" OUTPUT_VARIABLE SNELL_KERNEL_PATHS)
+set(SNELL_EMBEDDED "${CMAKE_BINARY_DIR}/kernel_sources.c")
+add_custom_command(
+  OUTPUT "${SNELL_EMBEDDED}"
+  COMMAND ${CMAKE_COMMAND} "-DFILES=${SNELL_KERNEL_PATHS}" "-DOUT=${SNELL_EMBEDDED}"
+          -P "${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake"
+  DEPENDS ${SNELL_KERNEL_PATHS} "${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake"
+  COMMENT "Embedding kernel sources"
+  VERBATIM)
+
+add_library(snell_core STATIC
+  host/scene.c
+  host/feature_set.c
+  host/pack.c
+  host/cl_device.c
+  host/render.c
+  host/image.c
+  host/metrics.c
+  host/progress.c
+  host/util.c
+  host/cmd_render.c
+  "${SNELL_EMBEDDED}")
+target_include_directories(snell_core PUBLIC host host/reference kernels)
+target_link_libraries(snell_core PUBLIC OpenCL::OpenCL PNG::PNG PkgConfig::OPENEXR PkgConfig::JANSSON m)
+target_compile_definitions(snell_core PUBLIC CL_TARGET_OPENCL_VERSION=120)
+
+add_executable(snell host/main.c)
+target_link_libraries(snell PRIVATE snell_core)
+set_target_properties(snell PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}")
+
+enable_testing()
+add_subdirectory(tests)

@@ -1,0 +1,37 @@
+/* cl_device.h — OpenCL platforms and devices, and building the kernel program on one. */
+#ifndef SNELL_CL_DEVICE_H
+#define SNELL_CL_DEVICE_H
+
+#ifndef CL_TARGET_OPENCL_VERSION
+#define CL_TARGET_OPENCL_VERSION 120
+#endif
+#include <CL/cl.h>
+#include <stdio.h>
+
+typedef struct {
+    cl_platform_id platform;
+    cl_device_id device;
+    cl_context context;
+    cl_command_queue queue;
+    char name[256];
+    char driver[128];
+    int has_fp64;
+} SnCl;
+
+/* Prints every platform and device with its index for --device; 0 ok, -1 with err. */
+int sn_cl_list(FILE *out, char *err, size_t errlen);
+/* Opens device `index` (in sn_cl_list's numbering) with a context and an in-order queue. */
+int sn_cl_open(int index, SnCl *cl, char *err, size_t errlen);
+void sn_cl_close(SnCl *cl);
+
+/* Builds the kernel program from the embedded sources, or from kernel_dir when non-NULL, with the
+ * given options. On a compiler error the build log goes to stderr. *seconds gets the build time. */
+int sn_cl_build(SnCl *cl, const char *kernel_dir, const char *options, cl_program *out, double *seconds,
+                char *err, size_t errlen);
+
+/* The full program text (sources concatenated as built); caller frees. NULL with err on failure. */
+char *sn_cl_program_text(const char *kernel_dir, size_t *len, char *err, size_t errlen);
+
+const char *sn_cl_error_name(cl_int code);
+
+#endif

@@ -1,0 +1,340 @@
+/* cmd_render.c — `snell render`: scene file in, EXR (and PNG preview) out, progressively. */
+#include "commands.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <getopt.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "progress.h"
+#include "render.h"
+#include "util.h"
+
+static volatile sig_atomic_t interrupted;
+
+static void on_sigint(int sig)
+{
+    (void)sig;
+    interrupted = 1;
+}
+
+/* The first Ctrl-C finishes the pass in flight and saves; a second one kills (SA_RESETHAND). */
+static void catch_sigint(void)
+{
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_sigint;
+    sa.sa_flags = SA_RESETHAND;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+}
+
+static void render_usage(FILE *f)
+{
+    fprintf(f,
+            "usage: snell render SCENE.json [options]\n"
+            "\n"
+            "Renders SCENE.json progressively on an OpenCL device and writes an OpenEXR image\n"
+            "(default: the scene's base name with .exr, in the current directory).\n"
+            "\n"
+            "options (each overrides the scene file):\n"
+            "  -o, --output PATH         EXR output path\n"
+            "      --png PATH            also write an sRGB PNG preview\n"
+            "      --exposure EV         preview exposure in stops (default 0)\n"
+            "      --spp N               samples per pixel\n"
+            "      --seconds T           render until T seconds are spent (with --spp: whichever first)\n"
+            "      --width W, --height H image size (1..%d)\n"
+            "      --seed S              random seed (0..4294967295)\n"
+            "      --max-depth D         most scattering events per path (1..%d)\n"
+            "      --device I            OpenCL device index (see `snell devices`; default 0)\n"
+            "      --snapshot-every S    rewrite the output with the image so far every S seconds\n"
+            "      --precision P         float (default) or double (reference precision; needs fp64)\n"
+            "      --no-specialize       build the all-features kernel instead of the scene's own\n"
+            "      --stats               print render statistics (non-finite samples, timings)\n"
+            "      --samples-per-launch N  fix the samples per launch (default: tuned to ~100 ms)\n"
+            "      --kernels DIR         load kernel sources from DIR instead of the built-in copies\n"
+            "  -q, --quiet               no progress and no summary\n"
+            "  -h, --help                this help\n"
+            "\n"
+            "Ctrl-C finishes the pass in flight, writes the image so far and exits 130.\n"
+            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130 interrupted\n",
+            SN_MAX_IMAGE_SIDE, SN_MAX_DEPTH);
+}
+
+/* Parses a number option; a usage error (exit 2) when it is not a number in [lo, hi]. */
+static int opt_number(const char *name, const char *text, double lo, double hi, int integer, double *out)
+{
+    char *end;
+    errno = 0;
+    double v = strtod(text, &end);
+    if (errno || end == text || *end || v != v || v < lo || v > hi || (integer && v != (double)(long long)v)) {
+        fprintf(stderr, "snell render: --%s: expected %s in %g..%g, got '%s'\n", name,
+                integer ? "an integer" : "a number", lo, hi, text);
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+/* Default output: the scene's base name with .exr, in the current directory. */
+static void default_output(const char *scene, char *out, size_t n)
+{
+    const char *base = strrchr(scene, '/');
+    base = base ? base + 1 : scene;
+    const char *dot = strrchr(base, '.');
+    size_t len = dot && dot != base ? (size_t)(dot - base) : strlen(base);
+    snprintf(out, n, "%.*s.exr", (int)len, base);
+}
+
+/* Fails early (before any rendering) if PATH cannot be created, by creating and removing a
+ * temporary file beside it. */
+static int check_writable(const char *path, char *err, size_t errlen)
+{
+    char tmp[4200];
+    snprintf(tmp, sizeof tmp, "%s.tmp.%ld.probe", path, (long)getpid());
+    int fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL, 0644);
+    if (fd < 0) {
+        snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
+        return -1;
+    }
+    close(fd);
+    unlink(tmp);
+    return 0;
+}
+
+int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *command)
+{
+    enum { O_PNG = 256, O_EXPOSURE, O_SPP, O_SECONDS, O_WIDTH, O_HEIGHT, O_SEED, O_DEPTH, O_DEVICE, O_SNAPSHOT,
+           O_PRECISION, O_NOSPEC, O_STATS, O_SPL, O_KERNELS };
+    static const struct option opts[] = {
+        {"output", required_argument, 0, 'o'}, {"png", required_argument, 0, O_PNG},
+        {"exposure", required_argument, 0, O_EXPOSURE}, {"spp", required_argument, 0, O_SPP},
+        {"seconds", required_argument, 0, O_SECONDS}, {"width", required_argument, 0, O_WIDTH},
+        {"height", required_argument, 0, O_HEIGHT}, {"seed", required_argument, 0, O_SEED},
+        {"max-depth", required_argument, 0, O_DEPTH}, {"device", required_argument, 0, O_DEVICE},
+        {"snapshot-every", required_argument, 0, O_SNAPSHOT}, {"precision", required_argument, 0, O_PRECISION},
+        {"no-specialize", no_argument, 0, O_NOSPEC}, {"stats", no_argument, 0, O_STATS},
+        {"samples-per-launch", required_argument, 0, O_SPL}, {"kernels", required_argument, 0, O_KERNELS},
+        {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+    memset(a, 0, sizeof *a);
+    a->seed = -1;
+    a->device = 0;
+    optind = 1;
+    opterr = 0;
+    int c;
+    double v;
+    while ((c = getopt_long(argc, argv, "o:qh", opts, NULL)) != -1) {
+        switch (c) {
+        case 'o': a->output = optarg; break;
+        case O_PNG: a->png = optarg; break;
+        case O_EXPOSURE: if (opt_number("exposure", optarg, -64, 64, 0, &a->exposure)) return SN_EXIT_USAGE; break;
+        case O_SPP: if (opt_number("spp", optarg, 1, SN_MAX_SPP, 1, &v)) return SN_EXIT_USAGE; a->spp = (uint64_t)v; break;
+        case O_SECONDS: if (opt_number("seconds", optarg, 1e-3, 1e9, 0, &a->seconds)) return SN_EXIT_USAGE; break;
+        case O_WIDTH: if (opt_number("width", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->width = (int)v; break;
+        case O_HEIGHT: if (opt_number("height", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->height = (int)v; break;
+        case O_SEED: if (opt_number("seed", optarg, 0, 4294967295.0, 1, &v)) return SN_EXIT_USAGE; a->seed = (long long)v; break;
+        case O_DEPTH: if (opt_number("max-depth", optarg, 1, SN_MAX_DEPTH, 1, &v)) return SN_EXIT_USAGE; a->max_depth = (int)v; break;
+        case O_DEVICE: if (opt_number("device", optarg, 0, 1e6, 1, &v)) return SN_EXIT_USAGE; a->device = (int)v; break;
+        case O_SNAPSHOT: if (opt_number("snapshot-every", optarg, 0.01, 1e9, 0, &a->snapshot_every)) return SN_EXIT_USAGE; break;
+        case O_PRECISION:
+            if (strcmp(optarg, "float") == 0) a->use_double = 0;
+            else if (strcmp(optarg, "double") == 0) a->use_double = 1;
+            else {
+                fprintf(stderr, "snell %s: --precision: expected float or double, got '%s'\n", command, optarg);
+                return SN_EXIT_USAGE;
+            }
+            break;
+        case O_NOSPEC: a->no_specialize = 1; break;
+        case O_STATS: a->stats = 1; break;
+        case O_SPL: if (opt_number("samples-per-launch", optarg, 1, 1e6, 1, &v)) return SN_EXIT_USAGE; a->samples_per_launch = (uint32_t)v; break;
+        case O_KERNELS: a->kernels = optarg; break;
+        case 'q': a->quiet = 1; break;
+        case 'h': render_usage(stdout); return -1;
+        default:
+            fprintf(stderr, "snell %s: unknown or incomplete option '%s' (see snell %s --help)\n", command,
+                    argv[optind - 1], command);
+            return SN_EXIT_USAGE;
+        }
+    }
+    if (optind != argc - 1) {
+        fprintf(stderr, "snell %s: expected one scene file (see snell %s --help)\n", command, command);
+        return SN_EXIT_USAGE;
+    }
+    a->scene = argv[optind];
+    return 0;
+}
+
+int sn_load_scene_for(const SnRenderArgs *a, SnScene *s, char *err, size_t errlen)
+{
+    if (sn_scene_load(a->scene, s, err, errlen)) return -1;
+    if (a->width) s->width = a->width;
+    if (a->height) s->height = a->height;
+    if (a->seed >= 0) s->seed = (uint32_t)a->seed;
+    if (a->max_depth) s->max_depth = a->max_depth;
+    if (a->spp) s->spp = a->spp;
+    if (sn_features_check_supported(s, a->scene, err, errlen)) {
+        sn_scene_free(s);
+        return -1;
+    }
+    return 0;
+}
+
+void sn_image_meta_for(const SnRenderer *r, const SnScene *s, double seconds, SnImageMeta *m)
+{
+    memset(m, 0, sizeof *m);
+    m->spp = r->spp_done;
+    m->sample_offset = r->sample_offset;
+    m->seed = r->seed;
+    m->seconds = seconds;
+    snprintf(m->version, sizeof m->version, "%s", SNELL_VERSION);
+    /* The scene identity covers what changes the image: the file and the overrides. */
+    snprintf(m->scene, sizeof m->scene, "%016llx-%dx%d-d%u", (unsigned long long)s->hash, s->width, s->height,
+             r->max_depth);
+    snprintf(m->precision, sizeof m->precision, "%s", r->use_double ? "double" : "float");
+}
+
+static int write_outputs(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const char *out, double seconds,
+                         char *err, size_t errlen)
+{
+    SnImage img;
+    if (sn_image_alloc(&img, r->width, r->height)) {
+        snprintf(err, errlen, "out of memory for a %dx%d image", r->width, r->height);
+        return -1;
+    }
+    SnImageMeta meta;
+    sn_image_meta_for(r, s, seconds, &meta);
+    int rc = sn_renderer_read(r, &img, err, errlen) || sn_exr_write(out, &img, &meta, err, errlen)
+             || (a->png && sn_png_write(a->png, &img, a->exposure, err, errlen));
+    sn_image_free(&img);
+    return rc ? -1 : 0;
+}
+
+/* Samples for the next launch: aim at ~0.1 s per launch from the measured time per sample, grow
+ * at most 2x at a time, and stop at the spp target or the time limit. */
+static uint32_t next_samples(const SnRenderer *r, uint64_t target, double limit, double elapsed, double per_sample,
+                             uint32_t fixed)
+{
+    double n = fixed ? fixed : (per_sample > 0 ? 0.1 / per_sample : 1);
+    if (!fixed && n > 2.0 * (double)r->spp_done + 1) n = 2.0 * (double)r->spp_done + 1;
+    if (limit > 0 && per_sample > 0 && !fixed) {
+        double left = (limit - elapsed) / per_sample;
+        if (n > left) n = left;
+    }
+    if (target && n > (double)(target - r->spp_done)) n = (double)(target - r->spp_done);
+    if (n < 1) n = 1;
+    if (n > 65536) n = 65536;
+    return (uint32_t)n;
+}
+
+int sn_render_loop(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const char *out, double *seconds,
+                   SnPassHook hook, void *user, char *err, size_t errlen)
+{
+    uint64_t target = a->seconds > 0 && !a->spp ? 0 : s->spp;
+    SnProgress prog;
+    sn_progress_start(&prog, !a->quiet, target, a->seconds, (double)r->width * r->height);
+    double t0 = sn_now(), last_snap = t0, per_sample = 0;
+    int status = 0;
+    while (!interrupted) {
+        double elapsed = sn_now() - t0;
+        if (target && r->spp_done >= target) break;
+        if (a->seconds > 0 && elapsed >= a->seconds) break;
+        uint32_t n = next_samples(r, target, a->seconds, elapsed, per_sample, a->samples_per_launch);
+        double p0 = sn_now();
+        if (sn_renderer_pass(r, n, err, errlen)) {
+            status = -1;
+            break;
+        }
+        double dt = sn_now() - p0;
+        per_sample = dt / n;
+        elapsed = sn_now() - t0;
+        sn_progress_update(&prog, r->spp_done, elapsed);
+        if (hook && hook(user, r, elapsed)) break;
+        if (a->snapshot_every > 0 && out && sn_now() - last_snap >= a->snapshot_every) {
+            if (write_outputs(r, s, a, out, elapsed, err, errlen)) {
+                status = -1;
+                break;
+            }
+            last_snap = sn_now();
+        }
+    }
+    sn_progress_end(&prog);
+    *seconds = sn_now() - t0;
+    return status;
+}
+
+int sn_cmd_render(int argc, char **argv)
+{
+    SnRenderArgs a;
+    int rc = sn_parse_render_args(argc, argv, &a, "render");
+    if (rc) return rc < 0 ? SN_EXIT_OK : rc;
+    char err[1024], outbuf[4096];
+    const char *out = a.output;
+    if (!out) {
+        default_output(a.scene, outbuf, sizeof outbuf);
+        out = outbuf;
+    }
+    SnScene s;
+    if (sn_load_scene_for(&a, &s, err, sizeof err)) {
+        fprintf(stderr, "snell: %s\n", err);
+        return SN_EXIT_INPUT;
+    }
+    if (check_writable(out, err, sizeof err) || (a.png && check_writable(a.png, err, sizeof err))) {
+        fprintf(stderr, "snell: %s\n", err);
+        sn_scene_free(&s);
+        return SN_EXIT_INPUT;
+    }
+    SnFeatures f;
+    if (a.no_specialize)
+        sn_features_all(&f);
+    else
+        sn_features_of_scene(&s, &f);
+    SnCl cl;
+    SnRenderer r;
+    if (sn_cl_open(a.device, &cl, err, sizeof err)) {
+        fprintf(stderr, "snell: %s\n", err);
+        sn_scene_free(&s);
+        return SN_EXIT_SYSTEM;
+    }
+    if (sn_renderer_init(&r, &cl, &s, &f, a.use_double, a.kernels, err, sizeof err)) {
+        fprintf(stderr, "snell: %s\n", err);
+        sn_cl_close(&cl);
+        sn_scene_free(&s);
+        return SN_EXIT_SYSTEM;
+    }
+    catch_sigint();
+    double seconds = 0;
+    int status = SN_EXIT_OK;
+    if (sn_render_loop(&r, &s, &a, out, &seconds, NULL, NULL, err, sizeof err)) {
+        fprintf(stderr, "snell: %s\n", err);
+        status = SN_EXIT_SYSTEM;
+    }
+    if (r.spp_done > 0 && write_outputs(&r, &s, &a, out, seconds, err, sizeof err)) {
+        fprintf(stderr, "snell: %s\n", err);
+        status = SN_EXIT_SYSTEM;
+    }
+    uint64_t nonfinite = 0;
+    if (sn_renderer_nonfinite(&r, &nonfinite, err, sizeof err)) nonfinite = 0;
+    if (!a.quiet && r.spp_done > 0) {
+        double ms = (double)r.width * r.height * (double)r.spp_done / (seconds > 0 ? seconds : 1e-9) / 1e6;
+        fprintf(stderr, "%s %llu spp at %dx%d in %.2f s (%.2f Msamples/s, kernel build %.2f s) -> %s%s%s\n",
+                interrupted ? "interrupted after" : "rendered", (unsigned long long)r.spp_done, r.width, r.height,
+                seconds, ms, r.build_seconds, out, a.png ? ", " : "", a.png ? a.png : "");
+    }
+    if (a.stats)
+        fprintf(stderr,
+                "stats: spp %llu, non-finite samples %llu, kernel %.3f s of %.3f s, build %.3f s, device %s, "
+                "options:%s\n",
+                (unsigned long long)r.spp_done, (unsigned long long)nonfinite, r.kernel_seconds, seconds,
+                r.build_seconds, cl.name, r.options);
+    if (nonfinite && !a.quiet)
+        fprintf(stderr, "snell: warning: %llu non-finite samples were dropped\n", (unsigned long long)nonfinite);
+    sn_renderer_free(&r);
+    sn_cl_close(&cl);
+    sn_scene_free(&s);
+    if (status == SN_EXIT_OK && interrupted) status = SN_EXIT_INTERRUPTED;
+    return status;
+}

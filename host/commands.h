@@ -1,0 +1,37 @@
+/* commands.h — the snell subcommands and what they share (option parsing, the render loop). */
+#ifndef SNELL_COMMANDS_H
+#define SNELL_COMMANDS_H
+
+#include <stdint.h>
+
+#include "render.h"
+#include "scene.h"
+
+typedef struct {
+    const char *scene, *output, *png, *kernels;
+    double exposure, seconds, snapshot_every;
+    uint64_t spp;      /* 0: the scene's */
+    int width, height; /* 0: the scene's */
+    long long seed;    /* -1: the scene's */
+    int max_depth;     /* 0: the scene's */
+    int device;
+    int use_double, no_specialize, stats, quiet;
+    uint32_t samples_per_launch; /* 0: tuned */
+} SnRenderArgs;
+
+/* Called after each pass with the seconds elapsed; non-zero stops the loop. */
+typedef int (*SnPassHook)(void *user, SnRenderer *r, double elapsed);
+
+/* 0 ok, -1 after printing --help, else an exit code (usage error already printed). */
+int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *command);
+/* Loads the scene and applies the command-line overrides. */
+int sn_load_scene_for(const SnRenderArgs *a, SnScene *s, char *err, size_t errlen);
+void sn_image_meta_for(const SnRenderer *r, const SnScene *s, double seconds, SnImageMeta *m);
+/* Runs passes until the spp target, the time limit, Ctrl-C or the hook says stop. */
+int sn_render_loop(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const char *out, double *seconds,
+                   SnPassHook hook, void *user, char *err, size_t errlen);
+
+int sn_cmd_render(int argc, char **argv);
+int sn_cmd_devices(int argc, char **argv);
+
+#endif

@@ -1,0 +1,78 @@
+/* feature_set.c — derive a scene's feature set and the build options that select its kernel code. */
+#include "feature_set.h"
+
+#include <stdio.h>
+#include <string.h>
+
+const SnFeatureInfo sn_feature_info[SN_FEAT_COUNT] = {
+    [SN_FEAT_SPHERE] = {"sphere", "SN_HAS_SPHERE", 1},
+    [SN_FEAT_PLANE] = {"plane", "SN_HAS_PLANE", 1},
+    [SN_FEAT_CYLINDER] = {"cylinder", "SN_HAS_CYLINDER", 0},
+    [SN_FEAT_FRUSTUM] = {"frustum", "SN_HAS_FRUSTUM", 0},
+    [SN_FEAT_DIFFUSE] = {"diffuse", "SN_HAS_DIFFUSE", 1},
+    [SN_FEAT_MIRROR] = {"mirror", "SN_HAS_MIRROR", 0},
+    [SN_FEAT_DIELECTRIC] = {"dielectric", "SN_HAS_DIELECTRIC", 0},
+    [SN_FEAT_EMITTER] = {"emitter", "SN_HAS_EMITTER", 1},
+    [SN_FEAT_EMISSION] = {"emission", "SN_HAS_EMISSION", 1},
+    [SN_FEAT_BACKGROUND] = {"background", "SN_HAS_BACKGROUND", 1},
+};
+
+static const SnFeature object_feature[SN_SCENE_OBJ_TYPES] = {
+    [SN_SCENE_SPHERE] = SN_FEAT_SPHERE,
+    [SN_SCENE_PLANE] = SN_FEAT_PLANE,
+    [SN_SCENE_CYLINDER] = SN_FEAT_CYLINDER,
+    [SN_SCENE_FRUSTUM] = SN_FEAT_FRUSTUM,
+};
+
+static const SnFeature material_feature[SN_SCENE_MAT_TYPES] = {
+    [SN_SCENE_DIFFUSE] = SN_FEAT_DIFFUSE,
+    [SN_SCENE_MIRROR] = SN_FEAT_MIRROR,
+    [SN_SCENE_DIELECTRIC] = SN_FEAT_DIELECTRIC,
+    [SN_SCENE_EMITTER] = SN_FEAT_EMITTER,
+};
+
+void sn_features_of_scene(const SnScene *s, SnFeatures *f)
+{
+    memset(f, 0, sizeof *f);
+    for (int i = 0; i < s->n_objects; ++i) {
+        const SnSceneObject *o = &s->objects[i];
+        const SnSceneMaterial *m = &s->materials[o->material];
+        f->on[object_feature[o->type]] = 1;
+        f->on[material_feature[m->type]] = 1;
+        if (m->emission[0] > 0 || m->emission[1] > 0 || m->emission[2] > 0) f->on[SN_FEAT_EMISSION] = 1;
+    }
+    if (s->background[0] > 0 || s->background[1] > 0 || s->background[2] > 0) f->on[SN_FEAT_BACKGROUND] = 1;
+}
+
+void sn_features_all(SnFeatures *f)
+{
+    for (int i = 0; i < SN_FEAT_COUNT; ++i) f->on[i] = sn_feature_info[i].supported;
+}
+
+int sn_features_check_supported(const SnScene *s, const char *file, char *err, size_t errlen)
+{
+    for (int i = 0; i < s->n_objects; ++i) {
+        const SnSceneObject *o = &s->objects[i];
+        const SnSceneMaterial *m = &s->materials[o->material];
+        if (!sn_feature_info[object_feature[o->type]].supported) {
+            snprintf(err, errlen, "%s: objects[%d]: object type \"%s\" is not supported yet", file, i,
+                     sn_scene_object_names[o->type]);
+            return -1;
+        }
+        if (!sn_feature_info[material_feature[m->type]].supported) {
+            snprintf(err, errlen, "%s: objects[%d].material: material type \"%s\" (of \"%s\") is not supported yet",
+                     file, i, sn_scene_material_names[m->type], m->name);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+void sn_features_options(const SnFeatures *f, char *buf, size_t n)
+{
+    for (int i = 0; i < SN_FEAT_COUNT; ++i) {
+        if (!f->on[i]) continue;
+        size_t len = strlen(buf);
+        snprintf(buf + len, n > len ? n - len : 0, " -D%s", sn_feature_info[i].define);
+    }
+}

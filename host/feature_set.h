@@ -1,0 +1,46 @@
+/* feature_set.h — what a scene needs from the kernel. The program is built with one -D option per
+ * feature present, and code for absent features is removed by the preprocessor: this is the only
+ * way primitives, materials and integrator paths reach the kernel. */
+#ifndef SNELL_FEATURE_SET_H
+#define SNELL_FEATURE_SET_H
+
+#include <stddef.h>
+
+#include "scene.h"
+
+typedef enum {
+    SN_FEAT_SPHERE,
+    SN_FEAT_PLANE,
+    SN_FEAT_CYLINDER,
+    SN_FEAT_FRUSTUM,
+    SN_FEAT_DIFFUSE,
+    SN_FEAT_MIRROR,
+    SN_FEAT_DIELECTRIC,
+    SN_FEAT_EMITTER,  /* the emitter material (paths end on it) */
+    SN_FEAT_EMISSION, /* some material emits */
+    SN_FEAT_BACKGROUND, /* the background is not black */
+    SN_FEAT_COUNT
+} SnFeature;
+
+typedef struct {
+    unsigned char on[SN_FEAT_COUNT];
+} SnFeatures;
+
+typedef struct {
+    const char *name;   /* as shown by `snell info` */
+    const char *define; /* the build option's macro */
+    int supported;      /* 0 while the kernel lacks it: scenes using it are rejected */
+} SnFeatureInfo;
+
+extern const SnFeatureInfo sn_feature_info[SN_FEAT_COUNT];
+
+/* Features a scene uses (only materials referenced by objects count). */
+void sn_features_of_scene(const SnScene *scene, SnFeatures *out);
+/* Every feature, for --no-specialize. */
+void sn_features_all(SnFeatures *out);
+/* -1 with "FILE: objects[i]: ... not supported yet" if the scene uses an unsupported feature. */
+int sn_features_check_supported(const SnScene *scene, const char *file, char *err, size_t errlen);
+/* Appends " -DSN_HAS_X" for each feature on to buf. */
+void sn_features_options(const SnFeatures *f, char *buf, size_t n);
+
+#endif

@@ -1,0 +1,40 @@
+/* image.h — in-memory RGB float images and their files: OpenEXR (the output) and PNG (preview).
+ * Every writer is atomic: it writes PATH.tmp.<pid> and renames it over PATH, so a crash or a
+ * full disk never leaves a truncated file under the final name. */
+#ifndef SNELL_IMAGE_H
+#define SNELL_IMAGE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+typedef struct {
+    int width, height;
+    float *rgb; /* width*height*3 floats, row 0 at the top, linear radiance */
+} SnImage;
+
+/* Header attributes snell writes into (and reads back from) its EXR files. */
+typedef struct {
+    uint64_t spp;           /* samples per pixel in this image (snell:spp) */
+    uint64_t sample_offset; /* first sample index rendered (snell:sampleOffset) */
+    uint32_t seed;          /* render.seed (snell:seed) */
+    double seconds;         /* rendering wall time (snell:seconds) */
+    char version[32];       /* renderer version (snell:version) */
+    char scene[64];         /* hex hash identifying the scene and its render settings (snell:scene) */
+    char precision[8];      /* "float" or "double" (snell:precision) */
+    int has_snell;          /* on read: 1 if the file carried snell:spp */
+} SnImageMeta;
+
+int sn_image_alloc(SnImage *img, int width, int height); /* 0 ok, -1 out of memory */
+void sn_image_free(SnImage *img);
+
+/* All return 0 on success; on failure -1 with a one-line message (naming the path) in err. */
+int sn_exr_write(const char *path, const SnImage *img, const SnImageMeta *meta, char *err, size_t errlen);
+int sn_exr_read(const char *path, SnImage *img, SnImageMeta *meta, char *err, size_t errlen);
+/* sRGB-encoded 8-bit PNG, radiance scaled by 2^exposure_ev and clamped to [0,1]. */
+int sn_png_write(const char *path, const SnImage *img, double exposure_ev, char *err, size_t errlen);
+/* 8-bit RGB that is already display-encoded (width*height*3 bytes, row 0 at the top), written
+ * as a PNG tagged sRGB; the writer behind sn_png_write, shared with the false-colour diff. */
+int sn_png_write_rgb8(const char *path, int width, int height, const uint8_t *rgb, char *err,
+                      size_t errlen);
+
+#endif

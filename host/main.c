@@ -1,0 +1,67 @@
+/* main.c — the snell command line: subcommand dispatch, --help and --version. */
+#include <stdio.h>
+#include <string.h>
+
+#include "cl_device.h"
+#include "commands.h"
+#include "util.h"
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "snell %s — a progressive path tracer running as OpenCL kernels\n"
+            "\n"
+            "usage: snell COMMAND [options]\n"
+            "\n"
+            "commands:\n"
+            "  render SCENE.json    render a scene to OpenEXR (and a PNG preview)\n"
+            "  devices              list OpenCL platforms and devices\n"
+            "\n"
+            "  snell COMMAND --help  help for one command\n"
+            "  snell --version       print the version\n"
+            "\n"
+            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130 interrupted\n",
+            SNELL_VERSION);
+}
+
+int sn_cmd_devices(int argc, char **argv)
+{
+    if (argc > 1 && (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0)) {
+        printf("usage: snell devices\n\nLists OpenCL platforms and devices; the index is what --device takes.\n");
+        return SN_EXIT_OK;
+    }
+    if (argc > 1) {
+        fprintf(stderr, "snell devices: unexpected argument '%s'\n", argv[1]);
+        return SN_EXIT_USAGE;
+    }
+    char err[512];
+    if (sn_cl_list(stdout, err, sizeof err)) {
+        fprintf(stderr, "snell: %s\n", err);
+        return SN_EXIT_SYSTEM;
+    }
+    return SN_EXIT_OK;
+}
+
+int main(int argc, char **argv)
+{
+    static const struct {
+        const char *name;
+        int (*run)(int, char **);
+    } commands[] = {{"render", sn_cmd_render}, {"devices", sn_cmd_devices}};
+    if (argc < 2) {
+        usage(stderr);
+        return SN_EXIT_USAGE;
+    }
+    if (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "help") == 0) {
+        usage(stdout);
+        return SN_EXIT_OK;
+    }
+    if (strcmp(argv[1], "--version") == 0 || strcmp(argv[1], "-V") == 0) {
+        printf("snell %s\n", SNELL_VERSION);
+        return SN_EXIT_OK;
+    }
+    for (size_t i = 0; i < sizeof commands / sizeof *commands; ++i)
+        if (strcmp(argv[1], commands[i].name) == 0) return commands[i].run(argc - 1, argv + 1);
+    fprintf(stderr, "snell: unknown command '%s' (see snell --help)\n", argv[1]);
+    return SN_EXIT_USAGE;
+}

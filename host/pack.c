@@ -1,0 +1,143 @@
+/* pack.c — flatten a scene into kernel buffers. Geometry is derived in double (unit normals,
+ * plane offsets, camera basis) and rounded once to the kernel's precision. */
+#include "pack.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static void put(SnPacked *p, size_t i, double v)
+{
+    if (p->use_double)
+        ((double *)p->geom)[i] = v;
+    else
+        ((float *)p->geom)[i] = (float)v;
+}
+
+static void normalize3(const double v[3], double out[3])
+{
+    double l = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    for (int i = 0; i < 3; ++i) out[i] = v[i] / l;
+}
+
+static void cross3(const double a[3], const double b[3], double out[3])
+{
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+/* The contract's camera: f = normalize(look_at - position), r = normalize(f x up), u = r x f. */
+static void pack_camera(const SnScene *s, double cam[SN_CAM_SIZE])
+{
+    double f[3], r[3], u[3], d[3], fr[3];
+    for (int i = 0; i < 3; ++i) d[i] = s->look_at[i] - s->position[i];
+    normalize3(d, f);
+    cross3(f, s->up, fr);
+    normalize3(fr, r);
+    cross3(r, f, u);
+    memset(cam, 0, SN_CAM_SIZE * sizeof(double));
+    for (int i = 0; i < 3; ++i) {
+        cam[SN_CAM_POS + i] = s->position[i];
+        cam[SN_CAM_F + i] = f[i];
+        cam[SN_CAM_R + i] = r[i];
+        cam[SN_CAM_U + i] = u[i];
+    }
+    double t = tan(s->fov * (3.14159265358979323846 / 360.0));
+    cam[SN_CAM_TY] = t;
+    cam[SN_CAM_TX] = t * (double)s->width / (double)s->height;
+}
+
+int sn_pack(const SnScene *s, int use_double, SnPacked *p, char *err, size_t errlen)
+{
+    static const size_t stride[SN_SCENE_OBJ_TYPES] = {SN_SPHERE_STRIDE, SN_PLANE_STRIDE, SN_CYLINDER_STRIDE,
+                                                      SN_FRUSTUM_STRIDE};
+    memset(p, 0, sizeof *p);
+    p->use_double = use_double;
+    p->real_size = use_double ? sizeof(double) : sizeof(float);
+    size_t count[SN_SCENE_OBJ_TYPES] = {0}, base[SN_SCENE_OBJ_TYPES], pbase[SN_SCENE_OBJ_TYPES];
+    for (int i = 0; i < s->n_objects; ++i) ++count[s->objects[i].type];
+    size_t reals = 0, prims = 0;
+    for (int t = 0; t < SN_SCENE_OBJ_TYPES; ++t) {
+        base[t] = reals;
+        pbase[t] = prims;
+        reals += count[t] * stride[t];
+        prims += count[t];
+    }
+    p->geom_reals = reals;
+    p->n_prims = prims;
+    p->geom = calloc(reals ? reals : 1, p->real_size);
+    p->prim_mat = calloc(prims ? prims : 1, sizeof *p->prim_mat);
+    p->materials = calloc(s->n_materials ? (size_t)s->n_materials : 1, sizeof *p->materials);
+    if (!p->geom || !p->prim_mat || !p->materials) {
+        sn_pack_free(p);
+        snprintf(err, errlen, "out of memory packing the scene");
+        return -1;
+    }
+    size_t next[SN_SCENE_OBJ_TYPES] = {0};
+    for (int i = 0; i < s->n_objects; ++i) {
+        const SnSceneObject *o = &s->objects[i];
+        size_t k = next[o->type]++;
+        size_t g = base[o->type] + k * stride[o->type];
+        p->prim_mat[pbase[o->type] + k] = (sn_uint)o->material;
+        double n[3];
+        switch (o->type) {
+        case SN_SCENE_SPHERE:
+            for (int j = 0; j < 3; ++j) put(p, g + j, o->a[j]);
+            put(p, g + 3, o->r0);
+            break;
+        case SN_SCENE_PLANE:
+            normalize3(o->b, n);
+            for (int j = 0; j < 3; ++j) put(p, g + j, n[j]);
+            put(p, g + 3, n[0] * o->a[0] + n[1] * o->a[1] + n[2] * o->a[2]);
+            break;
+        default: /* cylinder, frustum: from.xyz, r0, to.xyz, r1 */
+            for (int j = 0; j < 3; ++j) {
+                put(p, g + j, o->a[j]);
+                put(p, g + 4 + j, o->b[j]);
+            }
+            put(p, g + 3, o->r0);
+            put(p, g + 7, o->r1);
+            break;
+        }
+    }
+    p->n_sphere = (sn_uint)count[SN_SCENE_SPHERE];
+    p->n_plane = (sn_uint)count[SN_SCENE_PLANE];
+    p->n_cylinder = (sn_uint)count[SN_SCENE_CYLINDER];
+    p->n_frustum = (sn_uint)count[SN_SCENE_FRUSTUM];
+    p->n_materials = s->n_materials;
+    for (int i = 0; i < s->n_materials; ++i) {
+        const SnSceneMaterial *m = &s->materials[i];
+        SnMaterial *k = &p->materials[i];
+        static const sn_uint type[SN_SCENE_MAT_TYPES] = {SN_MAT_DIFFUSE, SN_MAT_MIRROR, SN_MAT_DIELECTRIC,
+                                                         SN_MAT_EMITTER};
+        for (int j = 0; j < 3; ++j) {
+            k->color.s[j] = (float)m->color[j];
+            k->emission.s[j] = (float)m->emission[j];
+        }
+        k->ior = (float)m->ior;
+        k->type = type[m->type];
+    }
+    pack_camera(s, p->cam);
+    return 0;
+}
+
+size_t sn_pack_camera_bytes(const SnPacked *p, void *out)
+{
+    for (int i = 0; i < SN_CAM_SIZE; ++i) {
+        if (p->use_double)
+            ((double *)out)[i] = p->cam[i];
+        else
+            ((float *)out)[i] = (float)p->cam[i];
+    }
+    return SN_CAM_SIZE * p->real_size;
+}
+
+void sn_pack_free(SnPacked *p)
+{
+    free(p->geom);
+    free(p->prim_mat);
+    free(p->materials);
+    memset(p, 0, sizeof *p);
+}

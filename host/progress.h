@@ -1,0 +1,22 @@
+/* progress.h — progress on stderr during long work: a redrawn bar on a terminal, plain lines
+ * (every 10% or 10 s) otherwise. */
+#ifndef SNELL_PROGRESS_H
+#define SNELL_PROGRESS_H
+
+#include <stdint.h>
+
+typedef struct {
+    int enabled, tty;
+    uint64_t target_spp; /* 0: open-ended (time-limited) */
+    double target_seconds;
+    double pixels;
+    double last_draw;
+    int last_decile;
+    int drawn;
+} SnProgress;
+
+void sn_progress_start(SnProgress *p, int enabled, uint64_t target_spp, double target_seconds, double pixels);
+void sn_progress_update(SnProgress *p, uint64_t spp, double elapsed);
+void sn_progress_end(SnProgress *p); /* ends the bar's line */
+
+#endif

@@ -1,0 +1,188 @@
+/* render.c — device buffers and kernel launches for progressive rendering. */
+#include "render.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "util.h"
+
+size_t sn_renderer_bytes_per_pixel(int use_double)
+{
+    return 2 * 4 * (use_double ? sizeof(double) : sizeof(float)); /* sum and compensation, RGBA */
+}
+
+static cl_mem make_buffer(SnRenderer *r, cl_mem_flags flags, size_t size, const void *data, const char *what,
+                          char *err, size_t errlen)
+{
+    cl_int rc;
+    cl_mem m = clCreateBuffer(r->cl->context, flags | (data ? CL_MEM_COPY_HOST_PTR : 0), size ? size : 16,
+                              data ? (void *)data : NULL, &rc);
+    if (rc != CL_SUCCESS) {
+        snprintf(err, errlen, "cannot allocate the %s buffer (%zu bytes) on %s: %s", what, size, r->cl->name,
+                 sn_cl_error_name(rc));
+        return NULL;
+    }
+    return m;
+}
+
+int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures *f, int use_double,
+                     const char *kernel_dir, char *err, size_t errlen)
+{
+    memset(r, 0, sizeof *r);
+    r->cl = cl;
+    r->width = s->width;
+    r->height = s->height;
+    r->use_double = use_double;
+    r->seed = s->seed;
+    r->max_depth = (uint32_t)s->max_depth;
+    if (use_double && !cl->has_fp64) {
+        snprintf(err, errlen, "device %s has no double precision (cl_khr_fp64); use --precision float", cl->name);
+        return -1;
+    }
+    snprintf(r->options, sizeof r->options, "-cl-std=CL1.2%s", use_double ? " -DSN_DOUBLE" : "");
+    sn_features_options(f, r->options, sizeof r->options);
+    if (sn_cl_build(cl, kernel_dir, r->options, &r->program, &r->build_seconds, err, errlen)) return -1;
+    cl_int rc;
+    r->kernel = clCreateKernel(r->program, "sn_render", &rc);
+    if (rc != CL_SUCCESS) {
+        snprintf(err, errlen, "cannot create kernel sn_render: %s", sn_cl_error_name(rc));
+        sn_renderer_free(r);
+        return -1;
+    }
+    SnPacked p;
+    if (sn_pack(s, use_double, &p, err, errlen)) {
+        sn_renderer_free(r);
+        return -1;
+    }
+    double cam[SN_CAM_SIZE];
+    size_t cam_bytes = sn_pack_camera_bytes(&p, cam);
+    size_t npix = (size_t)r->width * (size_t)r->height;
+    size_t acc_bytes = npix * sn_renderer_bytes_per_pixel(use_double) / 2;
+    cl_uint stats[SN_STAT_COUNT] = {0};
+    int bad = !(r->accum = make_buffer(r, CL_MEM_READ_WRITE, acc_bytes, NULL, "accumulation", err, errlen))
+              || !(r->comp = make_buffer(r, CL_MEM_READ_WRITE, acc_bytes, NULL, "compensation", err, errlen))
+              || !(r->geom = make_buffer(r, CL_MEM_READ_ONLY, p.geom_reals * p.real_size, p.geom, "geometry", err, errlen))
+              || !(r->prim_mat = make_buffer(r, CL_MEM_READ_ONLY, p.n_prims * sizeof(sn_uint), p.prim_mat, "material index",
+                                             err, errlen))
+              || !(r->materials = make_buffer(r, CL_MEM_READ_ONLY, (size_t)p.n_materials * sizeof(SnMaterial),
+                                              p.materials, "material", err, errlen))
+              || !(r->camera = make_buffer(r, CL_MEM_READ_ONLY, cam_bytes, cam, "camera", err, errlen))
+              || !(r->stats = make_buffer(r, CL_MEM_READ_WRITE, sizeof stats, stats, "statistics", err, errlen));
+    if (!bad) {
+        /* Zero the accumulators on the device: no host-side staging of a full-size buffer. */
+        const cl_uint zero = 0;
+        bad = clEnqueueFillBuffer(cl->queue, r->accum, &zero, sizeof zero, 0, acc_bytes, 0, NULL, NULL) != CL_SUCCESS
+              || clEnqueueFillBuffer(cl->queue, r->comp, &zero, sizeof zero, 0, acc_bytes, 0, NULL, NULL) != CL_SUCCESS
+              || clFinish(cl->queue) != CL_SUCCESS;
+        if (bad) snprintf(err, errlen, "cannot clear the accumulation buffers on %s", cl->name);
+    }
+    cl_uint args[] = {p.n_sphere, p.n_plane, p.n_cylinder, p.n_frustum, (cl_uint)r->width, (cl_uint)r->height};
+    sn_pack_free(&p);
+    if (bad) {
+        sn_renderer_free(r);
+        return -1;
+    }
+    cl_float4 bg = {{(float)s->background[0], (float)s->background[1], (float)s->background[2], 0.0f}};
+    cl_uint a = 0;
+    rc = clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->accum);
+    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->comp);
+    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->geom);
+    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->prim_mat);
+    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->materials);
+    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->camera);
+    for (size_t i = 0; i < sizeof args / sizeof *args; ++i) rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_uint), &args[i]);
+    cl_uint seed = r->seed;
+    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_uint), &seed);
+    a += 2; /* sample_begin, sample_count: per launch */
+    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_uint), &r->max_depth);
+    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_float4), &bg);
+    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->stats);
+    if (rc != CL_SUCCESS) {
+        snprintf(err, errlen, "cannot set the kernel's arguments");
+        sn_renderer_free(r);
+        return -1;
+    }
+    return 0;
+}
+
+#define ARG_SAMPLE_BEGIN 13
+#define ARG_SAMPLE_COUNT 14
+
+int sn_renderer_pass(SnRenderer *r, uint32_t samples, char *err, size_t errlen)
+{
+    uint64_t begin = r->sample_offset + r->spp_done;
+    if (begin + samples > 0xffffffffull) {
+        snprintf(err, errlen, "sample index would pass 2^32 - 1");
+        return -1;
+    }
+    cl_uint b = (cl_uint)begin, n = samples;
+    cl_int rc = clSetKernelArg(r->kernel, ARG_SAMPLE_BEGIN, sizeof b, &b);
+    rc |= clSetKernelArg(r->kernel, ARG_SAMPLE_COUNT, sizeof n, &n);
+    size_t npix = (size_t)r->width * (size_t)r->height;
+    size_t global = (npix + 63) / 64 * 64;
+    double t0 = sn_now();
+    if (rc == CL_SUCCESS) rc = clEnqueueNDRangeKernel(r->cl->queue, r->kernel, 1, NULL, &global, NULL, 0, NULL, NULL);
+    if (rc == CL_SUCCESS) rc = clFinish(r->cl->queue);
+    r->kernel_seconds += sn_now() - t0;
+    if (rc != CL_SUCCESS) {
+        snprintf(err, errlen, "render launch failed on %s: %s", r->cl->name, sn_cl_error_name(rc));
+        return -1;
+    }
+    r->spp_done += samples;
+    return 0;
+}
+
+int sn_renderer_read(SnRenderer *r, SnImage *img, char *err, size_t errlen)
+{
+    size_t npix = (size_t)r->width * (size_t)r->height;
+    size_t rs = r->use_double ? sizeof(double) : sizeof(float);
+    size_t bytes = npix * 4 * rs;
+    unsigned char *sum = malloc(bytes), *comp = malloc(bytes);
+    cl_int rc = CL_OUT_OF_HOST_MEMORY;
+    if (sum && comp) {
+        rc = clEnqueueReadBuffer(r->cl->queue, r->accum, CL_TRUE, 0, bytes, sum, 0, NULL, NULL);
+        if (rc == CL_SUCCESS) rc = clEnqueueReadBuffer(r->cl->queue, r->comp, CL_TRUE, 0, bytes, comp, 0, NULL, NULL);
+    }
+    if (rc != CL_SUCCESS) {
+        free(sum);
+        free(comp);
+        snprintf(err, errlen, "cannot read the image back from %s: %s", r->cl->name, sn_cl_error_name(rc));
+        return -1;
+    }
+    double inv = r->spp_done ? 1.0 / (double)r->spp_done : 0.0;
+    for (size_t i = 0; i < npix; ++i)
+        for (int c = 0; c < 3; ++c) {
+            size_t k = 4 * i + (size_t)c;
+            double v = r->use_double ? ((double *)sum)[k] + ((double *)comp)[k]
+                                     : (double)((float *)sum)[k] + (double)((float *)comp)[k];
+            img->rgb[3 * i + (size_t)c] = (float)(v * inv);
+        }
+    free(sum);
+    free(comp);
+    return 0;
+}
+
+int sn_renderer_nonfinite(SnRenderer *r, uint64_t *count, char *err, size_t errlen)
+{
+    cl_uint stats[SN_STAT_COUNT];
+    cl_int rc = clEnqueueReadBuffer(r->cl->queue, r->stats, CL_TRUE, 0, sizeof stats, stats, 0, NULL, NULL);
+    if (rc != CL_SUCCESS) {
+        snprintf(err, errlen, "cannot read statistics from %s: %s", r->cl->name, sn_cl_error_name(rc));
+        return -1;
+    }
+    *count = stats[SN_STAT_NONFINITE];
+    return 0;
+}
+
+void sn_renderer_free(SnRenderer *r)
+{
+    cl_mem *bufs[] = {&r->accum, &r->comp, &r->geom, &r->prim_mat, &r->materials, &r->camera, &r->stats};
+    for (size_t i = 0; i < sizeof bufs / sizeof *bufs; ++i)
+        if (*bufs[i]) clReleaseMemObject(*bufs[i]);
+    if (r->kernel) clReleaseKernel(r->kernel);
+    if (r->program) clReleaseProgram(r->program);
+    SnCl *cl = r->cl;
+    memset(r, 0, sizeof *r);
+    r->cl = cl;
+}

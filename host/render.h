@@ -1,0 +1,46 @@
+/* render.h — the progressive render loop on one OpenCL device: buffers, launches, read-back.
+ * One launch adds `samples` samples per pixel to the device's accumulation buffer; the host reads
+ * it back only when an image is wanted. */
+#ifndef SNELL_RENDER_H
+#define SNELL_RENDER_H
+
+#include <stdint.h>
+
+#include "cl_device.h"
+#include "feature_set.h"
+#include "image.h"
+#include "pack.h"
+#include "scene.h"
+
+typedef struct {
+    SnCl *cl;
+    cl_program program;
+    cl_kernel kernel;
+    cl_mem accum, comp, geom, prim_mat, materials, camera, stats;
+    int width, height;
+    int use_double;
+    uint32_t seed;
+    uint32_t max_depth;
+    uint64_t sample_offset; /* first sample index of this render */
+    uint64_t spp_done;      /* samples per pixel accumulated so far */
+    double kernel_seconds;  /* wall time spent in launches */
+    double build_seconds;
+    char options[1024];     /* the program's build options */
+} SnRenderer;
+
+/* Builds the program for `features` (and precision), creates buffers and uploads the scene.
+ * kernel_dir: load kernels from there instead of the embedded copies (NULL: embedded). */
+int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *scene, const SnFeatures *features, int use_double,
+                     const char *kernel_dir, char *err, size_t errlen);
+/* Adds `samples` samples per pixel (one launch, waited for). */
+int sn_renderer_pass(SnRenderer *r, uint32_t samples, char *err, size_t errlen);
+/* The mean of the samples so far (zeros before any). img must be allocated at the render size. */
+int sn_renderer_read(SnRenderer *r, SnImage *img, char *err, size_t errlen);
+/* Non-finite samples the kernel counted (and dropped) so far. */
+int sn_renderer_nonfinite(SnRenderer *r, uint64_t *count, char *err, size_t errlen);
+void sn_renderer_free(SnRenderer *r);
+
+/* Bytes the renderer keeps on the device per pixel. */
+size_t sn_renderer_bytes_per_pixel(int use_double);
+
+#endif

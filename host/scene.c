@@ -1,0 +1,474 @@
+/* scene.c — load and validate a scene file (scene-format-v1) with jansson.
+ * Every rule of the contract is checked here, before any OpenCL work starts, and every error
+ * names the file and either line:column (syntax) or the JSON path of the offending value. */
+#include "scene.h"
+
+#include <jansson.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+const char *const sn_scene_material_names[SN_SCENE_MAT_TYPES] = {"diffuse", "mirror", "dielectric",
+                                                                 "emitter"};
+const char *const sn_scene_object_names[SN_SCENE_OBJ_TYPES] = {"sphere", "plane", "cylinder",
+                                                               "frustum"};
+
+typedef struct {
+    const char *file;
+    char *err;
+    size_t errlen;
+} Ctx;
+
+/* Formats "FILE: PATH: message" into the context's error buffer; always returns -1. */
+static int fail(const Ctx *c, const char *path, const char *fmt, ...)
+{
+    char msg[512];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    if (path && *path)
+        snprintf(c->err, c->errlen, "%s: %s: %s", c->file, path, msg);
+    else
+        snprintf(c->err, c->errlen, "%s: %s", c->file, msg);
+    return -1;
+}
+
+static const char *type_name(const json_t *v)
+{
+    switch (json_typeof(v)) {
+    case JSON_OBJECT: return "an object";
+    case JSON_ARRAY: return "an array";
+    case JSON_STRING: return "a string";
+    case JSON_INTEGER:
+    case JSON_REAL: return "a number";
+    case JSON_TRUE:
+    case JSON_FALSE: return "a boolean";
+    default: return "null";
+    }
+}
+
+/* A short rendering of a value for messages: numbers and short strings verbatim. */
+static void describe(const json_t *v, char *out, size_t n)
+{
+    if (json_is_number(v))
+        snprintf(out, n, "%.17g", json_number_value(v));
+    else if (json_is_string(v) && json_string_length(v) <= 40)
+        snprintf(out, n, "\"%s\"", json_string_value(v));
+    else
+        snprintf(out, n, "%s", type_name(v));
+}
+
+static void join(char *out, size_t n, const char *base, const char *key)
+{
+    if (base && *base)
+        snprintf(out, n, "%s.%s", base, key);
+    else
+        snprintf(out, n, "%s", key);
+}
+
+/* Rejects keys of obj not in the NULL-terminated list (unknown keys are typos). */
+static int check_keys(const Ctx *c, const char *path, json_t *obj, const char *const *allowed)
+{
+    const char *key;
+    json_t *v;
+    json_object_foreach(obj, key, v) {
+        int ok = 0;
+        for (const char *const *a = allowed; *a; ++a)
+            if (strcmp(*a, key) == 0) ok = 1;
+        if (!ok) {
+            char p[256], list[256] = "";
+            join(p, sizeof p, path, key);
+            for (const char *const *a = allowed; *a; ++a) {
+                strncat(list, *a, sizeof list - strlen(list) - 1);
+                if (a[1]) strncat(list, ", ", sizeof list - strlen(list) - 1);
+            }
+            return fail(c, p, "unknown key (expected one of: %s)", list);
+        }
+    }
+    return 0;
+}
+
+enum { ANY, POSITIVE, NONNEGATIVE };
+
+static int get_number(const Ctx *c, const char *path, json_t *obj, const char *key, int required,
+                      double def, int rule, double *out)
+{
+    char p[256], got[64];
+    join(p, sizeof p, path, key);
+    json_t *v = json_object_get(obj, key);
+    if (!v) {
+        if (required) return fail(c, p, "missing (a number is required)");
+        *out = def;
+        return 0;
+    }
+    describe(v, got, sizeof got);
+    const char *what = rule == POSITIVE ? "a finite number > 0"
+                       : rule == NONNEGATIVE ? "a finite number >= 0" : "a finite number";
+    if (!json_is_number(v)) return fail(c, p, "must be %s, got %s", what, got);
+    double x = json_number_value(v);
+    if (!isfinite(x) || (rule == POSITIVE && !(x > 0)) || (rule == NONNEGATIVE && !(x >= 0)))
+        return fail(c, p, "must be %s, got %s", what, got);
+    if (fabs(x) > SN_MAX_MAGNITUDE)
+        return fail(c, p, "magnitude %.17g exceeds snell's limit of %g", x, SN_MAX_MAGNITUDE);
+    *out = x;
+    return 0;
+}
+
+static int get_integer(const Ctx *c, const char *path, json_t *obj, const char *key, int required,
+                       double def, double lo, double hi, double *out)
+{
+    char p[256], got[64];
+    join(p, sizeof p, path, key);
+    json_t *v = json_object_get(obj, key);
+    if (!v) {
+        if (required) return fail(c, p, "missing (an integer is required)");
+        *out = def;
+        return 0;
+    }
+    describe(v, got, sizeof got);
+    double x = json_is_number(v) ? json_number_value(v) : NAN;
+    if (!json_is_number(v) || !isfinite(x) || x != floor(x) || x < lo || x > hi)
+        return fail(c, p, "must be an integer in %.0f..%.0f, got %s", lo, hi, got);
+    *out = x;
+    return 0;
+}
+
+static int get_vec3(const Ctx *c, const char *path, json_t *obj, const char *key, int required,
+                    const double def[3], int rule, double out[3])
+{
+    char p[256], got[64];
+    join(p, sizeof p, path, key);
+    json_t *v = json_object_get(obj, key);
+    if (!v) {
+        if (required) return fail(c, p, "missing (an array of 3 numbers is required)");
+        memcpy(out, def, 3 * sizeof(double));
+        return 0;
+    }
+    describe(v, got, sizeof got);
+    if (!json_is_array(v) || json_array_size(v) != 3) {
+        if (json_is_array(v))
+            return fail(c, p, "must be an array of 3 numbers, got %zu elements", json_array_size(v));
+        return fail(c, p, "must be an array of 3 numbers, got %s", got);
+    }
+    for (int i = 0; i < 3; ++i) {
+        char pi[272];
+        snprintf(pi, sizeof pi, "%s[%d]", p, i);
+        json_t *e = json_array_get(v, (size_t)i);
+        describe(e, got, sizeof got);
+        const char *what = rule == NONNEGATIVE ? "a finite number >= 0" : "a finite number";
+        double x = json_is_number(e) ? json_number_value(e) : NAN;
+        if (!json_is_number(e) || !isfinite(x) || (rule == NONNEGATIVE && !(x >= 0)))
+            return fail(c, pi, "must be %s, got %s", what, got);
+        if (fabs(x) > SN_MAX_MAGNITUDE)
+            return fail(c, pi, "magnitude %.17g exceeds snell's limit of %g", x, SN_MAX_MAGNITUDE);
+        out[i] = x;
+    }
+    return 0;
+}
+
+static json_t *get_object(const Ctx *c, const char *path, json_t *obj, const char *key, int required,
+                          int *status)
+{
+    char p[256], got[64];
+    join(p, sizeof p, path, key);
+    json_t *v = json_object_get(obj, key);
+    *status = 0;
+    if (!v) {
+        if (required) *status = fail(c, p, "missing (an object is required)");
+        return NULL;
+    }
+    if (!json_is_object(v)) {
+        describe(v, got, sizeof got);
+        *status = fail(c, p, "must be an object, got %s", got);
+        return NULL;
+    }
+    return v;
+}
+
+static double norm3(const double v[3]) { return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
+
+int sn_scene_check_camera(const SnScene *s, char *err, size_t errlen)
+{
+    double f[3], cr[3];
+    for (int i = 0; i < 3; ++i) f[i] = s->look_at[i] - s->position[i];
+    double fl = norm3(f), ul = norm3(s->up);
+    if (!(fl > 0)) {
+        snprintf(err, errlen, "camera.look_at: must differ from camera.position");
+        return -1;
+    }
+    if (!(ul > 0)) {
+        snprintf(err, errlen, "camera.up: must be a non-zero vector");
+        return -1;
+    }
+    cr[0] = f[1] * s->up[2] - f[2] * s->up[1];
+    cr[1] = f[2] * s->up[0] - f[0] * s->up[2];
+    cr[2] = f[0] * s->up[1] - f[1] * s->up[0];
+    if (!(norm3(cr) > 1e-9 * fl * ul)) {
+        snprintf(err, errlen, "camera.up: must not be parallel to look_at - position");
+        return -1;
+    }
+    return 0;
+}
+
+static int load_camera(const Ctx *c, json_t *root, SnScene *s)
+{
+    static const char *const keys[] = {"position", "look_at", "up", "fov", NULL};
+    static const double y_up[3] = {0, 1, 0};
+    int st;
+    json_t *cam = get_object(c, "", root, "camera", 1, &st);
+    if (st) return st;
+    if (check_keys(c, "camera", cam, keys) || get_vec3(c, "camera", cam, "position", 1, NULL, ANY, s->position)
+        || get_vec3(c, "camera", cam, "look_at", 1, NULL, ANY, s->look_at)
+        || get_vec3(c, "camera", cam, "up", 0, y_up, ANY, s->up)
+        || get_number(c, "camera", cam, "fov", 1, 0, POSITIVE, &s->fov))
+        return -1;
+    if (!(s->fov > 0 && s->fov < 180))
+        return fail(c, "camera.fov", "must be a number of degrees with 0 < fov < 180, got %.17g", s->fov);
+    char msg[256];
+    if (sn_scene_check_camera(s, msg, sizeof msg)) return fail(c, NULL, "%s", msg);
+    return 0;
+}
+
+static int load_image_render(const Ctx *c, json_t *root, SnScene *s)
+{
+    static const char *const ikeys[] = {"width", "height", NULL};
+    static const char *const rkeys[] = {"spp", "max_depth", "seed", NULL};
+    static const double black[3] = {0, 0, 0};
+    int st;
+    double w, h, spp, depth, seed;
+    json_t *img = get_object(c, "", root, "image", 1, &st);
+    if (st) return st;
+    if (check_keys(c, "image", img, ikeys)
+        || get_integer(c, "image", img, "width", 1, 0, 1, SN_MAX_IMAGE_SIDE, &w)
+        || get_integer(c, "image", img, "height", 1, 0, 1, SN_MAX_IMAGE_SIDE, &h))
+        return -1;
+    json_t *r = get_object(c, "", root, "render", 1, &st);
+    if (st) return st;
+    if (check_keys(c, "render", r, rkeys) || get_integer(c, "render", r, "spp", 1, 0, 1, SN_MAX_SPP, &spp)
+        || get_integer(c, "render", r, "max_depth", 0, 16, 1, SN_MAX_DEPTH, &depth)
+        || get_integer(c, "render", r, "seed", 0, 0, 0, 4294967295.0, &seed))
+        return -1;
+    s->width = (int)w;
+    s->height = (int)h;
+    s->spp = (uint64_t)spp;
+    s->max_depth = (int)depth;
+    s->seed = (uint32_t)seed;
+    return get_vec3(c, "", root, "background", 0, black, NONNEGATIVE, s->background);
+}
+
+static int load_material(const Ctx *c, const char *path, json_t *m, SnSceneMaterial *out)
+{
+    static const char *const kd[] = {"type", "color", "emission", NULL};
+    static const char *const km[] = {"type", "color", NULL};
+    static const char *const kt[] = {"type", "ior", "color", NULL};
+    static const char *const ke[] = {"type", "emission", NULL};
+    static const char *const *const keys[SN_SCENE_MAT_TYPES] = {kd, km, kt, ke};
+    static const double zero[3] = {0, 0, 0}, one[3] = {1, 1, 1};
+    char p[256], got[64];
+    if (!json_is_object(m)) {
+        describe(m, got, sizeof got);
+        return fail(c, path, "must be a material object, got %s", got);
+    }
+    json_t *t = json_object_get(m, "type");
+    join(p, sizeof p, path, "type");
+    if (!t) return fail(c, p, "missing (one of \"diffuse\", \"mirror\", \"dielectric\", \"emitter\")");
+    describe(t, got, sizeof got);
+    out->type = -1;
+    for (int i = 0; i < SN_SCENE_MAT_TYPES; ++i)
+        if (json_is_string(t) && strcmp(json_string_value(t), sn_scene_material_names[i]) == 0) out->type = i;
+    if (out->type < 0)
+        return fail(c, p, "unknown material type %s (expected \"diffuse\", \"mirror\", \"dielectric\" or \"emitter\")", got);
+    if (check_keys(c, path, m, keys[out->type])) return -1;
+    memcpy(out->color, zero, sizeof out->color);
+    memcpy(out->emission, zero, sizeof out->emission);
+    out->ior = 1;
+    switch (out->type) {
+    case SN_SCENE_DIFFUSE:
+        return get_vec3(c, path, m, "color", 1, NULL, NONNEGATIVE, out->color)
+               || get_vec3(c, path, m, "emission", 0, zero, NONNEGATIVE, out->emission) ? -1 : 0;
+    case SN_SCENE_MIRROR: return get_vec3(c, path, m, "color", 0, one, NONNEGATIVE, out->color);
+    case SN_SCENE_DIELECTRIC:
+        return get_number(c, path, m, "ior", 1, 0, POSITIVE, &out->ior)
+               || get_vec3(c, path, m, "color", 0, one, NONNEGATIVE, out->color) ? -1 : 0;
+    default: return get_vec3(c, path, m, "emission", 1, NULL, NONNEGATIVE, out->emission);
+    }
+}
+
+static int load_materials(const Ctx *c, json_t *root, SnScene *s)
+{
+    int st;
+    json_t *mats = get_object(c, "", root, "materials", 1, &st);
+    if (st) return st;
+    size_t n = json_object_size(mats);
+    if (n > SN_MAX_MATERIALS)
+        return fail(c, "materials", "%zu materials exceed snell's limit of %d", n, SN_MAX_MATERIALS);
+    s->materials = calloc(n ? n : 1, sizeof *s->materials);
+    if (!s->materials) return fail(c, "materials", "out of memory");
+    const char *name;
+    json_t *m;
+    json_object_foreach(mats, name, m) {
+        char p[256];
+        snprintf(p, sizeof p, "materials.%.200s", name);
+        SnSceneMaterial *out = &s->materials[s->n_materials];
+        out->name = strdup(name);
+        if (!out->name) return fail(c, p, "out of memory");
+        ++s->n_materials;
+        if (load_material(c, p, m, out)) return -1;
+    }
+    return 0;
+}
+
+static int coincide_in_float(const double a[3], const double b[3])
+{
+    for (int i = 0; i < 3; ++i)
+        if ((float)a[i] != (float)b[i]) return 0;
+    return 1;
+}
+
+static int load_object(const Ctx *c, const char *path, json_t *o, const SnScene *s, SnSceneObject *out)
+{
+    static const char *const ks[] = {"type", "center", "radius", "material", NULL};
+    static const char *const kp[] = {"type", "point", "normal", "material", NULL};
+    static const char *const kc[] = {"type", "from", "to", "radius", "material", NULL};
+    static const char *const kf[] = {"type", "from", "to", "radius_from", "radius_to", "material", NULL};
+    static const char *const *const keys[SN_SCENE_OBJ_TYPES] = {ks, kp, kc, kf};
+    char p[256], got[64];
+    if (!json_is_object(o)) {
+        describe(o, got, sizeof got);
+        return fail(c, path, "must be an object, got %s", got);
+    }
+    json_t *t = json_object_get(o, "type");
+    join(p, sizeof p, path, "type");
+    if (!t) return fail(c, p, "missing (one of \"sphere\", \"plane\", \"cylinder\", \"frustum\")");
+    describe(t, got, sizeof got);
+    out->type = -1;
+    for (int i = 0; i < SN_SCENE_OBJ_TYPES; ++i)
+        if (json_is_string(t) && strcmp(json_string_value(t), sn_scene_object_names[i]) == 0) out->type = i;
+    if (out->type < 0)
+        return fail(c, p, "unknown object type %s (expected \"sphere\", \"plane\", \"cylinder\" or \"frustum\")", got);
+    if (check_keys(c, path, o, keys[out->type])) return -1;
+
+    json_t *mv = json_object_get(o, "material");
+    join(p, sizeof p, path, "material");
+    if (!mv) return fail(c, p, "missing (the name of a material)");
+    if (!json_is_string(mv)) {
+        describe(mv, got, sizeof got);
+        return fail(c, p, "must be a material name (a string), got %s", got);
+    }
+    out->material = -1;
+    for (int i = 0; i < s->n_materials; ++i)
+        if (strcmp(s->materials[i].name, json_string_value(mv)) == 0) out->material = i;
+    if (out->material < 0) {
+        describe(mv, got, sizeof got);
+        return fail(c, p, "unknown material %s (not defined in \"materials\")", got);
+    }
+
+    switch (out->type) {
+    case SN_SCENE_SPHERE:
+        if (get_vec3(c, path, o, "center", 1, NULL, ANY, out->a)
+            || get_number(c, path, o, "radius", 1, 0, POSITIVE, &out->r0))
+            return -1;
+        out->r1 = out->r0;
+        return 0;
+    case SN_SCENE_PLANE:
+        if (get_vec3(c, path, o, "point", 1, NULL, ANY, out->a)
+            || get_vec3(c, path, o, "normal", 1, NULL, ANY, out->b))
+            return -1;
+        join(p, sizeof p, path, "normal");
+        if (!(norm3(out->b) > 0)) return fail(c, p, "must be a non-zero vector");
+        return 0;
+    case SN_SCENE_CYLINDER:
+        if (get_vec3(c, path, o, "from", 1, NULL, ANY, out->a) || get_vec3(c, path, o, "to", 1, NULL, ANY, out->b)
+            || get_number(c, path, o, "radius", 1, 0, POSITIVE, &out->r0))
+            return -1;
+        out->r1 = out->r0;
+        break;
+    default:
+        if (get_vec3(c, path, o, "from", 1, NULL, ANY, out->a) || get_vec3(c, path, o, "to", 1, NULL, ANY, out->b)
+            || get_number(c, path, o, "radius_from", 1, 0, NONNEGATIVE, &out->r0)
+            || get_number(c, path, o, "radius_to", 1, 0, NONNEGATIVE, &out->r1))
+            return -1;
+        if (!(out->r0 > 0 || out->r1 > 0))
+            return fail(c, path, "radius_from and radius_to must not both be 0");
+        break;
+    }
+    join(p, sizeof p, path, "to");
+    if (coincide_in_float(out->a, out->b))
+        return fail(c, p, "must differ from \"from\" (the axis has zero length at float precision)");
+    return 0;
+}
+
+static int load_objects(const Ctx *c, json_t *root, SnScene *s)
+{
+    char got[64];
+    json_t *objs = json_object_get(root, "objects");
+    if (!objs) return fail(c, "objects", "missing (an array of objects is required)");
+    if (!json_is_array(objs)) {
+        describe(objs, got, sizeof got);
+        return fail(c, "objects", "must be an array, got %s", got);
+    }
+    size_t n = json_array_size(objs);
+    if (n > SN_MAX_OBJECTS)
+        return fail(c, "objects", "%zu objects exceed snell's limit of %d (there is no acceleration structure yet)",
+                    n, SN_MAX_OBJECTS);
+    s->objects = calloc(n ? n : 1, sizeof *s->objects);
+    if (!s->objects) return fail(c, "objects", "out of memory");
+    for (size_t i = 0; i < n; ++i) {
+        char p[64];
+        snprintf(p, sizeof p, "objects[%zu]", i);
+        if (load_object(c, p, json_array_get(objs, i), s, &s->objects[i])) return -1;
+        s->n_objects = (int)i + 1;
+    }
+    return 0;
+}
+
+static uint64_t fnv1a(const char *text)
+{
+    uint64_t h = 1469598103934665603ull;
+    for (const unsigned char *p = (const unsigned char *)text; *p; ++p) h = (h ^ *p) * 1099511628211ull;
+    return h;
+}
+
+int sn_scene_load(const char *path, SnScene *s, char *err, size_t errlen)
+{
+    static const char *const keys[] = {"camera", "image", "render", "background", "materials", "objects", NULL};
+    Ctx c = {path, err, errlen};
+    memset(s, 0, sizeof *s);
+    json_error_t je;
+    json_t *root = json_load_file(path, JSON_REJECT_DUPLICATES, &je);
+    if (!root) {
+        if (je.line <= 0)
+            snprintf(err, errlen, "%s: %s", path, je.text);
+        else
+            snprintf(err, errlen, "%s:%d:%d: %s", path, je.line, je.column, je.text);
+        return -1;
+    }
+    int rc = -1;
+    if (!json_is_object(root)) {
+        char got[64];
+        describe(root, got, sizeof got);
+        fail(&c, NULL, "the top level must be an object, got %s", got);
+    } else if (!check_keys(&c, "", root, keys) && !load_camera(&c, root, s) && !load_image_render(&c, root, s)
+               && !load_materials(&c, root, s) && !load_objects(&c, root, s)) {
+        char *canon = json_dumps(root, JSON_COMPACT | JSON_SORT_KEYS);
+        s->hash = canon ? fnv1a(canon) : 0;
+        free(canon);
+        rc = 0;
+    }
+    json_decref(root);
+    if (rc) sn_scene_free(s);
+    return rc;
+}
+
+void sn_scene_free(SnScene *s)
+{
+    for (int i = 0; i < s->n_materials; ++i) free(s->materials[i].name);
+    free(s->materials);
+    free(s->objects);
+    s->materials = NULL;
+    s->objects = NULL;
+    s->n_materials = s->n_objects = 0;
+}

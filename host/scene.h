@@ -1,0 +1,61 @@
+/* scene.h — a validated scene (scene-format-v1, ../shared/scene-format-v1.md), in double precision.
+ * Everything here has passed validation: finite, in range, with resolved material indices. */
+#ifndef SNELL_SCENE_H
+#define SNELL_SCENE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+enum { SN_SCENE_DIFFUSE, SN_SCENE_MIRROR, SN_SCENE_DIELECTRIC, SN_SCENE_EMITTER, SN_SCENE_MAT_TYPES };
+enum { SN_SCENE_SPHERE, SN_SCENE_PLANE, SN_SCENE_CYLINDER, SN_SCENE_FRUSTUM, SN_SCENE_OBJ_TYPES };
+
+/* Implementation limits, beyond the contract's own rules (README: "Limits"). */
+#define SN_MAX_IMAGE_SIDE 16384
+#define SN_MAX_SPP 4294967295.0 /* sample indices are 32-bit */
+#define SN_MAX_DEPTH 65536
+#define SN_MAX_OBJECTS 65536     /* no acceleration structure: every ray tests every object */
+#define SN_MAX_MATERIALS 65536
+#define SN_MAX_MAGNITUDE 1e15    /* |coordinate|, color, emission: squares stay finite in float */
+
+typedef struct {
+    char *name;
+    int type; /* SN_SCENE_DIFFUSE ... */
+    double color[3];
+    double emission[3];
+    double ior;
+} SnSceneMaterial;
+
+typedef struct {
+    int type;       /* SN_SCENE_SPHERE ... */
+    double a[3];    /* sphere center, plane point, cylinder/frustum 'from' */
+    double b[3];    /* plane normal (as given), cylinder/frustum 'to' */
+    double r0, r1;  /* sphere radius; cylinder radius (r0 = r1); frustum radius_from, radius_to */
+    int material;   /* index into materials */
+} SnSceneObject;
+
+typedef struct {
+    double position[3], look_at[3], up[3], fov;
+    int width, height;
+    uint64_t spp;
+    int max_depth;
+    uint32_t seed;
+    double background[3];
+    SnSceneMaterial *materials;
+    int n_materials;
+    SnSceneObject *objects;
+    int n_objects;
+    uint64_t hash; /* of the canonical JSON text: identifies the scene in image headers */
+} SnScene;
+
+/* Loads and validates PATH. On failure returns -1 with a one-line message in err:
+ * "PATH:LINE:COL: ..." for JSON syntax, "PATH: json.path: ..." for meaning. */
+int sn_scene_load(const char *path, SnScene *scene, char *err, size_t errlen);
+void sn_scene_free(SnScene *scene);
+
+/* Checks a camera, e.g. after command-line overrides; -1 with a message if unusable. */
+int sn_scene_check_camera(const SnScene *scene, char *err, size_t errlen);
+
+extern const char *const sn_scene_material_names[SN_SCENE_MAT_TYPES];
+extern const char *const sn_scene_object_names[SN_SCENE_OBJ_TYPES];
+
+#endif

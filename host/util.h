@@ -1,0 +1,22 @@
+/* util.h — small host helpers: clocks, whole-file reads, exit codes. */
+#ifndef SNELL_UTIL_H
+#define SNELL_UTIL_H
+
+#include <stddef.h>
+
+/* Exit codes (README: "Exit codes"). */
+#define SN_EXIT_OK 0
+#define SN_EXIT_INPUT 1
+#define SN_EXIT_USAGE 2
+#define SN_EXIT_SYSTEM 3
+#define SN_EXIT_INTERRUPTED 130
+
+#ifndef SNELL_VERSION
+#define SNELL_VERSION "0.0.0"
+#endif
+
+double sn_now(void); /* monotonic seconds */
+/* Whole file, NUL-terminated; NULL with "cannot read PATH: reason" in err. */
+char *sn_read_file(const char *path, size_t *size, char *err, size_t errlen);
+
+#endif

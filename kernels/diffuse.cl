@@ -1,0 +1,26 @@
+/* diffuse.cl — the Lambertian material: two-sided, cosine-weighted sampling, so the estimator's
+ * weight is exactly the albedo (cos/pi over pdf cos/pi). */
+#ifdef SN_HAS_DIFFUSE
+
+/* Orthonormal basis around unit n: Duff et al., "Building an Orthonormal Basis, Revisited",
+ * JCGT 6(1), 2017 (branch-free, no precision loss near n.z = -1). */
+inline void onb(real3 n, real3 *t, real3 *b)
+{
+    real s = copysign(R(1.0), n.z);
+    real a = R(-1.0) / (s + n.z);
+    real bb = n.x * n.y * a;
+    *t = (real3)(R(1.0) + s * n.x * n.x * a, s * bb, -s * n.x);
+    *b = (real3)(bb, s + n.y * n.y * a, -n.y);
+}
+
+/* Cosine-weighted direction about n (Malley's method). */
+inline real3 diffuse_sample(real3 n, real u1, real u2)
+{
+    real3 t, b;
+    onb(n, &t, &b);
+    real r = sqrt(u1);
+    real phi = SN_TWO_PI * u2;
+    real z = sqrt(fmax(R(0.0), R(1.0) - u1));
+    return normalize((r * cos(phi)) * t + (r * sin(phi)) * b + z * n);
+}
+#endif

@@ -1,0 +1,30 @@
+/* hit.cl — the record of a ray's nearest hit, and spawning rays from it.
+ * Intersections first find only t and which primitive (the loop over primitives stays lean);
+ * the winner's surface (point, normal, error bound) is computed once afterwards. */
+
+#define SN_PRIM_NONE 0u
+#define SN_PRIM_SPHERE 1u
+#define SN_PRIM_PLANE 2u
+#define SN_PRIM_CYLINDER 3u
+#define SN_PRIM_FRUSTUM 4u
+
+typedef struct {
+    real t;     /* nearest hit so far */
+    uint kind;  /* SN_PRIM_* */
+    uint index; /* index within its type */
+} Nearest;
+
+typedef struct {
+    real3 p;   /* hit point */
+    real3 n;   /* unit geometric outward normal */
+    real err;  /* bound on p's distance from the true surface along n */
+} Surface;
+
+/* Origin for a ray leaving the surface in direction w: pushed off along the normal to w's side by
+ * the hit point's error bound (pbrt-v4's OffsetRayOrigin idea), so it cannot re-hit the surface
+ * it starts on. */
+inline real3 spawn_origin(Surface s, real3 w)
+{
+    real off = SN_OFFSET_ULPS * s.err;
+    return s.p + (dot(w, s.n) >= R(0.0) ? off : -off) * s.n;
+}

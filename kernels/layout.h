@@ -1,0 +1,59 @@
+/* layout.h — the one declaration of every buffer layout shared by the host (C) and the kernels
+ * (OpenCL C). The host includes it; the kernel program is this file followed by the .cl files.
+ *
+ * Geometry lives in one flat buffer of `real` (float, or double with SN_DOUBLE), primitives grouped
+ * by type in the order sphere, plane, cylinder, frustum, each a fixed stride of reals; a parallel
+ * uint buffer holds each primitive's material index in the same order. Absent types take no space
+ * and, with scene specialisation, no code. */
+#ifndef SNELL_LAYOUT_H
+#define SNELL_LAYOUT_H
+
+#ifdef __OPENCL_VERSION__
+typedef float4 sn_float4;
+typedef float sn_float;
+typedef uint sn_uint;
+#else
+#ifndef CL_TARGET_OPENCL_VERSION
+#define CL_TARGET_OPENCL_VERSION 120
+#endif
+#include <CL/cl_platform.h>
+typedef cl_float4 sn_float4;
+typedef cl_float sn_float;
+typedef cl_uint sn_uint;
+#endif
+
+/* Reals per primitive in the geometry buffer. */
+#define SN_SPHERE_STRIDE 4   /* center.xyz, radius */
+#define SN_PLANE_STRIDE 4    /* unit normal.xyz, offset d = normal . point */
+#define SN_CYLINDER_STRIDE 8 /* from.xyz, radius, to.xyz, (unused) */
+#define SN_FRUSTUM_STRIDE 8  /* from.xyz, radius_from, to.xyz, radius_to */
+
+/* Camera buffer (reals): position, forward, right, up (the contract's f, r, u), tan(fov/2)*aspect,
+ * tan(fov/2). Computed on the host in double. */
+#define SN_CAM_POS 0
+#define SN_CAM_F 3
+#define SN_CAM_R 6
+#define SN_CAM_U 9
+#define SN_CAM_TX 12
+#define SN_CAM_TY 13
+#define SN_CAM_SIZE 16
+
+/* Material types (SnMaterial.type). */
+#define SN_MAT_DIFFUSE 0u
+#define SN_MAT_MIRROR 1u
+#define SN_MAT_DIELECTRIC 2u
+#define SN_MAT_EMITTER 3u
+
+typedef struct {
+    sn_float4 color;    /* rgb albedo / mirror / dielectric tint; w unused */
+    sn_float4 emission; /* rgb radiance emitted from either side; w unused */
+    sn_float ior;       /* dielectric index of refraction (outside medium: 1) */
+    sn_uint type;       /* SN_MAT_* */
+    sn_uint pad0, pad1;
+} SnMaterial;           /* 48 bytes */
+
+/* Counters the kernel increments (atomically) in the stats buffer. */
+#define SN_STAT_NONFINITE 0 /* samples whose radiance was NaN or Inf (dropped, and reported) */
+#define SN_STAT_COUNT 4
+
+#endif
