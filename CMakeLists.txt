@@ -36,6 +36,8 @@ set(SNELL_KERNELS
   kernels/plane.cl
   kernels/scene.cl
   kernels/diffuse.cl
+  kernels/mirror.cl
+  kernels/dielectric.cl
   kernels/render.cl)
 list(TRANSFORM SNELL_KERNELS PREPEND "${CMAKE_SOURCE_DIR}/" OUTPUT_VARIABLE SNELL_KERNEL_PATHS)
 set(SNELL_EMBEDDED "${CMAKE_BINARY_DIR}/kernel_sources.c")

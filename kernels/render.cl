@@ -40,6 +40,18 @@ inline real3 trace_path(Scene sc, __global const SnMaterial *mats, real3 o, real
             beta *= convert_real3(m.color.xyz);
         }
 #endif
+#ifdef SN_HAS_MIRROR
+        if (m.type == SN_MAT_MIRROR) {
+            wi = mirror_reflect(d, s.n);
+            beta *= convert_real3(m.color.xyz);
+        }
+#endif
+#ifdef SN_HAS_DIELECTRIC
+        if (m.type == SN_MAT_DIELECTRIC) {
+            wi = dielectric_scatter(d, s.n, (real)m.ior, u.w);
+            beta *= convert_real3(m.color.xyz);
+        }
+#endif
         ++depth;
         if (depth >= SN_RR_DEPTH) {
             /* Unbiased roulette: survive with probability max(beta) when it is below 1. */
