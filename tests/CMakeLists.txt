@@ -1,1 +1,17 @@
-# Tests: unit tests of host modules, and end-to-end tests that run the snell binary on PoCL.
+# Tests: unit tests of host modules, and end-to-end tests that run the renderer on PoCL.
+# Each PoCL-using test gets its own kernel cache so parallel ctest runs do not race on it.
+add_library(snell_test_harness STATIC harness.c)
+target_link_libraries(snell_test_harness PUBLIC snell_core)
+
+function(snell_test name)
+  add_executable(${name} ${name}.c)
+  target_link_libraries(${name} PRIVATE snell_test_harness)
+endfunction()
+
+snell_test(test_render)
+add_test(NAME render_properties COMMAND test_render "${CMAKE_SOURCE_DIR}/scenes")
+
+add_executable(exr_probe exr_probe.c)
+target_link_libraries(exr_probe PRIVATE snell_core)
+add_test(NAME cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh" $<TARGET_FILE:snell> $<TARGET_FILE:exr_probe>
+         "${CMAKE_SOURCE_DIR}/scenes")

@@ -1,0 +1,114 @@
+/* harness.c — render scenes for tests through the renderer library (no subprocess). */
+#include "harness.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "cl_device.h"
+#include "feature_set.h"
+#include "render.h"
+#include "scene.h"
+
+int th_failures;
+
+const char *th_temp_file(const char *text, const char *suffix)
+{
+    static char paths[16][256];
+    static int next;
+    char *path = paths[next++ % 16];
+    (void)suffix; /* the loader does not look at names */
+    snprintf(path, 256, "/tmp/snell-test-%ld-XXXXXX", (long)getpid());
+    int fd = mkstemp(path);
+    if (fd < 0) return NULL;
+    size_t n = strlen(text);
+    if (write(fd, text, n) != (ssize_t)n) {
+        close(fd);
+        return NULL;
+    }
+    close(fd);
+    return path;
+}
+
+static SnCl *shared_cl(void)
+{
+    static SnCl cl;
+    static int opened;
+    if (!opened) {
+        char err[512];
+        if (sn_cl_open(0, &cl, err, sizeof err)) {
+            fprintf(stderr, "harness: %s\n", err);
+            exit(3);
+        }
+        opened = 1;
+    }
+    return &cl;
+}
+
+int th_render_file(const char *path, const TestRender *opt, SnImage *img, uint64_t *nonfinite)
+{
+    char err[1024];
+    SnScene s;
+    if (sn_scene_load(path, &s, err, sizeof err)) {
+        fprintf(stderr, "harness: %s\n", err);
+        return -1;
+    }
+    if (opt->spp) s.spp = opt->spp;
+    if (opt->seed >= 0) s.seed = (uint32_t)opt->seed;
+    if (opt->width) s.width = opt->width;
+    if (opt->height) s.height = opt->height;
+    SnFeatures f;
+    if (opt->all_features)
+        sn_features_all(&f);
+    else
+        sn_features_of_scene(&s, &f);
+    SnRenderer r;
+    if (sn_renderer_init(&r, shared_cl(), &s, &f, opt->use_double, NULL, err, sizeof err)) {
+        fprintf(stderr, "harness: %s\n", err);
+        sn_scene_free(&s);
+        return -1;
+    }
+    uint64_t left = s.spp;
+    int rc = 0;
+    while (left && !rc) {
+        uint32_t n = opt->samples_per_launch ? opt->samples_per_launch : (uint32_t)left;
+        if (n > left) n = (uint32_t)left;
+        rc = sn_renderer_pass(&r, n, err, sizeof err);
+        left -= n;
+    }
+    if (!rc) rc = sn_image_alloc(img, s.width, s.height);
+    if (!rc) rc = sn_renderer_read(&r, img, err, sizeof err);
+    uint64_t nf = 0;
+    if (!rc) rc = sn_renderer_nonfinite(&r, &nf, err, sizeof err);
+    if (nonfinite) *nonfinite = nf;
+    if (rc) fprintf(stderr, "harness: %s\n", err);
+    sn_renderer_free(&r);
+    sn_scene_free(&s);
+    return rc ? -1 : 0;
+}
+
+int th_render_json(const char *json, const TestRender *opt, SnImage *img, uint64_t *nonfinite)
+{
+    const char *path = th_temp_file(json, ".json");
+    if (!path) {
+        fprintf(stderr, "harness: cannot write a temporary scene\n");
+        return -1;
+    }
+    int rc = th_render_file(path, opt, img, nonfinite);
+    unlink(path);
+    return rc;
+}
+
+int th_images_identical(const SnImage *a, const SnImage *b)
+{
+    if (a->width != b->width || a->height != b->height) return 0;
+    return memcmp(a->rgb, b->rgb, (size_t)a->width * (size_t)a->height * 3 * sizeof(float)) == 0;
+}
+
+long th_count_nonfinite(const SnImage *img)
+{
+    long n = 0;
+    for (size_t i = 0; i < (size_t)img->width * (size_t)img->height * 3; ++i) n += !isfinite(img->rgb[i]);
+    return n;
+}

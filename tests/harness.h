@@ -1,0 +1,46 @@
+/* harness.h — test helpers: render a scene given as JSON text through the same library the snell
+ * binary uses, and compare images. Tests read like specifications on top of these. */
+#ifndef SNELL_TEST_HARNESS_H
+#define SNELL_TEST_HARNESS_H
+
+#include <stdint.h>
+#include <stdio.h>
+
+#include "image.h"
+
+typedef struct {
+    uint64_t spp;                /* 0: the scene's */
+    uint32_t samples_per_launch; /* 0: one launch of all samples */
+    int use_double;
+    int all_features;            /* build the all-features kernel */
+    long long seed;              /* -1: the scene's */
+    int width, height;           /* 0: the scene's */
+    const char *kernel_options;  /* extra build options, or NULL */
+} TestRender;
+
+#define TEST_RENDER_DEFAULTS {0, 0, 0, 0, -1, 0, 0, NULL}
+
+/* Renders the scene JSON (or the scene file at path, with th_render_file). Returns 0 and fills img
+ * (caller frees) and *nonfinite; on failure prints why and returns -1. */
+int th_render_json(const char *json, const TestRender *opt, SnImage *img, uint64_t *nonfinite);
+int th_render_file(const char *path, const TestRender *opt, SnImage *img, uint64_t *nonfinite);
+
+/* Writes text to a fresh temporary file; returns its path (static buffer per call index). */
+const char *th_temp_file(const char *text, const char *suffix);
+
+int th_images_identical(const SnImage *a, const SnImage *b);
+long th_count_nonfinite(const SnImage *img);
+
+/* Assertion with a message; counts failures in th_failures. */
+extern int th_failures;
+#define CHECK(cond, ...)                                                      \
+    do {                                                                      \
+        if (!(cond)) {                                                        \
+            ++th_failures;                                                    \
+            fprintf(stderr, "FAIL %s:%d: ", __FILE__, __LINE__);              \
+            fprintf(stderr, __VA_ARGS__);                                     \
+            fputc('\n', stderr);                                              \
+        }                                                                     \
+    } while (0)
+
+#endif

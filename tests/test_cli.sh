@@ -1,0 +1,128 @@
+#!/usr/bin/env bash
+# test_cli.sh SNELL EXR_PROBE SCENES_DIR — the command line as a user meets it: every class of bad
+# input gets its own message and exit 1 and writes no file; usage errors exit 2; a render writes
+# its EXR and PNG; Ctrl-C saves the image so far and exits 130.
+set -u
+snell=$(realpath "$1") probe=$(realpath "$2") scenes=$(realpath "$3")
+work=$(mktemp -d /tmp/snell-cli-XXXXXX)
+trap 'rm -rf "$work"' EXIT
+cd "$work" || exit 1
+fails=0 passes=0
+fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
+pass() { passes=$((passes + 1)); }
+
+# A valid scene, then variants with one thing wrong.
+base='{"camera": {"position": [0, 0, 4], "look_at": [0, 0, 0], "fov": 40},
+ "image": {"width": 8, "height": 6}, "render": {"spp": 2},
+ "materials": {"m": {"type": "diffuse", "color": [0.5, 0.5, 0.5]}, "e": {"type": "emitter", "emission": [1, 1, 1]}},
+ "objects": [{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "m"},
+             {"type": "sphere", "center": [0, 3, 0], "radius": 1, "material": "e"}]}'
+
+# expect_bad NAME EXPECTED_MESSAGE_PART SCENE_TEXT
+expect_bad() {
+    local name=$1 want=$2 text=$3
+    printf '%s' "$text" > "$name.json"
+    rm -f "$name.exr"
+    "$snell" render "$name.json" -q > out.txt 2> err.txt
+    local rc=$?
+    local msg; msg=$(cat err.txt)
+    if [ $rc -ne 1 ]; then fail "$name: exit $rc, expected 1 ($msg)"; return; fi
+    case "$msg" in *"$want"*) ;; *) fail "$name: message '$msg' lacks '$want'"; return ;; esac
+    case "$msg" in "snell: $name.json"*) ;; *) fail "$name: message does not name the file: '$msg'"; return ;; esac
+    if [ "$(wc -l < err.txt)" -ne 1 ]; then fail "$name: message is not one line: '$msg'"; return; fi
+    if ls "$name".exr* > /dev/null 2>&1; then fail "$name: wrote an output file"; return; fi
+    pass
+}
+
+sub() { printf '%s' "$base" | sed "$1"; }
+
+expect_bad syntax "syntax.json:2:" '{"camera": {"position": [0, 0, 4],
+  "look_at": [0 0 0]}}'
+expect_bad truncated "truncated.json:" '{"camera": {'
+expect_bad not_object "the top level must be an object" '[1, 2, 3]'
+expect_bad unknown_top 'unkown: unknown key' "$(sub 's/"render"/"unkown": 1, "render"/')"
+expect_bad unknown_key 'objects[0].radiuss: unknown key' "$(sub 's/"radius": 1, "material": "m"/"radiuss": 1, "material": "m"/')"
+expect_bad neg_radius 'objects[0].radius: must be a finite number > 0, got -1' "$(sub 's/"radius": 1, "material": "m"/"radius": -1, "material": "m"/')"
+expect_bad zero_radius 'objects[0].radius: must be a finite number > 0, got 0' "$(sub 's/"radius": 1, "material": "m"/"radius": 0, "material": "m"/')"
+expect_bad nan_value 'nan_value.json:' "$(sub 's/"fov": 40/"fov": NaN/')"
+expect_bad inf_value 'inf_value.json:' "$(sub 's/"fov": 40/"fov": Infinity/')"
+expect_bad overflow 'overflow.json:' "$(sub 's/"fov": 40/"fov": 1e999/')"
+expect_bad huge 'camera.position[0]: magnitude' "$(sub 's/"position": \[0, 0, 4\]/"position": [1e308, 0, 4]/')"
+expect_bad unknown_material 'objects[0].material: unknown material "nope"' "$(sub 's/"material": "m"/"material": "nope"/')"
+expect_bad unknown_mat_type 'materials.m.type: unknown material type "metal"' "$(sub 's/"type": "diffuse"/"type": "metal"/')"
+expect_bad unknown_obj_type 'objects[0].type: unknown object type "cube"' "$(sub 's/"type": "sphere", "center": \[0, 0, 0\]/"type": "cube", "center": [0, 0, 0]/')"
+expect_bad width_zero 'image.width: must be an integer in 1..16384, got 0' "$(sub 's/"width": 8/"width": 0/')"
+expect_bad width_huge 'image.width: must be an integer in 1..16384, got 100000' "$(sub 's/"width": 8/"width": 100000/')"
+expect_bad width_frac 'image.width: must be an integer' "$(sub 's/"width": 8/"width": 8.5/')"
+expect_bad spp_zero 'render.spp: must be an integer in 1..' "$(sub 's/"spp": 2/"spp": 0/')"
+expect_bad depth_zero 'render.max_depth: must be an integer in 1..' "$(sub 's/"spp": 2/"spp": 2, "max_depth": 0/')"
+expect_bad fov_180 'camera.fov: must be a number of degrees with 0 < fov < 180' "$(sub 's/"fov": 40/"fov": 180/')"
+expect_bad up_parallel 'camera.up: must not be parallel' "$(sub 's/"fov": 40/"fov": 40, "up": [0, 0, 1]/')"
+expect_bad look_same 'camera.look_at: must differ' "$(sub 's/"look_at": \[0, 0, 0\]/"look_at": [0, 0, 4]/')"
+expect_bad zero_vector 'objects[0].normal: must be a non-zero vector' "$(sub 's/"type": "sphere", "center": \[0, 0, 0\], "radius": 1/"type": "plane", "point": [0, 0, 0], "normal": [0, 0, 0]/')"
+expect_bad short_vec 'camera.position: must be an array of 3 numbers, got 2 elements' "$(sub 's/"position": \[0, 0, 4\]/"position": [0, 4]/')"
+expect_bad wrong_type 'image.height: must be an integer in 1..16384, got "6"' "$(sub 's/"height": 6/"height": "6"/')"
+expect_bad neg_color 'materials.m.color[1]: must be a finite number >= 0, got -0.5' "$(sub 's/"color": \[0.5, 0.5, 0.5\]/"color": [0.5, -0.5, 0.5]/')"
+expect_bad duplicate 'duplicate' "$(sub 's/"spp": 2/"spp": 2, "spp": 3/')"
+expect_bad missing_camera 'camera: missing' '{"image": {"width": 8, "height": 6}}'
+expect_bad emitter_no_emission 'materials.e.emission: missing' "$(sub 's/"type": "emitter", "emission": \[1, 1, 1\]/"type": "emitter"/')"
+expect_bad frustum_zero 'radius_from and radius_to must not both be 0' "$(sub 's/"type": "sphere", "center": \[0, 0, 0\], "radius": 1/"type": "frustum", "from": [0, 0, 0], "to": [0, 1, 0], "radius_from": 0, "radius_to": 0/')"
+expect_bad cyl_zero_len 'objects[0].to: must differ from "from"' "$(sub 's/"type": "sphere", "center": \[0, 0, 0\], "radius": 1/"type": "cylinder", "from": [0, 1, 0], "to": [0, 1, 0], "radius": 1/')"
+rm -f nan.json
+
+# A missing scene file.
+"$snell" render missing.json -q 2> err.txt; rc=$?
+if [ $rc -eq 1 ] && grep -q "missing.json" err.txt; then pass; else fail "missing file: exit $rc: $(cat err.txt)"; fi
+
+# Usage errors exit 2; help and version exit 0.
+printf '%s' "$base" > ok.json
+for args in "render" "render ok.json --spp 0" "render ok.json --spp abc" "render ok.json --bogus" "frobnicate" "" "render ok.json --precision half"; do
+    # shellcheck disable=SC2086
+    "$snell" $args > /dev/null 2>&1; rc=$?
+    if [ $rc -eq 2 ]; then pass; else fail "'snell $args': exit $rc, expected 2"; fi
+done
+for args in "--help" "render --help" "--version" "devices --help"; do
+    # shellcheck disable=SC2086
+    "$snell" $args > help.txt 2>&1; rc=$?
+    if [ $rc -eq 0 ] && [ -s help.txt ]; then pass; else fail "'snell $args': exit $rc"; fi
+done
+grep -q "usage: snell render" <("$snell" render --help) && pass || fail "render --help lacks usage"
+
+# Unwritable output: a clear message, exit 1, nothing rendered.
+"$snell" render ok.json -q -o /nonexistent-dir/x.exr 2> err.txt; rc=$?
+if [ $rc -eq 1 ] && grep -q "cannot write /nonexistent-dir/x.exr" err.txt; then pass; else fail "unwritable: exit $rc: $(cat err.txt)"; fi
+
+# devices lists at least one device with an index.
+if "$snell" devices | grep -q '\[0\]'; then pass; else fail "devices lists no device"; fi
+"$snell" render ok.json -q --device 99 2> err.txt; rc=$?
+if [ $rc -eq 3 ] && grep -q "no OpenCL device 99" err.txt; then pass; else fail "--device 99: exit $rc: $(cat err.txt)"; fi
+
+# A render writes the EXR (default name in the current directory) and the PNG, and a summary line.
+"$snell" render ok.json --png ok.png 2> err.txt; rc=$?
+if [ $rc -eq 0 ] && [ -s ok.exr ] && [ -s ok.png ]; then pass; else fail "render: exit $rc, files: $(ls)"; fi
+grep -q "^rendered 2 spp at 8x6" err.txt && pass || fail "no summary line: $(cat err.txt)"
+"$probe" ok.exr | grep -q "width=8 height=6 spp=2 " && pass || fail "EXR header: $("$probe" ok.exr)"
+ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left behind: $(ls)" || pass
+
+# Overrides reach the image.
+"$snell" render ok.json -q -o big.exr --width 16 --height 4 --spp 3 --seed 7; rc=$?
+"$probe" big.exr | grep -q "width=16 height=4 spp=3 seed=7 " && pass || fail "overrides: exit $rc $("$probe" big.exr)"
+
+# --seconds renders for the time and reports what it did.
+"$snell" render ok.json -q -o timed.exr --seconds 1.5; rc=$?
+spp=$("$probe" timed.exr | sed -n 's/.*spp=\([0-9]*\) .*/\1/p')
+if [ $rc -eq 0 ] && [ "${spp:-0}" -gt 2 ]; then pass; else fail "--seconds: exit $rc, spp ${spp:-none}"; fi
+
+# Ctrl-C: finishes the pass, writes the image so far with its true spp, exits 130.
+big=$(printf '%s' "$base" | sed 's/"width": 8, "height": 6/"width": 64, "height": 48/')
+printf '%s' "$big" > long.json
+"$snell" render long.json -q -o long.exr --spp 100000000 --snapshot-every 0.5 & pid=$!
+sleep 3
+kill -INT $pid
+wait $pid; rc=$?
+spp=$("$probe" long.exr 2>/dev/null | sed -n 's/.*spp=\([0-9]*\) .*/\1/p')
+if [ $rc -eq 130 ] && [ "${spp:-0}" -gt 0 ] && [ "${spp:-0}" -lt 100000000 ]; then pass; else fail "SIGINT: exit $rc, spp ${spp:-none}"; fi
+ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left after SIGINT: $(ls)" || pass
+
+echo "$passes passed, $fails failed"
+[ $fails -eq 0 ]
