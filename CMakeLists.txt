@@ -18,7 +18,7 @@ pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
 
 # Messages are built with snprintf into fixed buffers; truncating an over-long path is intended.
 add_compile_options(-Wall -Wextra -Werror -Wno-format-truncation)
-add_compile_definitions(_POSIX_C_SOURCE=200809L SNELL_VERSION="${PROJECT_VERSION}")
+add_compile_definitions(_XOPEN_SOURCE=700 SNELL_VERSION="${PROJECT_VERSION}")
 if(SNELL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
@@ -34,11 +34,15 @@ set(SNELL_KERNELS
   kernels/hit.cl
   kernels/sphere.cl
   kernels/plane.cl
+  kernels/capped.cl
+  kernels/cylinder.cl
+  kernels/frustum.cl
   kernels/scene.cl
   kernels/diffuse.cl
   kernels/mirror.cl
   kernels/dielectric.cl
-  kernels/render.cl)
+  kernels/render.cl
+  kernels/probe.cl)
 list(TRANSFORM SNELL_KERNELS PREPEND "${CMAKE_SOURCE_DIR}/" OUTPUT_VARIABLE SNELL_KERNEL_PATHS)
 set(SNELL_EMBEDDED "${CMAKE_BINARY_DIR}/kernel_sources.c")
 add_custom_command(
@@ -60,6 +64,8 @@ add_library(snell_core STATIC
   host/progress.c
   host/util.c
   host/cmd_render.c
+  host/probe.c
+  host/reference/intersect_ref.c
   "${SNELL_EMBEDDED}")
 target_include_directories(snell_core PUBLIC host host/reference kernels)
 target_link_libraries(snell_core PUBLIC OpenCL::OpenCL PNG::PNG PkgConfig::OPENEXR PkgConfig::JANSSON m)

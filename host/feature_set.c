@@ -7,8 +7,8 @@
 const SnFeatureInfo sn_feature_info[SN_FEAT_COUNT] = {
     [SN_FEAT_SPHERE] = {"sphere", "SN_HAS_SPHERE", 1},
     [SN_FEAT_PLANE] = {"plane", "SN_HAS_PLANE", 1},
-    [SN_FEAT_CYLINDER] = {"cylinder", "SN_HAS_CYLINDER", 0},
-    [SN_FEAT_FRUSTUM] = {"frustum", "SN_HAS_FRUSTUM", 0},
+    [SN_FEAT_CYLINDER] = {"cylinder", "SN_HAS_CYLINDER", 1},
+    [SN_FEAT_FRUSTUM] = {"frustum", "SN_HAS_FRUSTUM", 1},
     [SN_FEAT_DIFFUSE] = {"diffuse", "SN_HAS_DIFFUSE", 1},
     [SN_FEAT_MIRROR] = {"mirror", "SN_HAS_MIRROR", 1},
     [SN_FEAT_DIELECTRIC] = {"dielectric", "SN_HAS_DIELECTRIC", 1},

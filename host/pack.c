@@ -92,14 +92,30 @@ int sn_pack(const SnScene *s, int use_double, SnPacked *p, char *err, size_t err
             for (int j = 0; j < 3; ++j) put(p, g + j, n[j]);
             put(p, g + 3, n[0] * o->a[0] + n[1] * o->a[1] + n[2] * o->a[2]);
             break;
-        default: /* cylinder, frustum: from.xyz, r0, to.xyz, r1 */
+        default: { /* cylinder, frustum: the axis frame, derived in double (layout.h) */
+            double axis[3], len = 0;
             for (int j = 0; j < 3; ++j) {
-                put(p, g + j, o->a[j]);
-                put(p, g + 4 + j, o->b[j]);
+                axis[j] = o->b[j] - o->a[j];
+                len += axis[j] * axis[j];
             }
-            put(p, g + 3, o->r0);
-            put(p, g + 7, o->r1);
+            len = sqrt(len);
+            for (int j = 0; j < 3; ++j) {
+                put(p, g + j, 0.5 * (o->a[j] + o->b[j]));
+                put(p, g + 4 + j, axis[j] / len);
+            }
+            put(p, g + 3, 0.5 * len);
+            if (o->type == SN_SCENE_CYLINDER) {
+                put(p, g + 7, o->r0);
+            } else {
+                double rmax = o->r0 > o->r1 ? o->r0 : o->r1;
+                put(p, g + 7, 0.5 * (o->r0 + o->r1));
+                put(p, g + 8, (o->r1 - o->r0) / len);
+                put(p, g + 9, o->r0);
+                put(p, g + 10, o->r1);
+                put(p, g + 11, sqrt(0.25 * len * len + rmax * rmax) * 1.001);
+            }
             break;
+        }
         }
     }
     p->n_sphere = (sn_uint)count[SN_SCENE_SPHERE];

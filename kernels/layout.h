@@ -25,8 +25,9 @@ typedef cl_uint sn_uint;
 /* Reals per primitive in the geometry buffer. */
 #define SN_SPHERE_STRIDE 4   /* center.xyz, radius */
 #define SN_PLANE_STRIDE 4    /* unit normal.xyz, offset d = normal . point */
-#define SN_CYLINDER_STRIDE 8 /* from.xyz, radius, to.xyz, (unused) */
-#define SN_FRUSTUM_STRIDE 8  /* from.xyz, radius_from, to.xyz, radius_to */
+#define SN_CYLINDER_STRIDE 8 /* centre.xyz, half height, unit axis.xyz, radius */
+#define SN_FRUSTUM_STRIDE 12 /* centre.xyz, half height, unit axis.xyz, mid radius,
+                                slope dr/dz, radius_from, radius_to, bounding radius */
 
 /* Camera buffer (reals): position, forward, right, up (the contract's f, r, u), tan(fov/2)*aspect,
  * tan(fov/2). Computed on the host in double. */

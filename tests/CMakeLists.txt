@@ -15,3 +15,10 @@ add_executable(exr_probe exr_probe.c)
 target_link_libraries(exr_probe PRIVATE snell_core)
 add_test(NAME cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh" $<TARGET_FILE:snell> $<TARGET_FILE:exr_probe>
          "${CMAKE_SOURCE_DIR}/scenes")
+
+# Host modules on their own (no OpenCL device needed).
+foreach(t test_image test_metrics)
+  add_executable(${t} ${t}.c)
+  target_link_libraries(${t} PRIVATE snell_core)
+  add_test(NAME ${t} COMMAND ${t})
+endforeach()

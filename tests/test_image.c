@@ -305,8 +305,8 @@ static int write_fixture(const char *path, int w, int h, int ox, int oy, int til
                     if (strcmp(chans[k].name, enc.channels[c].channel_name) == 0) fc = &chans[k];
                 if (!fc) return -1;
                 int bpe = fc->type == EXR_PIXEL_HALF ? 2 : 4;
-                enc.channels[c].encode_from_ptr =
-                    (const uint8_t *)fc->plane + ((size_t)py * (size_t)w + (size_t)px) * (size_t)bpe;
+                const size_t at = ((size_t)py * (size_t)w + (size_t)px) * (size_t)bpe;
+                enc.channels[c].encode_from_ptr = (const uint8_t *)fc->plane + at;
                 enc.channels[c].user_pixel_stride = bpe;
                 enc.channels[c].user_line_stride = w * bpe;
                 enc.channels[c].user_data_type = (uint16_t)fc->type;
@@ -587,8 +587,7 @@ static void check_png(const char *name, const float *in, const uint8_t *want, in
     path_in_dir(path, sizeof path, name);
     SnImage img;
     if (sn_image_alloc(&img, n, 1) != 0) return;
-    for (int i = 0; i < n; ++i) /* R carries the value; G and B a fixed 0 and 1 */
-    {
+    for (int i = 0; i < n; ++i) { /* R carries the value; G 0, and B 1 after exposure */
         img.rgb[i * 3 + 0] = in[i];
         img.rgb[i * 3 + 1] = 0.0f;
         img.rgb[i * 3 + 2] = (float)pow(2.0, -ev);
@@ -623,7 +622,8 @@ static void test_png(void)
 {
     /* 0.5 -> 1.055*0.5^(1/2.4)-0.055 = 0.73536 -> 187.52 -> 188; 0.18 -> 0.46138 -> 117.65 -> 118;
      * 0.0031308 (the knee) -> 0.040450 -> 10.31 -> 10; 0.001 (linear part) -> 0.01292 -> 3.29 -> 3;
-     * 0.214 -> 0.49996 -> 127.49 -> 127 (just under a half); values past 1, NaN, negatives and infinities clamp. */
+     * 0.214 -> 0.49996 -> 127.49 -> 127 (just under a half); values past 1, NaN, negatives and
+     * infinities clamp. */
     const float in[] = {0.0f,  1.0f,  0.5f,  0.0031308f, 0.18f,     0.001f,
                         0.214f, 2.0f, -1.0f, NAN,        INFINITY, -INFINITY};
     const uint8_t want[] = {0, 255, 188, 10, 118, 3, 127, 255, 0, 0, 255, 0};

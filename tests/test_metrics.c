@@ -29,7 +29,8 @@ static int near(double got, double want)
     return fabs(got - want) <= 1e-12 * fmax(1.0, fabs(want));
 }
 
-#define CHECK_NEAR(got, want) CHECK(near((got), (want)), "%s = %.17g, want %.17g", #got, (double)(got), (double)(want))
+#define CHECK_NEAR(got, want)                                                                  \
+    CHECK(near((got), (want)), "%s = %.17g, want %.17g", #got, (double)(got), (double)(want))
 
 static SnImage make(int w, int h, const float *v)
 {

@@ -1,0 +1,739 @@
+/* image.c — SnImage storage and its files: OpenEXR through the OpenEXR C core API (openexr.h),
+ * 8-bit sRGB PNG previews through libpng. Every writer writes PATH.tmp.<pid>, fsyncs it and
+ * renames it over PATH, deleting the temp file on any failure, so PATH only ever names a
+ * complete file. EXR output: scanline, channels B,G,R (the format sorts them) as 32-bit float,
+ * ZIP compression (16 lines per chunk, lossless), data window 0..w-1 x 0..h-1, INCREASING_Y. */
+#include "image.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <limits.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <openexr.h>
+#include <png.h>
+
+/* ---- errors ------------------------------------------------------------------------------ */
+
+static void set_err(char *err, size_t errlen, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+static void set_err(char *err, size_t errlen, const char *fmt, ...)
+{
+    if (!err || errlen == 0) return;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(err, errlen, fmt, ap);
+    va_end(ap);
+    /* the contract is one line: a library message with a newline must not break it */
+    for (char *p = err; *p; ++p)
+        if (*p == '\n' || *p == '\r') *p = ' ';
+}
+
+/* ---- SnImage ----------------------------------------------------------------------------- */
+
+int sn_image_alloc(SnImage *img, int width, int height)
+{
+    if (!img) return -1;
+    img->width = img->height = 0;
+    img->rgb = NULL;
+    if (width <= 0 || height <= 0) return -1;
+    size_t pixels = (size_t)width;
+    if (pixels > SIZE_MAX / (size_t)height) return -1;
+    pixels *= (size_t)height;
+    if (pixels > SIZE_MAX / (3 * sizeof(float))) return -1;
+    float *rgb = calloc(pixels * 3, sizeof(float));
+    if (!rgb) return -1;
+    img->width = width;
+    img->height = height;
+    img->rgb = rgb;
+    return 0;
+}
+
+void sn_image_free(SnImage *img)
+{
+    if (!img) return;
+    free(img->rgb);
+    img->rgb = NULL;
+    img->width = img->height = 0;
+}
+
+/* Both codecs address a row as width*12 bytes in an int32, so that bounds the width. */
+static int image_is_valid(const SnImage *img)
+{
+    return img && img->rgb && img->width > 0 && img->height > 0 &&
+           img->width <= INT32_MAX / (int)(3 * sizeof(float)) &&
+           (size_t)img->width <= SIZE_MAX / (size_t)img->height / (3 * sizeof(float));
+}
+
+/* ---- atomic files ------------------------------------------------------------------------ */
+
+typedef struct {
+    char *tmp_path;
+    int fd;
+} AtomicFile;
+
+static int atomic_open(AtomicFile *af, const char *path, char *err, size_t errlen)
+{
+    size_t len = strlen(path) + 32;
+    af->fd = -1;
+    af->tmp_path = malloc(len);
+    if (!af->tmp_path) {
+        set_err(err, errlen, "cannot write %s: out of memory", path);
+        return -1;
+    }
+    snprintf(af->tmp_path, len, "%s.tmp.%ld", path, (long)getpid());
+    af->fd = open(af->tmp_path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+    if (af->fd < 0) {
+        set_err(err, errlen, "cannot write %s: %s", path, strerror(errno));
+        free(af->tmp_path);
+        af->tmp_path = NULL;
+        return -1;
+    }
+    return 0;
+}
+
+static void atomic_abort(AtomicFile *af)
+{
+    if (af->fd >= 0) close(af->fd);
+    af->fd = -1;
+    if (af->tmp_path) unlink(af->tmp_path);
+    free(af->tmp_path);
+    af->tmp_path = NULL;
+}
+
+/* fsync before rename: otherwise a crash soon after can leave the new name on a file whose
+ * data never reached the disk (a zero-length or truncated image). */
+static int atomic_commit(AtomicFile *af, const char *path, char *err, size_t errlen)
+{
+    int e = 0;
+    if (fsync(af->fd) != 0) e = errno;
+    if (close(af->fd) != 0 && e == 0) e = errno;
+    af->fd = -1;
+    if (e == 0 && rename(af->tmp_path, path) != 0) e = errno;
+    if (e != 0) {
+        set_err(err, errlen, "cannot write %s: %s", path, strerror(e));
+        atomic_abort(af);
+        return -1;
+    }
+    free(af->tmp_path);
+    af->tmp_path = NULL;
+    return 0;
+}
+
+/* ---- OpenEXR plumbing -------------------------------------------------------------------- */
+
+/* Our own stream callbacks (pread/pwrite on a descriptor we opened) so an I/O failure is
+ * reported as the errno that caused it rather than a generic library code. */
+typedef struct {
+    int fd;
+    int io_errno;  /* first failing read/write */
+    char msg[256]; /* first message the library reported */
+} ExrIo;
+
+/* The library calls the error handler while holding its context mutex (write contexts), so
+ * the handler must not call back into it (exr_get_user_data would deadlock); it finds its
+ * ExrIo through this thread-local instead. Errors are delivered on the erring thread. */
+static _Thread_local ExrIo *tls_exr_io;
+
+static void exr_error_cb(exr_const_context_t ctxt, exr_result_t code, const char *msg)
+{
+    (void)ctxt;
+    (void)code;
+    ExrIo *io = tls_exr_io;
+    if (io && io->msg[0] == '\0' && msg) snprintf(io->msg, sizeof io->msg, "%s", msg);
+}
+
+static int64_t exr_read_cb(exr_const_context_t ctxt, void *userdata, void *buffer, uint64_t sz,
+                           uint64_t offset, exr_stream_error_func_ptr_t error_cb)
+{
+    (void)ctxt;
+    (void)error_cb;
+    ExrIo *io = userdata;
+    uint64_t done = 0;
+    while (done < sz) {
+        ssize_t n = pread(io->fd, (unsigned char *)buffer + done, (size_t)(sz - done),
+                          (off_t)(offset + done));
+        if (n < 0) {
+            if (errno == EINTR) continue;
+            if (io->io_errno == 0) io->io_errno = errno;
+            return -1;
+        }
+        if (n == 0) break; /* end of file: the library judges the short count */
+        done += (uint64_t)n;
+    }
+    return (int64_t)done;
+}
+
+static int64_t exr_size_cb(exr_const_context_t ctxt, void *userdata)
+{
+    (void)ctxt;
+    struct stat st;
+    if (fstat(((ExrIo *)userdata)->fd, &st) != 0) return -1;
+    return (int64_t)st.st_size;
+}
+
+static int64_t exr_write_cb(exr_const_context_t ctxt, void *userdata, const void *buffer,
+                            uint64_t sz, uint64_t offset, exr_stream_error_func_ptr_t error_cb)
+{
+    (void)ctxt;
+    (void)error_cb;
+    ExrIo *io = userdata;
+    uint64_t done = 0;
+    while (done < sz) {
+        ssize_t n = pwrite(io->fd, (const unsigned char *)buffer + done, (size_t)(sz - done),
+                           (off_t)(offset + done));
+        if (n < 0) {
+            if (errno == EINTR) continue;
+            if (io->io_errno == 0) io->io_errno = errno;
+            return -1;
+        }
+        done += (uint64_t)n;
+    }
+    return (int64_t)done;
+}
+
+/* The best one-line reason for a failed library call. */
+static const char *exr_reason(const ExrIo *io, exr_result_t rv)
+{
+    if (io->io_errno != 0) return strerror(io->io_errno);
+    if (io->msg[0] != '\0') return io->msg;
+    return exr_get_default_error_message(rv);
+}
+
+/* Interleaved SnImage offset of an EXR channel, -1 for one we do not carry. */
+static int rgb_index(const char *name)
+{
+    if (!name || name[0] == '\0' || name[1] != '\0') return -1;
+    switch (name[0]) {
+    case 'R': return 0;
+    case 'G': return 1;
+    case 'B': return 2;
+    default: return -1;
+    }
+}
+
+/* ---- EXR write --------------------------------------------------------------------------- */
+
+static exr_result_t set_string_attr(exr_context_t ctx, int part, const char *name, const char *s,
+                                    size_t cap)
+{
+    char buf[128];
+    size_t n = strnlen(s, cap);
+    if (n == 0) return EXR_ERR_SUCCESS; /* empty strings are omitted */
+    if (n >= sizeof buf) n = sizeof buf - 1;
+    memcpy(buf, s, n);
+    buf[n] = '\0';
+    return exr_attr_set_string(ctx, part, name, buf);
+}
+
+static exr_result_t set_meta_attrs(exr_context_t ctx, int part, const SnImageMeta *m)
+{
+    /* Counts are doubles: exact to 2^53, and EXR has no 64-bit integer attribute. */
+    exr_result_t rv = exr_attr_set_double(ctx, part, "snell:spp", (double)m->spp);
+    if (rv == EXR_ERR_SUCCESS)
+        rv = exr_attr_set_double(ctx, part, "snell:sampleOffset", (double)m->sample_offset);
+    if (rv == EXR_ERR_SUCCESS) /* double, not int: a uint32 seed does not fit an int32 */
+        rv = exr_attr_set_double(ctx, part, "snell:seed", (double)m->seed);
+    if (rv == EXR_ERR_SUCCESS) rv = exr_attr_set_double(ctx, part, "snell:seconds", m->seconds);
+    if (rv == EXR_ERR_SUCCESS)
+        rv = set_string_attr(ctx, part, "snell:version", m->version, sizeof m->version);
+    if (rv == EXR_ERR_SUCCESS)
+        rv = set_string_attr(ctx, part, "snell:scene", m->scene, sizeof m->scene);
+    if (rv == EXR_ERR_SUCCESS)
+        rv = set_string_attr(ctx, part, "snell:precision", m->precision, sizeof m->precision);
+    return rv;
+}
+
+static exr_result_t encode_scanlines(exr_context_t ctx, int part, const SnImage *img)
+{
+    int32_t lines_per_chunk = 0;
+    exr_result_t rv = exr_get_scanlines_per_chunk(ctx, part, &lines_per_chunk);
+    if (rv != EXR_ERR_SUCCESS) return rv;
+    if (lines_per_chunk <= 0) return EXR_ERR_INVALID_ARGUMENT;
+
+    exr_encode_pipeline_t enc = EXR_ENCODE_PIPELINE_INITIALIZER;
+    int have_pipeline = 0;
+    const int32_t row_bytes = img->width * (int32_t)(3 * sizeof(float));
+    for (int y = 0; y < img->height && rv == EXR_ERR_SUCCESS; y += lines_per_chunk) {
+        exr_chunk_info_t ci;
+        rv = exr_write_scanline_chunk_info(ctx, part, y, &ci);
+        if (rv != EXR_ERR_SUCCESS) break;
+        rv = have_pipeline ? exr_encoding_update(ctx, part, &ci, &enc)
+                           : exr_encoding_initialize(ctx, part, &ci, &enc);
+        if (rv != EXR_ERR_SUCCESS) break;
+        const int first = !have_pipeline;
+        have_pipeline = 1;
+        for (int c = 0; c < enc.channel_count; ++c) {
+            exr_coding_channel_info_t *ch = &enc.channels[c];
+            int k = rgb_index(ch->channel_name);
+            if (k < 0) return EXR_ERR_INVALID_ARGUMENT; /* cannot happen: we declared R,G,B */
+            ch->encode_from_ptr =
+                (const uint8_t *)(img->rgb + ((size_t)ci.start_y * (size_t)img->width) * 3 + k);
+            ch->user_pixel_stride = (int32_t)(3 * sizeof(float));
+            ch->user_line_stride = row_bytes;
+            ch->user_data_type = EXR_PIXEL_FLOAT;
+            ch->user_bytes_per_element = (int16_t)sizeof(float);
+        }
+        if (first) rv = exr_encoding_choose_default_routines(ctx, part, &enc);
+        if (rv == EXR_ERR_SUCCESS) rv = exr_encoding_run(ctx, part, &enc);
+    }
+    if (have_pipeline) {
+        exr_result_t drv = exr_encoding_destroy(ctx, &enc);
+        if (rv == EXR_ERR_SUCCESS) rv = drv;
+    }
+    return rv;
+}
+
+static exr_result_t exr_write_stream(ExrIo *io, const char *name, const SnImage *img,
+                                     const SnImageMeta *meta)
+{
+    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+    init.error_handler_fn = exr_error_cb;
+    init.user_data = io;
+    init.write_fn = exr_write_cb;
+
+    exr_context_t ctx = NULL;
+    int part = 0;
+    exr_result_t rv = exr_start_write(&ctx, name, EXR_WRITE_FILE_DIRECTLY, &init);
+    if (rv == EXR_ERR_SUCCESS) rv = exr_add_part(ctx, NULL, EXR_STORAGE_SCANLINE, &part);
+    if (rv == EXR_ERR_SUCCESS)
+        rv = exr_initialize_required_attr_simple(ctx, part, img->width, img->height,
+                                                 EXR_COMPRESSION_ZIP);
+    static const char *const names[3] = {"R", "G", "B"};
+    for (int c = 0; c < 3 && rv == EXR_ERR_SUCCESS; ++c)
+        rv = exr_add_channel(ctx, part, names[c], EXR_PIXEL_FLOAT, EXR_PERCEPTUALLY_LOGARITHMIC,
+                             1, 1);
+    if (rv == EXR_ERR_SUCCESS && meta) rv = set_meta_attrs(ctx, part, meta);
+    if (rv == EXR_ERR_SUCCESS) rv = exr_write_header(ctx);
+    if (rv == EXR_ERR_SUCCESS) rv = encode_scanlines(ctx, part, img);
+    if (ctx) {
+        exr_result_t frv = exr_finish(&ctx);
+        if (rv == EXR_ERR_SUCCESS) rv = frv;
+    }
+    return rv;
+}
+
+int sn_exr_write(const char *path, const SnImage *img, const SnImageMeta *meta, char *err,
+                 size_t errlen)
+{
+    if (!path || !path[0]) {
+        set_err(err, errlen, "cannot write EXR: no path given");
+        return -1;
+    }
+    if (!image_is_valid(img)) {
+        set_err(err, errlen, "cannot write %s: invalid image", path);
+        return -1;
+    }
+    AtomicFile af;
+    if (atomic_open(&af, path, err, errlen) != 0) return -1;
+
+    ExrIo io = {.fd = af.fd};
+    ExrIo *saved = tls_exr_io;
+    tls_exr_io = &io;
+    exr_result_t rv = exr_write_stream(&io, af.tmp_path, img, meta);
+    tls_exr_io = saved;
+
+    if (rv != EXR_ERR_SUCCESS) {
+        set_err(err, errlen, "cannot write %s: %s", path, exr_reason(&io, rv));
+        atomic_abort(&af);
+        return -1;
+    }
+    return atomic_commit(&af, path, err, errlen);
+}
+
+/* ---- EXR read ---------------------------------------------------------------------------- */
+
+/* Decodes one chunk whose top-left pixel is (x0, y0) in the image. The pipeline is set up on
+ * the first chunk and updated afterwards; the routines chosen then stay valid because the
+ * pointer layout (interleaved RGB floats) is the same for every chunk. */
+static exr_result_t decode_chunk(exr_const_context_t ctx, exr_decode_pipeline_t *dec,
+                                 int *have_pipeline, const exr_chunk_info_t *ci, int x0, int y0,
+                                 SnImage *img)
+{
+    exr_result_t rv = *have_pipeline ? exr_decoding_update(ctx, 0, ci, dec)
+                                     : exr_decoding_initialize(ctx, 0, ci, dec);
+    if (rv != EXR_ERR_SUCCESS) return rv;
+    const int first = !*have_pipeline;
+    *have_pipeline = 1;
+
+    if (x0 < 0 || y0 < 0 || ci->width < 0 || ci->height < 0 || x0 > img->width - ci->width ||
+        y0 > img->height - ci->height)
+        return EXR_ERR_CORRUPT_CHUNK; /* a chunk outside the data window */
+
+    for (int c = 0; c < dec->channel_count; ++c) {
+        exr_coding_channel_info_t *ch = &dec->channels[c];
+        int k = rgb_index(ch->channel_name);
+        if (k < 0 || ch->height == 0) { /* NULL: the library skips this channel */
+            ch->decode_to_ptr = NULL;
+            ch->user_pixel_stride = 0;
+            ch->user_line_stride = 0;
+            continue;
+        }
+        ch->decode_to_ptr =
+            (uint8_t *)(img->rgb + ((size_t)y0 * (size_t)img->width + (size_t)x0) * 3 + k);
+        ch->user_pixel_stride = (int32_t)(3 * sizeof(float));
+        ch->user_line_stride = img->width * (int32_t)(3 * sizeof(float));
+        ch->user_data_type = EXR_PIXEL_FLOAT; /* half converts to float */
+        ch->user_bytes_per_element = (int16_t)sizeof(float);
+    }
+    if (first) rv = exr_decoding_choose_default_routines(ctx, 0, dec);
+    if (rv == EXR_ERR_SUCCESS) rv = exr_decoding_run(ctx, 0, dec);
+    return rv;
+}
+
+static exr_result_t decode_pixels(exr_const_context_t ctx, exr_storage_t storage,
+                                  const exr_attr_box2i_t *dw, SnImage *img)
+{
+    exr_decode_pipeline_t dec = EXR_DECODE_PIPELINE_INITIALIZER;
+    int have_pipeline = 0;
+    exr_chunk_info_t ci;
+    exr_result_t rv;
+
+    if (storage == EXR_STORAGE_SCANLINE) {
+        int32_t lines_per_chunk = 0;
+        rv = exr_get_scanlines_per_chunk(ctx, 0, &lines_per_chunk);
+        if (rv == EXR_ERR_SUCCESS && lines_per_chunk <= 0) rv = EXR_ERR_INVALID_ATTR;
+        for (int64_t y = dw->min.y; rv == EXR_ERR_SUCCESS && y <= dw->max.y; y += lines_per_chunk) {
+            rv = exr_read_scanline_chunk_info(ctx, 0, (int)y, &ci);
+            if (rv == EXR_ERR_SUCCESS)
+                rv = decode_chunk(ctx, &dec, &have_pipeline, &ci, ci.start_x - dw->min.x,
+                                  ci.start_y - dw->min.y, img);
+        }
+    } else {
+        /* Tiled: level (0,0) is the full-resolution image for every level mode. */
+        int32_t tile_w = 0, tile_h = 0, level_w = 0, level_h = 0;
+        rv = exr_get_tile_sizes(ctx, 0, 0, 0, &tile_w, &tile_h);
+        if (rv == EXR_ERR_SUCCESS) rv = exr_get_level_sizes(ctx, 0, 0, 0, &level_w, &level_h);
+        if (rv == EXR_ERR_SUCCESS && (tile_w <= 0 || tile_h <= 0)) rv = EXR_ERR_INVALID_ATTR;
+        const int ok = rv == EXR_ERR_SUCCESS;
+        const int tiles_x = ok ? (int)((level_w + (int64_t)tile_w - 1) / tile_w) : 0;
+        const int tiles_y = ok ? (int)((level_h + (int64_t)tile_h - 1) / tile_h) : 0;
+        for (int ty = 0; rv == EXR_ERR_SUCCESS && ty < tiles_y; ++ty)
+            for (int tx = 0; rv == EXR_ERR_SUCCESS && tx < tiles_x; ++tx) {
+                rv = exr_read_tile_chunk_info(ctx, 0, tx, ty, 0, 0, &ci);
+                if (rv == EXR_ERR_SUCCESS)
+                    rv = decode_chunk(ctx, &dec, &have_pipeline, &ci, tx * tile_w, ty * tile_h,
+                                      img);
+            }
+    }
+    if (have_pipeline) {
+        exr_result_t drv = exr_decoding_destroy(ctx, &dec);
+        if (rv == EXR_ERR_SUCCESS) rv = drv;
+    }
+    return rv;
+}
+
+/* A numeric attribute of any scalar type, so files from other writers still read. */
+static int get_number_attr(exr_const_context_t ctx, const char *name, double *out)
+{
+    const exr_attribute_t *a = NULL;
+    if (exr_get_attribute_by_name(ctx, 0, name, &a) != EXR_ERR_SUCCESS || !a) return 0;
+    switch (a->type) {
+    case EXR_ATTR_DOUBLE: *out = a->d; return 1;
+    case EXR_ATTR_FLOAT: *out = a->f; return 1;
+    case EXR_ATTR_INT: *out = a->i; return 1;
+    default: return 0;
+    }
+}
+
+static void get_string_attr(exr_const_context_t ctx, const char *name, char *dst, size_t cap)
+{
+    const exr_attribute_t *a = NULL;
+    dst[0] = '\0';
+    if (exr_get_attribute_by_name(ctx, 0, name, &a) != EXR_ERR_SUCCESS || !a) return;
+    if (a->type != EXR_ATTR_STRING || !a->string || !a->string->str || a->string->length <= 0)
+        return;
+    size_t n = (size_t)a->string->length;
+    if (n >= cap) n = cap - 1;
+    memcpy(dst, a->string->str, n);
+    dst[n] = '\0';
+}
+
+static uint64_t to_u64(double d)
+{
+    return (d >= 0.0 && d < 18446744073709551616.0) ? (uint64_t)d : 0; /* NaN fails both */
+}
+
+static void read_meta(exr_const_context_t ctx, SnImageMeta *m)
+{
+    double d;
+    if (get_number_attr(ctx, "snell:spp", &d)) {
+        m->has_snell = 1;
+        m->spp = to_u64(d);
+    }
+    if (get_number_attr(ctx, "snell:sampleOffset", &d)) m->sample_offset = to_u64(d);
+    if (get_number_attr(ctx, "snell:seed", &d))
+        m->seed = (d >= 0.0 && d <= 4294967295.0) ? (uint32_t)d : 0;
+    if (get_number_attr(ctx, "snell:seconds", &d)) m->seconds = d;
+    get_string_attr(ctx, "snell:version", m->version, sizeof m->version);
+    get_string_attr(ctx, "snell:scene", m->scene, sizeof m->scene);
+    get_string_attr(ctx, "snell:precision", m->precision, sizeof m->precision);
+}
+
+/* Checks the R, G, B channels exist unsubsampled; on failure writes why. */
+static int check_channels(const exr_attr_chlist_t *chl, char *why, size_t whylen)
+{
+    int found[3] = {0, 0, 0};
+    for (int i = 0; i < chl->num_channels; ++i) {
+        const exr_attr_chlist_entry_t *e = &chl->entries[i];
+        int k = (e->name.length == 1) ? rgb_index(e->name.str) : -1;
+        if (k < 0) continue;
+        if (e->x_sampling != 1 || e->y_sampling != 1) {
+            snprintf(why, whylen, "channel %s is subsampled (%d x %d), which is not supported",
+                     e->name.str, (int)e->x_sampling, (int)e->y_sampling);
+            return -1;
+        }
+        found[k] = 1;
+    }
+    if (found[0] && found[1] && found[2]) return 0;
+
+    /* name what is missing and what the file has, so a layered or Y-only file is obvious */
+    size_t n = (size_t)snprintf(why, whylen, "missing channel%s",
+                                (found[0] + found[1] + found[2] < 2) ? "s" : "");
+    static const char *const rgb[3] = {"R", "G", "B"};
+    for (int k = 0; k < 3; ++k)
+        if (!found[k] && n < whylen) n += (size_t)snprintf(why + n, whylen - n, " %s", rgb[k]);
+    if (n < whylen) n += (size_t)snprintf(why + n, whylen - n, " (file has:");
+    for (int i = 0; i < chl->num_channels && n < whylen; ++i)
+        n += (size_t)snprintf(why + n, whylen - n, "%s %.*s", i ? "," : "",
+                              (int)chl->entries[i].name.length, chl->entries[i].name.str);
+    if (chl->num_channels == 0 && n < whylen) n += (size_t)snprintf(why + n, whylen - n, " none");
+    if (n < whylen) snprintf(why + n, whylen - n, ")");
+    return -1;
+}
+
+/* Reads part 0 of an open file into img/meta; on failure writes why. */
+static int exr_read_context(exr_context_t ctx, const ExrIo *io, SnImage *img, SnImageMeta *meta,
+                            char *why, size_t whylen)
+{
+    exr_storage_t storage;
+    exr_attr_box2i_t dw;
+    const exr_attr_chlist_t *chl = NULL;
+    exr_result_t rv = exr_get_storage(ctx, 0, &storage);
+    if (rv == EXR_ERR_SUCCESS && storage != EXR_STORAGE_SCANLINE && storage != EXR_STORAGE_TILED) {
+        snprintf(why, whylen, "deep images are not supported");
+        return -1;
+    }
+    if (rv == EXR_ERR_SUCCESS) rv = exr_get_data_window(ctx, 0, &dw);
+    if (rv == EXR_ERR_SUCCESS) rv = exr_get_channels(ctx, 0, &chl);
+    if (rv != EXR_ERR_SUCCESS || !chl) {
+        snprintf(why, whylen, "%s", exr_reason(io, rv));
+        return -1;
+    }
+    if (check_channels(chl, why, whylen) != 0) return -1;
+
+    const int64_t w = (int64_t)dw.max.x - dw.min.x + 1, h = (int64_t)dw.max.y - dw.min.y + 1;
+    if (w <= 0 || h <= 0 || w > INT32_MAX / (int64_t)(3 * sizeof(float)) || h > INT_MAX) {
+        snprintf(why, whylen, "unsupported data window (%lld x %lld)", (long long)w, (long long)h);
+        return -1;
+    }
+    if (sn_image_alloc(img, (int)w, (int)h) != 0) {
+        snprintf(why, whylen, "out of memory for %lld x %lld pixels", (long long)w, (long long)h);
+        return -1;
+    }
+    rv = decode_pixels(ctx, storage, &dw, img);
+    if (rv != EXR_ERR_SUCCESS) {
+        snprintf(why, whylen, "%s", exr_reason(io, rv));
+        sn_image_free(img);
+        return -1;
+    }
+    if (meta) read_meta(ctx, meta);
+    return 0;
+}
+
+int sn_exr_read(const char *path, SnImage *img, SnImageMeta *meta, char *err, size_t errlen)
+{
+    if (img) {
+        img->width = img->height = 0;
+        img->rgb = NULL;
+    }
+    if (meta) memset(meta, 0, sizeof *meta);
+    if (!path || !path[0] || !img) {
+        set_err(err, errlen, "cannot read EXR: %s", img ? "no path given" : "no image given");
+        return -1;
+    }
+
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    if (fd < 0) {
+        set_err(err, errlen, "cannot read %s: %s", path, strerror(errno));
+        return -1;
+    }
+    /* Check the magic number ourselves: "not an OpenEXR file" beats a header-parse error. */
+    static const unsigned char magic[4] = {0x76, 0x2f, 0x31, 0x01};
+    unsigned char head[4];
+    ssize_t got;
+    do got = pread(fd, head, sizeof head, 0);
+    while (got < 0 && errno == EINTR);
+    if (got < 0) {
+        set_err(err, errlen, "cannot read %s: %s", path, strerror(errno));
+        close(fd);
+        return -1;
+    }
+    if (got != (ssize_t)sizeof head || memcmp(head, magic, sizeof magic) != 0) {
+        set_err(err, errlen, "cannot read %s: not an OpenEXR file", path);
+        close(fd);
+        return -1;
+    }
+
+    ExrIo io = {.fd = fd};
+    ExrIo *saved = tls_exr_io;
+    tls_exr_io = &io;
+
+    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+    init.error_handler_fn = exr_error_cb;
+    init.user_data = &io;
+    init.read_fn = exr_read_cb;
+    init.size_fn = exr_size_cb;
+
+    char why[256] = "";
+    exr_context_t ctx = NULL;
+    int rc = -1;
+    exr_result_t rv = exr_start_read(&ctx, path, &init);
+    if (rv != EXR_ERR_SUCCESS)
+        snprintf(why, sizeof why, "%s", exr_reason(&io, rv));
+    else
+        rc = exr_read_context(ctx, &io, img, meta, why, sizeof why);
+    if (ctx) exr_finish(&ctx);
+    tls_exr_io = saved;
+    close(fd);
+
+    if (rc != 0) {
+        set_err(err, errlen, "cannot read %s: %s", path, why);
+        if (meta) memset(meta, 0, sizeof *meta);
+        return -1;
+    }
+    return 0;
+}
+
+/* ---- PNG --------------------------------------------------------------------------------- */
+
+typedef struct {
+    int fd;
+    int io_errno;
+    char msg[160];
+} PngSink;
+
+static void png_sink_error(png_structp png, png_const_charp msg)
+{
+    PngSink *s = png_get_error_ptr(png);
+    if (s && s->msg[0] == '\0') snprintf(s->msg, sizeof s->msg, "%s", msg ? msg : "libpng error");
+    png_longjmp(png, 1);
+}
+
+static void png_sink_warning(png_structp png, png_const_charp msg)
+{
+    (void)png; /* libpng warnings are not failures; keep them off stderr */
+    (void)msg;
+}
+
+static void png_sink_write(png_structp png, png_bytep data, size_t len)
+{
+    PngSink *s = png_get_io_ptr(png);
+    while (len > 0) {
+        ssize_t n = write(s->fd, data, len);
+        if (n < 0) {
+            if (errno == EINTR) continue;
+            s->io_errno = errno;
+            png_error(png, "write failed");
+        }
+        data += n;
+        len -= (size_t)n;
+    }
+}
+
+static void png_sink_flush(png_structp png)
+{
+    (void)png; /* unbuffered: nothing to flush; atomic_commit fsyncs */
+}
+
+/* Kept separate from its caller so nothing else is live across the setjmp. */
+static int png_encode(PngSink *sink, int width, int height, const uint8_t *rgb)
+{
+    png_structp png =
+        png_create_write_struct(PNG_LIBPNG_VER_STRING, sink, png_sink_error, png_sink_warning);
+    if (!png) return -1;
+    png_infop info = png_create_info_struct(png);
+    if (!info) {
+        png_destroy_write_struct(&png, NULL);
+        return -1;
+    }
+    if (setjmp(png_jmpbuf(png))) {
+        png_destroy_write_struct(&png, &info);
+        return -1;
+    }
+    png_set_write_fn(png, sink, png_sink_write, png_sink_flush);
+    png_set_IHDR(png, info, (png_uint_32)width, (png_uint_32)height, 8, PNG_COLOR_TYPE_RGB,
+                 PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    png_set_sRGB(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
+    png_write_info(png, info);
+    const size_t row_bytes = (size_t)width * 3;
+    for (int y = 0; y < height; ++y) png_write_row(png, rgb + (size_t)y * row_bytes);
+    png_write_end(png, NULL);
+    png_destroy_write_struct(&png, &info);
+    return 0;
+}
+
+int sn_png_write_rgb8(const char *path, int width, int height, const uint8_t *rgb, char *err,
+                      size_t errlen)
+{
+    if (!path || !path[0]) {
+        set_err(err, errlen, "cannot write PNG: no path given");
+        return -1;
+    }
+    if (!rgb || width <= 0 || height <= 0 || width > INT_MAX / 3) {
+        set_err(err, errlen, "cannot write %s: invalid image", path);
+        return -1;
+    }
+    AtomicFile af;
+    if (atomic_open(&af, path, err, errlen) != 0) return -1;
+    PngSink sink = {.fd = af.fd};
+    if (png_encode(&sink, width, height, rgb) != 0) {
+        const char *why = sink.io_errno ? strerror(sink.io_errno)
+                          : sink.msg[0] ? sink.msg
+                                        : "out of memory";
+        set_err(err, errlen, "cannot write %s: %s", path, why);
+        atomic_abort(&af);
+        return -1;
+    }
+    return atomic_commit(&af, path, err, errlen);
+}
+
+/* The exact IEC 61966-2-1 piecewise OETF; NaN and anything <= 0 give 0, >= 1 gives 255. */
+static uint8_t srgb_encode8(double v)
+{
+    if (!(v > 0.0)) return 0;
+    if (v >= 1.0) return 255;
+    double s = v <= 0.0031308 ? 12.92 * v : 1.055 * pow(v, 1.0 / 2.4) - 0.055;
+    return (uint8_t)(s * 255.0 + 0.5);
+}
+
+int sn_png_write(const char *path, const SnImage *img, double exposure_ev, char *err,
+                 size_t errlen)
+{
+    if (!path || !path[0]) {
+        set_err(err, errlen, "cannot write PNG: no path given");
+        return -1;
+    }
+    if (!image_is_valid(img)) {
+        set_err(err, errlen, "cannot write %s: invalid image", path);
+        return -1;
+    }
+    const size_t n = (size_t)img->width * (size_t)img->height * 3;
+    uint8_t *rgb = malloc(n);
+    if (!rgb) {
+        set_err(err, errlen, "cannot write %s: out of memory", path);
+        return -1;
+    }
+    const double scale = exp2(exposure_ev);
+    for (size_t i = 0; i < n; ++i) rgb[i] = srgb_encode8((double)img->rgb[i] * scale);
+    int rc = sn_png_write_rgb8(path, img->width, img->height, rgb, err, errlen);
+    free(rgb);
+    return rc;
+}

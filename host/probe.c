@@ -1,0 +1,92 @@
+/* probe.c — host side of the intersection probe kernel. */
+#include "probe.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "feature_set.h"
+#include "pack.h"
+
+static void *to_real(const double *v, size_t n, int use_double)
+{
+    void *out = malloc((n ? n : 1) * (use_double ? sizeof(double) : sizeof(float)));
+    if (!out) return NULL;
+    for (size_t i = 0; i < n; ++i) {
+        if (use_double)
+            ((double *)out)[i] = v[i];
+        else
+            ((float *)out)[i] = (float)v[i];
+    }
+    return out;
+}
+
+int sn_probe_run(SnCl *cl, const SnScene *s, int use_double, const double *rays, size_t n, double *out, char *err,
+                 size_t errlen)
+{
+    SnFeatures f;
+    sn_features_of_scene(s, &f);
+    char options[1024];
+    snprintf(options, sizeof options, "-cl-std=CL1.2 -DSN_PROBE%s", use_double ? " -DSN_DOUBLE" : "");
+    sn_features_options(&f, options, sizeof options);
+    cl_program prog = NULL;
+    cl_kernel k = NULL;
+    cl_mem mr = NULL, mg = NULL, mm = NULL, mo = NULL;
+    SnPacked p;
+    int packed = 0, rc = -1;
+    size_t rs = use_double ? sizeof(double) : sizeof(float);
+    void *rr = to_real(rays, n * SN_PROBE_IN, use_double), *ro = malloc((n ? n : 1) * SN_PROBE_OUT * rs);
+    if (!rr || !ro) {
+        snprintf(err, errlen, "out of memory for %zu probe rays", n);
+        goto done;
+    }
+    if (sn_cl_build(cl, NULL, options, &prog, NULL, err, errlen)) goto done;
+    if (sn_pack(s, use_double, &p, err, errlen)) goto done;
+    packed = 1;
+    cl_int e;
+    k = clCreateKernel(prog, "sn_probe", &e);
+    if (e == CL_SUCCESS)
+        mr = clCreateBuffer(cl->context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, (n ? n : 1) * SN_PROBE_IN * rs, rr,
+                            &e);
+    if (e == CL_SUCCESS)
+        mg = clCreateBuffer(cl->context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, (p.geom_reals ? p.geom_reals : 1) * rs,
+                            p.geom, &e);
+    if (e == CL_SUCCESS)
+        mm = clCreateBuffer(cl->context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
+                            (p.n_prims ? p.n_prims : 1) * sizeof(sn_uint), p.prim_mat, &e);
+    if (e == CL_SUCCESS) mo = clCreateBuffer(cl->context, CL_MEM_WRITE_ONLY, (n ? n : 1) * SN_PROBE_OUT * rs, NULL, &e);
+    if (e != CL_SUCCESS) {
+        snprintf(err, errlen, "probe: cannot create buffers: %s", sn_cl_error_name(e));
+        goto done;
+    }
+    cl_uint nn = (cl_uint)n, a = 0;
+    e = clSetKernelArg(k, a++, sizeof mr, &mr);
+    e |= clSetKernelArg(k, a++, sizeof mg, &mg);
+    e |= clSetKernelArg(k, a++, sizeof mm, &mm);
+    e |= clSetKernelArg(k, a++, sizeof(cl_uint), &p.n_sphere);
+    e |= clSetKernelArg(k, a++, sizeof(cl_uint), &p.n_plane);
+    e |= clSetKernelArg(k, a++, sizeof(cl_uint), &p.n_cylinder);
+    e |= clSetKernelArg(k, a++, sizeof(cl_uint), &p.n_frustum);
+    e |= clSetKernelArg(k, a++, sizeof(cl_uint), &nn);
+    e |= clSetKernelArg(k, a++, sizeof mo, &mo);
+    size_t global = (n + 63) / 64 * 64;
+    if (e == CL_SUCCESS && n) e = clEnqueueNDRangeKernel(cl->queue, k, 1, NULL, &global, NULL, 0, NULL, NULL);
+    if (e == CL_SUCCESS && n) e = clEnqueueReadBuffer(cl->queue, mo, CL_TRUE, 0, n * SN_PROBE_OUT * rs, ro, 0, NULL, NULL);
+    if (e != CL_SUCCESS) {
+        snprintf(err, errlen, "probe: launch failed: %s", sn_cl_error_name(e));
+        goto done;
+    }
+    for (size_t i = 0; i < n * SN_PROBE_OUT; ++i) out[i] = use_double ? ((double *)ro)[i] : (double)((float *)ro)[i];
+    rc = 0;
+done:
+    if (mr) clReleaseMemObject(mr);
+    if (mg) clReleaseMemObject(mg);
+    if (mm) clReleaseMemObject(mm);
+    if (mo) clReleaseMemObject(mo);
+    if (k) clReleaseKernel(k);
+    if (prog) clReleaseProgram(prog);
+    if (packed) sn_pack_free(&p);
+    free(rr);
+    free(ro);
+    return rc;
+}
