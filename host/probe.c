@@ -90,3 +90,46 @@ done:
     free(ro);
     return rc;
 }
+
+int sn_probe_dielectric(SnCl *cl, int use_double, const double *in, size_t n, double *out, char *err, size_t errlen)
+{
+    char options[256];
+    snprintf(options, sizeof options, "-cl-std=CL1.2 -DSN_PROBE -DSN_HAS_DIELECTRIC%s", use_double ? " -DSN_DOUBLE" : "");
+    size_t rs = use_double ? sizeof(double) : sizeof(float), bytes = (n ? n : 1) * SN_PROBE_DIELECTRIC_REALS * rs;
+    cl_program prog = NULL;
+    cl_kernel k = NULL;
+    cl_mem mi = NULL, mo = NULL;
+    int rc = -1;
+    void *ri = to_real(in, n * SN_PROBE_DIELECTRIC_REALS, use_double), *ro = malloc(bytes);
+    if (!ri || !ro) {
+        snprintf(err, errlen, "out of memory for %zu probe inputs", n);
+        goto done;
+    }
+    if (sn_cl_build(cl, NULL, options, &prog, NULL, err, errlen)) goto done;
+    cl_int e;
+    k = clCreateKernel(prog, "sn_probe_dielectric", &e);
+    if (e == CL_SUCCESS) mi = clCreateBuffer(cl->context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes, ri, &e);
+    if (e == CL_SUCCESS) mo = clCreateBuffer(cl->context, CL_MEM_WRITE_ONLY, bytes, NULL, &e);
+    cl_uint nn = (cl_uint)n;
+    if (e == CL_SUCCESS) e = clSetKernelArg(k, 0, sizeof mi, &mi);
+    if (e == CL_SUCCESS) e = clSetKernelArg(k, 1, sizeof nn, &nn);
+    if (e == CL_SUCCESS) e = clSetKernelArg(k, 2, sizeof mo, &mo);
+    size_t global = (n + 63) / 64 * 64;
+    if (e == CL_SUCCESS && n) e = clEnqueueNDRangeKernel(cl->queue, k, 1, NULL, &global, NULL, 0, NULL, NULL);
+    if (e == CL_SUCCESS && n) e = clEnqueueReadBuffer(cl->queue, mo, CL_TRUE, 0, n * SN_PROBE_DIELECTRIC_REALS * rs, ro, 0, NULL, NULL);
+    if (e != CL_SUCCESS) {
+        snprintf(err, errlen, "dielectric probe failed: %s", sn_cl_error_name(e));
+        goto done;
+    }
+    for (size_t i = 0; i < n * SN_PROBE_DIELECTRIC_REALS; ++i)
+        out[i] = use_double ? ((double *)ro)[i] : (double)((float *)ro)[i];
+    rc = 0;
+done:
+    if (mi) clReleaseMemObject(mi);
+    if (mo) clReleaseMemObject(mo);
+    if (k) clReleaseKernel(k);
+    if (prog) clReleaseProgram(prog);
+    free(ri);
+    free(ro);
+    return rc;
+}

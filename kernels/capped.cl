@@ -27,21 +27,6 @@ typedef struct {
     uint part; /* 0 trunk, 1 cap at 'from', 2 cap at 'to' */
 } CappedRoot;
 
-/* a*b - c*d to within 1.5 ulp (Kahan; pbrt-v4 DifferenceOfProducts). */
-inline real diff_of_products(real a, real b, real c, real d)
-{
-    real cd = c * d;
-    real err = fma(-c, d, cd);
-    real dop = fma(a, b, -cd);
-    return dop + err;
-}
-
-inline real3 cross_accurate(real3 a, real3 b)
-{
-    return (real3)(diff_of_products(a.y, b.z, a.z, b.y), diff_of_products(a.z, b.x, a.x, b.z),
-                   diff_of_products(a.x, b.y, a.y, b.x));
-}
-
 /* Nearest hit t > 0 (caller's ray parameter) or -1; fills *root when non-null. */
 inline real capped_solve(Capped s, real3 o, real3 d, CappedRoot *root)
 {

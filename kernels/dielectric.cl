@@ -4,18 +4,21 @@
  * Entering or leaving is decided by the sign of d.n with the geometric outward normal n. */
 #ifdef SN_HAS_DIELECTRIC
 
-/* Fresnel reflectance for relative index eta = n_incident / n_transmitted and cos_i in [0,1].
- * Writes cos_t (0 under total internal reflection, where F = 1). Written so that at the critical
- * angle F reaches 1 continuously: rs and rp both tend to 1 as cos_t -> 0. */
-inline real fresnel_dielectric(real cos_i, real eta, real *cos_t)
+/* Fresnel reflectance for relative index eta = n_incident / n_transmitted, given cos_i and sin_i^2
+ * of the incidence angle (each from the computation that is accurate for it: a dot product and a
+ * cross product). Writes cos_t (0 under total internal reflection, where F = 1).
+ * cos_t^2 = 1 - eta^2 sin_i^2 is evaluated as (1 - eta)(1 + eta) + eta^2 cos_i^2 beyond 45 degrees,
+ * where that form does not cancel: near grazing incidence, and exactly for eta = 1 (F = 0). At the
+ * critical angle F reaches 1 continuously (rs and rp both tend to 1 as cos_t -> 0). */
+inline real fresnel_dielectric(real cos_i, real sin2_i, real eta, real *cos_t)
 {
-    real sin2_i = fmax(R(0.0), (R(1.0) - cos_i) * (R(1.0) + cos_i));
-    real sin2_t = eta * eta * sin2_i;
-    if (sin2_t >= R(1.0)) {
+    real cos2_t = cos_i * cos_i < sin2_i ? (R(1.0) - eta) * (R(1.0) + eta) + (eta * eta) * (cos_i * cos_i)
+                                         : R(1.0) - (eta * eta) * sin2_i;
+    if (!(cos2_t > R(0.0))) {
         *cos_t = R(0.0);
         return R(1.0);
     }
-    real ct = sqrt((R(1.0) - sin2_t));
+    real ct = sqrt(cos2_t);
     *cos_t = ct;
     real rs = (eta * cos_i - ct) / (eta * cos_i + ct);
     real rp = (cos_i - eta * ct) / (cos_i + eta * ct);
@@ -23,17 +26,36 @@ inline real fresnel_dielectric(real cos_i, real eta, real *cos_t)
     return f == f ? fmin(f, R(1.0)) : R(1.0); /* 0/0 only at cos_i = cos_t = 0: grazing, F = 1 */
 }
 
-/* New direction for incident unit d at outward unit normal n, choosing by u in [0,1). */
-inline real3 dielectric_scatter(real3 d, real3 n, real ior, real u)
+/* Both outcomes of meeting the boundary: reflectance and the two directions. */
+typedef struct {
+    real f;
+    real3 reflected, refracted; /* refracted is meaningless when f == 1 (total internal reflection) */
+} DielectricEvent;
+
+/* The tangential part of d comes from nf x (d x nf) with an accurate inner cross product, so it
+ * keeps its relative precision near normal incidence, where eta times it sets the refracted ray. */
+inline DielectricEvent dielectric_eval(real3 d, real3 n, real ior)
 {
     real dn = dot(d, n);
     int entering = dn < R(0.0);
-    real3 nf = entering ? n : -n;                  /* normal on the incident side */
-    real eta = entering ? R(1.0) / ior : ior;      /* n_incident / n_transmitted */
-    real cos_i = clamp(entering ? -dn : dn, R(0.0), R(1.0));
+    real3 nf = entering ? n : -n;             /* normal on the incident side */
+    real eta = entering ? R(1.0) / ior : ior; /* n_incident / n_transmitted */
+    real cos_i = fmin(fabs(dn), R(1.0));
+    real3 c = cross_accurate(d, nf);
+    real sin2_i = fmin(dot(c, c), R(1.0));
+    real3 dt = cross(nf, c); /* d - (d.nf) nf */
     real cos_t;
-    real f = fresnel_dielectric(cos_i, eta, &cos_t);
-    if (u < f) return normalize(d + (R(2.0) * cos_i) * nf);
-    return normalize(eta * d + (eta * cos_i - cos_t) * nf);
+    DielectricEvent e;
+    e.f = fresnel_dielectric(cos_i, sin2_i, eta, &cos_t);
+    e.reflected = normalize(dt + cos_i * nf);
+    e.refracted = normalize(eta * dt - cos_t * nf);
+    return e;
+}
+
+/* Reflect with probability F, else refract (u uniform in [0,1)). */
+inline real3 dielectric_scatter(real3 d, real3 n, real ior, real u)
+{
+    DielectricEvent e = dielectric_eval(d, n, ior);
+    return u < e.f ? e.reflected : e.refracted;
 }
 #endif

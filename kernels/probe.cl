@@ -3,7 +3,8 @@
  * independent double-precision reference. Per ray in: origin, direction, a second direction w;
  * out (SN_PROBE_OUT reals): t (-1: miss), normal, hit point, error bound, then the nearest hit t
  * of a ray spawned from the hit point (with the renderer's offset) along w flipped to the outside
- * of the normal (-1: none), that hit's kind, and the first hit's kind and index. */
+ * of the normal (-1: none), that hit's kind, and the first hit's kind and index.
+ * sn_probe_dielectric evaluates single dielectric interactions (Fresnel and Snell). */
 #ifdef SN_PROBE
 #define SN_PROBE_IN 9
 #define SN_PROBE_OUT 12
@@ -36,4 +37,19 @@ __kernel void sn_probe(__global const real *rays, __global const real *geom, __g
         o[9] = (real)h2.kind;
     }
 }
+
+#ifdef SN_HAS_DIELECTRIC
+/* One dielectric interaction per input (d.xyz, n.xyz, ior): out F, reflected.xyz, refracted.xyz. */
+__kernel void sn_probe_dielectric(__global const real *in, const uint n, __global real *out)
+{
+    uint i = get_global_id(0);
+    if (i >= n) return;
+    __global const real *a = in + (size_t)i * 7;
+    DielectricEvent e = dielectric_eval(load3(a), load3(a + 3), a[6]);
+    __global real *o = out + (size_t)i * 7;
+    o[0] = e.f;
+    o[1] = e.reflected.x; o[2] = e.reflected.y; o[3] = e.reflected.z;
+    o[4] = e.refracted.x; o[5] = e.refracted.y; o[6] = e.refracted.z;
+}
+#endif
 #endif

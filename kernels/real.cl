@@ -72,3 +72,18 @@ inline real norm2_minus_sq(real3 h, real3 l, real r)
     s = two_sum(s, -pr, &e3);
     return s + (((e1 + e2) + (e3 + ex)) + ((ey + ez) - er) + R(2.0) * dot(h, l));
 }
+
+/* a*b - c*d to within 1.5 ulp (Kahan; pbrt-v4 DifferenceOfProducts). */
+inline real diff_of_products(real a, real b, real c, real d)
+{
+    real cd = c * d;
+    real err = fma(-c, d, cd);
+    real dop = fma(a, b, -cd);
+    return dop + err;
+}
+
+inline real3 cross_accurate(real3 a, real3 b)
+{
+    return (real3)(diff_of_products(a.y, b.z, a.z, b.y), diff_of_products(a.z, b.x, a.x, b.z),
+                   diff_of_products(a.x, b.y, a.y, b.x));
+}

@@ -22,3 +22,6 @@ foreach(t test_image test_metrics)
   target_link_libraries(${t} PRIVATE snell_core)
   add_test(NAME ${t} COMMAND ${t})
 endforeach()
+
+snell_test(test_fresnel)
+add_test(NAME fresnel_snell COMMAND test_fresnel)
