@@ -25,3 +25,6 @@ endforeach()
 
 snell_test(test_fresnel)
 add_test(NAME fresnel_snell COMMAND test_fresnel)
+
+snell_test(test_materials)
+add_test(NAME materials COMMAND test_materials)
