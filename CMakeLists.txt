@@ -64,6 +64,7 @@ add_library(snell_core STATIC
   host/progress.c
   host/util.c
   host/cmd_render.c
+  host/cmd_info.c
   host/probe.c
   host/reference/intersect_ref.c
   "${SNELL_EMBEDDED}")

@@ -16,6 +16,7 @@ static void usage(FILE *f)
             "commands:\n"
             "  render SCENE.json    render a scene to OpenEXR (and a PNG preview)\n"
             "  devices              list OpenCL platforms and devices\n"
+            "  info SCENE.json      scene summary, kernel features and build options\n"
             "\n"
             "  snell COMMAND --help  help for one command\n"
             "  snell --version       print the version\n"
@@ -47,7 +48,7 @@ int main(int argc, char **argv)
     static const struct {
         const char *name;
         int (*run)(int, char **);
-    } commands[] = {{"render", sn_cmd_render}, {"devices", sn_cmd_devices}};
+    } commands[] = {{"render", sn_cmd_render}, {"devices", sn_cmd_devices}, {"info", sn_cmd_info}};
     if (argc < 2) {
         usage(stderr);
         return SN_EXIT_USAGE;

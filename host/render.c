@@ -26,6 +26,12 @@ static cl_mem make_buffer(SnRenderer *r, cl_mem_flags flags, size_t size, const 
     return m;
 }
 
+void sn_render_build_options(const SnFeatures *f, int use_double, char *buf, size_t n)
+{
+    snprintf(buf, n, "-cl-std=CL1.2%s", use_double ? " -DSN_DOUBLE" : "");
+    sn_features_options(f, buf, n);
+}
+
 int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures *f, int use_double,
                      const char *kernel_dir, char *err, size_t errlen)
 {
@@ -40,8 +46,7 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
         snprintf(err, errlen, "device %s has no double precision (cl_khr_fp64); use --precision float", cl->name);
         return -1;
     }
-    snprintf(r->options, sizeof r->options, "-cl-std=CL1.2%s", use_double ? " -DSN_DOUBLE" : "");
-    sn_features_options(f, r->options, sizeof r->options);
+    sn_render_build_options(f, use_double, r->options, sizeof r->options);
     if (sn_cl_build(cl, kernel_dir, r->options, &r->program, &r->build_seconds, err, errlen)) return -1;
     cl_int rc;
     r->kernel = clCreateKernel(r->program, "sn_render", &rc);

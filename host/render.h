@@ -28,6 +28,9 @@ typedef struct {
     char options[1024];     /* the program's build options */
 } SnRenderer;
 
+/* The program's build options for a feature set and precision (what `snell info` prints). */
+void sn_render_build_options(const SnFeatures *f, int use_double, char *buf, size_t n);
+
 /* Builds the program for `features` (and precision), creates buffers and uploads the scene.
  * kernel_dir: load kernels from there instead of the embedded copies (NULL: embedded). */
 int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *scene, const SnFeatures *features, int use_double,

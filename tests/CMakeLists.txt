@@ -17,7 +17,7 @@ add_test(NAME cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh" $<TARGE
          "${CMAKE_SOURCE_DIR}/scenes")
 
 # Host modules on their own (no OpenCL device needed).
-foreach(t test_image test_metrics)
+foreach(t test_image test_metrics test_reference)
   add_executable(${t} ${t}.c)
   target_link_libraries(${t} PRIVATE snell_core)
   add_test(NAME ${t} COMMAND ${t})

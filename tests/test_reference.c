@@ -14,6 +14,10 @@
 
 #define PI 3.14159265358979323846
 
+#ifndef EDGE_BF_RAYS
+#define EDGE_BF_RAYS 600 /* rays whose edge distance is checked by brute force */
+#endif
+
 static int g_fails, g_checks;
 
 #define CHECK(cond, ...)                                                                   \
@@ -304,7 +308,7 @@ typedef struct {
     int hit;
     double t;
     RefVec3 n;
-    int part; /* -2: part 0 or the cap given by n */
+    int part;
 } Expect;
 
 static Expect ex_hit(double t, RefVec3 n, int part)
@@ -405,6 +409,18 @@ static void test_cylinder_analytic(void)
         }
     }
 
+    /* tmin past the entry: the exit on the far side (trunk), or through the far cap. */
+    for (int it = 0; it < 200; it++) {
+        Prim p = it & 1 ? fr : cyl;
+        double b = r * rnd_in(-0.99, 0.99), z0 = rnd_in(0.01, H - 0.01), s = sqrt((r - b) * (r + b));
+        RefHit h = prim_hit(&p, V(-5, b, z0), V(1, 0, 0), 5 - s + 1e-9);
+        CHECK(h.hit && fabs(h.t - (5 + s)) < 1e-12 && h.part == 0 &&
+                  vclose(h.n, V(s / r, b / r, 0), 1e-12),
+              "tmin past the entry: t=%.17g part %d", h.t, h.part);
+        h = prim_hit(&p, V(0.5 * b, 0, -1), V(0, 0, 1), 1 + 1e-9);
+        CHECK(h.hit && fabs(h.t - (1 + H)) < 1e-12 && h.part == 2, "tmin past the base cap");
+    }
+
     /* Exactly tangent, exact arithmetic (identity frame): either a miss or a touch at t = 5. */
     for (int pi = 0; pi < 2; pi++) {
         Prim *p = pi ? &fr : &cyl;
@@ -500,6 +516,7 @@ static void test_frustum_analytic(void)
         expect_case("parallel to a generator, outside the cone", &id, 1, &cone, V(2.5, 0, -1),
                     V(-1, 0, 1), ex_miss(), 0);
     }
+    int slipped = 0;
     for (int it = 0; it < 300; it++) {
         Xf x = xf_random();
         double dm = rnd_log(0.01, 100);
@@ -509,16 +526,19 @@ static void test_frustum_analytic(void)
                     V(-1, 0, 1), ex_hit(1, V(0, 0, -1), 1), 1e-12);
         expect_case("mirrored nappe (rotated)", &x, dm, &cone, V(-5, 0, 1.5), V(1, 0, 0),
                     ex_miss(), 0);
-        /* Down the axis onto the apex in a rotated frame: rounding may miss the single apex
-         * point, then the ray continues inside to the base (t = 3); anything else is wrong. */
+        /* Down the axis onto the apex in a rotated frame: the apex at t = 2 with the normal
+         * +axis. (Were rounding to let it slip past the single apex point, the ray would go on
+         * inside to the base, t = 3; tolerated once in a while, counted below.) */
         Prim pc = prim_xf(cone, &x);
         RefHit h = prim_hit(&pc, xp(&x, V(0, 0, 3)), mul(xv(&x, V(0, 0, -1)), dm), 0.0);
         double tw2 = 2 * x.s / dm, tw3 = 3 * x.s / dm;
-        CHECK(h.hit && is_unit(h.n) &&
-                  ((h.part == 0 && close_rel(h.t, tw2, 1e-7)) ||
-                   (h.part == 1 && close_rel(h.t, tw3, 1e-12))),
+        int at_apex = h.hit && h.part == 0 && close_rel(h.t, tw2, 1e-7);
+        CHECK(at_apex || (h.hit && h.part == 1 && close_rel(h.t, tw3, 1e-12)),
               "rotated apex: part %d t=%.17g", h.part, h.t);
+        CHECK(!at_apex || vclose(h.n, xv(&x, V(0, 0, 1)), 1e-6), "rotated apex normal");
+        slipped += !at_apex;
     }
+    CHECK(slipped <= 3, "%d of 300 rays down a cone's axis slipped past the apex", slipped);
     /* Random rays near and through cone apexes: never NaN, never a cap at the apex end. */
     for (int it = 0; it < 20000; it++) {
         Xf x = xf_random();
@@ -741,17 +761,13 @@ static void test_rim_watertight(void)
         /* Direction into the solid: towards a random interior point of the axis segment. */
         RefVec3 inner = add(p.a, mul(ax, rnd_in(0.1, 0.9)));
         RefVec3 d = unit(sub(inner, rim));
-        double back = prim_size(&p) * rnd_log(0.01, 10);
+        double back = prim_size(&p) * rnd_log(0.01, 1000);
         RefVec3 o = sub(rim, mul(d, back));
         if (signed_dist(&p, o) <= 0)
             continue;
         RefHit h = prim_hit(&p, o, d, 0.0);
-        if (!h.hit || fabs(h.t - back) > 1e-9 * prim_size(&p)) {
+        if (!h.hit || fabs(h.t - back) > 1e-9 * prim_size(&p))
             holes++;
-            if (holes < 5)
-                fprintf(stderr, "hole: kind %d top %d hit %d part %d t %.17g back %.17g r0 %g r1 %g h %g\n",
-                        p.kind, top, h.hit, h.part, h.t, back, p.r0, prim_r1(&p), len(ax));
-        }
     }
     CHECK(holes == 0, "%d rays through a rim slipped between cap and trunk", holes);
 }
@@ -780,6 +796,42 @@ static void check_edge_bruteforce(const Prim *p, RefVec3 o, RefVec3 d, double ed
     if (!(ed > 1e-8 && ed < 5)) /* too close for brute force to resolve, or far away */
         return;
     (*checked)++;
+    if (!s0) {
+        /* A miss: every point of the solid ahead of the origin's plane projects into C, so none
+         * may project closer than ed (sample generators, caps and the sphere's surface). */
+        RefVec3 dh = unit(d), w, u1, u2;
+        w = p->kind == P_SPHERE ? V(0, 0, 1) : unit(sub(p->b, p->a));
+        perp_basis(w, &u1, &u2);
+        double nearest = INFINITY;
+        for (int i = 0; i < 128; i++) {
+            double ph = 2 * PI * i / 128;
+            RefVec3 rad = add(mul(u1, cos(ph)), mul(u2, sin(ph)));
+            for (int j = 0; j <= 32; j++) {
+                double s = j / 32.0;
+                RefVec3 q;
+                if (p->kind == P_SPHERE) {
+                    double el = PI * s;
+                    q = add(p->a, mul(add(mul(rad, sin(el)), mul(w, cos(el))), p->r0));
+                    RefVec3 rel = sub(q, o);
+                    if (dot(rel, dh) > 0)
+                        nearest = fmin(nearest, len(sub(rel, mul(dh, dot(rel, dh)))));
+                    continue;
+                }
+                RefVec3 qs[3];
+                qs[0] = add(add(p->a, mul(rad, p->r0)), mul(sub(add(p->b, mul(rad, prim_r1(p))),
+                                                                 add(p->a, mul(rad, p->r0))), s));
+                qs[1] = add(p->a, mul(rad, p->r0 * s));
+                qs[2] = add(p->b, mul(rad, prim_r1(p) * s));
+                for (int k = 0; k < 3; k++) {
+                    RefVec3 rel = sub(qs[k], o);
+                    if (dot(rel, dh) > 0)
+                        nearest = fmin(nearest, len(sub(rel, mul(dh, dot(rel, dh)))));
+                }
+            }
+        }
+        CHECK(nearest >= D * (1 - 1e-9) - 1e-12 * S,
+              "kind %d: a point of the solid projects at %.6g ed (ed = %g)", p->kind, nearest / D, ed);
+    }
     static const double fr[] = {0.25, 0.5, 0.75, 0.9, 0.99};
     for (int j = 0; j < 5; j++)
         for (int i = 0; i < 96; i++) {
@@ -790,11 +842,19 @@ static void check_edge_bruteforce(const Prim *p, RefVec3 o, RefVec3 d, double ed
                 return;
             }
         }
+    /* Thin cones project to slivers and wedges that a circle just beyond ed meets over a tiny
+     * angle, or (a sliver smaller than 0.01 ed) not at all: search coarsely first, then finely
+     * and at radii closer to ed. */
     int found = 0;
-    for (int i = 0; i < 1440 && !found; i++) {
-        double th = 2 * PI * i / 1440, rr = 1.01 * D;
-        RefVec3 oo = add(o, add(mul(e1, rr * cos(th)), mul(e2, rr * sin(th))));
-        found = prim_hit(p, oo, d, 0.0).hit != s0;
+    static const double beyond[] = {1.01, 1.001, 1.0001};
+    for (int n = 1440; n <= (1 << 18) && !found; n *= 182) {
+        for (int j = 0; j < (n == 1440 ? 1 : 3) && !found; j++) {
+            for (int i = 0; i < n && !found; i++) {
+                double th = 2 * PI * i / n, rr = beyond[j] * D;
+                RefVec3 oo = add(o, add(mul(e1, rr * cos(th)), mul(e2, rr * sin(th))));
+                found = prim_hit(p, oo, d, 0.0).hit != s0;
+            }
+        }
     }
     CHECK(found, "kind %d hit %d: no status flip within 1.01 ed (ed = %g)", p->kind, s0, ed);
 }
@@ -822,7 +882,7 @@ static void test_edge_distance(void)
 
     int checked = 0;
     double t0 = (double)clock();
-    for (int it = 0; it < 600; it++) {
+    for (int it = 0; it < EDGE_BF_RAYS; it++) {
         Prim p = random_prim(it % 3 == 0 ? P_SPHERE : it % 3 == 1 ? P_CYL : P_FRUSTUM);
         RefVec3 o, d;
         double tmin;
@@ -849,7 +909,7 @@ static void test_edge_distance(void)
         check_edge_bruteforce(&p, o, d, ed, &checked);
     }
     double secs = ((double)clock() - t0) / CLOCKS_PER_SEC;
-    CHECK(checked > 300, "too few edge distances brute-forced (%d)", checked);
+    CHECK(checked > EDGE_BF_RAYS / 2, "too few edge distances brute-forced (%d)", checked);
 
     /* Cost on ~10^4 rays (cylinders/frustums, mixed origins). */
     t0 = (double)clock();

@@ -1,0 +1,67 @@
+/* cmd_info.c — `snell info`: what a scene contains, the kernel features it needs, the exact
+ * build options, and what specialisation leaves out. */
+#include <stdio.h>
+#include <string.h>
+
+#include "commands.h"
+#include "feature_set.h"
+#include "util.h"
+
+static void info_usage(FILE *f)
+{
+    fprintf(f, "usage: snell info SCENE.json [--precision float|double] [--no-specialize]\n"
+               "\n"
+               "Prints the scene summary (objects and materials by type), the kernel feature set derived\n"
+               "from it, the exact OpenCL build options, and the features left out of the kernel.\n"
+               "Render options (--width, --spp, ...) are accepted and shown as the render would use them.\n");
+}
+
+int sn_cmd_info(int argc, char **argv)
+{
+    for (int i = 1; i < argc; ++i)
+        if (strcmp(argv[i], "-h") == 0 || strcmp(argv[i], "--help") == 0) {
+            info_usage(stdout);
+            return SN_EXIT_OK;
+        }
+    SnRenderArgs a;
+    int rc = sn_parse_render_args(argc, argv, &a, "info");
+    if (rc) return rc < 0 ? SN_EXIT_OK : rc;
+    SnScene s;
+    char err[1024];
+    if (sn_load_scene_for(&a, &s, err, sizeof err)) {
+        fprintf(stderr, "snell: %s\n", err);
+        return SN_EXIT_INPUT;
+    }
+    int objs[SN_SCENE_OBJ_TYPES] = {0}, mats[SN_SCENE_MAT_TYPES] = {0};
+    for (int i = 0; i < s.n_objects; ++i) ++objs[s.objects[i].type];
+    for (int i = 0; i < s.n_materials; ++i) ++mats[s.materials[i].type];
+    printf("scene: %s\n", a.scene);
+    printf("image: %dx%d, %llu spp, max_depth %d, seed %u, background [%g, %g, %g]\n", s.width, s.height,
+           (unsigned long long)s.spp, s.max_depth, s.seed, s.background[0], s.background[1], s.background[2]);
+    printf("objects: %d (", s.n_objects);
+    for (int t = 0; t < SN_SCENE_OBJ_TYPES; ++t) printf("%s%d %s", t ? ", " : "", objs[t], sn_scene_object_names[t]);
+    printf(")\nmaterials: %d (", s.n_materials);
+    for (int t = 0; t < SN_SCENE_MAT_TYPES; ++t) printf("%s%d %s", t ? ", " : "", mats[t], sn_scene_material_names[t]);
+    printf(")\n");
+    SnFeatures f;
+    if (a.no_specialize)
+        sn_features_all(&f);
+    else
+        sn_features_of_scene(&s, &f);
+    printf("features:");
+    for (int i = 0; i < SN_FEAT_COUNT; ++i)
+        if (f.on[i]) printf(" %s", sn_feature_info[i].name);
+    char options[1024];
+    sn_render_build_options(&f, a.use_double, options, sizeof options);
+    printf("\nbuild options: %s\n", options);
+    printf("left out:");
+    int none = 1;
+    for (int i = 0; i < SN_FEAT_COUNT; ++i)
+        if (!f.on[i]) {
+            printf(" %s", sn_feature_info[i].name);
+            none = 0;
+        }
+    printf("%s\n", none ? " nothing (all-features kernel)" : "");
+    sn_scene_free(&s);
+    return SN_EXIT_OK;
+}
