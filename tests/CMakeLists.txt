@@ -28,3 +28,6 @@ add_test(NAME fresnel_snell COMMAND test_fresnel)
 
 snell_test(test_materials)
 add_test(NAME materials COMMAND test_materials)
+
+snell_test(test_specialize)
+add_test(NAME specialized_equals_all_features COMMAND test_specialize "${CMAKE_SOURCE_DIR}/scenes")

@@ -124,5 +124,22 @@ spp=$("$probe" long.exr 2>/dev/null | sed -n 's/.*spp=\([0-9]*\) .*/\1/p')
 if [ $rc -eq 130 ] && [ "${spp:-0}" -gt 0 ] && [ "${spp:-0}" -lt 100000000 ]; then pass; else fail "SIGINT: exit $rc, spp ${spp:-none}"; fi
 ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left after SIGINT: $(ls)" || pass
 
+# snell info on a spheres-only diffuse scene: everything else is left out, and no build option
+# enables it.
+printf '%s' "$base" | sed 's/"type": "emitter", "emission": \[1, 1, 1\]/"type": "diffuse", "color": [1, 1, 1]/' > spheres.json
+"$snell" info spheres.json > info.txt 2>&1; rc=$?
+left=$(sed -n 's/^left out: //p' info.txt)
+opts=$(sed -n 's/^build options: //p' info.txt)
+ok=1
+for f in cylinder frustum mirror dielectric emitter emission background; do
+    case " $left " in *" $f "*) ;; *) ok=0 ;; esac
+done
+for d in SN_HAS_CYLINDER SN_HAS_FRUSTUM SN_HAS_MIRROR SN_HAS_DIELECTRIC SN_HAS_EMITTER SN_HAS_EMISSION; do
+    case "$opts" in *"$d"*) ok=0 ;; esac
+done
+case "$opts" in *SN_HAS_SPHERE*SN_HAS_DIFFUSE*) ;; *) ok=0 ;; esac
+if [ $rc -eq 0 ] && [ $ok -eq 1 ]; then pass; else fail "snell info: $(cat info.txt)"; fi
+"$snell" info spheres.json --no-specialize | grep -q "^left out: nothing" && pass || fail "info --no-specialize leaves something out"
+
 echo "$passes passed, $fails failed"
 [ $fails -eq 0 ]
