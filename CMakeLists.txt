@@ -64,6 +64,11 @@ add_library(snell_core STATIC
   host/progress.c
   host/util.c
   host/cmd_render.c
+  host/cmd_util.c
+  host/cmd_compare.c
+  host/cmd_reference.c
+  host/cmd_converge.c
+  host/fit.c
   host/cmd_info.c
   host/probe.c
   host/reference/intersect_ref.c

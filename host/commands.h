@@ -33,6 +33,9 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const
 
 int sn_cmd_render(int argc, char **argv);
 int sn_cmd_devices(int argc, char **argv);
+int sn_cmd_compare(int argc, char **argv);
+int sn_cmd_reference(int argc, char **argv);
+int sn_cmd_converge(int argc, char **argv);
 int sn_cmd_info(int argc, char **argv);
 
 #endif

@@ -15,6 +15,9 @@ static void usage(FILE *f)
             "\n"
             "commands:\n"
             "  render SCENE.json    render a scene to OpenEXR (and a PNG preview)\n"
+            "  reference SCENE.json render a high-spp (double precision) reference, resumably\n"
+            "  compare A.exr B.exr  error of image A against reference B (RMSE, relMSE, PSNR, ...)\n"
+            "  converge SCENE.json  error against rendering time, against a reference: CSV, fit, plot\n"
             "  devices              list OpenCL platforms and devices\n"
             "  info SCENE.json      scene summary, kernel features and build options\n"
             "\n"
@@ -48,7 +51,9 @@ int main(int argc, char **argv)
     static const struct {
         const char *name;
         int (*run)(int, char **);
-    } commands[] = {{"render", sn_cmd_render}, {"devices", sn_cmd_devices}, {"info", sn_cmd_info}};
+    } commands[] = {{"render", sn_cmd_render}, {"devices", sn_cmd_devices}, {"info", sn_cmd_info},
+                    {"reference", sn_cmd_reference}, {"compare", sn_cmd_compare},
+                    {"converge", sn_cmd_converge}};
     if (argc < 2) {
         usage(stderr);
         return SN_EXIT_USAGE;

@@ -1,0 +1,245 @@
+/* cmd_compare.c — `snell compare A.exr B.exr`: the error of image A against reference B, per
+ * channel and overall, as a table or JSON, with an optional false-colour difference PNG and a
+ * threshold for CI. The numbers come from metrics.h. */
+#include <getopt.h>
+#include <jansson.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cmd_util.h"
+#include "commands.h"
+#include "image.h"
+#include "metrics.h"
+#include "util.h"
+
+static const char *const k_metrics[] = {"rmse", "mae", "relmse", "max_abs", NULL};
+
+static void compare_usage(FILE *f)
+{
+    fprintf(f,
+            "usage: snell compare A.exr B.exr [options]\n"
+            "\n"
+            "Measures how far image A is from the reference B, per channel (R, G, B) and over all\n"
+            "three: RMSE, MAE, relMSE = mean((a-b)^2 / (b^2 + 0.01^2)) (pbrt-v4's MRSE), the largest\n"
+            "absolute difference and the pixel where it is, PSNR (peak 1.0) and the count of pixels\n"
+            "with a non-finite (NaN or infinite) value in each image. Values that are not finite in\n"
+            "both images are left out of the means.\n"
+            "\n"
+            "options:\n"
+            "      --json          print one JSON object instead of the table; the overall values\n"
+            "                      are the keys rmse, mae, relmse, max_abs, max_x, max_y, psnr,\n"
+            "                      nonfinite_a, nonfinite_b (null where not finite: psnr of identical\n"
+            "                      images, or means when nothing could be compared), per channel under\n"
+            "                      \"channels\"\n"
+            "      --diff PATH     write a false-colour PNG of |A-B| (mean over channels, viridis,\n"
+            "                      scaled to the 99th percentile; magenta: non-finite in either image)\n"
+            "      --threshold X   exit 1 when the chosen metric (overall) is above X, cannot be\n"
+            "                      computed, or A has non-finite pixels (for CI)\n"
+            "      --metric M      the metric --threshold tests: rmse (default), mae, relmse, max_abs\n"
+            "  -h, --help          this help\n"
+            "\n"
+            "Images must have the same size (and R, G, B channels); otherwise a one-line error and exit 1.\n"
+            "exit status: 0 ok (and within the threshold), 1 bad input or threshold exceeded, 2 usage\n");
+}
+
+static double metric_value(const SnChannelMetrics *m, int which)
+{
+    switch (which) {
+    case 0: return m->rmse;
+    case 1: return m->mae;
+    case 2: return m->relmse;
+    default: return m->max_abs;
+    }
+}
+
+static json_t *json_number_or_null(double v)
+{
+    return isfinite(v) ? json_real(v) : json_null();
+}
+
+static json_t *channel_json(const SnChannelMetrics *m)
+{
+    json_t *o = json_object();
+    json_object_set_new(o, "rmse", json_number_or_null(m->rmse));
+    json_object_set_new(o, "mae", json_number_or_null(m->mae));
+    json_object_set_new(o, "relmse", json_number_or_null(m->relmse));
+    json_object_set_new(o, "max_abs", json_number_or_null(m->max_abs));
+    json_object_set_new(o, "max_x", json_integer(m->max_x));
+    json_object_set_new(o, "max_y", json_integer(m->max_y));
+    json_object_set_new(o, "psnr", json_number_or_null(m->psnr));
+    json_object_set_new(o, "nonfinite_a", json_integer(m->nonfinite_a));
+    json_object_set_new(o, "nonfinite_b", json_integer(m->nonfinite_b));
+    return o;
+}
+
+static void fmt(char *buf, size_t n, double v, const char *spec)
+{
+    if (isnan(v))
+        snprintf(buf, n, "-");
+    else if (isinf(v))
+        snprintf(buf, n, "%s", v > 0 ? "inf" : "-inf");
+    else
+        snprintf(buf, n, spec, v);
+}
+
+static void describe(const char *label, const char *path, const SnImage *img, const SnImageMeta *m, FILE *f)
+{
+    fprintf(f, "%s: %s  %dx%d", label, path, img->width, img->height);
+    if (m->has_snell)
+        fprintf(f, ", %llu spp, %s, seed %u", (unsigned long long)m->spp, m->precision[0] ? m->precision : "?",
+                m->seed);
+    fputc('\n', f);
+}
+
+static void print_table(const SnMetrics *mt, FILE *f)
+{
+    static const char *const names[4] = {"R", "G", "B", "overall"};
+    fprintf(f, "%-8s %12s %12s %12s %12s %11s %9s %12s %12s\n", "channel", "rmse", "mae", "relmse", "max_abs",
+            "at x,y", "psnr dB", "nonfinite A", "nonfinite B");
+    for (int c = 0; c < 4; ++c) {
+        const SnChannelMetrics *m = c < 3 ? &mt->ch[c] : &mt->overall;
+        char rmse[32], mae[32], rel[32], mx[32], at[32], psnr[32];
+        fmt(rmse, sizeof rmse, m->rmse, "%.6g");
+        fmt(mae, sizeof mae, m->mae, "%.6g");
+        fmt(rel, sizeof rel, m->relmse, "%.6g");
+        fmt(mx, sizeof mx, m->max_abs, "%.6g");
+        fmt(psnr, sizeof psnr, m->psnr, "%.2f");
+        if (m->max_x >= 0)
+            snprintf(at, sizeof at, "%d,%d", m->max_x, m->max_y);
+        else
+            snprintf(at, sizeof at, "-");
+        fprintf(f, "%-8s %12s %12s %12s %12s %11s %9s %12ld %12ld\n", names[c], rmse, mae, rel, mx, at, psnr,
+                m->nonfinite_a, m->nonfinite_b);
+    }
+}
+
+int sn_cmd_compare(int argc, char **argv)
+{
+    enum { O_JSON = 256, O_DIFF, O_THRESHOLD, O_METRIC };
+    static const struct option opts[] = {{"json", no_argument, 0, O_JSON},
+                                         {"diff", required_argument, 0, O_DIFF},
+                                         {"threshold", required_argument, 0, O_THRESHOLD},
+                                         {"metric", required_argument, 0, O_METRIC},
+                                         {"help", no_argument, 0, 'h'},
+                                         {0, 0, 0, 0}};
+    int as_json = 0, metric = 0, have_threshold = 0;
+    double threshold = 0;
+    const char *diff = NULL;
+    optind = 1;
+    opterr = 0;
+    int c;
+    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
+        switch (c) {
+        case O_JSON: as_json = 1; break;
+        case O_DIFF: diff = optarg; break;
+        case O_THRESHOLD:
+            if (sn_opt_number("compare", "threshold", optarg, 0, INFINITY, 0, &threshold)) return SN_EXIT_USAGE;
+            have_threshold = 1;
+            break;
+        case O_METRIC:
+            for (metric = 0; k_metrics[metric] && strcmp(k_metrics[metric], optarg); ++metric) {}
+            if (!k_metrics[metric]) {
+                fprintf(stderr, "snell compare: --metric: expected rmse, mae, relmse or max_abs, got '%s'\n", optarg);
+                return SN_EXIT_USAGE;
+            }
+            break;
+        case 'h': compare_usage(stdout); return SN_EXIT_OK;
+        default:
+            fprintf(stderr, "snell compare: unknown or incomplete option '%s' (see snell compare --help)\n",
+                    argv[optind - 1]);
+            return SN_EXIT_USAGE;
+        }
+    }
+    if (optind != argc - 2) {
+        fprintf(stderr, "snell compare: expected two images, A.exr and the reference B.exr (see snell compare --help)\n");
+        return SN_EXIT_USAGE;
+    }
+    const char *pa = argv[optind], *pb = argv[optind + 1];
+    char err[1024];
+    SnImage a, b;
+    SnImageMeta ma, mb;
+    if (sn_exr_read(pa, &a, &ma, err, sizeof err)) {
+        fprintf(stderr, "snell compare: %s\n", err);
+        return SN_EXIT_INPUT;
+    }
+    if (sn_exr_read(pb, &b, &mb, err, sizeof err)) {
+        fprintf(stderr, "snell compare: %s\n", err);
+        sn_image_free(&a);
+        return SN_EXIT_INPUT;
+    }
+    SnMetrics mt;
+    int status = SN_EXIT_OK;
+    if (sn_metrics_compute(&a, &b, &mt, err, sizeof err)) {
+        fprintf(stderr, "snell compare: %s vs %s: %s\n", pa, pb, err);
+        status = SN_EXIT_INPUT;
+        goto done;
+    }
+    if (diff && sn_metrics_diff_png(&a, &b, diff, err, sizeof err)) {
+        fprintf(stderr, "snell compare: %s\n", err);
+        status = SN_EXIT_INPUT;
+        goto done;
+    }
+    double value = metric_value(&mt.overall, metric);
+    int exceeded = have_threshold && (!(value <= threshold) || mt.overall.nonfinite_a > 0);
+    if (as_json) {
+        json_t *o = json_object();
+        json_object_set_new(o, "a", json_string(pa));
+        json_object_set_new(o, "b", json_string(pb));
+        json_object_set_new(o, "width", json_integer(a.width));
+        json_object_set_new(o, "height", json_integer(a.height));
+        json_object_set_new(o, "pixels_compared", json_integer(mt.pixels_compared));
+        json_t *overall = channel_json(&mt.overall);
+        json_object_update(o, overall);
+        json_decref(overall);
+        json_t *chs = json_object();
+        json_object_set_new(chs, "R", channel_json(&mt.ch[0]));
+        json_object_set_new(chs, "G", channel_json(&mt.ch[1]));
+        json_object_set_new(chs, "B", channel_json(&mt.ch[2]));
+        json_object_set_new(o, "channels", chs);
+        if (have_threshold) {
+            json_object_set_new(o, "metric", json_string(k_metrics[metric]));
+            json_object_set_new(o, "threshold", json_real(threshold));
+            json_object_set_new(o, "exceeded", json_boolean(exceeded));
+        }
+        char *text = json_dumps(o, JSON_INDENT(2) | JSON_PRESERVE_ORDER);
+        json_decref(o);
+        if (!text) {
+            fprintf(stderr, "snell compare: out of memory\n");
+            status = SN_EXIT_SYSTEM;
+            goto done;
+        }
+        printf("%s\n", text);
+        free(text);
+    } else {
+        describe("A", pa, &a, &ma, stdout);
+        describe("B", pb, &b, &mb, stdout);
+        printf("%ld of %ld pixels compared (finite in both)\n\n", mt.pixels_compared, (long)a.width * a.height);
+        print_table(&mt, stdout);
+        if (diff) printf("\ndifference image: %s\n", diff);
+        if (have_threshold) {
+            char v[32];
+            fmt(v, sizeof v, value, "%.6g");
+            printf("%sthreshold: %s %s %s %g%s\n", diff ? "" : "\n", k_metrics[metric], v,
+                   exceeded ? "exceeds" : "<=", threshold,
+                   mt.overall.nonfinite_a > 0 ? " (A has non-finite pixels)" : "");
+        }
+    }
+    if (exceeded) {
+        char v[32];
+        fmt(v, sizeof v, value, "%.6g");
+        if (mt.overall.nonfinite_a > 0 && value <= threshold)
+            fprintf(stderr, "snell compare: %s has %ld non-finite pixels (threshold check fails)\n", pa,
+                    mt.overall.nonfinite_a);
+        else
+            fprintf(stderr, "snell compare: %s: %s %s exceeds the threshold %g\n", pa, k_metrics[metric], v,
+                    threshold);
+        status = SN_EXIT_INPUT;
+    }
+done:
+    sn_image_free(&a);
+    sn_image_free(&b);
+    fflush(stdout);
+    return status;
+}

@@ -1,0 +1,592 @@
+/* cmd_converge.c — `snell converge`: error against run time. Renders progressively and, at
+ * logarithmically spaced checkpoints (of rendering time, or of spp), reads the image back and
+ * measures it against a reference; the read-back and metrics are kept off the clock, so the
+ * seconds are pure rendering. Writes a CSV, prints a table and the log-log slope of RMSE (ideal
+ * -1/2 for Monte Carlo), and plots it with gnuplot. */
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "cmd_util.h"
+#include "commands.h"
+#include "fit.h"
+#include "metrics.h"
+#include "render.h"
+#include "util.h"
+
+#define MAX_CHECKPOINTS 4096
+
+typedef struct {
+    double seconds; /* rendering time so far (launches only) */
+    uint64_t spp;
+    double rmse, relmse;
+    double samples_per_s; /* pixel samples per second of rendering, cumulative */
+} Point;
+
+typedef struct {
+    int use_double;
+    Point *p;
+    size_t n;
+    double render_seconds, overhead_seconds, build_seconds;
+    uint64_t nonfinite;
+    SnLogFit fit;
+    int fit_ok;
+} Run;
+
+typedef struct {
+    SnRenderArgs r;   /* scene overrides, device, precision, quiet */
+    const char *reference, *csv, *plot;
+    uint64_t spp;     /* spp mode: checkpoints at log-spaced spp up to this */
+    double seconds;   /* time mode */
+    int per_decade;
+    int compare_precision;
+} Args;
+
+static void converge_usage(FILE *f)
+{
+    fprintf(f,
+            "usage: snell converge SCENE.json --reference REF.exr (--seconds T | --spp N) [options]\n"
+            "\n"
+            "Renders SCENE.json progressively and, at logarithmically spaced checkpoints, measures the\n"
+            "error of the image so far against the reference REF.exr (make one with `snell reference`).\n"
+            "With --seconds the checkpoints are spaced in rendering time and the fit is of RMSE against\n"
+            "seconds; with --spp they are spaced in samples per pixel (deterministic for a seed) and the\n"
+            "fit is against spp. Seconds count rendering only: reading the image back and computing the\n"
+            "metrics at a checkpoint is off the clock (its share is reported).\n"
+            "Prints a table (seconds, spp, RMSE, relMSE, Msamples/s) and the least-squares slope of\n"
+            "log10(RMSE) against log10(seconds or spp) with its r^2; plain Monte Carlo converges at\n"
+            "slope -1/2. If the reference has the render's seed, the render takes the samples after the\n"
+            "reference's, so the two stay independent.\n"
+            "\n"
+            "options:\n"
+            "      --reference PATH      the reference EXR (same size as the render)\n"
+            "      --seconds T           render for T seconds of rendering time\n"
+            "      --spp N               render N samples per pixel\n"
+            "      --csv PATH            write the checkpoints as CSV: seconds,spp,rmse,relmse,samples_per_s\n"
+            "                            (samples_per_s: pixel samples per second so far); with\n"
+            "                            --compare-precision, PATH-float.csv and PATH-double.csv\n"
+            "      --plot PATH           write a log-log PNG of RMSE against seconds (or spp) with the ideal\n"
+            "                            slope -1/2 through the first checkpoint (needs gnuplot)\n"
+            "      --precision P         float (default) or double\n"
+            "      --compare-precision   run float, then double, with the same seed: two tables, two\n"
+            "                            fits, one plot with both curves\n"
+            "      --per-decade K        checkpoints per decade (1..50, default 6)\n"
+            "      --width W, --height H image size (1..%d; overrides the scene)\n"
+            "      --seed S              random seed (overrides the scene)\n"
+            "      --max-depth D         most scattering events per path (overrides the scene)\n"
+            "      --device I            OpenCL device index (see `snell devices`; default 0)\n"
+            "      --no-specialize       build the all-features kernel instead of the scene's own\n"
+            "      --kernels DIR         load kernel sources from DIR instead of the built-in copies\n"
+            "  -q, --quiet               print only the fit lines\n"
+            "  -h, --help                this help\n"
+            "\n"
+            "Ctrl-C stops after the pass in flight, takes a last checkpoint and writes what there is.\n"
+            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130 interrupted\n",
+            SN_MAX_IMAGE_SIDE);
+}
+
+/* Suggests the reference command for these settings (when --reference is missing). */
+static void suggest_reference(const Args *a)
+{
+    const char *base = strrchr(a->r.scene, '/');
+    base = base ? base + 1 : a->r.scene;
+    const char *dot = strrchr(base, '.');
+    int len = dot && dot != base ? (int)(dot - base) : (int)strlen(base);
+    char extra[256] = "";
+    size_t n = 0;
+    if (a->r.width) n += (size_t)snprintf(extra + n, sizeof extra - n, " --width %d", a->r.width);
+    if (a->r.height && n < sizeof extra) n += (size_t)snprintf(extra + n, sizeof extra - n, " --height %d", a->r.height);
+    if (a->r.max_depth && n < sizeof extra)
+        n += (size_t)snprintf(extra + n, sizeof extra - n, " --max-depth %d", a->r.max_depth);
+    fprintf(stderr,
+            "snell converge: no --reference given; make one first, e.g. `snell reference %s --spp 4096%s -o "
+            "%.*s-ref.exr` (it needs many more spp than the run will reach), then pass --reference %.*s-ref.exr\n",
+            a->r.scene, extra, len, base, len, base);
+}
+
+static int parse(int argc, char **argv, Args *a)
+{
+    enum { O_REF = 256, O_SECONDS, O_SPP, O_CSV, O_PLOT, O_PRECISION, O_CMP, O_PER_DECADE, O_WIDTH, O_HEIGHT,
+           O_SEED, O_DEPTH, O_DEVICE, O_NOSPEC, O_KERNELS };
+    static const struct option opts[] = {
+        {"reference", required_argument, 0, O_REF}, {"seconds", required_argument, 0, O_SECONDS},
+        {"spp", required_argument, 0, O_SPP}, {"csv", required_argument, 0, O_CSV},
+        {"plot", required_argument, 0, O_PLOT}, {"precision", required_argument, 0, O_PRECISION},
+        {"compare-precision", no_argument, 0, O_CMP}, {"per-decade", required_argument, 0, O_PER_DECADE},
+        {"width", required_argument, 0, O_WIDTH}, {"height", required_argument, 0, O_HEIGHT},
+        {"seed", required_argument, 0, O_SEED}, {"max-depth", required_argument, 0, O_DEPTH},
+        {"device", required_argument, 0, O_DEVICE}, {"no-specialize", no_argument, 0, O_NOSPEC},
+        {"kernels", required_argument, 0, O_KERNELS}, {"quiet", no_argument, 0, 'q'},
+        {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+    const char *cmd = "converge";
+    memset(a, 0, sizeof *a);
+    a->r.seed = -1;
+    a->per_decade = 6;
+    optind = 1;
+    opterr = 0;
+    int c;
+    double v;
+    while ((c = getopt_long(argc, argv, "qh", opts, NULL)) != -1) {
+        switch (c) {
+        case O_REF: a->reference = optarg; break;
+        case O_SECONDS: if (sn_opt_number(cmd, "seconds", optarg, 1e-3, 1e9, 0, &a->seconds)) return SN_EXIT_USAGE; break;
+        case O_SPP: if (sn_opt_number(cmd, "spp", optarg, 1, SN_MAX_SPP, 1, &v)) return SN_EXIT_USAGE; a->spp = (uint64_t)v; break;
+        case O_CSV: a->csv = optarg; break;
+        case O_PLOT: a->plot = optarg; break;
+        case O_PRECISION:
+            if (strcmp(optarg, "float") == 0) a->r.use_double = 0;
+            else if (strcmp(optarg, "double") == 0) a->r.use_double = 1;
+            else {
+                fprintf(stderr, "snell converge: --precision: expected float or double, got '%s'\n", optarg);
+                return SN_EXIT_USAGE;
+            }
+            break;
+        case O_CMP: a->compare_precision = 1; break;
+        case O_PER_DECADE: if (sn_opt_number(cmd, "per-decade", optarg, 1, 50, 1, &v)) return SN_EXIT_USAGE; a->per_decade = (int)v; break;
+        case O_WIDTH: if (sn_opt_number(cmd, "width", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->r.width = (int)v; break;
+        case O_HEIGHT: if (sn_opt_number(cmd, "height", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->r.height = (int)v; break;
+        case O_SEED: if (sn_opt_number(cmd, "seed", optarg, 0, 4294967295.0, 1, &v)) return SN_EXIT_USAGE; a->r.seed = (long long)v; break;
+        case O_DEPTH: if (sn_opt_number(cmd, "max-depth", optarg, 1, SN_MAX_DEPTH, 1, &v)) return SN_EXIT_USAGE; a->r.max_depth = (int)v; break;
+        case O_DEVICE: if (sn_opt_number(cmd, "device", optarg, 0, 1e6, 1, &v)) return SN_EXIT_USAGE; a->r.device = (int)v; break;
+        case O_NOSPEC: a->r.no_specialize = 1; break;
+        case O_KERNELS: a->r.kernels = optarg; break;
+        case 'q': a->r.quiet = 1; break;
+        case 'h': converge_usage(stdout); return -1;
+        default:
+            fprintf(stderr, "snell converge: unknown or incomplete option '%s' (see snell converge --help)\n",
+                    argv[optind - 1]);
+            return SN_EXIT_USAGE;
+        }
+    }
+    if (optind != argc - 1) {
+        fprintf(stderr, "snell converge: expected one scene file (see snell converge --help)\n");
+        return SN_EXIT_USAGE;
+    }
+    a->r.scene = argv[optind];
+    if ((a->seconds > 0) == (a->spp > 0)) {
+        fprintf(stderr, "snell converge: give one of --seconds T (checkpoints in time) or --spp N (checkpoints in "
+                        "spp)\n");
+        return SN_EXIT_USAGE;
+    }
+    if (!a->reference) {
+        suggest_reference(a);
+        return SN_EXIT_USAGE;
+    }
+    return 0;
+}
+
+/* ---- one run ------------------------------------------------------------------------------ */
+
+typedef struct {
+    SnRenderer *r;
+    const SnImage *ref;
+    SnImage img;
+    Run *run;
+    double clock; /* rendering seconds so far */
+    double per_sample;
+    int quiet;
+} Ctx;
+
+static int add_point(Ctx *x, char *err, size_t errlen)
+{
+    double t0 = sn_now();
+    SnMetrics m;
+    if (sn_renderer_read(x->r, &x->img, err, errlen) || sn_metrics_compute(&x->img, x->ref, &m, err, errlen))
+        return -1;
+    Run *run = x->run;
+    if (run->n == MAX_CHECKPOINTS) return 0;
+    Point *p = &run->p[run->n++];
+    p->seconds = x->clock;
+    p->spp = x->r->spp_done;
+    p->rmse = m.overall.rmse;
+    p->relmse = m.overall.relmse;
+    p->samples_per_s = x->clock > 0 ? (double)p->spp * x->r->width * x->r->height / x->clock : 0;
+    run->overhead_seconds += sn_now() - t0;
+    if (!x->quiet) {
+        printf("%10.4f %10llu %12.6g %12.6g %11.3f\n", p->seconds, (unsigned long long)p->spp, p->rmse, p->relmse,
+               p->samples_per_s / 1e6);
+        fflush(stdout);
+    }
+    return 0;
+}
+
+/* One launch of n samples, timed onto the clock. */
+static int pass(Ctx *x, uint32_t n, char *err, size_t errlen)
+{
+    double t0 = sn_now();
+    if (sn_renderer_pass(x->r, n, err, errlen)) return -1;
+    double dt = sn_now() - t0;
+    x->clock += dt;
+    if (n) x->per_sample = dt / n;
+    return 0;
+}
+
+/* Samples for the next launch, as `snell render` tunes them (~0.1 s, at most doubling the spp). */
+static double tuned_samples(const Ctx *x)
+{
+    double n = x->per_sample > 0 ? 0.1 / x->per_sample : 1;
+    if (n > 2.0 * (double)x->r->spp_done + 1) n = 2.0 * (double)x->r->spp_done + 1;
+    if (n > 65536) n = 65536;
+    return n < 1 ? 1 : n;
+}
+
+static int run_spp(Ctx *x, uint64_t total, int per_decade, char *err, size_t errlen)
+{
+    uint64_t *steps = malloc(MAX_CHECKPOINTS * sizeof *steps);
+    if (!steps) {
+        snprintf(err, errlen, "out of memory");
+        return -1;
+    }
+    size_t n = sn_log_steps_u64(1, total, per_decade, steps, MAX_CHECKPOINTS);
+    int rc = 0;
+    for (size_t k = 0; k < n && !rc && !sn_interrupted; ++k) {
+        while (!rc && x->r->spp_done < steps[k] && !sn_interrupted) {
+            double want = tuned_samples(x), left = (double)(steps[k] - x->r->spp_done);
+            rc = pass(x, (uint32_t)(want < left ? want : left), err, errlen);
+        }
+        if (!rc) rc = add_point(x, err, errlen);
+    }
+    free(steps);
+    return rc;
+}
+
+static int run_time(Ctx *x, double limit, int per_decade, char *err, size_t errlen)
+{
+    int rc = pass(x, 1, err, errlen);
+    if (!rc) rc = add_point(x, err, errlen);
+    double *times = malloc(MAX_CHECKPOINTS * sizeof *times);
+    if (!times) {
+        snprintf(err, errlen, "out of memory");
+        return -1;
+    }
+    size_t n = rc || x->clock >= limit ? 0 : sn_log_steps(x->clock, limit, per_decade, times, MAX_CHECKPOINTS);
+    for (size_t k = 1; k < n && !rc && !sn_interrupted; ++k) {
+        if (x->clock >= times[k]) continue; /* a long launch went past this checkpoint */
+        while (!rc && x->clock < times[k] && !sn_interrupted) {
+            /* land on the checkpoint: no launch longer than the time left to it */
+            double want = tuned_samples(x), left = ceil((times[k] - x->clock) / x->per_sample);
+            rc = pass(x, (uint32_t)(want < left ? want : left < 1 ? 1 : left), err, errlen);
+        }
+        if (!rc) rc = add_point(x, err, errlen);
+    }
+    free(times);
+    return rc;
+}
+
+/* Builds a renderer for one precision and runs the checkpoints; -1 with err on failure. */
+static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *f, const Args *a, int use_double,
+                   uint64_t sample_offset, const SnImage *ref, Run *run, char *err, size_t errlen)
+{
+    memset(run, 0, sizeof *run);
+    run->use_double = use_double;
+    run->p = calloc(MAX_CHECKPOINTS, sizeof *run->p);
+    SnRenderer r;
+    if (!run->p) {
+        snprintf(err, errlen, "out of memory");
+        return -1;
+    }
+    if (sn_renderer_init(&r, cl, s, f, use_double, a->r.kernels, err, errlen)) return -1;
+    run->build_seconds = r.build_seconds;
+    r.sample_offset = sample_offset;
+    Ctx x = {&r, ref, {0, 0, NULL}, run, 0, 0, a->r.quiet};
+    int rc = sn_image_alloc(&x.img, r.width, r.height);
+    if (rc) snprintf(err, errlen, "out of memory for a %dx%d image", r.width, r.height);
+    /* An empty launch first, off the clock: PoCL finishes compiling the kernel at its first launch. */
+    if (!rc) rc = sn_renderer_pass(&r, 0, err, errlen);
+    if (!rc && !a->r.quiet) {
+        printf("\n%s precision:\n%10s %10s %12s %12s %11s\n", use_double ? "double" : "float", "seconds", "spp",
+               "rmse", "relmse", "Msamples/s");
+        fflush(stdout);
+    }
+    if (!rc) rc = a->spp ? run_spp(&x, a->spp, a->per_decade, err, errlen)
+                         : run_time(&x, a->seconds, a->per_decade, err, errlen);
+    /* interrupted: one last checkpoint at where the render stopped */
+    if (!rc && sn_interrupted && r.spp_done && (run->n == 0 || run->p[run->n - 1].spp != r.spp_done))
+        rc = add_point(&x, err, errlen);
+    run->render_seconds = x.clock;
+    if (sn_renderer_nonfinite(&r, &run->nonfinite, err, errlen)) run->nonfinite = 0;
+    sn_image_free(&x.img);
+    sn_renderer_free(&r);
+    if (rc) return -1;
+    double xs[MAX_CHECKPOINTS], ys[MAX_CHECKPOINTS];
+    for (size_t i = 0; i < run->n; ++i) {
+        xs[i] = a->spp ? (double)run->p[i].spp : run->p[i].seconds;
+        ys[i] = run->p[i].rmse;
+    }
+    run->fit_ok = sn_fit_loglog(xs, ys, run->n, &run->fit) == 0;
+    return 0;
+}
+
+/* ---- outputs ------------------------------------------------------------------------------- */
+
+/* PATH with -float or -double before its extension (for --compare-precision). */
+static void tagged_path(const char *path, const char *tag, char *out, size_t n)
+{
+    const char *slash = strrchr(path, '/'), *dot = strrchr(path, '.');
+    if (dot && (!slash || dot > slash + 1))
+        snprintf(out, n, "%.*s-%s%s", (int)(dot - path), path, tag, dot);
+    else
+        snprintf(out, n, "%s-%s", path, tag);
+}
+
+static int write_csv(const char *path, const Run *run, char *err, size_t errlen)
+{
+    char tmp[4200];
+    snprintf(tmp, sizeof tmp, "%s.tmp.%ld", path, (long)getpid());
+    FILE *f = fopen(tmp, "w");
+    if (!f) {
+        snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
+        return -1;
+    }
+    fprintf(f, "seconds,spp,rmse,relmse,samples_per_s\n");
+    for (size_t i = 0; i < run->n; ++i)
+        fprintf(f, "%.6f,%llu,%.9g,%.9g,%.6g\n", run->p[i].seconds, (unsigned long long)run->p[i].spp,
+                run->p[i].rmse, run->p[i].relmse, run->p[i].samples_per_s);
+    int bad = ferror(f);
+    if (fclose(f) || bad || rename(tmp, path)) {
+        snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
+        unlink(tmp);
+        return -1;
+    }
+    return 0;
+}
+
+/* A string as a single-quoted gnuplot literal (quotes doubled). */
+static void gp_string(FILE *f, const char *s)
+{
+    fputc('\'', f);
+    for (; *s; ++s) {
+        if (*s == '\'') fputc('\'', f);
+        if (*s != '\n') fputc(*s, f);
+    }
+    fputc('\'', f);
+}
+
+static int write_plot(const char *path, const Args *a, const Run *runs, int nruns, char *err, size_t errlen)
+{
+    char tmp[4200];
+    snprintf(tmp, sizeof tmp, "%s.tmp.%ld.png", path, (long)getpid());
+    FILE *gp = popen("gnuplot", "w");
+    if (!gp) {
+        snprintf(err, errlen, "cannot write %s: cannot run gnuplot: %s", path, strerror(errno));
+        return -1;
+    }
+    static const char *const colours[2] = {"#1f77b4", "#d62728"};
+    const char *xname = a->spp ? "samples per pixel" : "seconds of rendering";
+    fprintf(gp, "set encoding utf8\nset terminal pngcairo size 900,600 enhanced font 'sans,11'\nset output ");
+    gp_string(gp, tmp);
+    fprintf(gp, "\nset logscale xy\nset format x '10^{%%L}'\nset format y '10^{%%L}'\n"
+                "set grid xtics ytics mxtics mytics lc rgb '#dddddd'\nset key top right box opaque\n"
+                "set xlabel '%s'\nset ylabel 'RMSE against the reference'\nset title ", xname);
+    char title[4300];
+    const char *base = strrchr(a->r.scene, '/');
+    snprintf(title, sizeof title, "%s: error against %s", base ? base + 1 : a->r.scene,
+             a->spp ? "samples" : "time");
+    gp_string(gp, title);
+    fprintf(gp, " noenhanced\n");
+    for (int k = 0; k < nruns; ++k) {
+        fprintf(gp, "$d%d << EOD\n", k);
+        for (size_t i = 0; i < runs[k].n; ++i)
+            fprintf(gp, "%.9g %.9g\n", a->spp ? (double)runs[k].p[i].spp : runs[k].p[i].seconds, runs[k].p[i].rmse);
+        fprintf(gp, "EOD\n");
+    }
+    fprintf(gp, "plot ");
+    for (int k = 0; k < nruns; ++k) {
+        const Run *run = &runs[k];
+        char label[160];
+        if (run->fit_ok)
+            snprintf(label, sizeof label, "%s: slope %.3f, r² %.4f", run->use_double ? "double" : "float",
+                     run->fit.slope, run->fit.r2);
+        else
+            snprintf(label, sizeof label, "%s", run->use_double ? "double" : "float");
+        fprintf(gp, "%s$d%d using 1:2 with linespoints lw 2 pt 7 ps 0.7 lc rgb '%s' title '%s' noenhanced", k ? ", " : "",
+                k, colours[k], label);
+        if (run->n > 0) {
+            double x0 = a->spp ? (double)run->p[0].spp : run->p[0].seconds, y0 = run->p[0].rmse;
+            if (x0 > 0 && y0 > 0 && isfinite(y0))
+                fprintf(gp, ", %.9g*(x/%.9g)**-0.5 with lines dt 2 lw 1.5 lc rgb '%s' title '%s' noenhanced", y0, x0,
+                        colours[k], nruns > 1 ? (run->use_double ? "ideal slope -1/2 (double)" : "ideal slope -1/2 (float)")
+                                              : "ideal slope -1/2 through the first checkpoint");
+        }
+    }
+    fprintf(gp, "\nset output\n");
+    int st = pclose(gp);
+    if (st != 0) {
+        unlink(tmp);
+        snprintf(err, errlen, "cannot write %s: gnuplot failed (status %d)", path, st);
+        return -1;
+    }
+    if (rename(tmp, path)) {
+        snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
+        unlink(tmp);
+        return -1;
+    }
+    return 0;
+}
+
+static void print_summary(const Args *a, const Run *run, FILE *f)
+{
+    const char *prec = run->use_double ? "double" : "float";
+    if (run->fit_ok)
+        fprintf(f, "fit (%s): log10 rmse = %.4f %+.4f log10 %s, r^2 %.4f over %d checkpoints (ideal slope -0.5)\n", prec,
+                run->fit.intercept, run->fit.slope, a->spp ? "spp" : "seconds", run->fit.r2, run->fit.n);
+    else
+        fprintf(f, "fit (%s): not enough checkpoints to fit a slope (%d)\n", prec, run->fit.n);
+}
+
+/* ---- the command -------------------------------------------------------------------------- */
+
+int sn_cmd_converge(int argc, char **argv)
+{
+    Args a;
+    int rc = parse(argc, argv, &a);
+    if (rc) return rc < 0 ? SN_EXIT_OK : rc;
+    char err[1024];
+    SnScene s;
+    if (sn_load_scene_for(&a.r, &s, err, sizeof err)) {
+        fprintf(stderr, "snell: %s\n", err);
+        return SN_EXIT_INPUT;
+    }
+    int status = SN_EXIT_OK;
+    SnImage ref = {0, 0, NULL};
+    SnImageMeta rm;
+    char csv_paths[2][4200] = {"", ""};
+    Run runs[2];
+    int nruns = 0;
+    memset(runs, 0, sizeof runs);
+    if (sn_exr_read(a.reference, &ref, &rm, err, sizeof err)) {
+        fprintf(stderr, "snell converge: %s\n", err);
+        status = SN_EXIT_INPUT;
+        goto done;
+    }
+    if (ref.width != s.width || ref.height != s.height) {
+        fprintf(stderr, "snell converge: %s is %dx%d but the render is %dx%d (pass --width %d --height %d, or make "
+                        "a reference at this size)\n", a.reference, ref.width, ref.height, s.width, s.height,
+                ref.width, ref.height);
+        status = SN_EXIT_INPUT;
+        goto done;
+    }
+    SnRenderer like;
+    memset(&like, 0, sizeof like);
+    like.seed = s.seed;
+    like.max_depth = (uint32_t)s.max_depth;
+    SnImageMeta mine;
+    sn_image_meta_for(&like, &s, 0, &mine);
+    if (rm.has_snell && strcmp(rm.scene, mine.scene) != 0) {
+        fprintf(stderr, "snell converge: %s was rendered from another scene or settings (its scene id %s, this "
+                        "render's %s: the scene file, size and max depth must match)\n", a.reference, rm.scene,
+                mine.scene);
+        status = SN_EXIT_INPUT;
+        goto done;
+    }
+    int nprec = a.compare_precision ? 2 : 1;
+    for (int k = 0; k < nprec && a.csv; ++k) {
+        if (a.compare_precision)
+            tagged_path(a.csv, k ? "double" : "float", csv_paths[k], sizeof csv_paths[k]);
+        else
+            snprintf(csv_paths[k], sizeof csv_paths[k], "%s", a.csv);
+        if (sn_check_writable(csv_paths[k], err, sizeof err)) {
+            fprintf(stderr, "snell converge: %s\n", err);
+            status = SN_EXIT_INPUT;
+            goto done;
+        }
+    }
+    if (a.plot && sn_check_writable(a.plot, err, sizeof err)) {
+        fprintf(stderr, "snell converge: %s\n", err);
+        status = SN_EXIT_INPUT;
+        goto done;
+    }
+    if (a.plot && !sn_have_program("gnuplot")) {
+        fprintf(stderr, "snell converge: --plot needs gnuplot, which is not on PATH (Debian/Ubuntu: apt-get install "
+                        "gnuplot-nox)\n");
+        status = SN_EXIT_SYSTEM;
+        goto done;
+    }
+    /* The same seed as the reference: start after its samples, so the two are independent. */
+    uint64_t offset = 0;
+    if (rm.has_snell && rm.seed == s.seed) offset = rm.sample_offset + rm.spp;
+    if (offset + (a.spp ? a.spp : 0) > 0xffffffffull) {
+        fprintf(stderr, "snell converge: %s: the sample indices after the reference's would pass 2^32 - 1 (use "
+                        "another --seed)\n", a.reference);
+        status = SN_EXIT_INPUT;
+        goto done;
+    }
+    if (!a.r.quiet) {
+        printf("converge: %s at %dx%d, seed %u, samples from %llu on; reference %s", a.r.scene, s.width, s.height,
+               s.seed, (unsigned long long)offset, a.reference);
+        if (rm.has_snell)
+            printf(" (%llu spp, %s, seed %u)\n", (unsigned long long)rm.spp, rm.precision, rm.seed);
+        else
+            printf(" (no snell header: cannot check it shows this scene)\n");
+        printf("checkpoints: %d per decade of %s\n", a.per_decade, a.spp ? "spp" : "rendering time");
+    }
+    SnFeatures f;
+    if (a.r.no_specialize)
+        sn_features_all(&f);
+    else
+        sn_features_of_scene(&s, &f);
+    SnCl cl;
+    if (sn_cl_open(a.r.device, &cl, err, sizeof err)) {
+        fprintf(stderr, "snell: %s\n", err);
+        status = SN_EXIT_SYSTEM;
+        goto done;
+    }
+    sn_interrupted = 0;
+    sn_catch_sigint();
+    for (int k = 0; k < nprec && !sn_interrupted; ++k) {
+        int use_double = a.compare_precision ? k : a.r.use_double;
+        if (run_one(&cl, &s, &f, &a, use_double, offset, &ref, &runs[k], err, sizeof err)) {
+            fprintf(stderr, "snell: %s\n", err);
+            status = SN_EXIT_SYSTEM;
+            nruns = k + 1;
+            break;
+        }
+        nruns = k + 1;
+        const Run *run = &runs[k];
+        if (!a.r.quiet) {
+            double all = run->render_seconds + run->overhead_seconds;
+            printf("checkpoints: %zu; read-back and metrics took %.3f s, %.2f%% of the %.3f s (not counted in "
+                   "seconds)\n", run->n, run->overhead_seconds, all > 0 ? 100.0 * run->overhead_seconds / all : 0.0,
+                   all);
+            if (run->nonfinite)
+                printf("warning: %llu non-finite samples were dropped\n", (unsigned long long)run->nonfinite);
+        }
+        print_summary(&a, run, stdout);
+        fflush(stdout);
+    }
+    sn_cl_close(&cl);
+    if (nruns > 0 && !a.r.quiet && rm.has_snell && runs[nruns - 1].n > 0) {
+        uint64_t last = runs[nruns - 1].p[runs[nruns - 1].n - 1].spp;
+        if (rm.spp < 10 * last)
+            printf("note: the reference has %llu spp, under 10x the %llu reached here; its own noise flattens the "
+                   "end of the curve (the measured MSE is the render's plus the reference's)\n",
+                   (unsigned long long)rm.spp, (unsigned long long)last);
+    }
+    for (int k = 0; k < nruns && a.csv; ++k) {
+        if (runs[k].n == 0) continue;
+        if (write_csv(csv_paths[k], &runs[k], err, sizeof err)) {
+            fprintf(stderr, "snell converge: %s\n", err);
+            status = SN_EXIT_SYSTEM;
+        } else if (!a.r.quiet) {
+            printf("csv: %s\n", csv_paths[k]);
+        }
+    }
+    if (a.plot && nruns > 0) {
+        if (write_plot(a.plot, &a, runs, nruns, err, sizeof err)) {
+            fprintf(stderr, "snell converge: %s\n", err);
+            status = SN_EXIT_SYSTEM;
+        } else if (!a.r.quiet) {
+            printf("plot: %s\n", a.plot);
+        }
+    }
+    if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_INTERRUPTED;
+done:
+    for (int k = 0; k < 2; ++k) free(runs[k].p);
+    sn_image_free(&ref);
+    sn_scene_free(&s);
+    return status;
+}

@@ -1,0 +1,332 @@
+/* cmd_reference.c — `snell reference`: a high-spp render (double precision by default) to
+ * measure other renders against. Progressive and resumable: when the output already holds a
+ * snell render of the same scene, size, depth, seed and precision, the new samples continue its
+ * sample range (SnRenderer.sample_offset) and are averaged in with the weights of the two counts. */
+#include <errno.h>
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "cmd_util.h"
+#include "commands.h"
+#include "render.h"
+#include "util.h"
+
+static void reference_usage(FILE *f)
+{
+    fprintf(f,
+            "usage: snell reference SCENE.json --spp N [-o REF.exr] [options]\n"
+            "\n"
+            "Renders a reference image of SCENE.json: many samples, in double precision unless told\n"
+            "otherwise, for `snell compare` and `snell converge --reference`. The output (default:\n"
+            "the scene's base name with -ref.exr, in the current directory) records spp, seed, the\n"
+            "sample range and the precision in its header. If it exists already, rendering resumes:\n"
+            "the new samples continue where the file's end and are averaged in, so running again\n"
+            "with a larger --spp refines the same reference. A file from another scene, size, depth,\n"
+            "seed or precision is refused (exit 1): remove it or choose another -o.\n"
+            "\n"
+            "options:\n"
+            "      --spp N               total samples per pixel of the reference (with the file's own)\n"
+            "      --seconds T           add samples for T seconds (with --spp: whichever comes first)\n"
+            "  -o, --output PATH         the reference EXR\n"
+            "      --precision P         double (default; needs cl_khr_fp64) or float\n"
+            "      --width W, --height H image size (1..%d; overrides the scene)\n"
+            "      --seed S              random seed (overrides the scene)\n"
+            "      --max-depth D         most scattering events per path (overrides the scene)\n"
+            "      --device I            OpenCL device index (see `snell devices`; default 0)\n"
+            "      --png PATH            also write an sRGB PNG preview\n"
+            "      --exposure EV         preview exposure in stops (default 0)\n"
+            "      --snapshot-every S    rewrite the output with the image so far every S seconds\n"
+            "      --samples-per-launch N  fix the samples per launch (default: tuned to ~100 ms)\n"
+            "      --no-specialize       build the all-features kernel instead of the scene's own\n"
+            "      --kernels DIR         load kernel sources from DIR instead of the built-in copies\n"
+            "  -q, --quiet               no progress and no summary\n"
+            "  -h, --help                this help\n"
+            "\n"
+            "One of --spp and --seconds is needed. Ctrl-C finishes the pass in flight, writes the\n"
+            "reference so far (still resumable) and exits 130.\n"
+            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130 interrupted\n",
+            SN_MAX_IMAGE_SIDE);
+}
+
+static int parse(int argc, char **argv, SnRenderArgs *a, uint64_t *spp)
+{
+    enum { O_PNG = 256, O_EXPOSURE, O_SPP, O_SECONDS, O_WIDTH, O_HEIGHT, O_SEED, O_DEPTH, O_DEVICE, O_SNAPSHOT,
+           O_PRECISION, O_NOSPEC, O_SPL, O_KERNELS };
+    static const struct option opts[] = {
+        {"output", required_argument, 0, 'o'}, {"png", required_argument, 0, O_PNG},
+        {"exposure", required_argument, 0, O_EXPOSURE}, {"spp", required_argument, 0, O_SPP},
+        {"seconds", required_argument, 0, O_SECONDS}, {"width", required_argument, 0, O_WIDTH},
+        {"height", required_argument, 0, O_HEIGHT}, {"seed", required_argument, 0, O_SEED},
+        {"max-depth", required_argument, 0, O_DEPTH}, {"device", required_argument, 0, O_DEVICE},
+        {"snapshot-every", required_argument, 0, O_SNAPSHOT}, {"precision", required_argument, 0, O_PRECISION},
+        {"no-specialize", no_argument, 0, O_NOSPEC}, {"samples-per-launch", required_argument, 0, O_SPL},
+        {"kernels", required_argument, 0, O_KERNELS}, {"quiet", no_argument, 0, 'q'},
+        {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+    const char *cmd = "reference";
+    memset(a, 0, sizeof *a);
+    a->seed = -1;
+    a->use_double = 1;
+    *spp = 0;
+    optind = 1;
+    opterr = 0;
+    int c;
+    double v;
+    while ((c = getopt_long(argc, argv, "o:qh", opts, NULL)) != -1) {
+        switch (c) {
+        case 'o': a->output = optarg; break;
+        case O_PNG: a->png = optarg; break;
+        case O_EXPOSURE: if (sn_opt_number(cmd, "exposure", optarg, -64, 64, 0, &a->exposure)) return SN_EXIT_USAGE; break;
+        case O_SPP: if (sn_opt_number(cmd, "spp", optarg, 1, SN_MAX_SPP, 1, &v)) return SN_EXIT_USAGE; *spp = (uint64_t)v; break;
+        case O_SECONDS: if (sn_opt_number(cmd, "seconds", optarg, 1e-3, 1e9, 0, &a->seconds)) return SN_EXIT_USAGE; break;
+        case O_WIDTH: if (sn_opt_number(cmd, "width", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->width = (int)v; break;
+        case O_HEIGHT: if (sn_opt_number(cmd, "height", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->height = (int)v; break;
+        case O_SEED: if (sn_opt_number(cmd, "seed", optarg, 0, 4294967295.0, 1, &v)) return SN_EXIT_USAGE; a->seed = (long long)v; break;
+        case O_DEPTH: if (sn_opt_number(cmd, "max-depth", optarg, 1, SN_MAX_DEPTH, 1, &v)) return SN_EXIT_USAGE; a->max_depth = (int)v; break;
+        case O_DEVICE: if (sn_opt_number(cmd, "device", optarg, 0, 1e6, 1, &v)) return SN_EXIT_USAGE; a->device = (int)v; break;
+        case O_SNAPSHOT: if (sn_opt_number(cmd, "snapshot-every", optarg, 0.01, 1e9, 0, &a->snapshot_every)) return SN_EXIT_USAGE; break;
+        case O_PRECISION:
+            if (strcmp(optarg, "float") == 0) a->use_double = 0;
+            else if (strcmp(optarg, "double") == 0) a->use_double = 1;
+            else {
+                fprintf(stderr, "snell reference: --precision: expected float or double, got '%s'\n", optarg);
+                return SN_EXIT_USAGE;
+            }
+            break;
+        case O_NOSPEC: a->no_specialize = 1; break;
+        case O_SPL: if (sn_opt_number(cmd, "samples-per-launch", optarg, 1, 1e6, 1, &v)) return SN_EXIT_USAGE; a->samples_per_launch = (uint32_t)v; break;
+        case O_KERNELS: a->kernels = optarg; break;
+        case 'q': a->quiet = 1; break;
+        case 'h': reference_usage(stdout); return -1;
+        default:
+            fprintf(stderr, "snell reference: unknown or incomplete option '%s' (see snell reference --help)\n",
+                    argv[optind - 1]);
+            return SN_EXIT_USAGE;
+        }
+    }
+    if (optind != argc - 1) {
+        fprintf(stderr, "snell reference: expected one scene file (see snell reference --help)\n");
+        return SN_EXIT_USAGE;
+    }
+    if (!*spp && !(a->seconds > 0)) {
+        fprintf(stderr, "snell reference: give the reference's total samples per pixel with --spp N (or a time "
+                        "with --seconds T)\n");
+        return SN_EXIT_USAGE;
+    }
+    a->scene = argv[optind];
+    return 0;
+}
+
+typedef struct {
+    const SnScene *s;
+    const SnRenderArgs *a;
+    const char *out;
+    const SnImage *prev; /* NULL: a fresh reference */
+    const SnImageMeta *prev_meta;
+    double last_snap;
+    int write_failed;
+    char err[1024];
+} RefCtx;
+
+/* Writes prev (prev_meta->spp samples) merged with the renderer's new samples. */
+static int write_reference(RefCtx *x, SnRenderer *r, double seconds, char *err, size_t errlen)
+{
+    SnImage img;
+    if (sn_image_alloc(&img, r->width, r->height)) {
+        snprintf(err, errlen, "out of memory for a %dx%d image", r->width, r->height);
+        return -1;
+    }
+    SnImageMeta meta;
+    sn_image_meta_for(r, x->s, seconds, &meta);
+    int rc = sn_renderer_read(r, &img, err, errlen);
+    if (!rc && x->prev) {
+        double p = (double)x->prev_meta->spp, n = (double)r->spp_done, inv = 1.0 / (p + n);
+        size_t count = (size_t)img.width * (size_t)img.height * 3;
+        for (size_t i = 0; i < count; ++i)
+            img.rgb[i] = (float)(((double)x->prev->rgb[i] * p + (double)img.rgb[i] * n) * inv);
+        meta.spp = x->prev_meta->spp + r->spp_done;
+        meta.sample_offset = x->prev_meta->sample_offset;
+        meta.seconds = x->prev_meta->seconds + seconds;
+    }
+    if (!rc) rc = sn_exr_write(x->out, &img, &meta, err, errlen);
+    if (!rc && x->a->png) rc = sn_png_write(x->a->png, &img, x->a->exposure, err, errlen);
+    sn_image_free(&img);
+    return rc ? -1 : 0;
+}
+
+static int on_pass(void *user, SnRenderer *r, double elapsed)
+{
+    RefCtx *x = user;
+    if (sn_interrupted) return 1;
+    if (x->a->snapshot_every > 0 && sn_now() - x->last_snap >= x->a->snapshot_every) {
+        if (write_reference(x, r, elapsed, x->err, sizeof x->err)) {
+            x->write_failed = 1;
+            return 1;
+        }
+        x->last_snap = sn_now();
+    }
+    return 0;
+}
+
+static void default_output(const char *scene, char *out, size_t n)
+{
+    const char *base = strrchr(scene, '/');
+    base = base ? base + 1 : scene;
+    const char *dot = strrchr(base, '.');
+    size_t len = dot && dot != base ? (size_t)(dot - base) : strlen(base);
+    snprintf(out, n, "%.*s-ref.exr", (int)len, base);
+}
+
+/* Checks an existing output can be resumed; prints why not. 0 ok, else an exit code. */
+static int check_resumable(const char *out, const SnImage *img, const SnImageMeta *have, const SnImageMeta *want,
+                           const SnScene *s)
+{
+    if (!have->has_snell) {
+        fprintf(stderr, "snell reference: %s exists but is not a snell render (no snell:spp in its header); "
+                        "remove it or choose another -o\n", out);
+        return SN_EXIT_INPUT;
+    }
+    const char *what = NULL;
+    char was[128] = "", now[128] = "";
+    if (img->width != s->width || img->height != s->height) {
+        what = "size";
+        snprintf(was, sizeof was, "%dx%d", img->width, img->height);
+        snprintf(now, sizeof now, "%dx%d", s->width, s->height);
+    } else if (strcmp(have->scene, want->scene) != 0) {
+        what = "scene (file, size or max depth)";
+        snprintf(was, sizeof was, "%s", have->scene);
+        snprintf(now, sizeof now, "%s", want->scene);
+    } else if (have->seed != want->seed) {
+        what = "seed";
+        snprintf(was, sizeof was, "%u", have->seed);
+        snprintf(now, sizeof now, "%u", want->seed);
+    } else if (strcmp(have->precision, want->precision) != 0) {
+        what = "precision";
+        snprintf(was, sizeof was, "%s", have->precision);
+        snprintf(now, sizeof now, "%s", want->precision);
+    }
+    if (what) {
+        fprintf(stderr, "snell reference: cannot resume %s: its %s is %s, this render's is %s; remove it or "
+                        "choose another -o\n", out, what, was, now);
+        return SN_EXIT_INPUT;
+    }
+    return 0;
+}
+
+int sn_cmd_reference(int argc, char **argv)
+{
+    SnRenderArgs a;
+    uint64_t target = 0;
+    int rc = parse(argc, argv, &a, &target);
+    if (rc) return rc < 0 ? SN_EXIT_OK : rc;
+    char err[1024], outbuf[4096];
+    const char *out = a.output;
+    if (!out) {
+        default_output(a.scene, outbuf, sizeof outbuf);
+        out = outbuf;
+    }
+    SnScene s;
+    if (sn_load_scene_for(&a, &s, err, sizeof err)) {
+        fprintf(stderr, "snell: %s\n", err);
+        return SN_EXIT_INPUT;
+    }
+    /* What this render's header will say, to match an existing file against before any OpenCL. */
+    SnRenderer want_r;
+    memset(&want_r, 0, sizeof want_r);
+    want_r.seed = s.seed;
+    want_r.max_depth = (uint32_t)s.max_depth;
+    want_r.use_double = a.use_double;
+    SnImageMeta want, prev_meta;
+    sn_image_meta_for(&want_r, &s, 0, &want);
+    memset(&prev_meta, 0, sizeof prev_meta);
+    SnImage prev = {0, 0, NULL};
+    int have_prev = 0, status = SN_EXIT_OK;
+    if (access(out, F_OK) == 0) {
+        if (sn_exr_read(out, &prev, &prev_meta, err, sizeof err)) {
+            fprintf(stderr, "snell reference: %s (remove it to start over)\n", err);
+            sn_scene_free(&s);
+            return SN_EXIT_INPUT;
+        }
+        if ((status = check_resumable(out, &prev, &prev_meta, &want, &s))) goto done_scene;
+        have_prev = 1;
+        if (target && prev_meta.spp >= target) {
+            if (!a.quiet)
+                fprintf(stderr, "snell reference: %s already has %llu spp (--spp %llu); nothing to do\n", out,
+                        (unsigned long long)prev_meta.spp, (unsigned long long)target);
+            goto done_scene;
+        }
+    }
+    uint64_t first = have_prev ? prev_meta.sample_offset + prev_meta.spp : 0;
+    if (first + (target ? target - (have_prev ? prev_meta.spp : 0) : 1) > 0xffffffffull) {
+        fprintf(stderr, "snell reference: %s: the sample indices would pass 2^32 - 1\n", out);
+        status = SN_EXIT_INPUT;
+        goto done_scene;
+    }
+    if (sn_check_writable(out, err, sizeof err) || (a.png && sn_check_writable(a.png, err, sizeof err))) {
+        fprintf(stderr, "snell reference: %s\n", err);
+        status = SN_EXIT_INPUT;
+        goto done_scene;
+    }
+    SnFeatures f;
+    if (a.no_specialize)
+        sn_features_all(&f);
+    else
+        sn_features_of_scene(&s, &f);
+    SnCl cl;
+    SnRenderer r;
+    if (sn_cl_open(a.device, &cl, err, sizeof err)) {
+        fprintf(stderr, "snell: %s\n", err);
+        status = SN_EXIT_SYSTEM;
+        goto done_scene;
+    }
+    if (sn_renderer_init(&r, &cl, &s, &f, a.use_double, a.kernels, err, sizeof err)) {
+        fprintf(stderr, "snell: %s\n", err);
+        sn_cl_close(&cl);
+        status = SN_EXIT_SYSTEM;
+        goto done_scene;
+    }
+    r.sample_offset = first;
+    /* the loop renders the samples still missing (s.spp), or for the time alone */
+    uint64_t missing = target ? target - (have_prev ? prev_meta.spp : 0) : 0;
+    s.spp = missing ? missing : 1;
+    a.spp = missing;
+    RefCtx x = {&s, &a, out, have_prev ? &prev : NULL, &prev_meta, sn_now(), 0, ""};
+    sn_interrupted = 0;
+    sn_catch_sigint();
+    double seconds = 0;
+    if (sn_render_loop(&r, &s, &a, NULL, &seconds, on_pass, &x, err, sizeof err)) {
+        fprintf(stderr, "snell: %s\n", err);
+        status = SN_EXIT_SYSTEM;
+    }
+    if (x.write_failed) {
+        fprintf(stderr, "snell reference: %s\n", x.err);
+        status = SN_EXIT_SYSTEM;
+    }
+    if (r.spp_done > 0 && write_reference(&x, &r, seconds, err, sizeof err)) {
+        fprintf(stderr, "snell reference: %s\n", err);
+        status = SN_EXIT_SYSTEM;
+    }
+    if (!a.quiet && r.spp_done > 0) {
+        uint64_t total = r.spp_done + (have_prev ? prev_meta.spp : 0);
+        double ms = (double)r.width * r.height * (double)r.spp_done / (seconds > 0 ? seconds : 1e-9) / 1e6;
+        char added[96] = "";
+        if (have_prev)
+            snprintf(added, sizeof added, " (added %llu to %llu)", (unsigned long long)r.spp_done,
+                     (unsigned long long)prev_meta.spp);
+        fprintf(stderr, "%s %llu spp%s at %dx%d, %s, seed %u, in %.2f s (%.2f Msamples/s) -> %s\n",
+                sn_interrupted ? "reference interrupted at" : "reference", (unsigned long long)total, added,
+                r.width, r.height, a.use_double ? "double" : "float", r.seed, seconds, ms, out);
+    }
+    uint64_t nonfinite = 0;
+    if (!sn_renderer_nonfinite(&r, &nonfinite, err, sizeof err) && nonfinite && !a.quiet)
+        fprintf(stderr, "snell: warning: %llu non-finite samples were dropped\n", (unsigned long long)nonfinite);
+    sn_renderer_free(&r);
+    sn_cl_close(&cl);
+    if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_INTERRUPTED;
+done_scene:
+    sn_image_free(&prev);
+    sn_scene_free(&s);
+    return status;
+}
