@@ -31,3 +31,16 @@ add_test(NAME materials COMMAND test_materials)
 
 snell_test(test_specialize)
 add_test(NAME specialized_equals_all_features COMMAND test_specialize "${CMAKE_SOURCE_DIR}/scenes")
+
+# Issue 6: float against double on every bundled scene; compare/reference/converge end to end.
+snell_test(test_precision)
+add_test(NAME float_vs_double COMMAND test_precision "${CMAKE_SOURCE_DIR}/scenes")
+set_tests_properties(float_vs_double PROPERTIES SKIP_RETURN_CODE 77)
+add_executable(test_compare test_compare.c)
+target_link_libraries(test_compare PRIVATE snell_core)
+add_test(NAME compare COMMAND test_compare)
+add_executable(test_fit test_fit.c)
+target_link_libraries(test_fit PRIVATE snell_core)
+add_test(NAME fit COMMAND test_fit)
+add_test(NAME analysis_cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_analysis.sh" $<TARGET_FILE:snell>
+         $<TARGET_FILE:exr_probe>)

@@ -1,0 +1,125 @@
+#!/usr/bin/env bash
+# test_analysis.sh SNELL EXR_PROBE — `snell reference`, `snell compare` and `snell converge` as a
+# user meets them: resumable references (a resumed reference equals a one-shot one), refusals with
+# one-line messages, and converge on a tiny scene with a fixed seed: its CSV's error falls, the
+# log-log slope of RMSE against spp lies in [-0.65, -0.35], and a rerun gives the same numbers.
+set -u
+snell=$(realpath "$1") probe=$(realpath "$2")
+work=$(mktemp -d /tmp/snell-analysis-XXXXXX)
+trap 'rm -rf "$work"' EXIT
+cd "$work" || exit 1
+fails=0 passes=0
+fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
+pass() { passes=$((passes + 1)); }
+# check NAME WANT_RC GREP_PATTERN COMMAND... : exit status and a pattern in stdout+stderr
+check() {
+    local name=$1 want=$2 pat=$3
+    shift 3
+    "$@" > out.txt 2> err.txt
+    local rc=$?
+    if [ $rc -ne "$want" ]; then fail "$name: exit $rc, expected $want: $(head -c 600 err.txt)"; return; fi
+    if [ -n "$pat" ] && ! grep -q -- "$pat" out.txt err.txt; then fail "$name: no '$pat' in: $(head -c 600 err.txt out.txt)"; return; fi
+    pass
+}
+spp_of() { "$probe" "$1" 2> /dev/null | sed -n 's/.*spp=\([0-9]*\) .*/\1/p'; }
+
+# Lit mostly by the sky (the background) and a dim emitter: light-tailed sample values, so RMSE
+# falls smoothly and the slope at 256 spp is close to -1/2 (measured -0.499, r^2 0.999).
+cat > tiny.json << 'JSON'
+{"camera": {"position": [0, 1, 4], "look_at": [0, 0.6, 0], "fov": 45},
+ "image": {"width": 32, "height": 24}, "render": {"spp": 4, "max_depth": 4, "seed": 7},
+ "background": [0.8, 0.85, 1.0],
+ "materials": {"w": {"type": "diffuse", "color": [0.7, 0.7, 0.7]}, "r": {"type": "diffuse", "color": [0.7, 0.2, 0.2]},
+               "e": {"type": "emitter", "emission": [2, 2, 2]}},
+ "objects": [{"type": "plane", "point": [0, 0, 0], "normal": [0, 1, 0], "material": "w"},
+             {"type": "plane", "point": [0, 0, -2], "normal": [0, 0, 1], "material": "w"},
+             {"type": "sphere", "center": [0, 0.5, 0], "radius": 0.5, "material": "r"},
+             {"type": "sphere", "center": [1.2, 1.6, 0.2], "radius": 0.4, "material": "e"}]}
+JSON
+sed 's/"background": \[0.8, 0.85, 1.0\]/"background": [0.7, 0.85, 1.0]/' tiny.json > other.json
+cmp -s tiny.json other.json && echo "FAIL: other.json is not another scene" && exit 1
+
+# ---- help and usage
+for c in reference compare converge; do
+    check "$c --help" 0 "usage: snell $c" "$snell" $c --help
+done
+"$snell" --help | grep -q "converge SCENE.json" && pass || fail "snell --help does not list converge"
+check "reference without spp" 2 "--spp" "$snell" reference tiny.json -q
+check "reference bad precision" 2 "precision" "$snell" reference tiny.json --spp 4 --precision half
+check "converge without reference" 2 "snell reference tiny.json" "$snell" converge tiny.json --spp 8
+check "converge without mode" 2 "--seconds" "$snell" converge tiny.json --reference x.exr
+check "converge both modes" 2 "--seconds" "$snell" converge tiny.json --reference x.exr --spp 8 --seconds 1
+check "converge missing reference" 1 "x.exr" "$snell" converge tiny.json --reference x.exr --spp 8
+
+# ---- reference: fresh, resumed, refused
+check "reference 8" 0 "reference 8 spp" "$snell" reference tiny.json --spp 8 -o r.exr
+"$probe" r.exr | grep -q "width=32 height=24 spp=8 seed=7 .*precision=double" && pass || fail "r.exr header: $("$probe" r.exr)"
+check "reference resume" 0 "added 16 to 8" "$snell" reference tiny.json --spp 24 -o r.exr
+[ "$(spp_of r.exr)" = 24 ] && pass || fail "resumed spp: $(spp_of r.exr)"
+check "reference one-shot" 0 "" "$snell" reference tiny.json --spp 24 -o once.exr -q
+# the same samples either way: equal up to float rounding of the stored means
+check "resumed equals one-shot" 0 "" "$snell" compare r.exr once.exr --threshold 1e-6
+check "reference already done" 0 "already has 24 spp" "$snell" reference tiny.json --spp 24 -o r.exr
+check "resume other seed" 1 "seed is 7, this render's is 3" "$snell" reference tiny.json --spp 32 --seed 3 -o r.exr
+check "resume other precision" 1 "precision is double" "$snell" reference tiny.json --spp 32 --precision float -o r.exr
+check "resume other size" 1 "size is 32x24" "$snell" reference tiny.json --spp 32 --width 16 -o r.exr
+check "resume other scene" 1 "cannot resume r.exr: its scene" "$snell" reference other.json --spp 32 -o r.exr
+echo "not an image" > text.exr
+check "resume non-EXR" 1 "not an OpenEXR file" "$snell" reference tiny.json --spp 8 -o text.exr
+[ "$(spp_of r.exr)" = 24 ] && pass || fail "a refusal changed r.exr: spp $(spp_of r.exr)"
+wc -l < err.txt | grep -qx 1 && pass || fail "refusal is not one line: $(cat err.txt)"
+check "reference unwritable" 1 "cannot write /nonexistent-dir/r.exr" "$snell" reference tiny.json --spp 8 -o /nonexistent-dir/r.exr
+
+# Ctrl-C saves a reference that resumes
+"$snell" reference tiny.json --spp 100000000 --width 64 --height 48 -o int.exr -q & pid=$!
+sleep 2
+kill -INT $pid
+wait $pid; rc=$?
+got=$(spp_of int.exr)
+if [ $rc -eq 130 ] && [ "${got:-0}" -gt 0 ] && [ "${got:-0}" -lt 100000000 ]; then pass; else fail "SIGINT: exit $rc, spp ${got:-none}"; fi
+check "resume after SIGINT" 0 "" "$snell" reference tiny.json --spp $((${got:-0} + 5)) --width 64 --height 48 -o int.exr -q
+[ "$(spp_of int.exr)" = $((${got:-0} + 5)) ] && pass || fail "resumed after SIGINT: spp $(spp_of int.exr)"
+ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left behind: $(ls)" || pass
+
+# ---- converge
+check "reference 4096" 0 "" "$snell" reference tiny.json --spp 4096 -o ref.exr -q
+check "converge other size" 1 "ref.exr is 32x24 but the render is 16x24" "$snell" converge tiny.json --reference ref.exr --spp 8 --width 16
+check "converge other scene" 1 "another scene" "$snell" converge other.json --reference ref.exr --spp 8
+check "converge plot without gnuplot" 3 "gnuplot-nox" env PATH=/nonexistent "$snell" converge tiny.json --reference ref.exr --spp 8 --plot p.png
+
+check "converge --spp" 0 "fit (float)" "$snell" converge tiny.json --reference ref.exr --spp 256 --csv c.csv --plot c.png
+cp out.txt converge.txt
+grep -q "samples from 4096 on" converge.txt && pass || fail "same seed as the reference: samples should start after its 4096"
+[ "$(head -1 c.csv)" = "seconds,spp,rmse,relmse,samples_per_s" ] && pass || fail "CSV header: $(head -1 c.csv)"
+rows=$(($(wc -l < c.csv) - 1))
+[ "$rows" -ge 12 ] && pass || fail "CSV has $rows checkpoints"
+# spp increasing, ending at 256; the error falls: last below first / 8 (ideal: / 16)
+awk -F, 'NR > 2 && $2 <= p { bad = 1 } NR > 1 { p = $2 } END { exit bad || p != 256 }' c.csv && pass || fail "spp column: $(cut -d, -f2 c.csv | tr '\n' ' ')"
+awk -F, 'NR == 2 { f = $3 } END { exit !($3 < f / 8) }' c.csv && pass || fail "error does not fall: $(cut -d, -f3 c.csv | tr '\n' ' ')"
+# least-squares slope of log rmse against log spp, computed here independently of snell
+slope=$(awk -F, 'NR > 1 { x = log($2); y = log($3); n++; sx += x; sy += y; sxx += x * x; sxy += x * y }
+    END { printf "%.4f", (n * sxy - sx * sy) / (n * sxx - sx * sx) }' c.csv)
+awk -v s="$slope" 'BEGIN { exit !(s >= -0.65 && s <= -0.35) }' && pass || fail "fitted slope $slope outside [-0.65, -0.35]"
+printed=$(sed -n 's/^fit (float): .* \([-+][0-9.]*\) log10 spp.*/\1/p' converge.txt)
+awk -v a="$slope" -v b="$printed" 'BEGIN { d = a - b; exit !(d < 0.001 && d > -0.001) }' && pass || fail "printed slope '$printed' vs $slope"
+echo "converge --spp 256 on the tiny scene: slope $slope ($(grep '^fit' converge.txt))"
+head -c 8 c.png | od -An -c | grep -q "P   N   G" && pass || fail "c.png is not a PNG"
+grep -q "read-back and metrics took" converge.txt && pass || fail "no overhead line"
+# deterministic with the seed: a rerun gives the same spp, rmse and relmse
+check "converge rerun" 0 "" "$snell" converge tiny.json --reference ref.exr --spp 256 --csv c2.csv -q
+if diff <(cut -d, -f2-4 c.csv) <(cut -d, -f2-4 c2.csv) > /dev/null; then pass; else fail "rerun differs"; fi
+
+# time checkpoints: increasing seconds, ending at the limit (rendering time only)
+check "converge --seconds" 0 "fit (float)" "$snell" converge tiny.json --reference ref.exr --seconds 1 --csv t.csv
+rows=$(($(wc -l < t.csv) - 1))
+[ "$rows" -ge 8 ] && pass || fail "time CSV has $rows checkpoints"
+awk -F, 'NR > 2 && ($1 <= t || $2 < s) { bad = 1 } NR > 1 { t = $1; s = $2 } END { exit bad || t < 0.99 || t > 1.3 }' t.csv \
+    && pass || fail "time CSV: $(cut -d, -f1,2 t.csv | tr '\n' ' ')"
+
+# both precisions: two CSVs, one plot
+check "converge --compare-precision" 0 "fit (double)" "$snell" converge tiny.json --reference ref.exr --spp 32 --compare-precision --csv p.csv --plot p.png
+[ -s p-float.csv ] && [ -s p-double.csv ] && [ -s p.png ] && pass || fail "compare-precision outputs: $(ls)"
+ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left behind: $(ls)" || pass
+
+echo "$passes passed, $fails failed"
+[ $fails -eq 0 ]
