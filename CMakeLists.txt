@@ -41,6 +41,7 @@ set(SNELL_KERNELS
   kernels/diffuse.cl
   kernels/mirror.cl
   kernels/dielectric.cl
+  kernels/nee.cl
   kernels/render.cl
   kernels/probe.cl)
 list(TRANSFORM SNELL_KERNELS PREPEND "${CMAKE_SOURCE_DIR}/" OUTPUT_VARIABLE SNELL_KERNEL_PATHS)
@@ -57,6 +58,7 @@ add_library(snell_core STATIC
   host/scene.c
   host/feature_set.c
   host/pack.c
+  host/lights.c
   host/cl_device.c
   host/render.c
   host/image.c

@@ -44,10 +44,7 @@ int sn_cmd_info(int argc, char **argv)
     for (int t = 0; t < SN_SCENE_MAT_TYPES; ++t) printf("%s%d %s", t ? ", " : "", mats[t], sn_scene_material_names[t]);
     printf(")\n");
     SnFeatures f;
-    if (a.no_specialize)
-        sn_features_all(&f);
-    else
-        sn_features_of_scene(&s, &f);
+    sn_features_for(&a, &s, &f);
     printf("features:");
     for (int i = 0; i < SN_FEAT_COUNT; ++i)
         if (f.on[i]) printf(" %s", sn_feature_info[i].name);

@@ -53,6 +53,8 @@ static void render_usage(FILE *f)
             "      --device I            OpenCL device index (see `snell devices`; default 0)\n"
             "      --snapshot-every S    rewrite the output with the image so far every S seconds\n"
             "      --precision P         float (default) or double (reference precision; needs fp64)\n"
+            "      --integrator I        path (BSDF sampling only) or nee (next-event estimation with MIS;\n"
+            "                            the default wherever the scene has a light to sample)\n"
             "      --no-specialize       build the all-features kernel instead of the scene's own\n"
             "      --stats               print render statistics (non-finite samples, timings)\n"
             "      --samples-per-launch N  fix the samples per launch (default: tuned to ~100 ms)\n"
@@ -109,7 +111,7 @@ static int check_writable(const char *path, char *err, size_t errlen)
 int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *command)
 {
     enum { O_PNG = 256, O_EXPOSURE, O_SPP, O_SECONDS, O_WIDTH, O_HEIGHT, O_SEED, O_DEPTH, O_DEVICE, O_SNAPSHOT,
-           O_PRECISION, O_NOSPEC, O_STATS, O_SPL, O_KERNELS };
+           O_PRECISION, O_NOSPEC, O_STATS, O_SPL, O_KERNELS, O_INTEGRATOR };
     static const struct option opts[] = {
         {"output", required_argument, 0, 'o'}, {"png", required_argument, 0, O_PNG},
         {"exposure", required_argument, 0, O_EXPOSURE}, {"spp", required_argument, 0, O_SPP},
@@ -119,6 +121,7 @@ int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *com
         {"snapshot-every", required_argument, 0, O_SNAPSHOT}, {"precision", required_argument, 0, O_PRECISION},
         {"no-specialize", no_argument, 0, O_NOSPEC}, {"stats", no_argument, 0, O_STATS},
         {"samples-per-launch", required_argument, 0, O_SPL}, {"kernels", required_argument, 0, O_KERNELS},
+        {"integrator", required_argument, 0, O_INTEGRATOR},
         {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
     memset(a, 0, sizeof *a);
     a->seed = -1;
@@ -148,6 +151,14 @@ int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *com
                 return SN_EXIT_USAGE;
             }
             break;
+        case O_INTEGRATOR:
+            if (strcmp(optarg, "path") == 0) a->integrator = SN_INTEGRATOR_PATH;
+            else if (strcmp(optarg, "nee") == 0) a->integrator = SN_INTEGRATOR_NEE;
+            else {
+                fprintf(stderr, "snell %s: --integrator: expected path or nee, got '%s'\n", command, optarg);
+                return SN_EXIT_USAGE;
+            }
+            break;
         case O_NOSPEC: a->no_specialize = 1; break;
         case O_STATS: a->stats = 1; break;
         case O_SPL: if (opt_number("samples-per-launch", optarg, 1, 1e6, 1, &v)) return SN_EXIT_USAGE; a->samples_per_launch = (uint32_t)v; break;
@@ -166,6 +177,15 @@ int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *com
     }
     a->scene = argv[optind];
     return 0;
+}
+
+void sn_features_for(const SnRenderArgs *a, const SnScene *s, SnFeatures *f)
+{
+    if (a->no_specialize)
+        sn_features_all(f);
+    else
+        sn_features_of_scene(s, f);
+    if (a->integrator == SN_INTEGRATOR_PATH) f->on[SN_FEAT_NEE] = 0;
 }
 
 int sn_load_scene_for(const SnRenderArgs *a, SnScene *s, char *err, size_t errlen)
@@ -288,10 +308,7 @@ int sn_cmd_render(int argc, char **argv)
         return SN_EXIT_INPUT;
     }
     SnFeatures f;
-    if (a.no_specialize)
-        sn_features_all(&f);
-    else
-        sn_features_of_scene(&s, &f);
+    sn_features_for(&a, &s, &f);
     SnCl cl;
     SnRenderer r;
     if (sn_cl_open(a.device, &cl, err, sizeof err)) {

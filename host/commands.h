@@ -17,13 +17,19 @@ typedef struct {
     int device;
     int use_double, no_specialize, stats, quiet;
     uint32_t samples_per_launch; /* 0: tuned */
+    int integrator;              /* SN_INTEGRATOR_* */
 } SnRenderArgs;
+
+enum { SN_INTEGRATOR_AUTO, SN_INTEGRATOR_PATH, SN_INTEGRATOR_NEE };
 
 /* Called after each pass with the seconds elapsed; non-zero stops the loop. */
 typedef int (*SnPassHook)(void *user, SnRenderer *r, double elapsed);
 
 /* 0 ok, -1 after printing --help, else an exit code (usage error already printed). */
 int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *command);
+/* The kernel features for a render: the scene's own (or all with --no-specialize), less
+ * next-event estimation when --integrator path asks for plain path tracing. */
+void sn_features_for(const SnRenderArgs *a, const SnScene *s, SnFeatures *f);
 /* Loads the scene and applies the command-line overrides. */
 int sn_load_scene_for(const SnRenderArgs *a, SnScene *s, char *err, size_t errlen);
 void sn_image_meta_for(const SnRenderer *r, const SnScene *s, double seconds, SnImageMeta *m);

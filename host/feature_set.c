@@ -15,6 +15,7 @@ const SnFeatureInfo sn_feature_info[SN_FEAT_COUNT] = {
     [SN_FEAT_EMITTER] = {"emitter", "SN_HAS_EMITTER", 1},
     [SN_FEAT_EMISSION] = {"emission", "SN_HAS_EMISSION", 1},
     [SN_FEAT_BACKGROUND] = {"background", "SN_HAS_BACKGROUND", 1},
+    [SN_FEAT_NEE] = {"nee", "SN_HAS_NEE", 1},
 };
 
 static const SnFeature object_feature[SN_SCENE_OBJ_TYPES] = {
@@ -42,6 +43,14 @@ void sn_features_of_scene(const SnScene *s, SnFeatures *f)
         if (m->emission[0] > 0 || m->emission[1] > 0 || m->emission[2] > 0) f->on[SN_FEAT_EMISSION] = 1;
     }
     if (s->background[0] > 0 || s->background[1] > 0 || s->background[2] > 0) f->on[SN_FEAT_BACKGROUND] = 1;
+    /* light sampling pays where a diffuse surface can see a sampleable light: an emissive sphere
+     * or the background (host/lights.c) */
+    int sphere_light = 0;
+    for (int i = 0; i < s->n_objects; ++i) {
+        const double *e = s->materials[s->objects[i].material].emission;
+        if (s->objects[i].type == SN_SCENE_SPHERE && (e[0] > 0 || e[1] > 0 || e[2] > 0)) sphere_light = 1;
+    }
+    f->on[SN_FEAT_NEE] = f->on[SN_FEAT_DIFFUSE] && (sphere_light || f->on[SN_FEAT_BACKGROUND]);
 }
 
 void sn_features_all(SnFeatures *f)

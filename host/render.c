@@ -74,6 +74,21 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
                                               p.materials, "material", err, errlen))
               || !(r->camera = make_buffer(r, CL_MEM_READ_ONLY, cam_bytes, cam, "camera", err, errlen))
               || !(r->stats = make_buffer(r, CL_MEM_READ_WRITE, sizeof stats, stats, "statistics", err, errlen));
+    if (!bad && f->on[SN_FEAT_NEE]) {
+        SnLightSet ls;
+        if (sn_lights_build(s, &ls)) {
+            snprintf(err, errlen, "out of memory building the light list");
+            bad = 1;
+        } else {
+            r->n_lights = ls.n;
+            r->bg_prob = ls.bg_prob;
+            bad = !(r->lights = make_buffer(r, CL_MEM_READ_ONLY, (size_t)ls.n * sizeof(SnLight), ls.lights, "light", err,
+                                            errlen))
+                  || !(r->sphere_light = make_buffer(r, CL_MEM_READ_ONLY, (size_t)ls.n_sphere * sizeof(sn_uint),
+                                                     ls.sphere_light, "sphere light", err, errlen));
+            sn_lights_free(&ls);
+        }
+    }
     if (!bad) {
         /* Zero the accumulators on the device: no host-side staging of a full-size buffer. */
         const cl_uint zero = 0;
@@ -103,6 +118,11 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_uint), &r->max_depth);
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_float4), &bg);
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->stats);
+    cl_uint n_lights = (cl_uint)r->n_lights;
+    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->lights);
+    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_uint), &n_lights);
+    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_float), &r->bg_prob);
+    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->sphere_light);
     if (rc != CL_SUCCESS) {
         snprintf(err, errlen, "cannot set the kernel's arguments");
         sn_renderer_free(r);
@@ -182,7 +202,8 @@ int sn_renderer_nonfinite(SnRenderer *r, uint64_t *count, char *err, size_t errl
 
 void sn_renderer_free(SnRenderer *r)
 {
-    cl_mem *bufs[] = {&r->accum, &r->comp, &r->geom, &r->prim_mat, &r->materials, &r->camera, &r->stats};
+    cl_mem *bufs[] = {&r->accum, &r->comp, &r->geom, &r->prim_mat, &r->materials, &r->camera, &r->stats,
+                      &r->lights, &r->sphere_light};
     for (size_t i = 0; i < sizeof bufs / sizeof *bufs; ++i)
         if (*bufs[i]) clReleaseMemObject(*bufs[i]);
     if (r->kernel) clReleaseKernel(r->kernel);

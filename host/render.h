@@ -9,6 +9,7 @@
 #include "cl_device.h"
 #include "feature_set.h"
 #include "image.h"
+#include "lights.h"
 #include "pack.h"
 #include "scene.h"
 
@@ -17,6 +18,9 @@ typedef struct {
     cl_program program;
     cl_kernel kernel;
     cl_mem accum, comp, geom, prim_mat, materials, camera, stats;
+    cl_mem lights, sphere_light; /* next-event estimation (NULL without it) */
+    int n_lights;
+    float bg_prob;
     int width, height;
     int use_double;
     uint32_t seed;

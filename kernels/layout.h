@@ -53,6 +53,17 @@ typedef struct {
     sn_uint pad0, pad1;
 } SnMaterial;           /* 48 bytes */
 
+/* A light that next-event estimation samples: an emissive sphere, chosen with probability `prob`
+ * (by power; the background, when it is sampled, has the rest). Lights are listed in the order of
+ * their cumulative probability `cdf` (inclusive). */
+typedef struct {
+    sn_uint sphere; /* index among the spheres */
+    sn_float prob;
+    sn_float cdf;
+    sn_uint pad;
+} SnLight;          /* 16 bytes */
+#define SN_NO_LIGHT 0xffffffffu
+
 /* Counters the kernel increments (atomically) in the stats buffer. */
 #define SN_STAT_NONFINITE 0 /* samples whose radiance was NaN or Inf (dropped, and reported) */
 #define SN_STAT_COUNT 4

@@ -7,25 +7,49 @@
 
 #define SN_RR_DEPTH 3u /* Russian roulette starts after this many scattering events */
 
-inline real3 material_emission(SnMaterial m) { return convert_real3(m.emission.xyz); }
+#define SN_NEE_DIM 0x10000u /* random-number dimensions of light samples: SN_NEE_DIM + depth */
 
-inline real3 trace_path(Scene sc, __global const SnMaterial *mats, real3 o, real3 d, RngKey key,
+#ifndef SN_HAS_NEE
+typedef int Lights; /* unused placeholder: the path integrator samples no lights */
+#endif
+
+inline real3 trace_path(Scene sc, __global const SnMaterial *mats, Lights lights, real3 o, real3 d, RngKey key,
                         uint max_depth, real3 background)
 {
     real3 L = (real3)(R(0.0));
     real3 beta = (real3)(R(1.0));
+#ifdef SN_HAS_NEE
+    /* Solid-angle pdf of the BSDF sample that led here (0 after a specular bounce or at the
+     * camera: emission found then is not also light-sampled, so its MIS weight is 1). */
+    real pdf_bsdf = R(0.0);
+    real3 prev_p = o;
+#else
+    (void)lights;
+#endif
     for (uint depth = 0;;) {
         Nearest h = scene_nearest(sc, o, d);
         if (h.kind == SN_PRIM_NONE) {
 #ifdef SN_HAS_BACKGROUND
-            L += beta * background;
+            real w = R(1.0);
+#ifdef SN_HAS_NEE
+            if (pdf_bsdf > R(0.0) && lights.bg_prob > R(0.0))
+                w = power_heuristic(pdf_bsdf, lights.bg_prob * pdf_bsdf); /* both cosine-weighted */
+#endif
+            L += (beta * background) * w;
 #endif
             break;
         }
         Surface s = scene_surface(sc, h, o, d);
         SnMaterial m = mats[scene_material(sc, h)];
 #ifdef SN_HAS_EMISSION
-        L += beta * material_emission(m);
+        real3 le = material_emission(m);
+#ifdef SN_HAS_NEE
+        if (pdf_bsdf > R(0.0) && h.kind == SN_PRIM_SPHERE && lights.sphere_light[h.index] != SN_NO_LIGHT) {
+            real pdf_l = sphere_light_pdf(lights, sc.geom, lights.sphere_light[h.index], prev_p);
+            le *= power_heuristic(pdf_bsdf, pdf_l);
+        }
+#endif
+        L += beta * le;
 #endif
 #ifdef SN_HAS_EMITTER
         if (m.type == SN_MAT_EMITTER) break;
@@ -36,20 +60,34 @@ inline real3 trace_path(Scene sc, __global const SnMaterial *mats, real3 o, real
 #ifdef SN_HAS_DIFFUSE
         if (m.type == SN_MAT_DIFFUSE) {
             real3 nf = dot(d, s.n) < R(0.0) ? s.n : -s.n; /* two-sided: the side the ray came from */
+            real3 albedo = convert_real3(m.color.xyz);
+#ifdef SN_HAS_NEE
+            L += (beta * albedo) * nee_sample(sc, mats, lights, s, nf, background, rng4(key, SN_NEE_DIM + depth));
+#endif
             wi = diffuse_sample(nf, u.x, u.y);
-            beta *= convert_real3(m.color.xyz);
+            beta *= albedo;
+#ifdef SN_HAS_NEE
+            pdf_bsdf = fmax(dot(wi, nf), R(0.0)) / SN_PI;
+            prev_p = s.p;
+#endif
         }
 #endif
 #ifdef SN_HAS_MIRROR
         if (m.type == SN_MAT_MIRROR) {
             wi = mirror_reflect(d, s.n);
             beta *= convert_real3(m.color.xyz);
+#ifdef SN_HAS_NEE
+            pdf_bsdf = R(0.0);
+#endif
         }
 #endif
 #ifdef SN_HAS_DIELECTRIC
         if (m.type == SN_MAT_DIELECTRIC) {
             wi = dielectric_scatter(d, s.n, (real)m.ior, u.w);
             beta *= convert_real3(m.color.xyz);
+#ifdef SN_HAS_NEE
+            pdf_bsdf = R(0.0);
+#endif
         }
 #endif
         ++depth;
@@ -84,12 +122,19 @@ __kernel void sn_render(__global real4 *accum, __global real4 *comp,
                         const uint n_frustum, const uint width, const uint height,
                         const uint seed, const uint sample_begin, const uint sample_count,
                         const uint max_depth, const float4 background_f,
-                        __global uint *stats)
+                        __global uint *stats, __global const SnLight *light_list, const uint n_lights,
+                        const float bg_prob, __global const uint *sphere_light)
 {
     uint gid = get_global_id(0);
     if (gid >= width * height) return;
     uint px = gid % width, py = gid / width;
     Scene sc = {geom, prim_mat, n_sphere, n_plane, n_cylinder, n_frustum};
+#ifdef SN_HAS_NEE
+    Lights lights = {light_list, sphere_light, n_lights, (real)bg_prob};
+#else
+    Lights lights = 0;
+    (void)light_list; (void)n_lights; (void)bg_prob; (void)sphere_light;
+#endif
     real3 background = convert_real3(background_f.xyz);
     real3 origin = load3(cam + SN_CAM_POS);
     real4 sum = accum[gid], c = comp[gid];
@@ -98,7 +143,7 @@ __kernel void sn_render(__global real4 *accum, __global real4 *comp,
         RngKey key = {gid, sample_begin + i, seed};
         real4 j = rng4(key, 0u);
         real3 d = camera_direction(cam, px, py, j.x, j.y, width, height);
-        real3 L = trace_path(sc, mats, origin, d, key, max_depth, background);
+        real3 L = trace_path(sc, mats, lights, origin, d, key, max_depth, background);
         if (!all(isfinite(L))) {
             ++nonfinite;
             L = (real3)(R(0.0));

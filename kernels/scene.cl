@@ -70,3 +70,5 @@ inline uint scene_material(Scene sc, Nearest h)
 {
     return sc.prim_mat[scene_prim_offset(sc, h.kind) + h.index];
 }
+
+inline real3 material_emission(SnMaterial m) { return convert_real3(m.emission.xyz); }

@@ -20,8 +20,10 @@ add_test(NAME cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh" $<TARGE
 foreach(t test_image test_metrics test_reference)
   add_executable(${t} ${t}.c)
   target_link_libraries(${t} PRIVATE snell_core)
-  add_test(NAME ${t} COMMAND ${t})
 endforeach()
+add_test(NAME test_image COMMAND test_image "${CMAKE_CURRENT_SOURCE_DIR}/data/exr_zip_equal_size.f32")
+add_test(NAME test_metrics COMMAND test_metrics)
+add_test(NAME test_reference COMMAND test_reference)
 
 snell_test(test_fresnel)
 add_test(NAME fresnel_snell COMMAND test_fresnel)

@@ -63,6 +63,7 @@ int th_render_file(const char *path, const TestRender *opt, SnImage *img, uint64
         sn_features_all(&f);
     else
         sn_features_of_scene(&s, &f);
+    if (opt->path_only) f.on[SN_FEAT_NEE] = 0;
     SnRenderer r;
     if (sn_renderer_init(&r, shared_cl(), &s, &f, opt->use_double, NULL, err, sizeof err)) {
         fprintf(stderr, "harness: %s\n", err);

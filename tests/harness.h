@@ -16,9 +16,10 @@ typedef struct {
     long long seed;              /* -1: the scene's */
     int width, height;           /* 0: the scene's */
     const char *kernel_options;  /* extra build options, or NULL */
+    int path_only;               /* plain path tracing: no next-event estimation */
 } TestRender;
 
-#define TEST_RENDER_DEFAULTS {0, 0, 0, 0, -1, 0, 0, NULL}
+#define TEST_RENDER_DEFAULTS {0, 0, 0, 0, -1, 0, 0, NULL, 0}
 
 /* Renders the scene JSON (or the scene file at path, with th_render_file). Returns 0 and fills img
  * (caller frees) and *nonfinite; on failure prints why and returns -1. */

@@ -124,25 +124,36 @@ static void test_ior1_invisible(void)
     const char *glass = ", {\"type\": \"sphere\", \"center\": [-0.3, 0.6, 0.2], \"radius\": 0.5, \"material\": \"g\"}"
                         ", {\"type\": \"cylinder\", \"from\": [0.4, 0, 0.3], \"to\": [0.6, 0.9, 0], \"radius\": 0.25,"
                         " \"material\": \"g\"}";
+    /* Plain path tracing: with light sampling, the glass (like any dielectric) blocks shadow rays
+     * and lights the scene behind it only through BSDF paths: the same image in expectation, but
+     * noisier, so the noise-floor comparison is made without it; the means are checked with it. */
     TestRender o = TEST_RENDER_DEFAULTS;
-    SnImage with, without, without2;
+    o.path_only = 1;
+    SnImage with, without, without2, with_nee, without_nee;
     int ok = !th_render_json(room(glass), &o, &with, NULL) && !th_render_json(room(""), &o, &without, NULL);
     o.seed = 77;
     ok = ok && !th_render_json(room(""), &o, &without2, NULL);
+    o.path_only = 0;
+    ok = ok && !th_render_json(room(glass), &o, &with_nee, NULL) && !th_render_json(room(""), &o, &without_nee, NULL);
     if (!ok) {
         CHECK(0, "IOR 1 renders failed");
         return;
     }
     double floor = relmse(&without2, &without), diff = relmse(&with, &without);
-    double mw = 0, mo = 0;
+    double mw = 0, mo = 0, mwn = 0, mon = 0;
     for (long i = 0; i < (long)with.width * with.height * 3; ++i) {
         mw += with.rgb[i];
         mo += without.rgb[i];
+        mwn += with_nee.rgb[i];
+        mon += without_nee.rgb[i];
     }
-    printf("IOR 1 invisible: relMSE(with, without) = %.4g, noise floor (two seeds) = %.4g, mean ratio %.5f\n", diff,
-           floor, mw / mo);
+    printf("IOR 1 invisible: relMSE(with, without) = %.4g, noise floor (two seeds) = %.4g, mean ratio %.5f "
+           "(with light sampling: %.5f)\n", diff, floor, mw / mo, mwn / mon);
     CHECK(diff < 1.5 * floor, "IOR 1 objects are visible: relMSE %.4g vs noise floor %.4g", diff, floor);
     CHECK(fabs(mw / mo - 1) < 0.01, "IOR 1 objects change the mean by %.4f", mw / mo - 1);
+    CHECK(fabs(mwn / mon - 1) < 0.01, "IOR 1 objects change the mean by %.4f with light sampling", mwn / mon - 1);
+    sn_image_free(&with_nee);
+    sn_image_free(&without_nee);
     sn_image_free(&with);
     sn_image_free(&without);
     sn_image_free(&without2);
