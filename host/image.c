@@ -251,6 +251,25 @@ static exr_result_t set_meta_attrs(exr_context_t ctx, int part, const SnImageMet
     return rv;
 }
 
+/* OpenEXR up to 3.4.7 (Debian ships 3.1.5) stores zlib output as the chunk when it is exactly as
+ * long as the packed pixels, and every reader then takes it for raw pixels (upstream issue #2306,
+ * fixed by PR #2307): a render came back with one 16-line chunk of garbage. This wraps the
+ * library's compressor and stores that chunk raw instead, which readers decode correctly. */
+typedef struct {
+    exr_result_t (*compress)(exr_encode_pipeline_t *);
+} ZipGuard;
+
+static exr_result_t guarded_compress(exr_encode_pipeline_t *enc)
+{
+    const ZipGuard *g = enc->encoding_user_data;
+    exr_result_t rv = g->compress(enc);
+    if (rv == EXR_ERR_SUCCESS && enc->compressed_bytes == enc->packed_bytes && enc->compressed_buffer &&
+        enc->compressed_buffer != enc->packed_buffer)
+        memcpy(enc->compressed_buffer, enc->packed_buffer, enc->packed_bytes);
+    return rv;
+}
+
+/* One pipeline per chunk, set up afresh: simple, and no buffer sized for an earlier chunk. */
 static exr_result_t encode_scanlines(exr_context_t ctx, int part, const SnImage *img)
 {
     int32_t lines_per_chunk = 0;
@@ -258,22 +277,21 @@ static exr_result_t encode_scanlines(exr_context_t ctx, int part, const SnImage 
     if (rv != EXR_ERR_SUCCESS) return rv;
     if (lines_per_chunk <= 0) return EXR_ERR_INVALID_ARGUMENT;
 
-    exr_encode_pipeline_t enc = EXR_ENCODE_PIPELINE_INITIALIZER;
-    int have_pipeline = 0;
     const int32_t row_bytes = img->width * (int32_t)(3 * sizeof(float));
     for (int y = 0; y < img->height && rv == EXR_ERR_SUCCESS; y += lines_per_chunk) {
         exr_chunk_info_t ci;
+        exr_encode_pipeline_t enc = EXR_ENCODE_PIPELINE_INITIALIZER;
         rv = exr_write_scanline_chunk_info(ctx, part, y, &ci);
         if (rv != EXR_ERR_SUCCESS) break;
-        rv = have_pipeline ? exr_encoding_update(ctx, part, &ci, &enc)
-                           : exr_encoding_initialize(ctx, part, &ci, &enc);
+        rv = exr_encoding_initialize(ctx, part, &ci, &enc);
         if (rv != EXR_ERR_SUCCESS) break;
-        const int first = !have_pipeline;
-        have_pipeline = 1;
         for (int c = 0; c < enc.channel_count; ++c) {
             exr_coding_channel_info_t *ch = &enc.channels[c];
             int k = rgb_index(ch->channel_name);
-            if (k < 0) return EXR_ERR_INVALID_ARGUMENT; /* cannot happen: we declared R,G,B */
+            if (k < 0) { /* cannot happen: we declared R,G,B */
+                rv = EXR_ERR_INVALID_ARGUMENT;
+                break;
+            }
             ch->encode_from_ptr =
                 (const uint8_t *)(img->rgb + ((size_t)ci.start_y * (size_t)img->width) * 3 + k);
             ch->user_pixel_stride = (int32_t)(3 * sizeof(float));
@@ -281,10 +299,13 @@ static exr_result_t encode_scanlines(exr_context_t ctx, int part, const SnImage 
             ch->user_data_type = EXR_PIXEL_FLOAT;
             ch->user_bytes_per_element = (int16_t)sizeof(float);
         }
-        if (first) rv = exr_encoding_choose_default_routines(ctx, part, &enc);
+        if (rv == EXR_ERR_SUCCESS) rv = exr_encoding_choose_default_routines(ctx, part, &enc);
+        ZipGuard guard = {enc.compress_fn};
+        if (rv == EXR_ERR_SUCCESS && enc.compress_fn) {
+            enc.encoding_user_data = &guard;
+            enc.compress_fn = guarded_compress;
+        }
         if (rv == EXR_ERR_SUCCESS) rv = exr_encoding_run(ctx, part, &enc);
-    }
-    if (have_pipeline) {
         exr_result_t drv = exr_encoding_destroy(ctx, &enc);
         if (rv == EXR_ERR_SUCCESS) rv = drv;
     }
@@ -350,25 +371,19 @@ int sn_exr_write(const char *path, const SnImage *img, const SnImageMeta *meta, 
 
 /* ---- EXR read ---------------------------------------------------------------------------- */
 
-/* Decodes one chunk whose top-left pixel is (x0, y0) in the image. The pipeline is set up on
- * the first chunk and updated afterwards; the routines chosen then stay valid because the
- * pointer layout (interleaved RGB floats) is the same for every chunk. */
-static exr_result_t decode_chunk(exr_const_context_t ctx, exr_decode_pipeline_t *dec,
-                                 int *have_pipeline, const exr_chunk_info_t *ci, int x0, int y0,
+/* Decodes one chunk whose top-left pixel is (x0, y0) in the image, with a pipeline of its own
+ * (see encode_scanlines: reusing one across chunks corrupts them in OpenEXR 3.1). */
+static exr_result_t decode_chunk(exr_const_context_t ctx, const exr_chunk_info_t *ci, int x0, int y0,
                                  SnImage *img)
 {
-    exr_result_t rv = *have_pipeline ? exr_decoding_update(ctx, 0, ci, dec)
-                                     : exr_decoding_initialize(ctx, 0, ci, dec);
-    if (rv != EXR_ERR_SUCCESS) return rv;
-    const int first = !*have_pipeline;
-    *have_pipeline = 1;
-
     if (x0 < 0 || y0 < 0 || ci->width < 0 || ci->height < 0 || x0 > img->width - ci->width ||
         y0 > img->height - ci->height)
         return EXR_ERR_CORRUPT_CHUNK; /* a chunk outside the data window */
-
-    for (int c = 0; c < dec->channel_count; ++c) {
-        exr_coding_channel_info_t *ch = &dec->channels[c];
+    exr_decode_pipeline_t dec = EXR_DECODE_PIPELINE_INITIALIZER;
+    exr_result_t rv = exr_decoding_initialize(ctx, 0, ci, &dec);
+    if (rv != EXR_ERR_SUCCESS) return rv;
+    for (int c = 0; c < dec.channel_count; ++c) {
+        exr_coding_channel_info_t *ch = &dec.channels[c];
         int k = rgb_index(ch->channel_name);
         if (k < 0 || ch->height == 0) { /* NULL: the library skips this channel */
             ch->decode_to_ptr = NULL;
@@ -383,16 +398,15 @@ static exr_result_t decode_chunk(exr_const_context_t ctx, exr_decode_pipeline_t 
         ch->user_data_type = EXR_PIXEL_FLOAT; /* half converts to float */
         ch->user_bytes_per_element = (int16_t)sizeof(float);
     }
-    if (first) rv = exr_decoding_choose_default_routines(ctx, 0, dec);
-    if (rv == EXR_ERR_SUCCESS) rv = exr_decoding_run(ctx, 0, dec);
-    return rv;
+    rv = exr_decoding_choose_default_routines(ctx, 0, &dec);
+    if (rv == EXR_ERR_SUCCESS) rv = exr_decoding_run(ctx, 0, &dec);
+    exr_result_t drv = exr_decoding_destroy(ctx, &dec);
+    return rv == EXR_ERR_SUCCESS ? drv : rv;
 }
 
 static exr_result_t decode_pixels(exr_const_context_t ctx, exr_storage_t storage,
                                   const exr_attr_box2i_t *dw, SnImage *img)
 {
-    exr_decode_pipeline_t dec = EXR_DECODE_PIPELINE_INITIALIZER;
-    int have_pipeline = 0;
     exr_chunk_info_t ci;
     exr_result_t rv;
 
@@ -403,8 +417,7 @@ static exr_result_t decode_pixels(exr_const_context_t ctx, exr_storage_t storage
         for (int64_t y = dw->min.y; rv == EXR_ERR_SUCCESS && y <= dw->max.y; y += lines_per_chunk) {
             rv = exr_read_scanline_chunk_info(ctx, 0, (int)y, &ci);
             if (rv == EXR_ERR_SUCCESS)
-                rv = decode_chunk(ctx, &dec, &have_pipeline, &ci, ci.start_x - dw->min.x,
-                                  ci.start_y - dw->min.y, img);
+                rv = decode_chunk(ctx, &ci, ci.start_x - dw->min.x, ci.start_y - dw->min.y, img);
         }
     } else {
         /* Tiled: level (0,0) is the full-resolution image for every level mode. */
@@ -419,13 +432,8 @@ static exr_result_t decode_pixels(exr_const_context_t ctx, exr_storage_t storage
             for (int tx = 0; rv == EXR_ERR_SUCCESS && tx < tiles_x; ++tx) {
                 rv = exr_read_tile_chunk_info(ctx, 0, tx, ty, 0, 0, &ci);
                 if (rv == EXR_ERR_SUCCESS)
-                    rv = decode_chunk(ctx, &dec, &have_pipeline, &ci, tx * tile_w, ty * tile_h,
-                                      img);
+                    rv = decode_chunk(ctx, &ci, tx * tile_w, ty * tile_h, img);
             }
-    }
-    if (have_pipeline) {
-        exr_result_t drv = exr_decoding_destroy(ctx, &dec);
-        if (rv == EXR_ERR_SUCCESS) rv = drv;
     }
     return rv;
 }

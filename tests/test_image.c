@@ -670,7 +670,32 @@ static void remove_dir_contents(const char *dir)
     closedir(d);
 }
 
-int main(void)
+/* A 64x16 chunk (from a real render) whose zlib output is exactly as long as its packed pixels:
+ * OpenEXR <= 3.4.7 would store the zlib bytes where readers expect raw ones (upstream #2306). */
+static void test_zip_equal_size_chunk(const char *fixture)
+{
+    SnImage img, back;
+    char path[600], err[512] = "";
+    if (sn_image_alloc(&img, 64, 16) != 0) return;
+    FILE *f = fopen(fixture, "rb");
+    size_t got = f ? fread(img.rgb, sizeof(float), 64 * 16 * 3, f) : 0;
+    if (f) fclose(f);
+    CHECK(got == 64 * 16 * 3, "cannot read the fixture %s", fixture);
+    path_in_dir(path, sizeof path, "zip_equal.exr");
+    int rc = sn_exr_write(path, &img, NULL, err, sizeof err);
+    CHECK(rc == 0, "write: %s", err);
+    if (rc == 0 && sn_exr_read(path, &back, NULL, err, sizeof err) == 0) {
+        size_t bad = 0;
+        for (size_t i = 0; i < 64 * 16 * 3; ++i) bad += memcmp(&img.rgb[i], &back.rgb[i], sizeof(float)) != 0;
+        CHECK(bad == 0, "zlib-equal-size chunk: %zu of %d values came back different", bad, 64 * 16 * 3);
+        sn_image_free(&back);
+    } else {
+        CHECK(0, "read back: %s", err);
+    }
+    sn_image_free(&img);
+}
+
+int main(int argc, char **argv)
 {
     const char *base = getenv("TMPDIR");
     snprintf(g_dir, sizeof g_dir, "%s/snell_test_image_XXXXXX", base && *base ? base : "/tmp");
@@ -692,6 +717,7 @@ int main(void)
     test_write_errors();
     test_write_fails_midway();
     test_png();
+    if (argc > 1) test_zip_equal_size_chunk(argv[1]);
 
     remove_dir_contents(g_dir);
     rmdir(g_dir);
