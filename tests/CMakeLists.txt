@@ -46,3 +46,6 @@ target_link_libraries(test_fit PRIVATE snell_core)
 add_test(NAME fit COMMAND test_fit)
 add_test(NAME analysis_cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_analysis.sh" $<TARGET_FILE:snell>
          $<TARGET_FILE:exr_probe>)
+
+snell_test(test_nee)
+add_test(NAME nee_unbiased COMMAND test_nee "${CMAKE_SOURCE_DIR}/scenes")
