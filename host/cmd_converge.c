@@ -29,6 +29,7 @@ typedef struct {
 
 typedef struct {
     int use_double;
+    int width, height;
     Point *p;
     size_t n;
     double render_seconds, overhead_seconds, build_seconds;
@@ -79,6 +80,8 @@ static void converge_usage(FILE *f)
             "      --seed S              random seed (overrides the scene)\n"
             "      --max-depth D         most scattering events per path (overrides the scene)\n"
             "      --device I            OpenCL device index (see `snell devices`; default 0)\n"
+            "      --integrator I        path (BSDF sampling only) or nee (next-event estimation with MIS;\n"
+            "                            the default wherever the scene has a light to sample)\n"
             "      --no-specialize       build the all-features kernel instead of the scene's own\n"
             "      --kernels DIR         load kernel sources from DIR instead of the built-in copies\n"
             "  -q, --quiet               print only the fit lines\n"
@@ -111,7 +114,7 @@ static void suggest_reference(const Args *a)
 static int parse(int argc, char **argv, Args *a)
 {
     enum { O_REF = 256, O_SECONDS, O_SPP, O_CSV, O_PLOT, O_PRECISION, O_CMP, O_PER_DECADE, O_WIDTH, O_HEIGHT,
-           O_SEED, O_DEPTH, O_DEVICE, O_NOSPEC, O_KERNELS };
+           O_SEED, O_DEPTH, O_DEVICE, O_NOSPEC, O_KERNELS, O_INTEGRATOR };
     static const struct option opts[] = {
         {"reference", required_argument, 0, O_REF}, {"seconds", required_argument, 0, O_SECONDS},
         {"spp", required_argument, 0, O_SPP}, {"csv", required_argument, 0, O_CSV},
@@ -120,7 +123,8 @@ static int parse(int argc, char **argv, Args *a)
         {"width", required_argument, 0, O_WIDTH}, {"height", required_argument, 0, O_HEIGHT},
         {"seed", required_argument, 0, O_SEED}, {"max-depth", required_argument, 0, O_DEPTH},
         {"device", required_argument, 0, O_DEVICE}, {"no-specialize", no_argument, 0, O_NOSPEC},
-        {"kernels", required_argument, 0, O_KERNELS}, {"quiet", no_argument, 0, 'q'},
+        {"kernels", required_argument, 0, O_KERNELS}, {"integrator", required_argument, 0, O_INTEGRATOR},
+        {"quiet", no_argument, 0, 'q'},
         {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
     const char *cmd = "converge";
     memset(a, 0, sizeof *a);
@@ -152,6 +156,14 @@ static int parse(int argc, char **argv, Args *a)
         case O_SEED: if (sn_opt_number(cmd, "seed", optarg, 0, 4294967295.0, 1, &v)) return SN_EXIT_USAGE; a->r.seed = (long long)v; break;
         case O_DEPTH: if (sn_opt_number(cmd, "max-depth", optarg, 1, SN_MAX_DEPTH, 1, &v)) return SN_EXIT_USAGE; a->r.max_depth = (int)v; break;
         case O_DEVICE: if (sn_opt_number(cmd, "device", optarg, 0, 1e6, 1, &v)) return SN_EXIT_USAGE; a->r.device = (int)v; break;
+        case O_INTEGRATOR:
+            if (strcmp(optarg, "path") == 0) a->r.integrator = SN_INTEGRATOR_PATH;
+            else if (strcmp(optarg, "nee") == 0) a->r.integrator = SN_INTEGRATOR_NEE;
+            else {
+                fprintf(stderr, "snell converge: --integrator: expected path or nee, got '%s'\n", optarg);
+                return SN_EXIT_USAGE;
+            }
+            break;
         case O_NOSPEC: a->r.no_specialize = 1; break;
         case O_KERNELS: a->r.kernels = optarg; break;
         case 'q': a->r.quiet = 1; break;
@@ -283,6 +295,8 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *f, const Args *
 {
     memset(run, 0, sizeof *run);
     run->use_double = use_double;
+    run->width = s->width;
+    run->height = s->height;
     run->p = calloc(MAX_CHECKPOINTS, sizeof *run->p);
     SnRenderer r;
     if (!run->p) {
@@ -366,7 +380,8 @@ static void gp_string(FILE *f, const char *s)
     fputc('\'', f);
 }
 
-static int write_plot(const char *path, const Args *a, const Run *runs, int nruns, char *err, size_t errlen)
+static int write_plot(const char *path, const Args *a, const char *integrator, const Run *runs, int nruns, char *err,
+                      size_t errlen)
 {
     char tmp[4200];
     snprintf(tmp, sizeof tmp, "%s.tmp.%ld.png", path, (long)getpid());
@@ -384,8 +399,8 @@ static int write_plot(const char *path, const Args *a, const Run *runs, int nrun
                 "set xlabel '%s'\nset ylabel 'RMSE against the reference'\nset title ", xname);
     char title[4300];
     const char *base = strrchr(a->r.scene, '/');
-    snprintf(title, sizeof title, "%s: error against %s", base ? base + 1 : a->r.scene,
-             a->spp ? "samples" : "time");
+    snprintf(title, sizeof title, "%s (%dx%d, %s): error against %s", base ? base + 1 : a->r.scene,
+             runs[0].width, runs[0].height, integrator, a->spp ? "samples" : "time");
     gp_string(gp, title);
     fprintf(gp, " noenhanced\n");
     for (int k = 0; k < nruns; ++k) {
@@ -515,20 +530,18 @@ int sn_cmd_converge(int argc, char **argv)
         status = SN_EXIT_INPUT;
         goto done;
     }
+    SnFeatures f;
+    sn_features_for(&a.r, &s, &f);
+    const char *integrator = f.on[SN_FEAT_NEE] ? "nee" : "path";
     if (!a.r.quiet) {
-        printf("converge: %s at %dx%d, seed %u, samples from %llu on; reference %s", a.r.scene, s.width, s.height,
-               s.seed, (unsigned long long)offset, a.reference);
+        printf("converge: %s at %dx%d, integrator %s, seed %u, samples from %llu on; reference %s", a.r.scene,
+               s.width, s.height, integrator, s.seed, (unsigned long long)offset, a.reference);
         if (rm.has_snell)
             printf(" (%llu spp, %s, seed %u)\n", (unsigned long long)rm.spp, rm.precision, rm.seed);
         else
             printf(" (no snell header: cannot check it shows this scene)\n");
         printf("checkpoints: %d per decade of %s\n", a.per_decade, a.spp ? "spp" : "rendering time");
     }
-    SnFeatures f;
-    if (a.r.no_specialize)
-        sn_features_all(&f);
-    else
-        sn_features_of_scene(&s, &f);
     SnCl cl;
     if (sn_cl_open(a.r.device, &cl, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
@@ -576,7 +589,7 @@ int sn_cmd_converge(int argc, char **argv)
         }
     }
     if (a.plot && nruns > 0) {
-        if (write_plot(a.plot, &a, runs, nruns, err, sizeof err)) {
+        if (write_plot(a.plot, &a, integrator, runs, nruns, err, sizeof err)) {
             fprintf(stderr, "snell converge: %s\n", err);
             status = SN_EXIT_SYSTEM;
         } else if (!a.r.quiet) {

@@ -40,6 +40,8 @@ static void reference_usage(FILE *f)
             "      --exposure EV         preview exposure in stops (default 0)\n"
             "      --snapshot-every S    rewrite the output with the image so far every S seconds\n"
             "      --samples-per-launch N  fix the samples per launch (default: tuned to ~100 ms)\n"
+            "      --integrator I        path (BSDF sampling only) or nee (next-event estimation with MIS;\n"
+            "                            the default wherever the scene has a light to sample)\n"
             "      --no-specialize       build the all-features kernel instead of the scene's own\n"
             "      --kernels DIR         load kernel sources from DIR instead of the built-in copies\n"
             "  -q, --quiet               no progress and no summary\n"
@@ -54,7 +56,7 @@ static void reference_usage(FILE *f)
 static int parse(int argc, char **argv, SnRenderArgs *a, uint64_t *spp)
 {
     enum { O_PNG = 256, O_EXPOSURE, O_SPP, O_SECONDS, O_WIDTH, O_HEIGHT, O_SEED, O_DEPTH, O_DEVICE, O_SNAPSHOT,
-           O_PRECISION, O_NOSPEC, O_SPL, O_KERNELS };
+           O_PRECISION, O_NOSPEC, O_SPL, O_KERNELS, O_INTEGRATOR };
     static const struct option opts[] = {
         {"output", required_argument, 0, 'o'}, {"png", required_argument, 0, O_PNG},
         {"exposure", required_argument, 0, O_EXPOSURE}, {"spp", required_argument, 0, O_SPP},
@@ -63,7 +65,8 @@ static int parse(int argc, char **argv, SnRenderArgs *a, uint64_t *spp)
         {"max-depth", required_argument, 0, O_DEPTH}, {"device", required_argument, 0, O_DEVICE},
         {"snapshot-every", required_argument, 0, O_SNAPSHOT}, {"precision", required_argument, 0, O_PRECISION},
         {"no-specialize", no_argument, 0, O_NOSPEC}, {"samples-per-launch", required_argument, 0, O_SPL},
-        {"kernels", required_argument, 0, O_KERNELS}, {"quiet", no_argument, 0, 'q'},
+        {"kernels", required_argument, 0, O_KERNELS}, {"integrator", required_argument, 0, O_INTEGRATOR},
+        {"quiet", no_argument, 0, 'q'},
         {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
     const char *cmd = "reference";
     memset(a, 0, sizeof *a);
@@ -92,6 +95,14 @@ static int parse(int argc, char **argv, SnRenderArgs *a, uint64_t *spp)
             else if (strcmp(optarg, "double") == 0) a->use_double = 1;
             else {
                 fprintf(stderr, "snell reference: --precision: expected float or double, got '%s'\n", optarg);
+                return SN_EXIT_USAGE;
+            }
+            break;
+        case O_INTEGRATOR:
+            if (strcmp(optarg, "path") == 0) a->integrator = SN_INTEGRATOR_PATH;
+            else if (strcmp(optarg, "nee") == 0) a->integrator = SN_INTEGRATOR_NEE;
+            else {
+                fprintf(stderr, "snell reference: --integrator: expected path or nee, got '%s'\n", optarg);
                 return SN_EXIT_USAGE;
             }
             break;
@@ -270,10 +281,7 @@ int sn_cmd_reference(int argc, char **argv)
         goto done_scene;
     }
     SnFeatures f;
-    if (a.no_specialize)
-        sn_features_all(&f);
-    else
-        sn_features_of_scene(&s, &f);
+    sn_features_for(&a, &s, &f);
     SnCl cl;
     SnRenderer r;
     if (sn_cl_open(a.device, &cl, err, sizeof err)) {
@@ -315,9 +323,10 @@ int sn_cmd_reference(int argc, char **argv)
         if (have_prev)
             snprintf(added, sizeof added, " (added %llu to %llu)", (unsigned long long)r.spp_done,
                      (unsigned long long)prev_meta.spp);
-        fprintf(stderr, "%s %llu spp%s at %dx%d, %s, seed %u, in %.2f s (%.2f Msamples/s) -> %s\n",
+        fprintf(stderr, "%s %llu spp%s at %dx%d, %s, %s, seed %u, in %.2f s (%.2f Msamples/s) -> %s\n",
                 sn_interrupted ? "reference interrupted at" : "reference", (unsigned long long)total, added,
-                r.width, r.height, a.use_double ? "double" : "float", r.seed, seconds, ms, out);
+                r.width, r.height, a.use_double ? "double" : "float", f.on[SN_FEAT_NEE] ? "nee" : "path", r.seed,
+                seconds, ms, out);
     }
     uint64_t nonfinite = 0;
     if (!sn_renderer_nonfinite(&r, &nonfinite, err, sizeof err) && nonfinite && !a.quiet)
