@@ -158,33 +158,38 @@ int sn_renderer_pass(SnRenderer *r, uint32_t samples, char *err, size_t errlen)
     return 0;
 }
 
+/* Reads the accumulators back in strips of at most SN_READ_STRIP pixels, so host memory for an
+ * image stays the image itself plus a bounded staging buffer (an 8192x8192 double render would
+ * otherwise stage 4 GiB). */
+#define SN_READ_STRIP ((size_t)1 << 20)
+
 int sn_renderer_read(SnRenderer *r, SnImage *img, char *err, size_t errlen)
 {
     size_t npix = (size_t)r->width * (size_t)r->height;
     size_t rs = r->use_double ? sizeof(double) : sizeof(float);
-    size_t bytes = npix * 4 * rs;
-    unsigned char *sum = malloc(bytes), *comp = malloc(bytes);
-    cl_int rc = CL_OUT_OF_HOST_MEMORY;
-    if (sum && comp) {
-        rc = clEnqueueReadBuffer(r->cl->queue, r->accum, CL_TRUE, 0, bytes, sum, 0, NULL, NULL);
-        if (rc == CL_SUCCESS) rc = clEnqueueReadBuffer(r->cl->queue, r->comp, CL_TRUE, 0, bytes, comp, 0, NULL, NULL);
+    size_t strip = npix < SN_READ_STRIP ? npix : SN_READ_STRIP;
+    unsigned char *sum = malloc(strip * 4 * rs), *comp = malloc(strip * 4 * rs);
+    cl_int rc = sum && comp ? CL_SUCCESS : CL_OUT_OF_HOST_MEMORY;
+    double inv = r->spp_done ? 1.0 / (double)r->spp_done : 0.0;
+    for (size_t first = 0; first < npix && rc == CL_SUCCESS; first += strip) {
+        size_t n = npix - first < strip ? npix - first : strip, bytes = n * 4 * rs;
+        rc = clEnqueueReadBuffer(r->cl->queue, r->accum, CL_TRUE, first * 4 * rs, bytes, sum, 0, NULL, NULL);
+        if (rc == CL_SUCCESS)
+            rc = clEnqueueReadBuffer(r->cl->queue, r->comp, CL_TRUE, first * 4 * rs, bytes, comp, 0, NULL, NULL);
+        for (size_t i = 0; rc == CL_SUCCESS && i < n; ++i)
+            for (int c = 0; c < 3; ++c) {
+                size_t k = 4 * i + (size_t)c;
+                double v = r->use_double ? ((double *)sum)[k] + ((double *)comp)[k]
+                                         : (double)((float *)sum)[k] + (double)((float *)comp)[k];
+                img->rgb[3 * (first + i) + (size_t)c] = (float)(v * inv);
+            }
     }
+    free(sum);
+    free(comp);
     if (rc != CL_SUCCESS) {
-        free(sum);
-        free(comp);
         snprintf(err, errlen, "cannot read the image back from %s: %s", r->cl->name, sn_cl_error_name(rc));
         return -1;
     }
-    double inv = r->spp_done ? 1.0 / (double)r->spp_done : 0.0;
-    for (size_t i = 0; i < npix; ++i)
-        for (int c = 0; c < 3; ++c) {
-            size_t k = 4 * i + (size_t)c;
-            double v = r->use_double ? ((double *)sum)[k] + ((double *)comp)[k]
-                                     : (double)((float *)sum)[k] + (double)((float *)comp)[k];
-            img->rgb[3 * i + (size_t)c] = (float)(v * inv);
-        }
-    free(sum);
-    free(comp);
     return 0;
 }
 
