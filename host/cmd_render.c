@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include "progress.h"
@@ -341,12 +342,18 @@ int sn_cmd_render(int argc, char **argv)
                 interrupted ? "interrupted after" : "rendered", (unsigned long long)r.spp_done, r.width, r.height,
                 seconds, ms, r.build_seconds, out, a.png ? ", " : "", a.png ? a.png : "");
     }
-    if (a.stats)
+    if (a.stats) {
+        struct rusage ru;
+        getrusage(RUSAGE_SELF, &ru);
         fprintf(stderr,
                 "stats: spp %llu, non-finite samples %llu, kernel %.3f s of %.3f s, build %.3f s, device %s, "
                 "options:%s\n",
                 (unsigned long long)r.spp_done, (unsigned long long)nonfinite, r.kernel_seconds, seconds,
                 r.build_seconds, cl.name, r.options);
+        fprintf(stderr, "memory: device %.1f MiB (%zu bytes/pixel for the image), peak host RSS %.1f MiB\n",
+                (double)r.device_bytes / 1048576.0, sn_renderer_bytes_per_pixel(r.use_double),
+                (double)ru.ru_maxrss / 1024.0);
+    }
     if (nonfinite && !a.quiet)
         fprintf(stderr, "snell: warning: %llu non-finite samples were dropped\n", (unsigned long long)nonfinite);
     sn_renderer_free(&r);

@@ -18,6 +18,7 @@ static cl_mem make_buffer(SnRenderer *r, cl_mem_flags flags, size_t size, const 
     cl_int rc;
     cl_mem m = clCreateBuffer(r->cl->context, flags | (data ? CL_MEM_COPY_HOST_PTR : 0), size ? size : 16,
                               data ? (void *)data : NULL, &rc);
+    if (rc == CL_SUCCESS) r->device_bytes += size ? size : 16;
     if (rc != CL_SUCCESS) {
         snprintf(err, errlen, "cannot allocate the %s buffer (%zu bytes) on %s: %s", what, size, r->cl->name,
                  sn_cl_error_name(rc));

@@ -29,6 +29,7 @@ typedef struct {
     uint64_t spp_done;      /* samples per pixel accumulated so far */
     double kernel_seconds;  /* wall time spent in launches */
     double build_seconds;
+    size_t device_bytes;    /* every buffer this renderer allocated on the device */
     char options[1024];     /* the program's build options */
 } SnRenderer;
 
