@@ -61,6 +61,7 @@ add_library(snell_core STATIC
   host/lights.c
   host/cl_device.c
   host/render.c
+  host/merge.c
   host/image.c
   host/metrics.c
   host/progress.c

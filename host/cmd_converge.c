@@ -13,6 +13,7 @@
 
 #include "cmd_util.h"
 #include "commands.h"
+#include "merge.h"
 #include "fit.h"
 #include "metrics.h"
 #include "render.h"
@@ -523,7 +524,7 @@ int sn_cmd_converge(int argc, char **argv)
     }
     /* The same seed as the reference: start after its samples, so the two are independent. */
     uint64_t offset = 0;
-    if (rm.has_snell && rm.seed == s.seed) offset = rm.sample_offset + rm.spp;
+    if (rm.has_snell && rm.seed == s.seed) offset = sn_meta_sample_end(&rm);
     if (offset + (a.spp ? a.spp : 0) > 0xffffffffull) {
         fprintf(stderr, "snell converge: %s: the sample indices after the reference's would pass 2^32 - 1 (use "
                         "another --seed)\n", a.reference);

@@ -11,6 +11,7 @@
 
 #include "cmd_util.h"
 #include "commands.h"
+#include "merge.h"
 #include "render.h"
 #include "util.h"
 
@@ -141,28 +142,40 @@ typedef struct {
     char err[1024];
 } RefCtx;
 
-/* Writes prev (prev_meta->spp samples) merged with the renderer's new samples. */
+/* Writes prev (prev_meta->spp samples) merged with the renderer's new samples: the sums of both
+ * over the total count (merge.h), the header's sample ranges the union of both. */
 static int write_reference(RefCtx *x, SnRenderer *r, double seconds, char *err, size_t errlen)
 {
     SnImage img;
+    SnSums sums;
     if (sn_image_alloc(&img, r->width, r->height)) {
+        snprintf(err, errlen, "out of memory for a %dx%d image", r->width, r->height);
+        return -1;
+    }
+    if (sn_sums_init(&sums, r->width, r->height)) {
+        sn_image_free(&img);
         snprintf(err, errlen, "out of memory for a %dx%d image", r->width, r->height);
         return -1;
     }
     SnImageMeta meta;
     sn_image_meta_for(r, x->s, seconds, &meta);
-    int rc = sn_renderer_read(r, &img, err, errlen);
+    int rc = sn_renderer_add_to_sums(r, &sums, err, errlen);
     if (!rc && x->prev) {
-        double p = (double)x->prev_meta->spp, n = (double)r->spp_done, inv = 1.0 / (p + n);
-        size_t count = (size_t)img.width * (size_t)img.height * 3;
-        for (size_t i = 0; i < count; ++i)
-            img.rgb[i] = (float)(((double)x->prev->rgb[i] * p + (double)img.rgb[i] * n) * inv);
-        meta.spp = x->prev_meta->spp + r->spp_done;
-        meta.sample_offset = x->prev_meta->sample_offset;
+        sn_sums_add_mean(&sums, x->prev, x->prev_meta->spp);
+        SnSampleRange mine = {r->sample_offset, r->sample_offset + r->spp_done};
+        int n = sn_meta_ranges(x->prev_meta, meta.ranges);
+        /* the new samples start after the file's last one: they cannot overlap */
+        if (n < 0 || sn_ranges_add(meta.ranges, &n, mine, NULL)) {
+            snprintf(err, errlen, "%s: cannot record its sample ranges", x->out);
+            rc = -1;
+        } else
+            sn_meta_set_ranges(&meta, meta.ranges, n);
         meta.seconds = x->prev_meta->seconds + seconds;
     }
+    if (!rc) sn_sums_mean(&sums, &img);
     if (!rc) rc = sn_exr_write(x->out, &img, &meta, err, errlen);
     if (!rc && x->a->png) rc = sn_png_write(x->a->png, &img, x->a->exposure, err, errlen);
+    sn_sums_free(&sums);
     sn_image_free(&img);
     return rc ? -1 : 0;
 }
@@ -199,24 +212,13 @@ static int check_resumable(const char *out, const SnImage *img, const SnImageMet
                         "remove it or choose another -o\n", out);
         return SN_EXIT_INPUT;
     }
-    const char *what = NULL;
-    char was[128] = "", now[128] = "";
-    if (img->width != s->width || img->height != s->height) {
-        what = "size";
-        snprintf(was, sizeof was, "%dx%d", img->width, img->height);
-        snprintf(now, sizeof now, "%dx%d", s->width, s->height);
-    } else if (strcmp(have->scene, want->scene) != 0) {
-        what = "scene (file, size or max depth)";
-        snprintf(was, sizeof was, "%s", have->scene);
-        snprintf(now, sizeof now, "%s", want->scene);
-    } else if (have->seed != want->seed) {
-        what = "seed";
-        snprintf(was, sizeof was, "%u", have->seed);
-        snprintf(now, sizeof now, "%u", want->seed);
-    } else if (strcmp(have->precision, want->precision) != 0) {
-        what = "precision";
-        snprintf(was, sizeof was, "%s", have->precision);
-        snprintf(now, sizeof now, "%s", want->precision);
+    char was[128], now[128];
+    const char *what = sn_meta_mismatch(img->width, img->height, have, s->width, s->height, want, was, now,
+                                        sizeof was);
+    if (!what && have->n_ranges < 0) {
+        fprintf(stderr, "snell reference: %s has a malformed snell:sampleRanges header; remove it or choose "
+                        "another -o\n", out);
+        return SN_EXIT_INPUT;
     }
     if (what) {
         fprintf(stderr, "snell reference: cannot resume %s: its %s is %s, this render's is %s; remove it or "
@@ -269,7 +271,7 @@ int sn_cmd_reference(int argc, char **argv)
             goto done_scene;
         }
     }
-    uint64_t first = have_prev ? prev_meta.sample_offset + prev_meta.spp : 0;
+    uint64_t first = have_prev ? sn_meta_sample_end(&prev_meta) : 0;
     if (first + (target ? target - (have_prev ? prev_meta.spp : 0) : 1) > 0xffffffffull) {
         fprintf(stderr, "snell reference: %s: the sample indices would pass 2^32 - 1\n", out);
         status = SN_EXIT_INPUT;

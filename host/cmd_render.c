@@ -209,6 +209,10 @@ void sn_image_meta_for(const SnRenderer *r, const SnScene *s, double seconds, Sn
     memset(m, 0, sizeof *m);
     m->spp = r->spp_done;
     m->sample_offset = r->sample_offset;
+    if (r->spp_done > 0) {
+        m->n_ranges = 1;
+        m->ranges[0] = (SnSampleRange){r->sample_offset, r->sample_offset + r->spp_done};
+    }
     m->seed = r->seed;
     m->seconds = seconds;
     snprintf(m->version, sizeof m->version, "%s", SNELL_VERSION);

@@ -248,6 +248,20 @@ static exr_result_t set_meta_attrs(exr_context_t ctx, int part, const SnImageMet
         rv = set_string_attr(ctx, part, "snell:scene", m->scene, sizeof m->scene);
     if (rv == EXR_ERR_SUCCESS)
         rv = set_string_attr(ctx, part, "snell:precision", m->precision, sizeof m->precision);
+    if (rv == EXR_ERR_SUCCESS && m->n_ranges > 0) {
+        /* "BEGIN+COUNT BEGIN+COUNT ...": each at most 20 + 1 + 20 digits and a separator */
+        int n = m->n_ranges < SN_MAX_SAMPLE_RANGES ? m->n_ranges : SN_MAX_SAMPLE_RANGES;
+        size_t cap = (size_t)n * 44 + 1, len = 0;
+        char *text = malloc(cap);
+        if (!text) return EXR_ERR_OUT_OF_MEMORY;
+        text[0] = '\0';
+        for (int i = 0; i < n; ++i)
+            len += (size_t)snprintf(text + len, cap - len, "%s%llu+%llu", i ? " " : "",
+                                    (unsigned long long)m->ranges[i].begin,
+                                    (unsigned long long)(m->ranges[i].end - m->ranges[i].begin));
+        rv = exr_attr_set_string(ctx, part, "snell:sampleRanges", text);
+        free(text);
+    }
     return rv;
 }
 
@@ -469,6 +483,46 @@ static uint64_t to_u64(double d)
     return (d >= 0.0 && d < 18446744073709551616.0) ? (uint64_t)d : 0; /* NaN fails both */
 }
 
+/* snell:sampleRanges: "BEGIN+COUNT ..." ascending and disjoint, counts > 0 summing to spp;
+ * adjacent ranges are joined. Sets n_ranges to 0 when absent, -1 when malformed. */
+static void read_ranges(exr_const_context_t ctx, SnImageMeta *m)
+{
+    const exr_attribute_t *a = NULL;
+    m->n_ranges = 0;
+    if (exr_get_attribute_by_name(ctx, 0, "snell:sampleRanges", &a) != EXR_ERR_SUCCESS || !a) return;
+    m->n_ranges = -1;
+    if (a->type != EXR_ATTR_STRING || !a->string || !a->string->str || a->string->length <= 0) return;
+    char *text = malloc((size_t)a->string->length + 1);
+    if (!text) return;
+    memcpy(text, a->string->str, (size_t)a->string->length);
+    text[a->string->length] = '\0';
+    int n = 0, ok = 1;
+    uint64_t total = 0;
+    const char *p = text;
+    while (ok && *p) {
+        char *end;
+        if (*p < '0' || *p > '9') { ok = 0; break; }
+        errno = 0;
+        unsigned long long b = strtoull(p, &end, 10);
+        if (errno || *end != '+' || end[1] < '0' || end[1] > '9') { ok = 0; break; }
+        unsigned long long c = strtoull(end + 1, &end, 10);
+        if (errno || c == 0 || b > UINT64_MAX - c || c > UINT64_MAX - total || (*end && *end != ' ')) {
+            ok = 0;
+            break;
+        }
+        if (n > 0 && b < m->ranges[n - 1].end) { ok = 0; break; } /* unsorted or overlapping */
+        if (n > 0 && b == m->ranges[n - 1].end)
+            m->ranges[n - 1].end = b + c;
+        else if (n < SN_MAX_SAMPLE_RANGES)
+            m->ranges[n++] = (SnSampleRange){b, b + c};
+        else { ok = 0; break; }
+        total += c;
+        p = *end ? end + 1 : end;
+    }
+    free(text);
+    if (ok && n > 0 && total == m->spp) m->n_ranges = n;
+}
+
 static void read_meta(exr_const_context_t ctx, SnImageMeta *m)
 {
     double d;
@@ -483,6 +537,7 @@ static void read_meta(exr_const_context_t ctx, SnImageMeta *m)
     get_string_attr(ctx, "snell:version", m->version, sizeof m->version);
     get_string_attr(ctx, "snell:scene", m->scene, sizeof m->scene);
     get_string_attr(ctx, "snell:precision", m->precision, sizeof m->precision);
+    read_ranges(ctx, m);
 }
 
 /* Checks the R, G, B channels exist unsubsampled; on failure writes why. */

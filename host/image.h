@@ -12,6 +12,14 @@ typedef struct {
     float *rgb; /* width*height*3 floats, row 0 at the top, linear radiance */
 } SnImage;
 
+/* A run of sample indices [begin, end) of the counter-based random streams. */
+typedef struct {
+    uint64_t begin, end;
+} SnSampleRange;
+
+/* The most disjoint sample ranges one image records (an MPI job of that many ranks). */
+#define SN_MAX_SAMPLE_RANGES 1024
+
 /* Header attributes snell writes into (and reads back from) its EXR files. */
 typedef struct {
     uint64_t spp;           /* samples per pixel in this image (snell:spp) */
@@ -22,6 +30,12 @@ typedef struct {
     char scene[64];         /* hex hash identifying the scene and its render settings (snell:scene) */
     char precision[8];      /* "float" or "double" (snell:precision) */
     int has_snell;          /* on read: 1 if the file carried snell:spp */
+    /* The sample indices in the image (snell:sampleRanges), sorted and disjoint, adjacent ones
+     * joined; their lengths sum to spp. 0 ranges: not recorded (written without the attribute;
+     * read from a file without it, the image holds [sample_offset, sample_offset + spp)).
+     * -1 on read: the attribute is malformed or does not add up to spp. */
+    int n_ranges;
+    SnSampleRange ranges[SN_MAX_SAMPLE_RANGES];
 } SnImageMeta;
 
 int sn_image_alloc(SnImage *img, int width, int height); /* 0 ok, -1 out of memory */

@@ -164,25 +164,21 @@ int sn_renderer_pass(SnRenderer *r, uint32_t samples, char *err, size_t errlen)
  * otherwise stage 4 GiB). */
 #define SN_READ_STRIP ((size_t)1 << 20)
 
-int sn_renderer_read(SnRenderer *r, SnImage *img, char *err, size_t errlen)
+int sn_renderer_read_sums(SnRenderer *r, size_t first, size_t count, double *out, char *err, size_t errlen)
 {
-    size_t npix = (size_t)r->width * (size_t)r->height;
     size_t rs = r->use_double ? sizeof(double) : sizeof(float);
-    size_t strip = npix < SN_READ_STRIP ? npix : SN_READ_STRIP;
-    unsigned char *sum = malloc(strip * 4 * rs), *comp = malloc(strip * 4 * rs);
+    size_t strip = count < SN_READ_STRIP ? count : SN_READ_STRIP;
+    unsigned char *sum = malloc(strip * 4 * rs + 1), *comp = malloc(strip * 4 * rs + 1);
     cl_int rc = sum && comp ? CL_SUCCESS : CL_OUT_OF_HOST_MEMORY;
-    double inv = r->spp_done ? 1.0 / (double)r->spp_done : 0.0;
-    for (size_t first = 0; first < npix && rc == CL_SUCCESS; first += strip) {
-        size_t n = npix - first < strip ? npix - first : strip, bytes = n * 4 * rs;
-        rc = clEnqueueReadBuffer(r->cl->queue, r->accum, CL_TRUE, first * 4 * rs, bytes, sum, 0, NULL, NULL);
-        if (rc == CL_SUCCESS)
-            rc = clEnqueueReadBuffer(r->cl->queue, r->comp, CL_TRUE, first * 4 * rs, bytes, comp, 0, NULL, NULL);
+    for (size_t done = 0; done < count && rc == CL_SUCCESS; done += strip) {
+        size_t n = count - done < strip ? count - done : strip, bytes = n * 4 * rs, at = (first + done) * 4 * rs;
+        rc = clEnqueueReadBuffer(r->cl->queue, r->accum, CL_TRUE, at, bytes, sum, 0, NULL, NULL);
+        if (rc == CL_SUCCESS) rc = clEnqueueReadBuffer(r->cl->queue, r->comp, CL_TRUE, at, bytes, comp, 0, NULL, NULL);
         for (size_t i = 0; rc == CL_SUCCESS && i < n; ++i)
             for (int c = 0; c < 3; ++c) {
                 size_t k = 4 * i + (size_t)c;
-                double v = r->use_double ? ((double *)sum)[k] + ((double *)comp)[k]
-                                         : (double)((float *)sum)[k] + (double)((float *)comp)[k];
-                img->rgb[3 * (first + i) + (size_t)c] = (float)(v * inv);
+                out[3 * (done + i) + (size_t)c] = r->use_double ? ((double *)sum)[k] + ((double *)comp)[k]
+                                                                : (double)((float *)sum)[k] + (double)((float *)comp)[k];
             }
     }
     free(sum);
@@ -191,6 +187,57 @@ int sn_renderer_read(SnRenderer *r, SnImage *img, char *err, size_t errlen)
         snprintf(err, errlen, "cannot read the image back from %s: %s", r->cl->name, sn_cl_error_name(rc));
         return -1;
     }
+    return 0;
+}
+
+/* Calls fn on the sums of each strip of pixels in turn (a bounded staging buffer). */
+static int for_each_strip(SnRenderer *r, void (*fn)(void *user, size_t first, size_t n, const double *sums),
+                          void *user, char *err, size_t errlen)
+{
+    size_t npix = (size_t)r->width * (size_t)r->height;
+    size_t strip = npix < SN_READ_STRIP ? npix : SN_READ_STRIP;
+    double *sums = malloc(strip * 3 * sizeof *sums + 1);
+    if (!sums) {
+        snprintf(err, errlen, "out of memory reading the image back");
+        return -1;
+    }
+    int rc = 0;
+    for (size_t first = 0; first < npix && rc == 0; first += strip) {
+        size_t n = npix - first < strip ? npix - first : strip;
+        rc = sn_renderer_read_sums(r, first, n, sums, err, errlen);
+        if (rc == 0) fn(user, first, n, sums);
+    }
+    free(sums);
+    return rc;
+}
+
+typedef struct {
+    float *rgb;
+    double inv;
+} MeanOut;
+
+static void strip_to_mean(void *user, size_t first, size_t n, const double *sums)
+{
+    MeanOut *m = user;
+    for (size_t k = 0; k < 3 * n; ++k) m->rgb[3 * first + k] = (float)(sums[k] * m->inv);
+}
+
+int sn_renderer_read(SnRenderer *r, SnImage *img, char *err, size_t errlen)
+{
+    MeanOut m = {img->rgb, r->spp_done ? 1.0 / (double)r->spp_done : 0.0};
+    return for_each_strip(r, strip_to_mean, &m, err, errlen);
+}
+
+static void strip_to_sums(void *user, size_t first, size_t n, const double *sums)
+{
+    double *to = ((SnSums *)user)->sum + 3 * first;
+    for (size_t k = 0; k < 3 * n; ++k) to[k] += sums[k];
+}
+
+int sn_renderer_add_to_sums(SnRenderer *r, SnSums *s, char *err, size_t errlen)
+{
+    if (for_each_strip(r, strip_to_sums, s, err, errlen)) return -1;
+    s->spp += r->spp_done;
     return 0;
 }
 

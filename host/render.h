@@ -10,6 +10,7 @@
 #include "feature_set.h"
 #include "image.h"
 #include "lights.h"
+#include "merge.h"
 #include "pack.h"
 #include "scene.h"
 
@@ -44,6 +45,12 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *scene, const SnFeat
 int sn_renderer_pass(SnRenderer *r, uint32_t samples, char *err, size_t errlen);
 /* The mean of the samples so far (zeros before any). img must be allocated at the render size. */
 int sn_renderer_read(SnRenderer *r, SnImage *img, char *err, size_t errlen);
+/* The raw sums of the samples so far (not the mean) for pixels [first, first + count) in
+ * row-major order: out gets 3*count doubles, R, G, B, each the device's sum plus its
+ * compensation term. Combining renders adds these; the mean is their total over the spp. */
+int sn_renderer_read_sums(SnRenderer *r, size_t first, size_t count, double *out, char *err, size_t errlen);
+/* Adds the sums of every pixel to s (of the render's size) and spp_done to s->spp. */
+int sn_renderer_add_to_sums(SnRenderer *r, SnSums *s, char *err, size_t errlen);
 /* Non-finite samples the kernel counted (and dropped) so far. */
 int sn_renderer_nonfinite(SnRenderer *r, uint64_t *count, char *err, size_t errlen);
 void sn_renderer_free(SnRenderer *r);

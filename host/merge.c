@@ -1,0 +1,129 @@
+/* merge.c — sample ranges, compatibility and sums of partial renders (see merge.h). */
+#include "merge.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+int sn_meta_ranges(const SnImageMeta *m, SnSampleRange *out)
+{
+    if (m->n_ranges < 0) return -1;
+    if (m->n_ranges > 0) {
+        memcpy(out, m->ranges, (size_t)m->n_ranges * sizeof *out);
+        return m->n_ranges;
+    }
+    if (m->spp == 0) return 0;
+    if (m->sample_offset > UINT64_MAX - m->spp) return -1;
+    out[0] = (SnSampleRange){m->sample_offset, m->sample_offset + m->spp};
+    return 1;
+}
+
+uint64_t sn_meta_sample_end(const SnImageMeta *m)
+{
+    if (m->n_ranges > 0) return m->ranges[m->n_ranges - 1].end;
+    return m->spp ? m->sample_offset + m->spp : 0;
+}
+
+int sn_ranges_add(SnSampleRange *set, int *n, SnSampleRange add, SnSampleRange *clash)
+{
+    if (add.end <= add.begin) return 0;
+    int i = 0; /* the first range that ends at or after add.begin */
+    while (i < *n && set[i].end < add.begin) ++i;
+    for (int j = i; j < *n && set[j].begin < add.end; ++j)
+        if (set[j].end > add.begin) { /* shares at least one index */
+            if (clash) *clash = set[j];
+            return -1;
+        }
+    /* now set[i] (if any) ends at add.begin (join) or starts at/after add.end */
+    int join_left = i < *n && set[i].end == add.begin;
+    int right = join_left ? i + 1 : i;
+    int join_right = right < *n && set[right].begin == add.end;
+    if (join_left && join_right) {
+        set[i].end = set[right].end;
+        memmove(set + right, set + right + 1, (size_t)(*n - right - 1) * sizeof *set);
+        --*n;
+    } else if (join_left) {
+        set[i].end = add.end;
+    } else if (join_right) {
+        set[right].begin = add.begin;
+    } else {
+        if (*n >= SN_MAX_SAMPLE_RANGES) return -2;
+        memmove(set + i + 1, set + i, (size_t)(*n - i) * sizeof *set);
+        set[i] = add;
+        ++*n;
+    }
+    return 0;
+}
+
+void sn_meta_set_ranges(SnImageMeta *m, const SnSampleRange *set, int n)
+{
+    uint64_t total = 0;
+    for (int i = 0; i < n; ++i) total += set[i].end - set[i].begin;
+    if (n > 0 && set != m->ranges) memmove(m->ranges, set, (size_t)n * sizeof *set);
+    m->n_ranges = n;
+    m->spp = total;
+    m->sample_offset = n > 0 ? set[0].begin : 0;
+}
+
+void sn_range_text(SnSampleRange r, char *buf, size_t n)
+{
+    snprintf(buf, n, "%llu..%llu", (unsigned long long)r.begin, (unsigned long long)r.end);
+}
+
+const char *sn_meta_mismatch(int aw, int ah, const SnImageMeta *am, int bw, int bh, const SnImageMeta *bm,
+                             char *va, char *vb, size_t n)
+{
+    if (aw != bw || ah != bh) {
+        snprintf(va, n, "%dx%d", aw, ah);
+        snprintf(vb, n, "%dx%d", bw, bh);
+        return "size";
+    }
+    if (strcmp(am->scene, bm->scene) != 0) {
+        snprintf(va, n, "%s", am->scene[0] ? am->scene : "(none)");
+        snprintf(vb, n, "%s", bm->scene[0] ? bm->scene : "(none)");
+        return "scene (file, size or max depth)";
+    }
+    if (am->seed != bm->seed) {
+        snprintf(va, n, "%u", am->seed);
+        snprintf(vb, n, "%u", bm->seed);
+        return "seed";
+    }
+    if (strcmp(am->precision, bm->precision) != 0) {
+        snprintf(va, n, "%s", am->precision[0] ? am->precision : "(none)");
+        snprintf(vb, n, "%s", bm->precision[0] ? bm->precision : "(none)");
+        return "precision";
+    }
+    return NULL;
+}
+
+int sn_sums_init(SnSums *s, int width, int height)
+{
+    s->width = width;
+    s->height = height;
+    s->spp = 0;
+    s->sum = NULL;
+    if (width <= 0 || height <= 0) return -1;
+    s->sum = calloc((size_t)width * (size_t)height * 3, sizeof *s->sum);
+    return s->sum ? 0 : -1;
+}
+
+void sn_sums_free(SnSums *s)
+{
+    free(s->sum);
+    s->sum = NULL;
+}
+
+void sn_sums_add_mean(SnSums *s, const SnImage *mean, uint64_t spp)
+{
+    size_t count = (size_t)s->width * (size_t)s->height * 3;
+    double w = (double)spp;
+    for (size_t i = 0; i < count; ++i) s->sum[i] += (double)mean->rgb[i] * w;
+    s->spp += spp;
+}
+
+void sn_sums_mean(const SnSums *s, SnImage *img)
+{
+    size_t count = (size_t)s->width * (size_t)s->height * 3;
+    double inv = s->spp ? 1.0 / (double)s->spp : 0.0;
+    for (size_t i = 0; i < count; ++i) img->rgb[i] = (float)(s->sum[i] * inv);
+}

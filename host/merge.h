@@ -1,0 +1,52 @@
+/* merge.h — combining partial renders of one scene: the sample ranges they cover and the
+ * per-pixel sums of their samples. Used wherever renders are combined: `snell merge`, a resumed
+ * `snell reference`, and the ranks of an MPI render. A pixel of a combined image is the sum of
+ * every part's samples divided by the total count, i.e. the parts' means weighted by their spp. */
+#ifndef SNELL_MERGE_H
+#define SNELL_MERGE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "image.h"
+
+/* ---- sample ranges ---------------------------------------------------------------------- */
+
+/* The ranges an image's header says it holds: m->ranges, or [sample_offset, +spp) for a file
+ * without snell:sampleRanges (none when spp is 0). Returns the count, -1 when malformed. */
+int sn_meta_ranges(const SnImageMeta *m, SnSampleRange *out);
+/* The first sample index after every sample in the image (0 when it has none). */
+uint64_t sn_meta_sample_end(const SnImageMeta *m);
+/* Adds [add.begin, add.end) to the sorted, disjoint set (*n ranges), joining neighbours.
+ * 0 ok; -1 when it overlaps a range already there (copied to *clash if non-NULL); -2 when the
+ * set would need more than SN_MAX_SAMPLE_RANGES ranges. An empty range is a no-op. */
+int sn_ranges_add(SnSampleRange *set, int *n, SnSampleRange add, SnSampleRange *clash);
+/* Sets m->ranges (and n_ranges, sample_offset = the first index, spp = the total). */
+void sn_meta_set_ranges(SnImageMeta *m, const SnSampleRange *set, int n);
+/* "BEGIN..END" (END exclusive) for messages. */
+void sn_range_text(SnSampleRange r, char *buf, size_t n);
+
+/* ---- compatibility ---------------------------------------------------------------------- */
+
+/* What keeps two snell renders (size aw x ah with header am, bw x bh with bm) from being
+ * combined: NULL when nothing does; else "size", "scene (file, size or max depth)", "seed" or
+ * "precision", with the two values written to va and vb (n bytes each). */
+const char *sn_meta_mismatch(int aw, int ah, const SnImageMeta *am, int bw, int bh, const SnImageMeta *bm,
+                             char *va, char *vb, size_t n);
+
+/* ---- sums of samples -------------------------------------------------------------------- */
+
+typedef struct {
+    int width, height;
+    double *sum;  /* width*height*3: per pixel and channel, the sum of every sample added */
+    uint64_t spp; /* samples per pixel added */
+} SnSums;
+
+int sn_sums_init(SnSums *s, int width, int height); /* zeros; 0 ok, -1 out of memory */
+void sn_sums_free(SnSums *s);
+/* Adds an image of means over spp samples (same size): sum += mean * spp. */
+void sn_sums_add_mean(SnSums *s, const SnImage *mean, uint64_t spp);
+/* The mean of the samples added (zeros when none): img must be allocated at the size. */
+void sn_sums_mean(const SnSums *s, SnImage *img);
+
+#endif
