@@ -71,6 +71,7 @@ add_library(snell_core STATIC
   host/cmd_compare.c
   host/cmd_reference.c
   host/cmd_converge.c
+  host/cmd_merge.c
   host/fit.c
   host/cmd_info.c
   host/probe.c

@@ -50,6 +50,9 @@ static void render_usage(FILE *f)
             "      --seconds T           render until T seconds are spent (with --spp: whichever first)\n"
             "      --width W, --height H image size (1..%d)\n"
             "      --seed S              random seed (0..4294967295)\n"
+            "      --sample-offset K     first sample index (default 0): renders samples K..K+spp-1 of the\n"
+            "                            seed's streams, so pieces with disjoint ranges can be merged\n"
+            "                            with `snell merge`\n"
             "      --max-depth D         most scattering events per path (1..%d)\n"
             "      --device I            OpenCL device index (see `snell devices`; default 0)\n"
             "      --snapshot-every S    rewrite the output with the image so far every S seconds\n"
@@ -64,6 +67,11 @@ static void render_usage(FILE *f)
             "  -h, --help                this help\n"
             "\n"
             "Ctrl-C finishes the pass in flight, writes the image so far and exits 130.\n"
+            "\n"
+            "Under mpirun (Open MPI), every rank renders a disjoint range of the sample indices on its\n"
+            "own OpenCL device and rank 0 writes the combined image: --spp is the job's total, split\n"
+            "into contiguous blocks; with --seconds alone every rank renders for the time. A rank that\n"
+            "fails makes every rank exit non-zero, and no image is written. See README: Clusters.\n"
             "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130 interrupted\n",
             SN_MAX_IMAGE_SIDE, SN_MAX_DEPTH);
 }
@@ -83,9 +91,14 @@ static int opt_number(const char *name, const char *text, double lo, double hi, 
     return 0;
 }
 
-/* Default output: the scene's base name with .exr, in the current directory. */
-static void default_output(const char *scene, char *out, size_t n)
+void sn_render_output_path(const SnRenderArgs *a, char *out, size_t n)
 {
+    if (a->output) {
+        snprintf(out, n, "%s", a->output);
+        return;
+    }
+    /* the scene's base name with .exr, in the current directory */
+    const char *scene = a->scene;
     const char *base = strrchr(scene, '/');
     base = base ? base + 1 : scene;
     const char *dot = strrchr(base, '.');
@@ -95,7 +108,7 @@ static void default_output(const char *scene, char *out, size_t n)
 
 /* Fails early (before any rendering) if PATH cannot be created, by creating and removing a
  * temporary file beside it. */
-static int check_writable(const char *path, char *err, size_t errlen)
+int sn_check_output_writable(const char *path, char *err, size_t errlen)
 {
     char tmp[4200];
     snprintf(tmp, sizeof tmp, "%s.tmp.%ld.probe", path, (long)getpid());
@@ -112,7 +125,7 @@ static int check_writable(const char *path, char *err, size_t errlen)
 int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *command)
 {
     enum { O_PNG = 256, O_EXPOSURE, O_SPP, O_SECONDS, O_WIDTH, O_HEIGHT, O_SEED, O_DEPTH, O_DEVICE, O_SNAPSHOT,
-           O_PRECISION, O_NOSPEC, O_STATS, O_SPL, O_KERNELS, O_INTEGRATOR };
+           O_PRECISION, O_NOSPEC, O_STATS, O_SPL, O_KERNELS, O_INTEGRATOR, O_OFFSET };
     static const struct option opts[] = {
         {"output", required_argument, 0, 'o'}, {"png", required_argument, 0, O_PNG},
         {"exposure", required_argument, 0, O_EXPOSURE}, {"spp", required_argument, 0, O_SPP},
@@ -122,7 +135,7 @@ int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *com
         {"snapshot-every", required_argument, 0, O_SNAPSHOT}, {"precision", required_argument, 0, O_PRECISION},
         {"no-specialize", no_argument, 0, O_NOSPEC}, {"stats", no_argument, 0, O_STATS},
         {"samples-per-launch", required_argument, 0, O_SPL}, {"kernels", required_argument, 0, O_KERNELS},
-        {"integrator", required_argument, 0, O_INTEGRATOR},
+        {"integrator", required_argument, 0, O_INTEGRATOR}, {"sample-offset", required_argument, 0, O_OFFSET},
         {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
     memset(a, 0, sizeof *a);
     a->seed = -1;
@@ -141,6 +154,7 @@ int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *com
         case O_WIDTH: if (opt_number("width", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->width = (int)v; break;
         case O_HEIGHT: if (opt_number("height", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->height = (int)v; break;
         case O_SEED: if (opt_number("seed", optarg, 0, 4294967295.0, 1, &v)) return SN_EXIT_USAGE; a->seed = (long long)v; break;
+        case O_OFFSET: if (opt_number("sample-offset", optarg, 0, 4294967294.0, 1, &v)) return SN_EXIT_USAGE; a->sample_offset = (uint64_t)v; break;
         case O_DEPTH: if (opt_number("max-depth", optarg, 1, SN_MAX_DEPTH, 1, &v)) return SN_EXIT_USAGE; a->max_depth = (int)v; break;
         case O_DEVICE: if (opt_number("device", optarg, 0, 1e6, 1, &v)) return SN_EXIT_USAGE; a->device = (int)v; break;
         case O_SNAPSHOT: if (opt_number("snapshot-every", optarg, 0.01, 1e9, 0, &a->snapshot_every)) return SN_EXIT_USAGE; break;
@@ -222,6 +236,13 @@ void sn_image_meta_for(const SnRenderer *r, const SnScene *s, double seconds, Sn
     snprintf(m->precision, sizeof m->precision, "%s", r->use_double ? "double" : "float");
 }
 
+int sn_write_image_files(const SnImage *img, const SnImageMeta *meta, const SnRenderArgs *a, const char *out, char *err,
+                         size_t errlen)
+{
+    if (sn_exr_write(out, img, meta, err, errlen)) return -1;
+    return a->png && sn_png_write(a->png, img, a->exposure, err, errlen) ? -1 : 0;
+}
+
 static int write_outputs(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const char *out, double seconds,
                          char *err, size_t errlen)
 {
@@ -232,15 +253,14 @@ static int write_outputs(SnRenderer *r, const SnScene *s, const SnRenderArgs *a,
     }
     SnImageMeta meta;
     sn_image_meta_for(r, s, seconds, &meta);
-    int rc = sn_renderer_read(r, &img, err, errlen) || sn_exr_write(out, &img, &meta, err, errlen)
-             || (a->png && sn_png_write(a->png, &img, a->exposure, err, errlen));
+    int rc = sn_renderer_read(r, &img, err, errlen) || sn_write_image_files(&img, &meta, a, out, err, errlen);
     sn_image_free(&img);
     return rc ? -1 : 0;
 }
 
 /* Samples for the next launch: aim at ~0.1 s per launch from the measured time per sample, grow
  * at most 2x at a time, and stop at the spp target or the time limit. */
-static uint32_t next_samples(const SnRenderer *r, uint64_t target, double limit, double elapsed, double per_sample,
+uint32_t sn_next_samples(const SnRenderer *r, uint64_t target, double limit, double elapsed, double per_sample,
                              uint32_t fixed)
 {
     double n = fixed ? fixed : (per_sample > 0 ? 0.1 / per_sample : 1);
@@ -267,7 +287,7 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const
         double elapsed = sn_now() - t0;
         if (target && r->spp_done >= target) break;
         if (a->seconds > 0 && elapsed >= a->seconds) break;
-        uint32_t n = next_samples(r, target, a->seconds, elapsed, per_sample, a->samples_per_launch);
+        uint32_t n = sn_next_samples(r, target, a->seconds, elapsed, per_sample, a->samples_per_launch);
         double p0 = sn_now();
         if (sn_renderer_pass(r, n, err, errlen)) {
             status = -1;
@@ -291,23 +311,59 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const
     return status;
 }
 
+int sn_mpi_launched(int *size)
+{
+    /* Open MPI's mpirun sets OMPI_COMM_WORLD_*; PMIx and PMI launchers (srun) set PMIX_RANK/PMI_RANK. */
+    const char *n = getenv("OMPI_COMM_WORLD_SIZE");
+    if (!n) n = getenv("PMI_SIZE");
+    *size = n ? atoi(n) : 0;
+    return n || getenv("PMIX_RANK") || getenv("PMI_RANK");
+}
+
+int sn_check_sample_range(const SnRenderArgs *a, const SnScene *s, char *err, size_t errlen)
+{
+    uint64_t spp = a->seconds > 0 && !a->spp ? 1 : s->spp;
+    if (a->sample_offset + spp > 0xffffffffull) {
+        snprintf(err, errlen, "--sample-offset %llu with %llu spp would pass sample index 2^32 - 1",
+                 (unsigned long long)a->sample_offset, (unsigned long long)spp);
+        return -1;
+    }
+    return 0;
+}
+
 int sn_cmd_render(int argc, char **argv)
 {
+    int job_size;
+    if (sn_mpi_launched(&job_size)) {
+#ifdef SNELL_WITH_MPI
+        return sn_render_mpi(argc, argv);
+#else
+        if (job_size > 1) {
+            const char *rank = getenv("OMPI_COMM_WORLD_RANK");
+            if (!rank) rank = getenv("PMI_RANK");
+            if (!rank || atoi(rank) == 0)
+                fprintf(stderr, "snell: started as one of %d MPI ranks, but this snell was built without MPI "
+                                "(rebuild with libopenmpi-dev installed and -DSNELL_WITH_MPI=ON)\n", job_size);
+            return SN_EXIT_SYSTEM;
+        }
+#endif
+    }
     SnRenderArgs a;
     int rc = sn_parse_render_args(argc, argv, &a, "render");
     if (rc) return rc < 0 ? SN_EXIT_OK : rc;
-    char err[1024], outbuf[4096];
-    const char *out = a.output;
-    if (!out) {
-        default_output(a.scene, outbuf, sizeof outbuf);
-        out = outbuf;
-    }
+    char err[1024], out[4096];
+    sn_render_output_path(&a, out, sizeof out);
     SnScene s;
     if (sn_load_scene_for(&a, &s, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         return SN_EXIT_INPUT;
     }
-    if (check_writable(out, err, sizeof err) || (a.png && check_writable(a.png, err, sizeof err))) {
+    if (sn_check_sample_range(&a, &s, err, sizeof err)) {
+        fprintf(stderr, "snell render: %s\n", err);
+        sn_scene_free(&s);
+        return SN_EXIT_USAGE;
+    }
+    if (sn_check_output_writable(out, err, sizeof err) || (a.png && sn_check_output_writable(a.png, err, sizeof err))) {
         fprintf(stderr, "snell: %s\n", err);
         sn_scene_free(&s);
         return SN_EXIT_INPUT;
@@ -327,6 +383,7 @@ int sn_cmd_render(int argc, char **argv)
         sn_scene_free(&s);
         return SN_EXIT_SYSTEM;
     }
+    r.sample_offset = a.sample_offset;
     catch_sigint();
     double seconds = 0;
     int status = SN_EXIT_OK;

@@ -18,6 +18,7 @@ typedef struct {
     int use_double, no_specialize, stats, quiet;
     uint32_t samples_per_launch; /* 0: tuned */
     int integrator;              /* SN_INTEGRATOR_* */
+    uint64_t sample_offset;      /* --sample-offset: the first sample index (default 0) */
 } SnRenderArgs;
 
 enum { SN_INTEGRATOR_AUTO, SN_INTEGRATOR_PATH, SN_INTEGRATOR_NEE };
@@ -37,7 +38,27 @@ void sn_image_meta_for(const SnRenderer *r, const SnScene *s, double seconds, Sn
 int sn_render_loop(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const char *out, double *seconds,
                    SnPassHook hook, void *user, char *err, size_t errlen);
 
+/* The EXR path of a render: -o, or the scene's base name with .exr in the current directory. */
+void sn_render_output_path(const SnRenderArgs *a, char *out, size_t n);
+/* 0 if PATH can be created (probed with a temporary file beside it), else -1 with err. */
+int sn_check_output_writable(const char *path, char *err, size_t errlen);
+/* -1 with err when --sample-offset plus the spp would pass sample index 2^32 - 1. */
+int sn_check_sample_range(const SnRenderArgs *a, const SnScene *s, char *err, size_t errlen);
+/* Writes the EXR (and the PNG preview with --png). */
+int sn_write_image_files(const SnImage *img, const SnImageMeta *meta, const SnRenderArgs *a, const char *out, char *err,
+                         size_t errlen);
+/* Samples for the next launch: ~0.1 s from the measured time per sample, growing at most 2x a
+ * launch, never past the spp target (0: none) or the time limit (0: none). */
+uint32_t sn_next_samples(const SnRenderer *r, uint64_t target, double limit, double elapsed, double per_sample,
+                         uint32_t fixed);
+/* Whether an MPI launcher (mpirun, srun) started this process; *size: the job size if the
+ * environment says (else 0). */
+int sn_mpi_launched(int *size);
+
 int sn_cmd_render(int argc, char **argv);
+/* `snell render` as one rank of an MPI job (cmd_render_mpi.c; only with SNELL_WITH_MPI). */
+int sn_render_mpi(int argc, char **argv);
+int sn_cmd_merge(int argc, char **argv);
 int sn_cmd_devices(int argc, char **argv);
 int sn_cmd_compare(int argc, char **argv);
 int sn_cmd_reference(int argc, char **argv);

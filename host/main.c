@@ -18,11 +18,13 @@ static void usage(FILE *f)
             "  reference SCENE.json render a high-spp (double precision) reference, resumably\n"
             "  compare A.exr B.exr  error of image A against reference B (RMSE, relMSE, PSNR, ...)\n"
             "  converge SCENE.json  error against rendering time, against a reference: CSV, fit, plot\n"
+            "  merge A.exr B.exr -o OUT.exr  combine partial renders (disjoint sample ranges), by spp\n"
             "  devices              list OpenCL platforms and devices\n"
             "  info SCENE.json      scene summary, kernel features and build options\n"
             "\n"
             "  snell COMMAND --help  help for one command\n"
             "  snell --version       print the version\n"
+            "  mpirun -np N snell render SCENE.json ...  render one image on N ranks (Open MPI)\n"
             "\n"
             "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130 interrupted\n",
             SNELL_VERSION);
@@ -53,7 +55,7 @@ int main(int argc, char **argv)
         int (*run)(int, char **);
     } commands[] = {{"render", sn_cmd_render}, {"devices", sn_cmd_devices}, {"info", sn_cmd_info},
                     {"reference", sn_cmd_reference}, {"compare", sn_cmd_compare},
-                    {"converge", sn_cmd_converge}};
+                    {"converge", sn_cmd_converge}, {"merge", sn_cmd_merge}};
     if (argc < 2) {
         usage(stderr);
         return SN_EXIT_USAGE;

@@ -1,0 +1,219 @@
+/* cmd_merge.c — `snell merge A.exr B.exr ... -o OUT.exr`: partial renders of one scene (pieces a
+ * batch scheduler handed out with --sample-offset, resumed references, MPI jobs) combined into
+ * one image weighted by their spp, refusing inputs that are not parts of the same render. */
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cmd_util.h"
+#include "commands.h"
+#include "merge.h"
+#include "util.h"
+
+static void merge_usage(FILE *f)
+{
+    fprintf(f,
+            "usage: snell merge A.exr [B.exr ...] -o OUT.exr [options]\n"
+            "\n"
+            "Combines partial renders of one scene into one image: each pixel is the sum of all the\n"
+            "inputs' samples over their total count, i.e. the inputs' means weighted by the spp in\n"
+            "their headers. The inputs must be snell renders of the same scene (file, size and max\n"
+            "depth), seed and precision, and their sample ranges (snell:sampleRanges; older files:\n"
+            "snell:sampleOffset and snell:spp) must not overlap; they need not be contiguous. Pieces\n"
+            "rendered with `snell render --sample-offset K --spp N` for disjoint K..K+N-1 merge into\n"
+            "the image one render of all their samples gives, up to float rounding. The output\n"
+            "records the union of the ranges and the total spp, so merged images merge again.\n"
+            "\n"
+            "options:\n"
+            "  -o, --output PATH     the merged EXR (required; may be one of the inputs)\n"
+            "      --png PATH        also write an sRGB PNG preview\n"
+            "      --exposure EV     preview exposure in stops (default 0)\n"
+            "  -q, --quiet           no summary line\n"
+            "  -h, --help            this help\n"
+            "\n"
+            "A refused input is named in a one-line message and nothing is written.\n"
+            "exit status: 0 ok, 1 bad input (unreadable, not a snell render, another scene, size,\n"
+            "seed or precision, overlapping samples), 2 usage, 3 system failure\n");
+}
+
+typedef struct {
+    const char *output, *png;
+    double exposure;
+    int quiet;
+} MergeArgs;
+
+static int parse(int argc, char **argv, MergeArgs *a, int *first_input)
+{
+    enum { O_PNG = 256, O_EXPOSURE };
+    static const struct option opts[] = {{"output", required_argument, 0, 'o'}, {"png", required_argument, 0, O_PNG},
+                                         {"exposure", required_argument, 0, O_EXPOSURE},
+                                         {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'},
+                                         {0, 0, 0, 0}};
+    memset(a, 0, sizeof *a);
+    optind = 1;
+    opterr = 0;
+    int c;
+    while ((c = getopt_long(argc, argv, "o:qh", opts, NULL)) != -1) {
+        switch (c) {
+        case 'o': a->output = optarg; break;
+        case O_PNG: a->png = optarg; break;
+        case O_EXPOSURE:
+            if (sn_opt_number("merge", "exposure", optarg, -64, 64, 0, &a->exposure)) return SN_EXIT_USAGE;
+            break;
+        case 'q': a->quiet = 1; break;
+        case 'h': merge_usage(stdout); return -1;
+        default:
+            fprintf(stderr, "snell merge: unknown or incomplete option '%s' (see snell merge --help)\n",
+                    argv[optind - 1]);
+            return SN_EXIT_USAGE;
+        }
+    }
+    if (optind >= argc) {
+        fprintf(stderr, "snell merge: expected the images to merge (see snell merge --help)\n");
+        return SN_EXIT_USAGE;
+    }
+    if (!a->output) {
+        fprintf(stderr, "snell merge: give the output with -o OUT.exr (see snell merge --help)\n");
+        return SN_EXIT_USAGE;
+    }
+    *first_input = optind;
+    return 0;
+}
+
+int sn_cmd_merge(int argc, char **argv)
+{
+    MergeArgs a;
+    int first = 0;
+    int rc = parse(argc, argv, &a, &first);
+    if (rc) return rc < 0 ? SN_EXIT_OK : rc;
+    char err[1024];
+    if (sn_check_writable(a.output, err, sizeof err) || (a.png && sn_check_writable(a.png, err, sizeof err))) {
+        fprintf(stderr, "snell merge: %s\n", err);
+        return SN_EXIT_INPUT;
+    }
+    int n = argc - first;
+    /* Every input's header is kept, to name the earlier input an overlapping one clashes with. */
+    SnImageMeta *metas = malloc((size_t)n * sizeof *metas), *out = malloc(sizeof *out);
+    SnSampleRange *mine = malloc(SN_MAX_SAMPLE_RANGES * sizeof *mine);
+    SnSums sums = {0, 0, NULL, 0};
+    SnImage img = {0, 0, NULL};
+    int status = SN_EXIT_OK, width = 0, height = 0;
+    if (!metas || !out || !mine) {
+        fprintf(stderr, "snell merge: out of memory\n");
+        status = SN_EXIT_SYSTEM;
+        goto done;
+    }
+    memset(out, 0, sizeof *out);
+    double seconds = 0;
+    for (int i = 0; i < n && status == SN_EXIT_OK; ++i) {
+        const char *path = argv[first + i];
+        SnImageMeta *m = &metas[i];
+        if (sn_exr_read(path, &img, m, err, sizeof err)) {
+            fprintf(stderr, "snell merge: %s\n", err);
+            status = SN_EXIT_INPUT;
+            break;
+        }
+        int nr = sn_meta_ranges(m, mine);
+        char va[128], vb[128];
+        const char *what = NULL;
+        if (!m->has_snell) {
+            fprintf(stderr, "snell merge: %s: not a snell render (no snell:spp in its header)\n", path);
+            status = SN_EXIT_INPUT;
+        } else if (m->spp == 0) {
+            fprintf(stderr, "snell merge: %s: holds no samples (snell:spp is 0)\n", path);
+            status = SN_EXIT_INPUT;
+        } else if (nr < 0) {
+            fprintf(stderr, "snell merge: %s: malformed snell:sampleRanges (the ranges must be ascending, "
+                            "disjoint and add up to snell:spp)\n", path);
+            status = SN_EXIT_INPUT;
+        } else if (i > 0 && (what = sn_meta_mismatch(img.width, img.height, m, width, height, &metas[0], va, vb,
+                                                      sizeof va))) {
+            fprintf(stderr, "snell merge: %s: its %s is %s, %s's is %s; only parts of one render merge\n", path,
+                    what, va, argv[first], vb);
+            status = SN_EXIT_INPUT;
+        }
+        if (status != SN_EXIT_OK) break;
+        if (i == 0) {
+            width = img.width;
+            height = img.height;
+            *out = *m;
+            out->n_ranges = 0;
+            if (sn_sums_init(&sums, width, height)) {
+                fprintf(stderr, "snell merge: out of memory for a %dx%d image\n", width, height);
+                status = SN_EXIT_SYSTEM;
+                break;
+            }
+        }
+        for (int k = 0; k < nr && status == SN_EXIT_OK; ++k) {
+            SnSampleRange clash;
+            int added = sn_ranges_add(out->ranges, &out->n_ranges, mine[k], &clash);
+            if (added == -2) {
+                fprintf(stderr, "snell merge: %s: the merged samples would need more than %d disjoint ranges\n",
+                        path, SN_MAX_SAMPLE_RANGES);
+                status = SN_EXIT_INPUT;
+            } else if (added == -1) {
+                /* name the earlier input (and its range) the clash comes from */
+                const char *other = argv[first];
+                SnSampleRange theirs = clash, single;
+                for (int j = 0; j < i; ++j) {
+                    const SnSampleRange *rj = metas[j].ranges;
+                    int nj = metas[j].n_ranges;
+                    if (nj == 0) { /* a file without snell:sampleRanges */
+                        single = (SnSampleRange){metas[j].sample_offset, sn_meta_sample_end(&metas[j])};
+                        rj = &single;
+                        nj = 1;
+                    }
+                    for (int q = 0; q < nj; ++q)
+                        if (rj[q].begin < mine[k].end && mine[k].begin < rj[q].end) {
+                            other = argv[first + j];
+                            theirs = rj[q];
+                            j = i;
+                            break;
+                        }
+                }
+                char ta[64], tb[64];
+                sn_range_text(mine[k], ta, sizeof ta);
+                sn_range_text(theirs, tb, sizeof tb);
+                fprintf(stderr, "snell merge: %s: its samples %s overlap %s's samples %s (same seed); merged "
+                                "parts must hold disjoint samples\n", path, ta, other, tb);
+                status = SN_EXIT_INPUT;
+            }
+        }
+        if (status != SN_EXIT_OK) break;
+        sn_sums_add_mean(&sums, &img, m->spp);
+        seconds += m->seconds;
+        sn_image_free(&img);
+    }
+    if (status == SN_EXIT_OK) {
+        sn_meta_set_ranges(out, out->ranges, out->n_ranges);
+        out->seconds = seconds;
+        snprintf(out->version, sizeof out->version, "%s", SNELL_VERSION);
+        if (sn_image_alloc(&img, width, height)) {
+            fprintf(stderr, "snell merge: out of memory for a %dx%d image\n", width, height);
+            status = SN_EXIT_SYSTEM;
+        }
+    }
+    if (status == SN_EXIT_OK) {
+        sn_sums_mean(&sums, &img);
+        if (sn_exr_write(a.output, &img, out, err, sizeof err) ||
+            (a.png && sn_png_write(a.png, &img, a.exposure, err, sizeof err))) {
+            fprintf(stderr, "snell merge: %s\n", err);
+            status = SN_EXIT_SYSTEM;
+        }
+    }
+    if (status == SN_EXIT_OK && !a.quiet) {
+        char r0[64], more[64] = "";
+        sn_range_text(out->ranges[0], r0, sizeof r0);
+        if (out->n_ranges > 1) snprintf(more, sizeof more, " and %d more disjoint ranges", out->n_ranges - 1);
+        fprintf(stderr, "merged %d image%s: %llu spp at %dx%d, samples %s%s -> %s\n", n, n == 1 ? "" : "s",
+                (unsigned long long)out->spp, width, height, r0, more, a.output);
+    }
+done:
+    sn_image_free(&img);
+    sn_sums_free(&sums);
+    free(metas);
+    free(out);
+    free(mine);
+    return status;
+}
