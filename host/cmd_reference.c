@@ -24,7 +24,7 @@ static void reference_usage(FILE *f)
             "otherwise, for `snell compare` and `snell converge --reference`. The output (default:\n"
             "the scene's base name with -ref.exr, in the current directory) records spp, seed, the\n"
             "sample range and the precision in its header. If it exists already, rendering resumes:\n"
-            "the new samples continue where the file's end and are averaged in, so running again\n"
+            "the new samples continue after the file's and are averaged in, so running again\n"
             "with a larger --spp refines the same reference. A file from another scene, size, depth,\n"
             "seed or precision is refused (exit 1): remove it or choose another -o.\n"
             "\n"
