@@ -15,6 +15,14 @@ find_package(PNG REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OPENEXR REQUIRED IMPORTED_TARGET OpenEXR)
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
+# MPI (Open MPI: libopenmpi-dev): `mpirun -np N snell render` renders one image on N ranks. The
+# binary still runs without mpirun; -DSNELL_WITH_MPI=OFF builds without it.
+find_package(MPI COMPONENTS C QUIET)
+option(SNELL_WITH_MPI "Render across MPI ranks (mpirun -np N snell render)" ${MPI_C_FOUND})
+if(SNELL_WITH_MPI AND NOT MPI_C_FOUND)
+  message(FATAL_ERROR "SNELL_WITH_MPI is ON but no MPI was found (Debian: apt-get install libopenmpi-dev openmpi-bin)")
+endif()
+message(STATUS "snell: MPI rendering ${SNELL_WITH_MPI}")
 
 # Messages are built with snprintf into fixed buffers; truncating an over-long path is intended.
 add_compile_options(-Wall -Wextra -Werror -Wno-format-truncation)
@@ -80,6 +88,11 @@ add_library(snell_core STATIC
 target_include_directories(snell_core PUBLIC host host/reference kernels)
 target_link_libraries(snell_core PUBLIC OpenCL::OpenCL PNG::PNG PkgConfig::OPENEXR PkgConfig::JANSSON m)
 target_compile_definitions(snell_core PUBLIC CL_TARGET_OPENCL_VERSION=120)
+if(SNELL_WITH_MPI)
+  target_sources(snell_core PRIVATE host/cmd_render_mpi.c)
+  target_link_libraries(snell_core PUBLIC MPI::MPI_C)
+  target_compile_definitions(snell_core PUBLIC SNELL_WITH_MPI=1)
+endif()
 
 add_executable(snell host/main.c)
 target_link_libraries(snell PRIVATE snell_core)
