@@ -18,15 +18,15 @@ inline real power_heuristic(real pa, real pb)
     return pa > R(0.0) ? R(1.0) / (R(1.0) + r * r) : R(0.0);
 }
 
-/* 1 - cos(theta_max) of the cone a sphere subtends from p, or 0 when p is inside it. Small cones
- * use the series, where 1 - sqrt(1 - s) would cancel (pbrt-v4 Sphere::Sample). */
+/* 1 - cos(theta_max) of the cone a sphere subtends from p, or 0 when p is inside it, written as
+ * s / (1 + sqrt(1 - s)) with s = sin^2(theta_max): 1 - sqrt(1 - s) would cancel for small cones. */
 inline real sphere_cone(real3 p, real4 sph)
 {
     real3 dc = sph.xyz - p;
     real d2 = dot(dc, dc), r2 = sph.w * sph.w;
     if (!(d2 > r2)) return R(0.0);
     real sin2 = r2 / d2;
-    return sin2 < R(0.00068523) ? R(0.5) * sin2 + R(0.125) * sin2 * sin2 : R(1.0) - sqrt(R(1.0) - sin2);
+    return sin2 / (R(1.0) + sqrt(R(1.0) - sin2));
 }
 
 /* Solid-angle pdf of sampling sphere light `li` from p (0 when p is inside it). */
