@@ -25,6 +25,24 @@ add_test(NAME test_image COMMAND test_image "${CMAKE_CURRENT_SOURCE_DIR}/data/ex
 add_test(NAME test_metrics COMMAND test_metrics)
 add_test(NAME test_reference COMMAND test_reference)
 
+# Issue 10: partial renders merged (no device: test_merge; end to end: merge_cli) and, when MPI
+# was found, mpirun -np N against one process, failed and killed ranks, Ctrl-C (mpi_render).
+add_executable(test_merge test_merge.c)
+target_link_libraries(test_merge PRIVATE snell_core)
+add_test(NAME test_merge COMMAND test_merge)
+add_test(NAME merge_cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_merge.sh" $<TARGET_FILE:snell>
+         $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes")
+if(SNELL_WITH_MPI)
+  # The sanitizer build runs the quick subset (equality, merge, a rank without a device).
+  set(mpi_mode "")
+  if(SNELL_SANITIZE)
+    set(mpi_mode quick)
+  endif()
+  add_test(NAME mpi_render COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_mpi.sh" $<TARGET_FILE:snell>
+           $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes" "${MPIEXEC_EXECUTABLE}" ${mpi_mode})
+  set_tests_properties(mpi_render PROPERTIES TIMEOUT 180)
+endif()
+
 snell_test(test_fresnel)
 add_test(NAME fresnel_snell COMMAND test_fresnel)
 

@@ -1,0 +1,233 @@
+/* test_merge.c — merging partial renders without a device: sample-range sets (joins, overlaps,
+ * the cap), snell:sampleRanges through an EXR file and back (and malformed ones refused), the
+ * spp-weighted sums, and `snell merge` on hand-made images: weights by spp, the union of ranges,
+ * refusals of files that are not parts of one render. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "commands.h"
+#include "merge.h"
+#include "util.h"
+
+static int failures;
+#define CHECK(cond, ...)                                                                                               \
+    do {                                                                                                               \
+        if (!(cond)) {                                                                                                 \
+            ++failures;                                                                                                \
+            fprintf(stderr, "FAIL %s:%d: ", __FILE__, __LINE__);                                                       \
+            fprintf(stderr, __VA_ARGS__);                                                                              \
+            fputc('\n', stderr);                                                                                       \
+        }                                                                                                              \
+    } while (0)
+
+static char dir[256];
+
+static const char *path_of(const char *name)
+{
+    static char buf[8][512];
+    static int k;
+    k = (k + 1) % 8;
+    snprintf(buf[k], sizeof buf[k], "%s/%s", dir, name);
+    return buf[k];
+}
+
+static void test_ranges(void)
+{
+    static SnSampleRange set[SN_MAX_SAMPLE_RANGES];
+    int n = 0;
+    SnSampleRange clash;
+    CHECK(sn_ranges_add(set, &n, (SnSampleRange){10, 20}, NULL) == 0 && n == 1, "first range");
+    CHECK(sn_ranges_add(set, &n, (SnSampleRange){30, 40}, NULL) == 0 && n == 2, "disjoint range");
+    CHECK(sn_ranges_add(set, &n, (SnSampleRange){0, 5}, NULL) == 0 && n == 3 && set[0].begin == 0, "before");
+    CHECK(sn_ranges_add(set, &n, (SnSampleRange){5, 10}, NULL) == 0 && n == 2 && set[0].end == 20,
+          "joins both neighbours: n %d, [%llu, %llu)", n, (unsigned long long)set[0].begin,
+          (unsigned long long)set[0].end);
+    CHECK(sn_ranges_add(set, &n, (SnSampleRange){20, 25}, NULL) == 0 && n == 2 && set[0].end == 25, "joins left");
+    CHECK(sn_ranges_add(set, &n, (SnSampleRange){27, 30}, NULL) == 0 && n == 2 && set[1].begin == 27, "joins right");
+    CHECK(sn_ranges_add(set, &n, (SnSampleRange){7, 7}, NULL) == 0 && n == 2, "empty range is a no-op");
+    /* every kind of overlap, and the clash reported */
+    SnSampleRange bad[] = {{24, 26}, {26, 28}, {0, 1}, {39, 50}, {0, 100}, {12, 13}};
+    for (size_t i = 0; i < sizeof bad / sizeof *bad; ++i) {
+        clash = (SnSampleRange){0, 0};
+        int rc = sn_ranges_add(set, &n, bad[i], &clash);
+        CHECK(rc == -1 && clash.end > bad[i].begin && clash.begin < bad[i].end, "overlap %zu: rc %d", i, rc);
+    }
+    CHECK(sn_ranges_add(set, &n, (SnSampleRange){25, 27}, NULL) == 0 && n == 1 && set[0].begin == 0 &&
+              set[0].end == 40, "the gap filled: one range [0, 40), got n %d", n);
+    /* the cap */
+    n = 0;
+    for (int i = 0; i < SN_MAX_SAMPLE_RANGES; ++i)
+        CHECK(sn_ranges_add(set, &n, (SnSampleRange){2 * (uint64_t)i, 2 * (uint64_t)i + 1}, NULL) == 0, "fill %d", i);
+    CHECK(sn_ranges_add(set, &n, (SnSampleRange){5000, 5001}, NULL) == -2, "past the cap");
+    CHECK(sn_ranges_add(set, &n, (SnSampleRange){1, 2}, NULL) == 0 && n == SN_MAX_SAMPLE_RANGES - 1,
+          "a join still fits at the cap");
+
+    /* a header without snell:sampleRanges holds [sample_offset, +spp) */
+    SnImageMeta *m = calloc(1, sizeof *m);
+    m->spp = 8;
+    m->sample_offset = 4;
+    CHECK(sn_meta_ranges(m, set) == 1 && set[0].begin == 4 && set[0].end == 12, "derived range");
+    CHECK(sn_meta_sample_end(m) == 12, "sample end");
+    SnSampleRange two[2] = {{0, 3}, {100, 105}};
+    sn_meta_set_ranges(m, two, 2);
+    CHECK(m->spp == 8 && m->sample_offset == 0 && m->n_ranges == 2 && sn_meta_sample_end(m) == 105,
+          "set ranges: spp %llu", (unsigned long long)m->spp);
+    free(m);
+}
+
+static void fill(SnImage *img, float v)
+{
+    for (size_t i = 0; i < (size_t)img->width * img->height * 3; ++i) img->rgb[i] = v + 0.001f * (float)(i % 7);
+}
+
+/* Writes a w x h image of constant-ish value v with a header for the ranges. */
+static void write_part(const char *name, int w, int h, float v, const SnSampleRange *r, int n, uint32_t seed,
+                       const char *scene, const char *precision)
+{
+    SnImage img;
+    SnImageMeta *m = calloc(1, sizeof *m);
+    char err[512];
+    CHECK(sn_image_alloc(&img, w, h) == 0 && m, "alloc");
+    fill(&img, v);
+    snprintf(m->scene, sizeof m->scene, "%s", scene);
+    snprintf(m->precision, sizeof m->precision, "%s", precision);
+    snprintf(m->version, sizeof m->version, "test");
+    m->seed = seed;
+    m->seconds = 1.5;
+    sn_meta_set_ranges(m, r, n);
+    CHECK(sn_exr_write(path_of(name), &img, m, err, sizeof err) == 0, "write %s: %s", name, err);
+    sn_image_free(&img);
+    free(m);
+}
+
+static int merge(const char *out, const char *a, const char *b, const char *c)
+{
+    char *argv[8];
+    int argc = 0;
+    argv[argc++] = "merge";
+    argv[argc++] = "-q";
+    argv[argc++] = "-o";
+    argv[argc++] = (char *)path_of(out);
+    argv[argc++] = (char *)path_of(a);
+    if (b) argv[argc++] = (char *)path_of(b);
+    if (c) argv[argc++] = (char *)path_of(c);
+    argv[argc] = NULL;
+    return sn_cmd_merge(argc, argv);
+}
+
+static void test_header_ranges(void)
+{
+    SnSampleRange r[3] = {{0, 5}, {2147483648ull, 2147483700ull}, {4000000000ull, 4000000001ull}};
+    write_part("ranges.exr", 3, 2, 0.5f, r, 3, 7, "s1", "float");
+    SnImage img;
+    SnImageMeta *m = calloc(1, sizeof *m);
+    char err[512];
+    CHECK(sn_exr_read(path_of("ranges.exr"), &img, m, err, sizeof err) == 0, "read: %s", err);
+    CHECK(m->n_ranges == 3 && m->spp == 5 + 52 + 1 && m->sample_offset == 0, "read back: n %d spp %llu",
+          m->n_ranges, (unsigned long long)m->spp);
+    for (int i = 0; i < 3 && m->n_ranges == 3; ++i)
+        CHECK(m->ranges[i].begin == r[i].begin && m->ranges[i].end == r[i].end, "range %d", i);
+    sn_image_free(&img);
+
+    /* malformed: written valid, then the attribute's text patched in place (the header is not
+     * compressed) to a same-length string that is garbage, does not add up to spp or overlaps */
+    SnSampleRange two[2] = {{0, 5}, {10, 63}}; /* "0+5 10+53", spp 58 */
+    const char *bad[] = {"0+5 10+54", "0+50 40+8", "10+53 0+5", "0+5 10+5x", "0+5  10+5", "0+5+10+53", "0x5 10+53"};
+    for (size_t i = 0; i < sizeof bad / sizeof *bad; ++i) {
+        write_part("bad.exr", 3, 2, 0.5f, two, 2, 7, "s1", "float");
+        size_t size = 0;
+        char *bytes = sn_read_file(path_of("bad.exr"), &size, err, sizeof err);
+        char *at = NULL;
+        for (size_t k = 0; bytes && k + 9 <= size; ++k)
+            if (memcmp(bytes + k, "0+5 10+53", 9) == 0) at = bytes + k;
+        CHECK(at != NULL, "attribute text not found in the file");
+        if (at) {
+            memcpy(at, bad[i], 9);
+            FILE *f = fopen(path_of("bad.exr"), "wb");
+            CHECK(f && fwrite(bytes, 1, size, f) == size && fclose(f) == 0, "rewrite");
+            CHECK(sn_exr_read(path_of("bad.exr"), &img, m, err, sizeof err) == 0, "read '%s': %s", bad[i], err);
+            CHECK(m->n_ranges == -1, "'%s' accepted: %d ranges", bad[i], m->n_ranges);
+            sn_image_free(&img);
+            char *argv[] = {"merge", "-q", "-o", (char *)path_of("badout.exr"), (char *)path_of("bad.exr"), NULL};
+            CHECK(sn_cmd_merge(5, argv) == 1, "merge took a malformed header '%s'", bad[i]);
+        }
+        free(bytes);
+    }
+    free(m);
+}
+
+static int file_exists(const char *name) { return access(path_of(name), F_OK) == 0; }
+
+static void test_merge_command(void)
+{
+    SnSampleRange a[1] = {{0, 4}}, b[1] = {{4, 16}}, c[2] = {{16, 20}, {100, 104}};
+    write_part("a.exr", 4, 3, 1.0f, a, 1, 7, "s1", "float");
+    write_part("b.exr", 4, 3, 2.0f, b, 1, 7, "s1", "float");
+    write_part("c.exr", 4, 3, 4.0f, c, 2, 7, "s1", "float");
+    CHECK(merge("abc.exr", "c.exr", "a.exr", "b.exr") == 0, "merge a b c");
+    SnImage img;
+    SnImageMeta *m = calloc(1, sizeof *m);
+    char err[512];
+    CHECK(sn_exr_read(path_of("abc.exr"), &img, m, err, sizeof err) == 0, "read merged: %s", err);
+    CHECK(m->spp == 24 && m->n_ranges == 2 && m->ranges[0].begin == 0 && m->ranges[0].end == 20 &&
+              m->ranges[1].begin == 100 && m->ranges[1].end == 104 && m->seed == 7 && strcmp(m->scene, "s1") == 0,
+          "merged header: spp %llu, %d ranges", (unsigned long long)m->spp, m->n_ranges);
+    CHECK(m->seconds == 4.5, "seconds add up: %g", m->seconds);
+    double worst = 0;
+    for (size_t i = 0; i < 12 * 3; ++i) {
+        double d = 0.001 * (double)(i % 7);
+        double want = ((1.0 + d) * 4 + (2.0 + d) * 12 + (4.0 + d) * 8) / 24;
+        double e = img.rgb[i] - want;
+        if (e < 0) e = -e;
+        if (e > worst) worst = e;
+    }
+    CHECK(worst < 1e-6, "weighted by spp: max error %g", worst);
+    sn_image_free(&img);
+    /* merged images merge again */
+    SnSampleRange d[1] = {{20, 100}};
+    write_part("d.exr", 4, 3, 0.0f, d, 1, 7, "s1", "float");
+    CHECK(merge("all.exr", "abc.exr", "d.exr", NULL) == 0, "merge again");
+    CHECK(sn_exr_read(path_of("all.exr"), &img, m, err, sizeof err) == 0 && m->n_ranges == 1 && m->spp == 104 &&
+              m->ranges[0].end == 104, "one contiguous range 0..104: %d ranges", m->n_ranges);
+    sn_image_free(&img);
+
+    /* refusals: exit 1 and nothing written */
+    SnSampleRange o[1] = {{3, 5}}, far[1] = {{200, 201}};
+    write_part("overlap.exr", 4, 3, 1.0f, o, 1, 7, "s1", "float");
+    write_part("size.exr", 3, 4, 1.0f, far, 1, 7, "s1", "float");
+    write_part("scene.exr", 4, 3, 1.0f, far, 1, 7, "s2", "float");
+    write_part("seed.exr", 4, 3, 1.0f, far, 1, 8, "s1", "float");
+    write_part("precision.exr", 4, 3, 1.0f, far, 1, 7, "s1", "double");
+    const char *refused[] = {"overlap.exr", "size.exr", "scene.exr", "seed.exr", "precision.exr", "missing.exr"};
+    for (size_t i = 0; i < sizeof refused / sizeof *refused; ++i) {
+        int rc = merge("refused.exr", "a.exr", refused[i], NULL);
+        CHECK(rc == 1 && !file_exists("refused.exr"), "%s: exit %d, expected 1 and no output", refused[i], rc);
+    }
+    CHECK(merge("refused.exr", "a.exr", "a.exr", NULL) == 1, "a file with itself overlaps");
+    SnImage plain;
+    CHECK(sn_image_alloc(&plain, 4, 3) == 0, "alloc");
+    CHECK(sn_exr_write(path_of("plain.exr"), &plain, NULL, err, sizeof err) == 0, "write plain");
+    sn_image_free(&plain);
+    CHECK(merge("refused.exr", "plain.exr", "a.exr", NULL) == 1, "not a snell render");
+    CHECK(!file_exists("refused.exr"), "a refusal wrote the output");
+    free(m);
+}
+
+int main(void)
+{
+    snprintf(dir, sizeof dir, "/tmp/snell-merge-XXXXXX");
+    if (!mkdtemp(dir)) {
+        perror("mkdtemp");
+        return 1;
+    }
+    test_ranges();
+    test_header_ranges();
+    test_merge_command();
+    char cmd[300];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    if (system(cmd) != 0) fprintf(stderr, "cannot remove %s\n", dir);
+    if (failures) fprintf(stderr, "%d failures\n", failures);
+    return failures ? 1 : 0;
+}

@@ -1,0 +1,94 @@
+#!/usr/bin/env bash
+# test_merge.sh SNELL EXR_PROBE SCENES_DIR — partial renders without MPI, as a batch scheduler
+# makes them: pieces rendered with --sample-offset merge into the image one render of all their
+# samples gives (up to float rounding of the stored means), in any order and with gaps filled
+# later; `snell merge` refuses other scenes, sizes, seeds, precisions and overlapping samples
+# with one-line messages naming the file, exit 1, and no output.
+set -u
+snell=$(realpath "$1") probe=$(realpath "$2") scenes=$(realpath "$3")
+work=$(mktemp -d /tmp/snell-merge-XXXXXX)
+trap 'rm -rf "$work"' EXIT
+cd "$work" || exit 1
+fails=0 passes=0
+fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
+pass() { passes=$((passes + 1)); }
+# check NAME WANT_RC GREP_PATTERN COMMAND... : exit status and a pattern in stdout+stderr
+check() {
+    local name=$1 want=$2 pat=$3
+    shift 3
+    "$@" > out.txt 2> err.txt
+    local rc=$?
+    if [ $rc -ne "$want" ]; then fail "$name: exit $rc, expected $want: $(head -c 600 err.txt)"; return; fi
+    if [ -n "$pat" ] && ! grep -q -- "$pat" out.txt err.txt; then fail "$name: no '$pat' in: $(head -c 600 err.txt out.txt)"; return; fi
+    pass
+}
+max_abs() { "$snell" compare "$1" "$2" --json | sed -n 's/^  "max_abs": \(.*\),$/\1/p'; }
+# within A B LIMIT: max |A - B| <= LIMIT; prints the figure
+within() {
+    local d; d=$(max_abs "$1" "$2")
+    echo "max |$1 - $2| = ${d:-?}"
+    if awk -v d="${d:-1}" -v l="$3" 'BEGIN { exit !(d <= l) }'; then pass; else fail "$1 vs $2: max_abs ${d:-?} > $3"; fi
+}
+
+scene="$scenes/cornell.json"
+r() { "$snell" render "$scene" -q --width 24 --height 18 "$@"; }
+
+# ---- pieces merge into the whole
+r --spp 16 -o whole.exr
+r --spp 8 -o a.exr
+r --spp 8 --sample-offset 8 -o b.exr
+"$probe" b.exr | grep -q "spp=8 " && pass || fail "b.exr header: $("$probe" b.exr)"
+check "merge halves" 0 "merged 2 images: 16 spp at 24x18, samples 0..16" "$snell" merge a.exr b.exr -o m.exr
+# the merged image holds the same samples: equal up to the rounding of the stored float means
+within m.exr whole.exr 1e-5
+"$probe" m.exr | grep -q "width=24 height=18 spp=16 seed=0" && pass || fail "merged header: $("$probe" m.exr)"
+# three pieces, out of order, the middle one last: the gap then closes
+r --spp 5 -o p0.exr
+r --spp 4 --sample-offset 5 -o p1.exr
+r --spp 7 --sample-offset 9 -o p2.exr
+check "merge with a gap" 0 "and 1 more disjoint ranges" "$snell" merge p2.exr p0.exr -o gap.exr
+check "fill the gap" 0 "samples 0..16 ->" "$snell" merge gap.exr p1.exr -o filled.exr
+within filled.exr whole.exr 1e-5
+check "merge --png" 0 "" "$snell" merge a.exr b.exr -o m2.exr --png m2.png -q
+[ -s m2.png ] && [ ! -s out.txt ] && [ ! -s err.txt ] && pass || fail "merge --png -q: $(ls; cat err.txt)"
+
+# ---- refusals: one line naming the file, exit 1, nothing written
+sed 's/"fov": 39/"fov": 40/' "$scene" > other.json
+cmp -s "$scene" other.json && fail "other.json is not another scene"
+"$snell" render other.json -q --width 24 --height 18 --spp 4 --sample-offset 100 -o other.exr
+r --spp 4 --sample-offset 100 --width 12 -o small.exr
+r --spp 4 --sample-offset 100 --seed 5 -o seed.exr
+r --spp 4 --sample-offset 100 --precision double -o double.exr
+r --spp 4 --sample-offset 6 -o overlap.exr
+echo "not an image" > text.exr
+refuse() { # NAME PATTERN FILES...
+    local name=$1 pat=$2
+    shift 2
+    rm -f refused.exr
+    check "$name" 1 "$pat" "$snell" merge "$@" -o refused.exr
+    [ "$(wc -l < err.txt)" -eq 1 ] && pass || fail "$name: not one line: $(cat err.txt)"
+    [ ! -e refused.exr ] && ! ls refused.exr.* > /dev/null 2>&1 && pass || fail "$name: wrote an output"
+}
+refuse "overlap" "overlap.exr: its samples 6..10 overlap a.exr's samples 0..8" a.exr overlap.exr
+refuse "itself" "a.exr: its samples 0..8 overlap a.exr's samples 0..8" a.exr a.exr
+refuse "merged overlap" "b.exr: its samples 8..16 overlap m.exr's samples 0..16" m.exr b.exr
+refuse "size" "small.exr: its size is 12x18, a.exr's is 24x18" a.exr small.exr
+refuse "scene" "other.exr: its scene (file, size or max depth) is" a.exr other.exr
+refuse "seed" "seed.exr: its seed is 5, a.exr's is 0" a.exr seed.exr
+refuse "precision" "double.exr: its precision is double, a.exr's is float" a.exr double.exr
+refuse "missing" "cannot read missing.exr" a.exr missing.exr
+refuse "not EXR" "text.exr: not an OpenEXR file" a.exr text.exr
+check "unwritable output" 1 "cannot write /nonexistent-dir/x.exr" "$snell" merge a.exr b.exr -o /nonexistent-dir/x.exr
+
+# ---- usage
+check "merge --help" 0 "usage: snell merge" "$snell" merge --help
+"$snell" --help | grep -q "merge A.exr B.exr" && pass || fail "snell --help does not list merge"
+check "merge without -o" 2 "-o OUT.exr" "$snell" merge a.exr b.exr
+check "merge without inputs" 2 "expected the images" "$snell" merge -o x.exr
+check "merge bad option" 2 "unknown" "$snell" merge --bogus a.exr -o x.exr
+"$snell" render --help | grep -q -- "--sample-offset K" && pass || fail "render --help lacks --sample-offset"
+check "offset too large" 2 "would pass sample index 2^32 - 1" "$snell" render "$scene" -q --spp 8 --sample-offset 4294967290
+check "offset not a number" 2 "sample-offset" "$snell" render "$scene" -q --spp 8 --sample-offset -1
+
+echo "$passes passed, $fails failed"
+[ $fails -eq 0 ]

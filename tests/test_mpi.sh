@@ -1,0 +1,125 @@
+#!/usr/bin/env bash
+# test_mpi.sh SNELL EXR_PROBE SCENES_DIR MPIEXEC [quick] — `mpirun -np N snell render` as a cluster user
+# meets it: N ranks give the image one process gives with the same seed and total spp (up to the
+# order of float additions), whatever N and however the spp splits; --seconds renders on every
+# rank and records the disjoint ranges; a rank without a device, or a killed rank, fails the job
+# with a message from rank 0 and no image; Ctrl-C saves the image so far. Runs as root in CI, so
+# Open MPI is told that is intended; --oversubscribe lets 3 ranks share 2 cores. "quick" (the
+# ASan build, several times slower) keeps the equality, merge and no-device checks only.
+set -u
+snell=$(realpath "$1") probe=$(realpath "$2") scenes=$(realpath "$3") mpiexec=$4 quick=${5:-}
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+# no InfiniBand/network probing on a CI box: shared memory between local ranks
+export OMPI_MCA_btl=self,vader OMPI_MCA_btl_vader_single_copy_mechanism=none
+# In the ASan build: Open MPI dlcloses its components at MPI_Finalize, so LeakSanitizer can
+# neither name nor suppress what they keep (frames in "<unknown module>"); leak checking is off
+# for the ranks, every other ASan/UBSan check stays on. No effect on an uninstrumented build.
+export ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0"
+work=$(mktemp -d /tmp/snell-mpi-XXXXXX)
+trap 'rm -rf "$work"' EXIT
+cd "$work" || exit 1
+fails=0 passes=0
+fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
+pass() { passes=$((passes + 1)); }
+mpi() { local np=$1; shift; timeout 60 "$mpiexec" --oversubscribe -np "$np" "$@"; }
+max_abs() { "$snell" compare "$1" "$2" --json | sed -n 's/^  "max_abs": \(.*\),$/\1/p'; }
+within() { # A B LIMIT: max |A - B| <= LIMIT; prints the figure
+    local d; d=$(max_abs "$1" "$2")
+    echo "max |$1 - $2| = ${d:-?}"
+    if awk -v d="${d:-1}" -v l="$3" 'BEGIN { exit !(d <= l) }'; then pass; else fail "$1 vs $2: max_abs ${d:-?} > $3"; fi
+}
+field() { "$probe" "$1" 2> /dev/null | sed -n "s/.* $2=\([^ ]*\).*/\1/p"; }
+
+scene="$scenes/cornell.json"
+opts=(-q --width 24 --height 18)
+
+# ---- N ranks equal one process
+"$snell" render "$scene" "${opts[@]}" --spp 16 -o one16.exr
+mpi 2 "$snell" render "$scene" "${opts[@]}" --spp 16 -o two16.exr; rc=$?
+[ $rc -eq 0 ] && [ "$(field two16.exr spp)" = 16 ] && pass || fail "np 2: exit $rc, $("$probe" two16.exr 2>&1)"
+within two16.exr one16.exr 1e-5
+if [ -z "$quick" ]; then
+# an uneven split (7 = 3 + 2 + 2) on 3 ranks
+"$snell" render "$scene" "${opts[@]}" --spp 7 -o one7.exr
+mpi 3 "$snell" render "$scene" "${opts[@]}" --spp 7 -o three7.exr; rc=$?
+[ $rc -eq 0 ] && [ "$(field three7.exr spp)" = 7 ] && pass || fail "np 3: exit $rc, $("$probe" three7.exr 2>&1)"
+within three7.exr one7.exr 1e-5
+# more ranks than samples: the idle rank renders nothing and the image is still whole
+mpi 3 "$snell" render "$scene" "${opts[@]}" --spp 2 -o three2.exr && pass || fail "np 3 --spp 2: exit $?"
+"$snell" render "$scene" "${opts[@]}" --spp 2 -o one2.exr
+within three2.exr one2.exr 1e-5
+fi
+# an MPI job for a piece (--sample-offset) merges with a one-process piece into the whole
+mpi 2 "$snell" render "$scene" "${opts[@]}" --spp 8 --sample-offset 8 -o upper.exr
+"$snell" render "$scene" "${opts[@]}" --spp 8 -o lower.exr
+"$snell" merge lower.exr upper.exr -o merged16.exr -q && pass || fail "merge of an MPI piece: exit $?"
+within merged16.exr one16.exr 1e-5
+
+# progress and the summary on rank 0 only; PoCL threads per rank: the node's cores shared
+# between its ranks
+cores=$(nproc); want=$((cores / 2)); [ $want -ge 1 ] || want=1
+mpi 2 "$snell" render "$scene" --width 24 --height 18 --spp 4 -o p.exr --stats 2> err.txt
+[ "$(grep -c '^rendered 4 spp at 24x18 on 2 ranks' err.txt)" = 1 ] && pass || fail "summary lines: $(cat err.txt)"
+[ "$(grep -c '^progress: 100%' err.txt)" = 1 ] && pass || fail "progress not from rank 0 alone: $(cat err.txt)"
+grep -q "$want OpenCL threads per rank" err.txt && pass || fail "threads per rank (want $want): $(cat err.txt)"
+
+if [ -z "$quick" ]; then
+# ---- --seconds: every rank renders for the time; disjoint blocks, recorded in the header
+mpi 2 "$snell" render "$scene" "${opts[@]}" --seconds 1 -o timed.exr; rc=$?
+spp=$(field timed.exr spp)
+[ $rc -eq 0 ] && [ "${spp:-0}" -ge 2 ] && pass || fail "--seconds: exit $rc, spp ${spp:-none}"
+grep -a -q "snell:sampleRanges" timed.exr && grep -a -q " 2147483647+" timed.exr && pass ||
+    fail "--seconds: the header lacks rank 1's block"
+"$snell" merge timed.exr timed.exr -o x.exr -q 2> err.txt
+[ $? -eq 1 ] && grep -q "overlap" err.txt && pass || fail "merge of a --seconds image with itself: $(cat err.txt)"
+fi
+
+# ---- failures: a clear message from rank 0, non-zero exit, never an image
+rm -f fail.exr
+mpi 1 "$snell" render "$scene" "${opts[@]}" --spp 4 -o fail.exr : -np 1 "$snell" render "$scene" "${opts[@]}" --spp 4 \
+    -o fail.exr --device 99 > out.txt 2> err.txt; rc=$?
+[ $rc -eq 3 ] && pass || fail "rank 1 without a device: exit $rc"
+grep -q "^snell: rank 1 of 2 (.*): no OpenCL device 99" err.txt && pass || fail "no-device message: $(cat err.txt)"
+ls fail.exr* > /dev/null 2>&1 && fail "a failed job wrote $(ls fail.exr*)" || pass
+[ -n "$quick" ] && { echo "$passes passed, $fails failed (quick)"; [ $fails -eq 0 ]; exit; }
+mpi 2 "$snell" render missing.json -q > out.txt 2> err.txt; rc=$?
+[ $rc -eq 1 ] && grep -q "^snell: missing.json" err.txt && pass || fail "missing scene: exit $rc: $(cat err.txt)"
+mpi 1 "$snell" render "$scene" "${opts[@]}" --spp 4 -o fail.exr : -np 1 "$snell" render "$scene" "${opts[@]}" --spp 4 \
+    -o fail.exr --seed 9 > out.txt 2> err.txt; rc=$?
+[ $rc -eq 1 ] && grep -q "rank 1 of 2 .*renders another image than rank 0" err.txt && pass ||
+    fail "ranks with other seeds: exit $rc: $(cat err.txt)"
+ls fail.exr* > /dev/null 2>&1 && fail "a refused job wrote $(ls fail.exr*)" || pass
+
+# a killed rank: the job ends (no hang), rank 0 says so, no image
+rank_pid() { # MPIRUN_PID RANK: the pid of that rank (a child of mpirun)
+    local p
+    for p in $(pgrep -P "$1"); do
+        tr '\0' '\n' < "/proc/$p/environ" 2> /dev/null | grep -qx "OMPI_COMM_WORLD_RANK=$2" && echo "$p" && return
+    done
+}
+long=(-q --width 64 --height 48 --spp 100000000)
+"$mpiexec" --oversubscribe -np 2 "$snell" render "$scene" "${long[@]}" -o killed.exr > out.txt 2> err.txt & mp=$!
+victim=""
+for _ in $(seq 50); do sleep 0.1; victim=$(rank_pid $mp 1); [ -n "$victim" ] && break; done
+sleep 1
+[ -n "$victim" ] && kill -KILL "$victim"
+start=$(date +%s)
+( sleep 30; kill -KILL $mp 2> /dev/null ) & guard=$!
+wait $mp; rc=$?
+kill $guard 2> /dev/null; wait $guard 2> /dev/null
+[ -n "$victim" ] && [ $rc -ne 0 ] && [ $(($(date +%s) - start)) -lt 30 ] && pass || fail "killed rank: exit $rc (pid ${victim:-none})"
+grep -q "^snell: rank 0 of 2: the MPI job is being terminated .* no image written" err.txt && pass ||
+    fail "killed rank: no message from rank 0: $(cat err.txt)"
+ls killed.exr* > /dev/null 2>&1 && fail "a killed job wrote $(ls killed.exr*)" || pass
+
+# ---- Ctrl-C (mpirun passes it to the ranks as SIGTERM): the image so far, its true spp
+"$mpiexec" --oversubscribe -np 2 "$snell" render "$scene" "${long[@]}" -o int.exr > out.txt 2> err.txt & mp=$!
+sleep 2
+kill -INT $mp
+wait $mp
+spp=$(field int.exr spp)
+[ "${spp:-0}" -gt 0 ] && [ "${spp:-0}" -lt 100000000 ] && pass || fail "Ctrl-C: spp ${spp:-none}: $(cat err.txt)"
+ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left: $(ls)" || pass
+
+echo "$passes passed, $fails failed"
+[ $fails -eq 0 ]
