@@ -9,8 +9,9 @@
 set -u
 snell=$(realpath "$1") probe=$(realpath "$2") scenes=$(realpath "$3") mpiexec=$4 quick=${5:-}
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
-# no InfiniBand/network probing on a CI box: shared memory between local ranks
-export OMPI_MCA_btl=self,vader OMPI_MCA_btl_vader_single_copy_mechanism=none
+# One machine: no ssh needed to start ranks (CI images may have none), no InfiniBand/network
+# probing, shared memory between the ranks (without CMA, which containers often forbid).
+export OMPI_MCA_plm=isolated OMPI_MCA_btl=self,vader OMPI_MCA_btl_vader_single_copy_mechanism=none
 # In the ASan build: Open MPI dlcloses its components at MPI_Finalize, so LeakSanitizer can
 # neither name nor suppress what they keep (frames in "<unknown module>"); leak checking is off
 # for the ranks, every other ASan/UBSan check stays on. No effect on an uninstrumented build.
