@@ -230,10 +230,11 @@ typedef struct {
     SnRenderer *r;
     double *strip;         /* 3 * STRIP_PIXELS doubles: this rank's sums of one strip */
     SnSums sums;           /* rank 0: the job's sums */
-    uint64_t *all;         /* rank 0: (first sample, spp, non-finite) of every rank */
+    uint64_t *all;         /* rank 0: (first sample, spp, non-finite, kernel µs) of every rank */
     SnSampleRange *ranges; /* rank 0: their union */
     int n_ranges;
     uint64_t nonfinite;    /* rank 0: the job's non-finite samples */
+    uint64_t kernel_us;    /* rank 0: the ranks' time in launches, microseconds */
 } Combine;
 
 /* Adds every rank's sums into c->sums on rank 0 and gathers the ranks' sample ranges; every rank
@@ -257,24 +258,27 @@ static int combine(Combine *c)
     }
     uint64_t nonfinite = 0;
     if (!code && sn_renderer_nonfinite(r, &nonfinite, msg, sizeof msg)) code = SN_EXIT_SYSTEM;
-    uint64_t mine[3] = {r->sample_offset, r->spp_done, nonfinite};
+    uint64_t mine[4] = {r->sample_offset, r->spp_done, nonfinite, (uint64_t)(r->kernel_seconds * 1e6)};
     MPI_Request req;
-    if (MPI_Igather(mine, 3, MPI_UINT64_T, c->all, 3, MPI_UINT64_T, 0, MPI_COMM_WORLD, &req) != MPI_SUCCESS)
+    if (MPI_Igather(mine, 4, MPI_UINT64_T, c->all, 4, MPI_UINT64_T, 0, MPI_COMM_WORLD, &req) != MPI_SUCCESS)
         abandon(job, "collecting the ranks' sample ranges");
     wait_for(job, &req, "collecting the ranks' sample ranges");
     if (job->rank == 0) {
         c->n_ranges = 0;
         c->sums.spp = 0;
         c->nonfinite = 0;
+        c->kernel_us = 0;
         for (int i = 0; i < job->size && !code; ++i) {
-            SnSampleRange add = {c->all[3 * i], c->all[3 * i] + c->all[3 * i + 1]};
+            const uint64_t *ri = c->all + 4 * i;
+            SnSampleRange add = {ri[0], ri[0] + ri[1]};
             if (sn_ranges_add(c->ranges, &c->n_ranges, add, NULL)) { /* disjoint by construction */
                 snprintf(msg, sizeof msg, "the ranks' sample ranges overlap (rank %d: %llu..%llu)", i,
                          (unsigned long long)add.begin, (unsigned long long)add.end);
                 code = SN_EXIT_SYSTEM;
             }
-            c->sums.spp += c->all[3 * i + 1];
-            c->nonfinite += c->all[3 * i + 2];
+            c->sums.spp += ri[1];
+            c->nonfinite += ri[2];
+            c->kernel_us += ri[3];
         }
     }
     return agree(job, code, msg, 0);
@@ -398,7 +402,7 @@ int sn_render_mpi(int argc, char **argv)
         c.strip = malloc((npix < STRIP_PIXELS ? npix : STRIP_PIXELS) * 3 * sizeof *c.strip);
         int ok = c.strip != NULL;
         if (job.rank == 0) {
-            c.all = malloc((size_t)job.size * 3 * sizeof *c.all);
+            c.all = malloc((size_t)job.size * 4 * sizeof *c.all);
             c.ranges = malloc(SN_MAX_SAMPLE_RANGES * sizeof *c.ranges);
             ok = ok && c.all && c.ranges && !sn_sums_init(&c.sums, s.width, s.height);
         }
@@ -442,10 +446,10 @@ int sn_render_mpi(int argc, char **argv)
                     per_sample = (sn_now() - p0) / k;
             }
             elapsed = sn_now() - t0;
+            int snap = job.rank == 0 && a.snapshot_every > 0 && sn_now() - last_snap >= a.snapshot_every;
             uint64_t v[6] = {(uint64_t)failed, (uint64_t)(got_int || got_term),
                              (uint64_t)(a.seconds > 0 && elapsed >= a.seconds), (uint64_t)(r.spp_done < mine),
-                             r.spp_done,
-                             (uint64_t)(job.rank == 0 && a.snapshot_every > 0 && sn_now() - last_snap >= a.snapshot_every)};
+                             r.spp_done, (uint64_t)snap};
             sum_u64(&job, v, 6, "exchanging the ranks' progress");
             sn_progress_update(&prog, v[4], elapsed);
             pixels_spp = v[4];
@@ -453,10 +457,10 @@ int sn_render_mpi(int argc, char **argv)
                 interrupted = v[0] == 0 && v[1] > 0;
                 break;
             }
-            if (v[5]) { /* a snapshot: the image so far, combined */
+            if (v[5]) { /* a snapshot: the image so far, combined; a failed write stops the job */
                 if ((status = combine(&c))) break;
-                if (job.rank == 0) code = pixels_spp ? write_combined(&c, &s, &a, out, elapsed, msg, sizeof msg) : 0;
-                if ((status = agree(&job, job.rank == 0 ? code : 0, msg, 0))) break;
+                if (job.rank == 0 && pixels_spp && write_combined(&c, &s, &a, out, elapsed, msg, sizeof msg))
+                    failed = 1;
                 last_snap = sn_now();
             }
         }
@@ -465,18 +469,14 @@ int sn_render_mpi(int argc, char **argv)
         if (!status) status = agree(&job, failed ? SN_EXIT_SYSTEM : 0, msg, 0);
     }
 
-    /* The image: every rank's sums to rank 0, which writes it. */
+    /* The image: every rank's sums to rank 0, which writes it. The other ranks do not wait for the
+     * write (after Ctrl-C, mpirun's kill timeout runs): a failed write is rank 0's exit status,
+     * which mpirun reports as the job's. */
     if (!status && pixels_spp > 0) {
         status = combine(&c);
-        if (!status) {
-            code = job.rank == 0 ? write_combined(&c, &s, &a, out, seconds, msg, sizeof msg) : 0;
-            status = agree(&job, code, msg, 0);
-        }
-        double kernel = r.kernel_seconds, kernel_all = 0;
-        if (MPI_Ireduce(&kernel, &kernel_all, 1, MPI_DOUBLE, MPI_SUM, 0, MPI_COMM_WORLD, &req) != MPI_SUCCESS)
-            abandon(&job, "adding up the ranks' statistics");
-        wait_for(&job, &req, "adding up the ranks' statistics");
-        kernel = kernel_all;
+        if (!status && job.rank == 0 && (status = write_combined(&c, &s, &a, out, seconds, msg, sizeof msg)))
+            fprintf(stderr, "snell: %s\n", msg);
+        double kernel = (double)c.kernel_us * 1e-6;
         if (!status && job.rank == 0) {
             uint64_t spp = c.sums.spp;
             if (!a.quiet) {
@@ -484,7 +484,8 @@ int sn_render_mpi(int argc, char **argv)
                 fprintf(stderr, "%s %llu spp at %dx%d on %d rank%s in %.2f s (%.2f Msamples/s, kernel build %.2f s) "
                                 "-> %s%s%s\n",
                         interrupted ? "interrupted after" : "rendered", (unsigned long long)spp, r.width, r.height,
-                        job.size, job.size == 1 ? "" : "s", seconds, ms, r.build_seconds, out, a.png ? ", " : "", a.png ? a.png : "");
+                        job.size, job.size == 1 ? "" : "s", seconds, ms, r.build_seconds, out, a.png ? ", " : "",
+                        a.png ? a.png : "");
                 if (c.n_ranges > 1)
                     fprintf(stderr, "sample ranges: %d disjoint ranges (snell:sampleRanges in the header)\n",
                             c.n_ranges);
@@ -493,8 +494,8 @@ int sn_render_mpi(int argc, char **argv)
                 fprintf(stderr,
                         "stats: %d rank%s, spp %llu, non-finite samples %llu, kernel %.3f s (all ranks) of %.3f s, "
                         "build %.3f s, device %s, %ld OpenCL threads per rank, options:%s\n",
-                        job.size, job.size == 1 ? "" : "s", (unsigned long long)spp, (unsigned long long)c.nonfinite, kernel, seconds,
-                        r.build_seconds, cl.name, threads, r.options);
+                        job.size, job.size == 1 ? "" : "s", (unsigned long long)spp, (unsigned long long)c.nonfinite,
+                        kernel, seconds, r.build_seconds, cl.name, threads, r.options);
             if (c.nonfinite && !a.quiet)
                 fprintf(stderr, "snell: warning: %llu non-finite samples were dropped\n",
                         (unsigned long long)c.nonfinite);
