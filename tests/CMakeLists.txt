@@ -65,5 +65,8 @@ add_test(NAME fit COMMAND test_fit)
 add_test(NAME analysis_cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_analysis.sh" $<TARGET_FILE:snell>
          $<TARGET_FILE:exr_probe>)
 
+snell_test(test_intersect)
+add_test(NAME intersect_vs_reference COMMAND test_intersect)
+
 snell_test(test_nee)
 add_test(NAME nee_unbiased COMMAND test_nee "${CMAKE_SOURCE_DIR}/scenes")
