@@ -3,12 +3,19 @@
  * names the file and either line:column (syntax) or the JSON path of the offending value. */
 #include "scene.h"
 
+#include <errno.h>
+#include <fcntl.h>
 #include <jansson.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "util.h"
 
 const char *const sn_scene_material_names[SN_SCENE_MAT_TYPES] = {"diffuse", "mirror", "dielectric",
                                                                  "emitter"};
@@ -21,18 +28,59 @@ typedef struct {
     size_t errlen;
 } Ctx;
 
+/* Length of the valid UTF-8 sequence at p (1..4), or 0 if it is not one (overlong forms,
+ * surrogates and code points past U+10FFFF are invalid). */
+static size_t utf8_seq(const unsigned char *p)
+{
+    if (p[0] < 0x80) return 1;
+    size_t n = p[0] >= 0xc2 && p[0] <= 0xdf ? 2 : p[0] >= 0xe0 && p[0] <= 0xef ? 3 : p[0] >= 0xf0 && p[0] <= 0xf4 ? 4 : 0;
+    for (size_t i = 1; i < n; ++i)
+        if ((p[i] & 0xc0) != 0x80) return 0;
+    if ((p[0] == 0xe0 && p[1] < 0xa0) || (p[0] == 0xed && p[1] > 0x9f) || (p[0] == 0xf0 && p[1] < 0x90)
+        || (p[0] == 0xf4 && p[1] > 0x8f))
+        return 0;
+    return n;
+}
+
+/* Copies text into out as one line of valid UTF-8: control characters and bytes that are not
+ * UTF-8 become \xNN, and truncation never splits a character. Scene text reaches messages
+ * through keys, names and the parser's "near '...'" excerpts. */
+static void one_line(char *out, size_t n, const char *text)
+{
+    size_t o = 0;
+    if (!n) return;
+    for (const unsigned char *p = (const unsigned char *)text; *p;) {
+        size_t len = utf8_seq(p);
+        char esc[8];
+        const char *piece = (const char *)p;
+        if (len == 0 || *p < 0x20 || *p == 0x7f) {
+            snprintf(esc, sizeof esc, "\\x%02x", *p);
+            piece = esc;
+            len = 4;
+            ++p;
+        } else {
+            p += len;
+        }
+        if (o + len >= n) break;
+        memcpy(out + o, piece, len);
+        o += len;
+    }
+    out[o] = 0;
+}
+
 /* Formats "FILE: PATH: message" into the context's error buffer; always returns -1. */
 static int fail(const Ctx *c, const char *path, const char *fmt, ...)
 {
-    char msg[512];
+    char msg[512], line[1024];
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
     if (path && *path)
-        snprintf(c->err, c->errlen, "%s: %s: %s", c->file, path, msg);
+        snprintf(line, sizeof line, "%s: %s: %s", c->file, path, msg);
     else
-        snprintf(c->err, c->errlen, "%s: %s", c->file, msg);
+        snprintf(line, sizeof line, "%s: %s", c->file, msg);
+    one_line(c->err, c->errlen, line);
     return -1;
 }
 
@@ -50,13 +98,36 @@ static const char *type_name(const json_t *v)
     }
 }
 
-/* A short rendering of a value for messages: numbers and short strings verbatim. */
+/* A short rendering of a value for messages: numbers verbatim, short strings quoted with JSON's
+ * escapes (so a value with a newline or a quote in it still reads as one line). */
 static void describe(const json_t *v, char *out, size_t n)
 {
-    if (json_is_number(v))
+    if (json_is_number(v)) {
         snprintf(out, n, "%.17g", json_number_value(v));
-    else if (json_is_string(v) && json_string_length(v) <= 40)
-        snprintf(out, n, "\"%s\"", json_string_value(v));
+        return;
+    }
+    if (json_is_string(v) && json_string_length(v) <= 40) {
+        const unsigned char *p = (const unsigned char *)json_string_value(v);
+        size_t o = 0;
+        out[o++] = '"';
+        for (; *p && o + 8 < n; ++p) {
+            if (*p == '"' || *p == '\\') {
+                out[o++] = '\\';
+                out[o++] = (char)*p;
+            } else if (*p < 0x20 || *p == 0x7f) {
+                o += (size_t)snprintf(out + o, n - o, "\\u%04x", *p);
+            } else {
+                out[o++] = (char)*p;
+            }
+        }
+        if (!*p) {
+            out[o++] = '"';
+            out[o] = 0;
+            return;
+        }
+    }
+    if (json_is_string(v))
+        snprintf(out, n, "a string of %zu bytes", json_string_length(v));
     else
         snprintf(out, n, "%s", type_name(v));
 }
@@ -328,7 +399,20 @@ static int coincide_in_float(const double a[3], const double b[3])
     return 1;
 }
 
-static int load_object(const Ctx *c, const char *path, json_t *o, const SnScene *s, SnSceneObject *out)
+/* Materials sorted by name, so that resolving 65536 objects against 65536 materials is not 2^32
+ * string comparisons. */
+static int by_name_order(const void *a, const void *b)
+{
+    return strcmp((*(const SnSceneMaterial *const *)a)->name, (*(const SnSceneMaterial *const *)b)->name);
+}
+
+static int by_name_key(const void *key, const void *elem)
+{
+    return strcmp(*(const char *const *)key, (*(const SnSceneMaterial *const *)elem)->name);
+}
+
+static int load_object(const Ctx *c, const char *path, json_t *o, const SnScene *s,
+                       const SnSceneMaterial *const *by_name, SnSceneObject *out)
 {
     static const char *const ks[] = {"type", "center", "radius", "material", NULL};
     static const char *const kp[] = {"type", "point", "normal", "material", NULL};
@@ -358,9 +442,9 @@ static int load_object(const Ctx *c, const char *path, json_t *o, const SnScene 
         describe(mv, got, sizeof got);
         return fail(c, p, "must be a material name (a string), got %s", got);
     }
-    out->material = -1;
-    for (int i = 0; i < s->n_materials; ++i)
-        if (strcmp(s->materials[i].name, json_string_value(mv)) == 0) out->material = i;
+    const char *want = json_string_value(mv);
+    const SnSceneMaterial *const *hit = bsearch(&want, by_name, (size_t)s->n_materials, sizeof *by_name, by_name_key);
+    out->material = hit ? (int)(*hit - s->materials) : -1;
     if (out->material < 0) {
         describe(mv, got, sizeof got);
         return fail(c, p, "unknown material %s (not defined in \"materials\")", got);
@@ -415,51 +499,187 @@ static int load_objects(const Ctx *c, json_t *root, SnScene *s)
         return fail(c, "objects", "%zu objects exceed snell's limit of %d (there is no acceleration structure yet)",
                     n, SN_MAX_OBJECTS);
     s->objects = calloc(n ? n : 1, sizeof *s->objects);
-    if (!s->objects) return fail(c, "objects", "out of memory");
-    for (size_t i = 0; i < n; ++i) {
+    const SnSceneMaterial **by_name = malloc((s->n_materials ? (size_t)s->n_materials : 1) * sizeof *by_name);
+    if (!s->objects || !by_name) {
+        free(by_name);
+        return fail(c, "objects", "out of memory");
+    }
+    for (int i = 0; i < s->n_materials; ++i) by_name[i] = &s->materials[i];
+    qsort(by_name, (size_t)s->n_materials, sizeof *by_name, by_name_order);
+    int rc = 0;
+    for (size_t i = 0; i < n && !rc; ++i) {
         char p[64];
         snprintf(p, sizeof p, "objects[%zu]", i);
-        if (load_object(c, p, json_array_get(objs, i), s, &s->objects[i])) return -1;
-        s->n_objects = (int)i + 1;
+        rc = load_object(c, p, json_array_get(objs, i), s, by_name, &s->objects[i]);
+        if (!rc) s->n_objects = (int)i + 1;
     }
+    free(by_name);
+    return rc;
+}
+
+/* The scene's identity: FNV-1a over its canonical JSON text (compact, sorted keys), streamed
+ * from the encoder so that no copy of a large scene is made. */
+static int fnv1a(const char *buf, size_t size, void *data)
+{
+    uint64_t *h = data;
+    for (size_t i = 0; i < size; ++i) *h = (*h ^ (unsigned char)buf[i]) * 1099511628211ull;
     return 0;
 }
 
-static uint64_t fnv1a(const char *text)
+/* jansson's allocations while a scene is parsed and checked are counted against a budget, so that
+ * no input can make the loader's memory grow without bound: a file of 10^6 objects (only 65536
+ * are allowed) or 4 million empty objects is parsed in full before its length can be checked,
+ * at up to ~100 bytes of parser memory per byte of input. Swapped in for one load at a time (the
+ * host is single-threaded; every value allocated in the window is freed in it). */
+typedef union {
+    size_t size;
+    max_align_t align;
+} BudgetHead;
+
+static size_t budget_used;
+static int budget_exceeded;
+
+static void *budget_malloc(size_t n)
 {
-    uint64_t h = 1469598103934665603ull;
-    for (const unsigned char *p = (const unsigned char *)text; *p; ++p) h = (h ^ *p) * 1099511628211ull;
-    return h;
+    size_t need = n + sizeof(BudgetHead);
+    if (n > SN_MAX_PARSE_BYTES || need > SN_MAX_PARSE_BYTES - budget_used) {
+        budget_exceeded = 1;
+        return NULL;
+    }
+    BudgetHead *h = malloc(need);
+    if (!h) return NULL;
+    h->size = need;
+    budget_used += need;
+    return h + 1;
+}
+
+static void budget_free(void *p)
+{
+    if (!p) return;
+    BudgetHead *h = (BudgetHead *)p - 1;
+    budget_used -= h->size;
+    free(h);
+}
+
+static int load_root(const Ctx *c, json_t *root, SnScene *s)
+{
+    static const char *const keys[] = {"camera", "image", "render", "background", "materials", "objects", NULL};
+    if (!json_is_object(root)) {
+        char got[64];
+        describe(root, got, sizeof got);
+        return fail(c, NULL, "the top level must be an object, got %s", got);
+    }
+    if (check_keys(c, "", root, keys) || load_camera(c, root, s) || load_image_render(c, root, s)
+        || load_materials(c, root, s) || load_objects(c, root, s))
+        return -1;
+    s->hash = 1469598103934665603ull;
+    if (json_dump_callback(root, fnv1a, &s->hash, JSON_COMPACT | JSON_SORT_KEYS))
+        return fail(c, NULL, "the scene needs more than %d MiB of parser memory (snell's limit)",
+                    (int)(SN_MAX_PARSE_BYTES >> 20));
+    return 0;
+}
+
+int sn_scene_load_buffer(const char *name, const char *text, size_t len, SnScene *s, char *err, size_t errlen)
+{
+    Ctx c = {name, err, errlen};
+    memset(s, 0, sizeof *s);
+    if (len > SN_MAX_SCENE_BYTES)
+        return fail(&c, NULL, "%zu bytes exceed snell's limit of %d MiB for a scene file", len,
+                    (int)(SN_MAX_SCENE_BYTES >> 20));
+    /* RFC 8259 lets parsers ignore a byte order mark; editors on some systems write one. */
+    if (len >= 3 && memcmp(text, "\xef\xbb\xbf", 3) == 0) {
+        text += 3;
+        len -= 3;
+    }
+    if (len == 0) return fail(&c, NULL, "the file is empty (a scene is a JSON object)");
+    const char *nul = memchr(text, 0, len); /* the parser would take it for the end of the input */
+    if (nul) return fail(&c, NULL, "a NUL byte at offset %zu: not a text file", (size_t)(nul - text));
+    json_malloc_t old_malloc;
+    json_free_t old_free;
+    json_get_alloc_funcs(&old_malloc, &old_free);
+    json_set_alloc_funcs(budget_malloc, budget_free);
+    budget_used = 0;
+    budget_exceeded = 0;
+    json_error_t je;
+    json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &je);
+    int rc = -1;
+    if (!root) {
+        char line[1024];
+        if (budget_exceeded)
+            snprintf(line, sizeof line,
+                     "%s: too large: parsing it needs more than %d MiB of memory, snell's limit (the largest valid "
+                     "scenes, %d objects and %d materials, need less than half of it)",
+                     name, (int)(SN_MAX_PARSE_BYTES >> 20), SN_MAX_OBJECTS, SN_MAX_MATERIALS);
+        else if (json_error_code(&je) == json_error_stack_overflow)
+            snprintf(line, sizeof line, "%s:%d:%d: arrays and objects nested more than %d deep (the parser's limit)",
+                     name, je.line, je.column, JSON_PARSER_MAX_DEPTH);
+        else if (je.line <= 0)
+            snprintf(line, sizeof line, "%s: %s", name, *je.text ? je.text : "cannot parse (out of memory)");
+        else
+            snprintf(line, sizeof line, "%s:%d:%d: %s", name, je.line, je.column, je.text);
+        one_line(err, errlen, line);
+    } else {
+        rc = load_root(&c, root, s);
+        json_decref(root);
+    }
+    json_set_alloc_funcs(old_malloc, old_free);
+    if (rc) sn_scene_free(s);
+    return rc;
 }
 
 int sn_scene_load(const char *path, SnScene *s, char *err, size_t errlen)
 {
-    static const char *const keys[] = {"camera", "image", "render", "background", "materials", "objects", NULL};
     Ctx c = {path, err, errlen};
     memset(s, 0, sizeof *s);
-    json_error_t je;
-    json_t *root = json_load_file(path, JSON_REJECT_DUPLICATES, &je);
-    if (!root) {
-        if (je.line <= 0)
-            snprintf(err, errlen, "%s: %s", path, je.text);
-        else
-            snprintf(err, errlen, "%s:%d:%d: %s", path, je.line, je.column, je.text);
-        return -1;
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return fail(&c, NULL, "cannot open: %s", strerror(errno));
+    struct stat st;
+    if (fstat(fd, &st)) {
+        int e = errno;
+        close(fd);
+        return fail(&c, NULL, "cannot read: %s", strerror(e));
     }
-    int rc = -1;
-    if (!json_is_object(root)) {
-        char got[64];
-        describe(root, got, sizeof got);
-        fail(&c, NULL, "the top level must be an object, got %s", got);
-    } else if (!check_keys(&c, "", root, keys) && !load_camera(&c, root, s) && !load_image_render(&c, root, s)
-               && !load_materials(&c, root, s) && !load_objects(&c, root, s)) {
-        char *canon = json_dumps(root, JSON_COMPACT | JSON_SORT_KEYS);
-        s->hash = canon ? fnv1a(canon) : 0;
-        free(canon);
-        rc = 0;
+    if (S_ISDIR(st.st_mode)) {
+        close(fd);
+        return fail(&c, NULL, "is a directory, not a scene file");
     }
-    json_decref(root);
-    if (rc) sn_scene_free(s);
+    size_t limit = SN_MAX_SCENE_BYTES;
+    if (S_ISREG(st.st_mode) && (uintmax_t)st.st_size > limit) {
+        close(fd);
+        return fail(&c, NULL, "%jd bytes exceed snell's limit of %d MiB for a scene file", (intmax_t)st.st_size,
+                    (int)(limit >> 20));
+    }
+    /* Read at most one byte past the limit: pipes and growing files have no size to check first. */
+    size_t cap = S_ISREG(st.st_mode) ? (size_t)st.st_size + 1 : 65536, n = 0;
+    char *buf = malloc(cap);
+    int e = 0;
+    while (buf && !e) {
+        if (n == cap) {
+            if (cap > limit) break; /* limit + 1 bytes read */
+            size_t grow = cap > limit / 2 ? limit + 1 : 2 * cap;
+            char *grown = realloc(buf, grow);
+            if (!grown) {
+                free(buf);
+                buf = NULL;
+                break;
+            }
+            buf = grown;
+            cap = grow;
+        }
+        ssize_t got = read(fd, buf + n, cap - n);
+        if (got < 0 && errno != EINTR) e = errno;
+        if (got == 0) break;
+        if (got > 0) n += (size_t)got;
+    }
+    close(fd);
+    if (!buf) return fail(&c, NULL, "out of memory reading the file");
+    if (e || n > limit) {
+        free(buf);
+        if (e) return fail(&c, NULL, "cannot read: %s", strerror(e));
+        return fail(&c, NULL, "more than %d MiB, snell's limit for a scene file", (int)(limit >> 20));
+    }
+    int rc = sn_scene_load_buffer(path, buf, n, s, err, errlen);
+    free(buf);
     return rc;
 }
 

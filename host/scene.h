@@ -16,6 +16,8 @@ enum { SN_SCENE_SPHERE, SN_SCENE_PLANE, SN_SCENE_CYLINDER, SN_SCENE_FRUSTUM, SN_
 #define SN_MAX_OBJECTS 65536     /* no acceleration structure: every ray tests every object */
 #define SN_MAX_MATERIALS 65536
 #define SN_MAX_MAGNITUDE 1e15    /* |coordinate|, color, emission: squares stay finite in float */
+#define SN_MAX_SCENE_BYTES ((size_t)64 << 20)  /* a scene file (the largest valid ones: ~48 MB) */
+#define SN_MAX_PARSE_BYTES ((size_t)512 << 20) /* the JSON parser's memory while a scene loads */
 
 typedef struct {
     char *name;
@@ -47,9 +49,16 @@ typedef struct {
     uint64_t hash; /* of the canonical JSON text: identifies the scene in image headers */
 } SnScene;
 
-/* Loads and validates PATH. On failure returns -1 with a one-line message in err:
- * "PATH:LINE:COL: ..." for JSON syntax, "PATH: json.path: ..." for meaning. */
+/* Loads and validates PATH. On failure returns -1 with a one-line message in err (valid UTF-8, no
+ * control characters): "PATH:LINE:COL: ..." for JSON syntax, "PATH: json.path: ..." for meaning,
+ * "PATH: ..." for the file itself. Memory is bounded whatever the input: the file by
+ * SN_MAX_SCENE_BYTES, the parser by SN_MAX_PARSE_BYTES. Not thread-safe: jansson's allocator is
+ * swapped for a budgeted one during the call. */
 int sn_scene_load(const char *path, SnScene *scene, char *err, size_t errlen);
+/* The same from text in memory (len bytes, no terminator needed); name stands for the file in
+ * messages. A leading UTF-8 byte order mark is ignored. */
+int sn_scene_load_buffer(const char *name, const char *text, size_t len, SnScene *scene, char *err,
+                         size_t errlen);
 void sn_scene_free(SnScene *scene);
 
 /* Checks a camera, e.g. after command-line overrides; -1 with a message if unusable. */
