@@ -7,6 +7,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "util.h"
+
 static void put(SnPacked *p, size_t i, double v)
 {
     if (p->use_double)
@@ -17,8 +19,10 @@ static void put(SnPacked *p, size_t i, double v)
 
 static void normalize3(const double v[3], double out[3])
 {
-    double l = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    for (int i = 0; i < 3; ++i) out[i] = v[i] / l;
+    double w[3];
+    sn_vec3_unsubnormal(v, w); /* a valid tiny vector's squares would underflow to a zero length */
+    double l = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    for (int i = 0; i < 3; ++i) out[i] = w[i] / l;
 }
 
 static void cross3(const double a[3], const double b[3], double out[3])
@@ -31,10 +35,11 @@ static void cross3(const double a[3], const double b[3], double out[3])
 /* The contract's camera: f = normalize(look_at - position), r = normalize(f x up), u = r x f. */
 static void pack_camera(const SnScene *s, double cam[SN_CAM_SIZE])
 {
-    double f[3], r[3], u[3], d[3], fr[3];
+    double f[3], r[3], u[3], d[3], fr[3], up[3];
     for (int i = 0; i < 3; ++i) d[i] = s->look_at[i] - s->position[i];
     normalize3(d, f);
-    cross3(f, s->up, fr);
+    sn_vec3_unsubnormal(s->up, up); /* as sn_scene_check_camera sees it: f x up must not underflow */
+    cross3(f, up, fr);
     normalize3(fr, r);
     cross3(r, f, u);
     memset(cam, 0, SN_CAM_SIZE * sizeof(double));

@@ -263,9 +263,11 @@ static double norm3(const double v[3]) { return sqrt(v[0] * v[0] + v[1] * v[1] +
 
 int sn_scene_check_camera(const SnScene *s, char *err, size_t errlen)
 {
-    double f[3], cr[3];
-    for (int i = 0; i < 3; ++i) f[i] = s->look_at[i] - s->position[i];
-    double fl = norm3(f), ul = norm3(s->up);
+    double d[3], f[3], up[3], cr[3];
+    for (int i = 0; i < 3; ++i) d[i] = s->look_at[i] - s->position[i];
+    sn_vec3_unsubnormal(d, f); /* tiny but valid vectors: their squares must not underflow to 0 */
+    sn_vec3_unsubnormal(s->up, up);
+    double fl = norm3(f), ul = norm3(up);
     if (!(fl > 0)) {
         snprintf(err, errlen, "camera.look_at: must differ from camera.position");
         return -1;
@@ -274,9 +276,9 @@ int sn_scene_check_camera(const SnScene *s, char *err, size_t errlen)
         snprintf(err, errlen, "camera.up: must be a non-zero vector");
         return -1;
     }
-    cr[0] = f[1] * s->up[2] - f[2] * s->up[1];
-    cr[1] = f[2] * s->up[0] - f[0] * s->up[2];
-    cr[2] = f[0] * s->up[1] - f[1] * s->up[0];
+    cr[0] = f[1] * up[2] - f[2] * up[1];
+    cr[1] = f[2] * up[0] - f[0] * up[2];
+    cr[2] = f[0] * up[1] - f[1] * up[0];
     if (!(norm3(cr) > 1e-9 * fl * ul)) {
         snprintf(err, errlen, "camera.up: must not be parallel to look_at - position");
         return -1;
@@ -362,8 +364,13 @@ static int load_material(const Ctx *c, const char *path, json_t *m, SnSceneMater
                || get_vec3(c, path, m, "emission", 0, zero, NONNEGATIVE, out->emission) ? -1 : 0;
     case SN_SCENE_MIRROR: return get_vec3(c, path, m, "color", 0, one, NONNEGATIVE, out->color);
     case SN_SCENE_DIELECTRIC:
-        return get_number(c, path, m, "ior", 1, 0, POSITIVE, &out->ior)
-               || get_vec3(c, path, m, "color", 0, one, NONNEGATIVE, out->color) ? -1 : 0;
+        if (get_number(c, path, m, "ior", 1, 0, POSITIVE, &out->ior)) return -1;
+        if (out->ior < 1 / SN_MAX_MAGNITUDE) { /* the kernel divides by it, in float */
+            join(p, sizeof p, path, "ior");
+            return fail(c, p, "%.17g is below snell's limit of %g (1/ior must not exceed %g)", out->ior,
+                        1 / SN_MAX_MAGNITUDE, SN_MAX_MAGNITUDE);
+        }
+        return get_vec3(c, path, m, "color", 0, one, NONNEGATIVE, out->color);
     default: return get_vec3(c, path, m, "emission", 1, NULL, NONNEGATIVE, out->emission);
     }
 }
@@ -462,7 +469,9 @@ static int load_object(const Ctx *c, const char *path, json_t *o, const SnScene 
             || get_vec3(c, path, o, "normal", 1, NULL, ANY, out->b))
             return -1;
         join(p, sizeof p, path, "normal");
-        if (!(norm3(out->b) > 0)) return fail(c, p, "must be a non-zero vector");
+        double nb[3];
+        sn_vec3_unsubnormal(out->b, nb);
+        if (!(norm3(nb) > 0)) return fail(c, p, "must be a non-zero vector");
         return 0;
     case SN_SCENE_CYLINDER:
         if (get_vec3(c, path, o, "from", 1, NULL, ANY, out->a) || get_vec3(c, path, o, "to", 1, NULL, ANY, out->b)
@@ -482,6 +491,13 @@ static int load_object(const Ctx *c, const char *path, json_t *o, const SnScene 
     join(p, sizeof p, path, "to");
     if (coincide_in_float(out->a, out->b))
         return fail(c, p, "must differ from \"from\" (the axis has zero length at float precision)");
+    double len = 0;
+    for (int j = 0; j < 3; ++j) len += (out->b[j] - out->a[j]) * (out->b[j] - out->a[j]);
+    len = sqrt(len);
+    /* The kernel's frustum slope (radius_to - radius_from) / length and its square, in float. */
+    if (fabs(out->r1 - out->r0) > SN_MAX_MAGNITUDE * len)
+        return fail(c, path, "too flat: |radius_to - radius_from| / axis length is %.3g, more than snell's limit of %g",
+                    fabs(out->r1 - out->r0) / len, SN_MAX_MAGNITUDE);
     return 0;
 }
 

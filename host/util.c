@@ -2,6 +2,7 @@
 #include "util.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -48,4 +49,12 @@ char *sn_read_file(const char *path, size_t *size, char *err, size_t errlen)
     buf[n] = 0;
     if (size) *size = n;
     return buf;
+}
+
+void sn_vec3_unsubnormal(const double v[3], double out[3])
+{
+    double m = fmax(fabs(v[0]), fmax(fabs(v[1]), fabs(v[2])));
+    int e = 0;
+    if (m > 0 && m < 0x1p-300) frexp(m, &e);
+    for (int i = 0; i < 3; ++i) out[i] = ldexp(v[i], -e);
 }

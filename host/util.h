@@ -1,4 +1,4 @@
-/* util.h — small host helpers: clocks, whole-file reads, exit codes. */
+/* util.h — small host helpers: clocks, whole-file reads, exit codes, tiny vectors. */
 #ifndef SNELL_UTIL_H
 #define SNELL_UTIL_H
 
@@ -18,5 +18,9 @@
 double sn_now(void); /* monotonic seconds */
 /* Whole file, NUL-terminated; NULL with "cannot read PATH: reason" in err. */
 char *sn_read_file(const char *path, size_t *size, char *err, size_t errlen);
+/* v times a power of two (exact: the direction is unchanged) bringing its largest component into
+ * [0.5, 1) when every component is below 2^-300, where squares and cross products underflow;
+ * any other vector is copied unchanged. */
+void sn_vec3_unsubnormal(const double v[3], double out[3]);
 
 #endif
