@@ -16,6 +16,9 @@ static cl_mem make_buffer(SnRenderer *r, cl_mem_flags flags, size_t size, const 
                           char *err, size_t errlen)
 {
     cl_int rc;
+    /* OpenCL has no empty buffers: an empty one (a scene without objects or lights) is 16 bytes, and
+     * nothing is copied into it (its host array is smaller; the kernel reads none of it). */
+    if (size == 0) data = NULL;
     cl_mem m = clCreateBuffer(r->cl->context, flags | (data ? CL_MEM_COPY_HOST_PTR : 0), size ? size : 16,
                               data ? (void *)data : NULL, &rc);
     if (rc == CL_SUCCESS) r->device_bytes += size ? size : 16;
