@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "progress.h"
@@ -110,6 +111,11 @@ void sn_render_output_path(const SnRenderArgs *a, char *out, size_t n)
  * temporary file beside it. */
 int sn_check_output_writable(const char *path, char *err, size_t errlen)
 {
+    struct stat st; /* the probe beside a directory would succeed, and the final rename fail */
+    if (stat(path, &st) == 0 && S_ISDIR(st.st_mode)) {
+        snprintf(err, errlen, "cannot write %s: %s", path, strerror(EISDIR));
+        return -1;
+    }
     char tmp[4200];
     snprintf(tmp, sizeof tmp, "%s.tmp.%ld.probe", path, (long)getpid());
     int fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL, 0644);

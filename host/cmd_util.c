@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 volatile sig_atomic_t sn_interrupted;
@@ -43,6 +44,11 @@ void sn_catch_sigint(void)
 
 int sn_check_writable(const char *path, char *err, size_t errlen)
 {
+    struct stat st; /* the probe beside a directory would succeed, and the final rename fail */
+    if (stat(path, &st) == 0 && S_ISDIR(st.st_mode)) {
+        snprintf(err, errlen, "cannot write %s: %s", path, strerror(EISDIR));
+        return -1;
+    }
     char tmp[4200];
     snprintf(tmp, sizeof tmp, "%s.tmp.%ld.probe", path, (long)getpid());
     int fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL, 0644);

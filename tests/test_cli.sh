@@ -91,6 +91,50 @@ grep -q "usage: snell render" <("$snell" render --help) && pass || fail "render 
 # Unwritable output: a clear message, exit 1, nothing rendered.
 "$snell" render ok.json -q -o /nonexistent-dir/x.exr 2> err.txt; rc=$?
 if [ $rc -eq 1 ] && grep -q "cannot write /nonexistent-dir/x.exr" err.txt; then pass; else fail "unwritable: exit $rc: $(cat err.txt)"; fi
+# expect_unwritable WHAT REASON ARGS...: exit 1 before rendering, "cannot write PATH: REASON", no file.
+expect_unwritable() {
+    local what=$1 reason=$2
+    shift 2
+    "$snell" render ok.json -q "$@" 2> err.txt; rc=$?
+    if [ $rc -eq 1 ] && grep -q "^snell: cannot write .*: $reason\$" err.txt && [ "$(wc -l < err.txt)" -eq 1 ]; then
+        pass
+    else
+        fail "$what: exit $rc: $(cat err.txt)"
+    fi
+}
+mkdir -p outdir
+touch plainfile
+expect_unwritable "-o an existing directory" "Is a directory" -o outdir
+expect_unwritable "--png an existing directory" "Is a directory" -o ok_dir.exr --png outdir
+expect_unwritable "-o under a regular file" "Not a directory" -o plainfile/x.exr
+ls ok_dir.exr* outdir/* > /dev/null 2>&1 && fail "unwritable outputs left files: $(ls)" || pass
+# A read-only directory: root writes anywhere, so as root the render runs as nobody (setpriv).
+mkdir -p readonly
+chmod 555 readonly
+as_user=()
+if [ "$(id -u)" -eq 0 ]; then
+    chmod 755 "$work"
+    chmod 644 ok.json
+    as_user=(setpriv --reuid=65534 --regid=65534 --clear-groups)
+    command -v setpriv > /dev/null && "${as_user[@]}" "$snell" --version > /dev/null 2>&1 || as_user=(skip)
+fi
+if [ "${as_user[0]:-}" = skip ]; then
+    echo "note: read-only directory case skipped (root, and nobody cannot run $snell through setpriv)"
+else
+    "${as_user[@]}" "$snell" render ok.json -q -o readonly/x.exr 2> err.txt; rc=$?
+    if [ $rc -eq 1 ] && grep -q "^snell: cannot write readonly/x.exr: Permission denied$" err.txt; then pass; else fail "read-only dir: exit $rc: $(cat err.txt)"; fi
+fi
+
+# No OpenCL platform (no ICD registered): a clear message and exit 3, for render and devices.
+mkdir -p no-icd
+OCL_ICD_VENDORS="$PWD/no-icd" "$snell" render ok.json -q -o noicd.exr 2> err.txt; rc=$?
+if [ $rc -eq 3 ] && grep -q "^snell: no OpenCL platform found .*install an ICD such as pocl-opencl-icd$" err.txt && [ ! -e noicd.exr ]; then
+    pass
+else
+    fail "no ICD (render): exit $rc: $(cat err.txt)"
+fi
+OCL_ICD_VENDORS="$PWD/no-icd" "$snell" devices > /dev/null 2> err.txt; rc=$?
+if [ $rc -eq 3 ] && grep -q "no OpenCL platform found" err.txt; then pass; else fail "no ICD (devices): exit $rc: $(cat err.txt)"; fi
 
 # devices lists at least one device with an index.
 if "$snell" devices | grep -q '\[0\]'; then pass; else fail "devices lists no device"; fi
