@@ -21,7 +21,7 @@ inline Surface plane_surface(__global const real *g, uint i, real3 o, real3 d, r
     real3 p = o + t * d;
     out.p = p - (dot(pl.xyz, p) - pl.w) * pl.xyz;
     out.n = pl.xyz;
-    out.err = SN_EPS * (max_abs3(out.p) + fabs(pl.w));
+    out.err = SN_EPS * fmax(max_abs3(out.p), fabs(pl.w));
     return out;
 }
 #endif

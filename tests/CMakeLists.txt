@@ -70,3 +70,8 @@ add_test(NAME intersect_vs_reference COMMAND test_intersect)
 
 snell_test(test_nee)
 add_test(NAME nee_unbiased COMMAND test_nee "${CMAKE_SOURCE_DIR}/scenes")
+
+add_executable(test_stability stability/test_stability.c)
+target_link_libraries(test_stability PRIVATE snell_test_harness)
+target_include_directories(test_stability PRIVATE "${CMAKE_SOURCE_DIR}/host" "${CMAKE_CURRENT_SOURCE_DIR}")
+add_test(NAME stability_suite COMMAND test_stability "${CMAKE_SOURCE_DIR}/scenes" $<TARGET_FILE:snell>)
