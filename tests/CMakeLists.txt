@@ -71,6 +71,60 @@ add_test(NAME intersect_vs_reference COMMAND test_intersect)
 snell_test(test_nee)
 add_test(NAME nee_unbiased COMMAND test_nee "${CMAKE_SOURCE_DIR}/scenes")
 
+# Issue 7, bad input. The scene loader under libFuzzer (tests/fuzz): libFuzzer needs clang while
+# the main build may use gcc, so a custom command compiles the fuzzer with clang from the few host
+# files a loaded scene goes through, with ASan and UBSan. fuzz_scene_loader runs it for 60 s
+# (skipped, exit 77, where clang or its libFuzzer runtime is missing); fuzz_regressions replays the
+# seed corpus and every kept finding through the same target in this build, gcc or not.
+add_executable(fuzz_replay fuzz/replay.c fuzz/fuzz_scene.c)
+target_link_libraries(fuzz_replay PRIVATE snell_core)
+add_test(NAME fuzz_regressions COMMAND fuzz_replay "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions"
+         "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus")
+
+option(SNELL_FUZZ "Build the libFuzzer scene-loader target with clang when clang and libFuzzer are available" ON)
+set(SNELL_FUZZER "${CMAKE_CURRENT_BINARY_DIR}/fuzz_scene")
+set(snell_fuzz_ok FALSE)
+if(SNELL_FUZZ)
+  find_program(SNELL_CLANG NAMES clang clang-14 clang-15 clang-16)
+  if(SNELL_CLANG)
+    set(probe "${CMAKE_CURRENT_BINARY_DIR}/fuzz_probe.c")
+    file(WRITE "${probe}" "#include <stddef.h>\n#include <stdint.h>\nint LLVMFuzzerTestOneInput(const uint8_t *d, size_t n) { (void)d; (void)n; return 0; }\n")
+    execute_process(COMMAND "${SNELL_CLANG}" -fsanitize=fuzzer,address,undefined "${probe}" -o "${probe}.out"
+                    RESULT_VARIABLE probe_rc OUTPUT_QUIET ERROR_QUIET)
+    if(probe_rc EQUAL 0)
+      set(snell_fuzz_ok TRUE)
+    endif()
+  endif()
+  if(NOT snell_fuzz_ok)
+    message(STATUS "fuzz_scene: no clang with libFuzzer (install clang libclang-rt-14-dev); fuzz_scene_loader will skip")
+  endif()
+endif()
+if(snell_fuzz_ok)
+  set(fuzz_sources fuzz/fuzz_scene.c ../host/scene.c ../host/pack.c ../host/feature_set.c ../host/lights.c
+                   ../host/util.c)
+  list(TRANSFORM fuzz_sources PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/")
+  set(opencl_includes "")
+  foreach(dir ${OpenCL_INCLUDE_DIRS})
+    list(APPEND opencl_includes "-I${dir}")
+  endforeach()
+  add_custom_command(
+    OUTPUT "${SNELL_FUZZER}"
+    COMMAND "${SNELL_CLANG}" -std=c11 -g -O1 -Wall -Wextra -fsanitize=fuzzer,address,undefined
+            -fno-sanitize-recover=undefined -fno-omit-frame-pointer -D_XOPEN_SOURCE=700
+            -DCL_TARGET_OPENCL_VERSION=120 "-I${CMAKE_SOURCE_DIR}/host" "-I${CMAKE_SOURCE_DIR}/kernels"
+            ${opencl_includes} ${JANSSON_CFLAGS} ${fuzz_sources} -o "${SNELL_FUZZER}" ${JANSSON_LDFLAGS} -lm
+    DEPENDS ${fuzz_sources} "${CMAKE_SOURCE_DIR}/host/scene.h" "${CMAKE_SOURCE_DIR}/host/pack.h"
+            "${CMAKE_SOURCE_DIR}/host/feature_set.h" "${CMAKE_SOURCE_DIR}/host/lights.h" "${CMAKE_SOURCE_DIR}/host/util.h"
+            "${CMAKE_SOURCE_DIR}/kernels/layout.h"
+    COMMENT "Building the scene-loader fuzzer with clang (libFuzzer, ASan, UBSan)"
+    VERBATIM)
+  add_custom_target(fuzz_scene ALL DEPENDS "${SNELL_FUZZER}")
+endif()
+add_test(NAME fuzz_scene_loader COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.sh" "${SNELL_FUZZER}"
+         "${CMAKE_CURRENT_SOURCE_DIR}/fuzz" "${CMAKE_CURRENT_BINARY_DIR}/fuzz-run")
+# Already ASan+UBSan-instrumented; running it again in the sanitizer build would only double the time.
+set_tests_properties(fuzz_scene_loader PROPERTIES SKIP_RETURN_CODE 77 LABELS no-asan TIMEOUT 300)
+
 add_executable(test_stability stability/test_stability.c)
 target_link_libraries(test_stability PRIVATE snell_test_harness)
 target_include_directories(test_stability PRIVATE "${CMAKE_SOURCE_DIR}/host" "${CMAKE_CURRENT_SOURCE_DIR}")
