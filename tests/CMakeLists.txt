@@ -129,3 +129,14 @@ add_executable(test_stability stability/test_stability.c)
 target_link_libraries(test_stability PRIVATE snell_test_harness)
 target_include_directories(test_stability PRIVATE "${CMAKE_SOURCE_DIR}/host" "${CMAKE_CURRENT_SOURCE_DIR}")
 add_test(NAME stability_suite COMMAND test_stability "${CMAKE_SOURCE_DIR}/scenes" $<TARGET_FILE:snell>)
+
+# Hostile scene files against the binary: size, depth, huge strings and numbers, wrong types in
+# every field; bounded time and memory (the RSS bound is not checked under ASan).
+add_executable(test_hostile test_hostile.c)
+target_link_libraries(test_hostile PRIVATE PkgConfig::JANSSON)
+add_test(NAME hostile_scenes COMMAND test_hostile $<TARGET_FILE:snell> $<BOOL:${SNELL_SANITIZE}>)
+
+# A device without fp64 asked for double precision (PoCL has fp64: the device's flag is cleared).
+add_executable(test_fp64 test_fp64.c)
+target_link_libraries(test_fp64 PRIVATE snell_core)
+add_test(NAME no_fp64_device COMMAND test_fp64)
