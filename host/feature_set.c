@@ -39,6 +39,7 @@ void sn_features_of_scene(const SnScene *s, SnFeatures *f)
         const SnSceneObject *o = &s->objects[i];
         const SnSceneMaterial *m = &s->materials[o->material];
         f->on[object_feature[o->type]] = 1;
+        ++f->count[o->type];
         f->on[material_feature[m->type]] = 1;
         if (m->emission[0] > 0 || m->emission[1] > 0 || m->emission[2] > 0) f->on[SN_FEAT_EMISSION] = 1;
     }
@@ -51,11 +52,14 @@ void sn_features_of_scene(const SnScene *s, SnFeatures *f)
         if (s->objects[i].type == SN_SCENE_SPHERE && (e[0] > 0 || e[1] > 0 || e[2] > 0)) sphere_light = 1;
     }
     f->on[SN_FEAT_NEE] = f->on[SN_FEAT_DIFFUSE] && (sphere_light || f->on[SN_FEAT_BACKGROUND]);
+    for (int t = 0; t < SN_SCENE_OBJ_TYPES; ++t)
+        if (f->count[t] > SN_FIXED_COUNT_MAX) f->count[t] = -1;
 }
 
 void sn_features_all(SnFeatures *f)
 {
     for (int i = 0; i < SN_FEAT_COUNT; ++i) f->on[i] = sn_feature_info[i].supported;
+    for (int t = 0; t < SN_SCENE_OBJ_TYPES; ++t) f->count[t] = -1;
 }
 
 int sn_features_check_supported(const SnScene *s, const char *file, char *err, size_t errlen)
@@ -83,5 +87,16 @@ void sn_features_options(const SnFeatures *f, char *buf, size_t n)
         if (!f->on[i]) continue;
         size_t len = strlen(buf);
         snprintf(buf + len, n > len ? n - len : 0, " -D%s", sn_feature_info[i].define);
+    }
+    static const char *const count_define[SN_SCENE_OBJ_TYPES] = {
+        [SN_SCENE_SPHERE] = "SN_N_SPHERE",
+        [SN_SCENE_PLANE] = "SN_N_PLANE",
+        [SN_SCENE_CYLINDER] = "SN_N_CYLINDER",
+        [SN_SCENE_FRUSTUM] = "SN_N_FRUSTUM",
+    };
+    for (int t = 0; t < SN_SCENE_OBJ_TYPES; ++t) {
+        if (f->count[t] <= 0 || !f->on[object_feature[t]]) continue;
+        size_t len = strlen(buf);
+        snprintf(buf + len, n > len ? n - len : 0, " -D%s=%d", count_define[t], f->count[t]);
     }
 }

@@ -23,8 +23,14 @@ typedef enum {
     SN_FEAT_COUNT
 } SnFeature;
 
+/* Primitive counts up to this are baked into the program (-DSN_N_SPHERE=9, ...): the loops over
+ * primitives get constant trip counts, which the compiler may unroll; larger counts stay kernel
+ * arguments only. */
+#define SN_FIXED_COUNT_MAX 16
+
 typedef struct {
     unsigned char on[SN_FEAT_COUNT];
+    int count[SN_SCENE_OBJ_TYPES]; /* objects of each type baked in, or -1: a kernel argument */
 } SnFeatures;
 
 typedef struct {
@@ -37,11 +43,11 @@ extern const SnFeatureInfo sn_feature_info[SN_FEAT_COUNT];
 
 /* Features a scene uses (only materials referenced by objects count). */
 void sn_features_of_scene(const SnScene *scene, SnFeatures *out);
-/* Every feature, for --no-specialize. */
+/* Every feature and no baked-in counts, for --no-specialize. */
 void sn_features_all(SnFeatures *out);
 /* -1 with "FILE: objects[i]: ... not supported yet" if the scene uses an unsupported feature. */
 int sn_features_check_supported(const SnScene *scene, const char *file, char *err, size_t errlen);
-/* Appends " -DSN_HAS_X" for each feature on to buf. */
+/* Appends " -DSN_HAS_X" for each feature on, and " -DSN_N_X=n" for each baked-in count, to buf. */
 void sn_features_options(const SnFeatures *f, char *buf, size_t n);
 
 #endif
