@@ -418,6 +418,12 @@ int sn_cmd_render(int argc, char **argv)
                 "options:%s\n",
                 (unsigned long long)r.spp_done, (unsigned long long)nonfinite, r.kernel_seconds, seconds,
                 r.build_seconds, cl.name, r.options);
+        uint64_t segments = 0, shadow = 0;
+        if (sn_renderer_rays(&r, &segments, &shadow, err, sizeof err)) segments = shadow = 0;
+        double ks = r.kernel_seconds > 0 ? r.kernel_seconds : 1e-9;
+        fprintf(stderr, "rays: %llu path segments, %llu shadow rays; %.3f Mrays/s of kernel time (%.3f with shadow rays)\n",
+                (unsigned long long)segments, (unsigned long long)shadow, (double)segments / ks / 1e6,
+                (double)(segments + shadow) / ks / 1e6);
         fprintf(stderr, "memory: device %.1f MiB (%zu bytes/pixel for the image), peak host RSS %.1f MiB\n",
                 (double)r.device_bytes / 1048576.0, sn_renderer_bytes_per_pixel(r.use_double),
                 (double)ru.ru_maxrss / 1024.0);

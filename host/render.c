@@ -256,6 +256,19 @@ int sn_renderer_nonfinite(SnRenderer *r, uint64_t *count, char *err, size_t errl
     return 0;
 }
 
+int sn_renderer_rays(SnRenderer *r, uint64_t *segments, uint64_t *shadow, char *err, size_t errlen)
+{
+    cl_uint stats[SN_STAT_COUNT];
+    cl_int rc = clEnqueueReadBuffer(r->cl->queue, r->stats, CL_TRUE, 0, sizeof stats, stats, 0, NULL, NULL);
+    if (rc != CL_SUCCESS) {
+        snprintf(err, errlen, "cannot read statistics from %s: %s", r->cl->name, sn_cl_error_name(rc));
+        return -1;
+    }
+    *segments = (uint64_t)stats[SN_STAT_SEGMENTS] | (uint64_t)stats[SN_STAT_SEGMENTS + 1] << 32;
+    *shadow = (uint64_t)stats[SN_STAT_SHADOW_RAYS] | (uint64_t)stats[SN_STAT_SHADOW_RAYS + 1] << 32;
+    return 0;
+}
+
 void sn_renderer_free(SnRenderer *r)
 {
     cl_mem *bufs[] = {&r->accum, &r->comp, &r->geom, &r->prim_mat, &r->materials, &r->camera, &r->stats,

@@ -53,6 +53,9 @@ int sn_renderer_read_sums(SnRenderer *r, size_t first, size_t count, double *out
 int sn_renderer_add_to_sums(SnRenderer *r, SnSums *s, char *err, size_t errlen);
 /* Non-finite samples the kernel counted (and dropped) so far. */
 int sn_renderer_nonfinite(SnRenderer *r, uint64_t *count, char *err, size_t errlen);
+/* Rays the kernel traced so far: path segments (camera rays and rays leaving scattering events)
+ * and shadow rays of next-event estimation. */
+int sn_renderer_rays(SnRenderer *r, uint64_t *segments, uint64_t *shadow, char *err, size_t errlen);
 void sn_renderer_free(SnRenderer *r);
 
 /* Bytes the renderer keeps on the device per pixel. */

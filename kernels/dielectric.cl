@@ -29,31 +29,31 @@ inline real fresnel_dielectric(real cos_i, real sin2_i, real eta, real *cos_t)
 /* Both outcomes of meeting the boundary: reflectance and the two directions. */
 typedef struct {
     real f;
-    real3 reflected, refracted; /* refracted is meaningless when f == 1 (total internal reflection) */
+    vec3 reflected, refracted; /* refracted is meaningless when f == 1 (total internal reflection) */
 } DielectricEvent;
 
 /* The tangential part of d comes from nf x (d x nf) with an accurate inner cross product, so it
  * keeps its relative precision near normal incidence, where eta times it sets the refracted ray. */
-inline DielectricEvent dielectric_eval(real3 d, real3 n, real ior)
+inline DielectricEvent dielectric_eval(vec3 d, vec3 n, real ior)
 {
-    real dn = dot(d, n);
+    real dn = vdot(d, n);
     int entering = dn < R(0.0);
-    real3 nf = entering ? n : -n;             /* normal on the incident side */
+    vec3 nf = entering ? n : vneg(n);         /* normal on the incident side */
     real eta = entering ? R(1.0) / ior : ior; /* n_incident / n_transmitted */
     real cos_i = fmin(fabs(dn), R(1.0));
-    real3 c = cross_accurate(d, nf);
-    real sin2_i = fmin(dot(c, c), R(1.0));
-    real3 dt = cross(nf, c); /* d - (d.nf) nf */
+    vec3 c = vcross_accurate(d, nf);
+    real sin2_i = fmin(vdot(c, c), R(1.0));
+    vec3 dt = vcross(nf, c); /* d - (d.nf) nf */
     real cos_t;
     DielectricEvent e;
     e.f = fresnel_dielectric(cos_i, sin2_i, eta, &cos_t);
-    e.reflected = normalize(dt + cos_i * nf);
-    e.refracted = normalize(eta * dt - cos_t * nf);
+    e.reflected = vnormalize(vmad(dt, cos_i, nf));
+    e.refracted = vnormalize(vsub(vscale(eta, dt), vscale(cos_t, nf)));
     return e;
 }
 
 /* Reflect with probability F, else refract (u uniform in [0,1)). */
-inline real3 dielectric_scatter(real3 d, real3 n, real ior, real u)
+inline vec3 dielectric_scatter(vec3 d, vec3 n, real ior, real u)
 {
     DielectricEvent e = dielectric_eval(d, n, ior);
     return u < e.f ? e.reflected : e.refracted;

@@ -4,23 +4,24 @@
 
 /* Orthonormal basis around unit n: Duff et al., "Building an Orthonormal Basis, Revisited",
  * JCGT 6(1), 2017 (branch-free, no precision loss near n.z = -1). */
-inline void onb(real3 n, real3 *t, real3 *b)
+inline void onb(vec3 n, vec3 *t, vec3 *b)
 {
     real s = copysign(R(1.0), n.z);
     real a = R(-1.0) / (s + n.z);
     real bb = n.x * n.y * a;
-    *t = (real3)(R(1.0) + s * n.x * n.x * a, s * bb, -s * n.x);
-    *b = (real3)(bb, s + n.y * n.y * a, -n.y);
+    *t = v3(R(1.0) + s * n.x * n.x * a, s * bb, -s * n.x);
+    *b = v3(bb, s + n.y * n.y * a, -n.y);
 }
 
 /* Cosine-weighted direction about n (Malley's method). */
-inline real3 diffuse_sample(real3 n, real u1, real u2)
+inline vec3 diffuse_sample(vec3 n, real u1, real u2)
 {
-    real3 t, b;
+    vec3 t, b;
     onb(n, &t, &b);
     real r = sqrt(u1);
-    real phi = SN_TWO_PI * u2;
+    real sp, cp;
+    sincos_turn(u2, &sp, &cp);
     real z = sqrt(fmax(R(0.0), R(1.0) - u1));
-    return normalize((r * cos(phi)) * t + (r * sin(phi)) * b + z * n);
+    return vnormalize(vadd(vadd(vscale(r * cp, t), vscale(r * sp, b)), vscale(z, n)));
 }
 #endif

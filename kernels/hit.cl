@@ -8,6 +8,8 @@
 #define SN_PRIM_CYLINDER 3u
 #define SN_PRIM_FRUSTUM 4u
 
+#define SN_NO_TARGET 0xffffffffu /* scene_blocked: no target primitive (the background) */
+
 typedef struct {
     real t;     /* nearest hit so far */
     uint kind;  /* SN_PRIM_* */
@@ -15,16 +17,28 @@ typedef struct {
 } Nearest;
 
 typedef struct {
-    real3 p;   /* hit point */
-    real3 n;   /* unit geometric outward normal */
+    vec3 p;    /* hit point */
+    vec3 n;    /* unit geometric outward normal */
     real err;  /* bound on p's distance from the true surface along n */
+} Surf;
+
+/* The same in real3, as capped.cl computes it (scene_surface converts). */
+typedef struct {
+    real3 p, n;
+    real err;
 } Surface;
+
+inline Surf surf_from(Surface s)
+{
+    Surf o = {from_real3(s.p), from_real3(s.n), s.err};
+    return o;
+}
 
 /* Origin for a ray leaving the surface in direction w: pushed off along the normal to w's side by
  * the hit point's error bound (pbrt-v4's OffsetRayOrigin idea), so it cannot re-hit the surface
  * it starts on. */
-inline real3 spawn_origin(Surface s, real3 w)
+inline vec3 spawn_origin(Surf s, vec3 w)
 {
     real off = SN_OFFSET_ULPS * s.err;
-    return s.p + (dot(w, s.n) >= R(0.0) ? off : -off) * s.n;
+    return vmad(s.p, vdot(w, s.n) >= R(0.0) ? off : -off, s.n);
 }

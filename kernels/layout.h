@@ -66,6 +66,9 @@ typedef struct {
 
 /* Counters the kernel increments (atomically) in the stats buffer. */
 #define SN_STAT_NONFINITE 0 /* samples whose radiance was NaN or Inf (dropped, and reported) */
-#define SN_STAT_COUNT 4
+#define SN_STAT_SEGMENTS 2    /* path segments traced (rays from the camera or a scattering event):
+                                 64 bits, low word then high word */
+#define SN_STAT_SHADOW_RAYS 4 /* shadow rays of next-event estimation (64 bits, likewise) */
+#define SN_STAT_COUNT 8
 
 #endif

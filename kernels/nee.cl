@@ -18,66 +18,77 @@ inline real power_heuristic(real pa, real pb)
     return pa > R(0.0) ? R(1.0) / (R(1.0) + r * r) : R(0.0);
 }
 
-/* 1 - cos(theta_max) of the cone a sphere subtends from p, or 0 when p is inside it, written as
- * s / (1 + sqrt(1 - s)) with s = sin^2(theta_max): 1 - sqrt(1 - s) would cancel for small cones. */
-inline real sphere_cone(real3 p, real4 sph)
+/* 1 - cos(theta_max) of the cone a sphere (centre c, radius r) subtends from p, or 0 when p is
+ * inside it, written as s / (1 + sqrt(1 - s)) with s = sin^2(theta_max): 1 - sqrt(1 - s) would
+ * cancel for small cones. */
+inline real sphere_cone(vec3 p, vec3 c, real r)
 {
-    real3 dc = sph.xyz - p;
-    real d2 = dot(dc, dc), r2 = sph.w * sph.w;
+    vec3 dc = vsub(c, p);
+    real d2 = vdot(dc, dc), r2 = r * r;
     if (!(d2 > r2)) return R(0.0);
     real sin2 = r2 / d2;
     return sin2 / (R(1.0) + sqrt(R(1.0) - sin2));
 }
 
 /* Solid-angle pdf of sampling sphere light `li` from p (0 when p is inside it). */
-inline real sphere_light_pdf(Lights lt, __global const real *spheres, uint li, real3 p)
+inline real sphere_light_pdf(Lights lt, __global const real *spheres, uint li, vec3 p)
 {
-    SnLight l = lt.lights[li];
-    real omc = sphere_cone(p, vload4(l.sphere, spheres));
-    return omc > R(0.0) ? (real)l.prob / (SN_TWO_PI * omc) : R(0.0);
+    uint sp = lt.lights[li].sphere;
+    real omc = sphere_cone(p, sphere_center(spheres, sp), sphere_radius(spheres, sp));
+    return omc > R(0.0) ? (real)lt.lights[li].prob / (SN_TWO_PI * omc) : R(0.0);
+}
+
+/* The light whose cdf interval holds x: the number of lights before the last with cdf <= x (the
+ * cdf is nondecreasing, so that is where a linear search stops). With the sphere count built in,
+ * a loop of constant length (lights are spheres), so it unrolls. */
+inline uint light_pick(Lights lt, real x)
+{
+    uint li = 0;
+#ifdef SN_N_SPHERE
+    for (uint k = 0; k + 1 < SN_N_SPHERE; ++k)
+        li += (k + 1 < lt.n && x >= (real)lt.lights[k < lt.n ? k : 0].cdf) ? 1u : 0u;
+#else
+    while (li + 1 < lt.n && x >= (real)lt.lights[li].cdf) ++li;
+#endif
+    return li;
 }
 
 /* The MIS-weighted light contribution at a diffuse vertex s (normal nf on the incident side), to
  * be multiplied by the throughput and the albedo: Le * (cos/pi) * w / pdf. */
-inline real3 nee_sample(Scene sc, __global const SnMaterial *mats, Lights lt, Surface s, real3 nf, real3 background,
-                        real4 u)
+inline vec3 nee_sample(Scene sc, __global const SnMaterial *mats, Lights lt, Surf s, vec3 nf, vec3 background,
+                       Rand4 u, uint *shadow_rays)
 {
-    real3 wl;
+    vec3 wl;
     real pdf_l;
     uint target = SN_NO_LIGHT;
-    if (u.x >= lt.bg_prob && lt.n == 0) return (real3)(R(0.0));
+    if (u.x >= lt.bg_prob && lt.n == 0) return v3s(R(0.0));
     if (u.x < lt.bg_prob) {
         wl = diffuse_sample(nf, u.y, u.z);
-        pdf_l = lt.bg_prob * fmax(dot(wl, nf), R(0.0)) / SN_PI;
+        pdf_l = lt.bg_prob * fmax(vdot(wl, nf), R(0.0)) / SN_PI;
     } else {
-        uint li = 0;
-        real x = u.x;
-        while (li + 1 < lt.n && x >= (real)lt.lights[li].cdf) ++li;
-        SnLight l = lt.lights[li];
-        real4 sph = vload4(l.sphere, sc.geom);
-        real omc = sphere_cone(s.p, sph);
-        if (omc == R(0.0)) return (real3)(R(0.0));
+        uint li = light_pick(lt, u.x);
+        uint sp = lt.lights[li].sphere;
+        vec3 c = sphere_center(sc.geom, sp);
+        real omc = sphere_cone(s.p, c, sphere_radius(sc.geom, sp));
+        if (omc == R(0.0)) return v3s(R(0.0));
         real omct = u.y * omc; /* 1 - cos(theta), sampled uniformly in the cone's solid angle */
         real cos_t = R(1.0) - omct, sin_t = sqrt(fmax(R(0.0), omct * (R(2.0) - omct)));
-        real phi = SN_TWO_PI * u.z;
-        real3 wc = normalize(sph.xyz - s.p), t, b;
+        real sphi, cphi;
+        sincos_turn(u.z, &sphi, &cphi);
+        vec3 wc = vnormalize(vsub(c, s.p)), t, b;
         onb(wc, &t, &b);
-        wl = normalize((sin_t * cos(phi)) * t + (sin_t * sin(phi)) * b + cos_t * wc);
-        pdf_l = (real)l.prob / (SN_TWO_PI * omc);
-        target = l.sphere;
+        wl = vnormalize(vadd(vadd(vscale(sin_t * cphi, t), vscale(sin_t * sphi, b)), vscale(cos_t, wc)));
+        pdf_l = (real)lt.lights[li].prob / (SN_TWO_PI * omc);
+        target = sp;
     }
-    real cosv = dot(wl, nf);
-    if (!(cosv > R(0.0)) || !(pdf_l > R(0.0))) return (real3)(R(0.0));
-    Nearest h = scene_nearest(sc, spawn_origin(s, wl), wl);
-    real3 le;
-    if (target == SN_NO_LIGHT) {
-        if (h.kind != SN_PRIM_NONE) return (real3)(R(0.0));
-        le = background;
-    } else {
-        if (h.kind != SN_PRIM_SPHERE || h.index != target) return (real3)(R(0.0));
-        le = material_emission(mats[scene_material(sc, h)]);
-    }
+    real cosv = vdot(wl, nf);
+    if (!(cosv > R(0.0)) || !(pdf_l > R(0.0))) return v3s(R(0.0));
+    ++*shadow_rays;
+    /* the light is seen when it is the nearest hit (an any-hit test against its t) */
+    if (scene_blocked(sc, spawn_origin(s, wl), wl, target == SN_NO_LIGHT ? SN_NO_TARGET : target))
+        return v3s(R(0.0));
+    vec3 le = target == SN_NO_LIGHT ? background : material_load(mats, sc.prim_mat[target]).emission;
     real pdf_b = cosv / SN_PI;
-    return le * (pdf_b * power_heuristic(pdf_l, pdf_b) / pdf_l);
+    return vscale(pdf_b * power_heuristic(pdf_l, pdf_b) / pdf_l, le);
 }
 #endif

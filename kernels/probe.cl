@@ -15,22 +15,22 @@ __kernel void sn_probe(__global const real *rays, __global const real *geom, __g
 {
     uint i = get_global_id(0);
     if (i >= n) return;
-    Scene sc = {geom, prim_mat, n_sphere, n_plane, n_cylinder, n_frustum};
+    Scene sc = scene_make(geom, prim_mat, n_sphere, n_plane, n_cylinder, n_frustum);
     __global const real *r = rays + (size_t)i * SN_PROBE_IN;
     __global real *o = out + (size_t)i * SN_PROBE_OUT;
-    real3 org = load3(r), d = load3(r + 3), w = load3(r + 6);
+    vec3 org = vload(r), d = vload(r + 3), w = vload(r + 6);
     Nearest h = scene_nearest(sc, org, d);
     for (int k = 0; k < SN_PROBE_OUT; ++k) o[k] = R(-1.0);
     o[10] = (real)h.kind;
     if (h.kind == SN_PRIM_NONE) return;
-    Surface s = scene_surface(sc, h, org, d);
+    Surf s = scene_surface(sc, h, org, d);
     o[0] = h.t;
     o[1] = s.n.x; o[2] = s.n.y; o[3] = s.n.z;
     o[4] = s.p.x; o[5] = s.p.y; o[6] = s.p.z;
     o[7] = s.err;
     o[11] = (real)h.index;
-    real3 wo = dot(w, s.n) >= R(0.0) ? w : -w;
-    real3 start = spawn_origin(s, wo);
+    vec3 wo = vdot(w, s.n) >= R(0.0) ? w : vneg(w);
+    vec3 start = spawn_origin(s, wo);
     Nearest h2 = scene_nearest(sc, start, wo);
     if (h2.kind != SN_PRIM_NONE) {
         o[8] = h2.t;
@@ -45,7 +45,7 @@ __kernel void sn_probe_dielectric(__global const real *in, const uint n, __globa
     uint i = get_global_id(0);
     if (i >= n) return;
     __global const real *a = in + (size_t)i * 7;
-    DielectricEvent e = dielectric_eval(load3(a), load3(a + 3), a[6]);
+    DielectricEvent e = dielectric_eval(vload(a), vload(a + 3), a[6]);
     __global real *o = out + (size_t)i * 7;
     o[0] = e.f;
     o[1] = e.reflected.x; o[2] = e.reflected.y; o[3] = e.reflected.z;

@@ -13,107 +13,137 @@
 typedef int Lights; /* unused placeholder: the path integrator samples no lights */
 #endif
 
-inline real3 trace_path(Scene sc, __global const SnMaterial *mats, Lights lights, real3 o, real3 d, RngKey key,
-                        uint max_depth, real3 background)
+/* A path in flight: one work-item's state between bounces. */
+typedef struct {
+    vec3 o, d;    /* the ray to trace next */
+    vec3 L, beta; /* radiance so far, throughput */
+#ifdef SN_HAS_NEE
+    real pdf_bsdf; /* solid-angle pdf of the BSDF sample that led here (0 after a specular bounce or
+                      at the camera: emission found then is not also light-sampled, MIS weight 1) */
+    vec3 prev_p;
+#endif
+    int alive;
+} Path;
+
+/* One bounce at scattering depth `depth`: trace p's ray, add what it finds, scatter or end. */
+inline void path_step(Path *p, uint depth, Scene sc, __global const SnMaterial *mats, Lights lights, RngKey key,
+                      uint max_depth, vec3 background, uint *shadow_rays)
 {
-    real3 L = (real3)(R(0.0));
-    real3 beta = (real3)(R(1.0));
-#ifdef SN_HAS_NEE
-    /* Solid-angle pdf of the BSDF sample that led here (0 after a specular bounce or at the
-     * camera: emission found then is not also light-sampled, so its MIS weight is 1). */
-    real pdf_bsdf = R(0.0);
-    real3 prev_p = o;
-#else
+#ifndef SN_HAS_NEE
     (void)lights;
+    (void)shadow_rays;
 #endif
-    for (uint depth = 0;;) {
-        Nearest h = scene_nearest(sc, o, d);
-        if (h.kind == SN_PRIM_NONE) {
+    vec3 o = p->o, d = p->d;
+    Nearest h = scene_nearest(sc, o, d);
+    if (h.kind == SN_PRIM_NONE) {
 #ifdef SN_HAS_BACKGROUND
-            real w = R(1.0);
+        real w = R(1.0);
 #ifdef SN_HAS_NEE
-            if (pdf_bsdf > R(0.0) && lights.bg_prob > R(0.0))
-                w = power_heuristic(pdf_bsdf, lights.bg_prob * pdf_bsdf); /* both cosine-weighted */
+        if (p->pdf_bsdf > R(0.0) && lights.bg_prob > R(0.0))
+            w = power_heuristic(p->pdf_bsdf, lights.bg_prob * p->pdf_bsdf); /* both cosine-weighted */
 #endif
-            L += (beta * background) * w;
+        p->L = vmad(p->L, w, vmul(p->beta, background));
 #endif
-            break;
-        }
-        Surface s = scene_surface(sc, h, o, d);
-        SnMaterial m = mats[scene_material(sc, h)];
+        p->alive = 0;
+        return;
+    }
+    Surf s = scene_surface(sc, h, o, d);
+    Mat m = material_load(mats, scene_material(sc, h));
 #ifdef SN_HAS_EMISSION
-        real3 le = material_emission(m);
+    vec3 le = m.emission;
 #ifdef SN_HAS_NEE
-        if (pdf_bsdf > R(0.0) && h.kind == SN_PRIM_SPHERE && lights.sphere_light[h.index] != SN_NO_LIGHT) {
-            real pdf_l = sphere_light_pdf(lights, sc.geom, lights.sphere_light[h.index], prev_p);
-            le *= power_heuristic(pdf_bsdf, pdf_l);
-        }
+    if (p->pdf_bsdf > R(0.0) && h.kind == SN_PRIM_SPHERE && lights.sphere_light[h.index] != SN_NO_LIGHT) {
+        real pdf_l = sphere_light_pdf(lights, sc.geom, lights.sphere_light[h.index], p->prev_p);
+        le = vscale(power_heuristic(p->pdf_bsdf, pdf_l), le);
+    }
 #endif
-        L += beta * le;
+    p->L = vadd(p->L, vmul(p->beta, le));
 #endif
 #ifdef SN_HAS_EMITTER
-        if (m.type == SN_MAT_EMITTER) break;
+    if (m.type == SN_MAT_EMITTER) {
+        p->alive = 0;
+        return;
+    }
 #endif
-        if (depth == max_depth) break;
-        real4 u = rng4(key, depth + 1u);
-        real3 wi = d;
+    if (depth == max_depth) {
+        p->alive = 0;
+        return;
+    }
+    Rand4 u = rng4(key, depth + 1u);
+    vec3 wi = d;
+    vec3 beta = p->beta;
 #ifdef SN_HAS_DIFFUSE
-        if (m.type == SN_MAT_DIFFUSE) {
-            real3 nf = dot(d, s.n) < R(0.0) ? s.n : -s.n; /* two-sided: the side the ray came from */
-            real3 albedo = convert_real3(m.color.xyz);
+    if (m.type == SN_MAT_DIFFUSE) {
+        vec3 nf = vdot(d, s.n) < R(0.0) ? s.n : vneg(s.n); /* two-sided: the side the ray came from */
+        vec3 albedo = m.color;
 #ifdef SN_HAS_NEE
-            L += (beta * albedo) * nee_sample(sc, mats, lights, s, nf, background, rng4(key, SN_NEE_DIM + depth));
+        p->L = vadd(p->L, vmul(vmul(beta, albedo),
+                               nee_sample(sc, mats, lights, s, nf, background, rng4(key, SN_NEE_DIM + depth),
+                                          shadow_rays)));
 #endif
-            wi = diffuse_sample(nf, u.x, u.y);
-            beta *= albedo;
+        wi = diffuse_sample(nf, u.x, u.y);
+        beta = vmul(beta, albedo);
 #ifdef SN_HAS_NEE
-            pdf_bsdf = fmax(dot(wi, nf), R(0.0)) / SN_PI;
-            prev_p = s.p;
+        p->pdf_bsdf = fmax(vdot(wi, nf), R(0.0)) / SN_PI;
+        p->prev_p = s.p;
 #endif
-        }
+    }
 #endif
 #ifdef SN_HAS_MIRROR
-        if (m.type == SN_MAT_MIRROR) {
-            wi = mirror_reflect(d, s.n);
-            beta *= convert_real3(m.color.xyz);
+    if (m.type == SN_MAT_MIRROR) {
+        wi = mirror_reflect(d, s.n);
+        beta = vmul(beta, m.color);
 #ifdef SN_HAS_NEE
-            pdf_bsdf = R(0.0);
+        p->pdf_bsdf = R(0.0);
 #endif
-        }
+    }
 #endif
 #ifdef SN_HAS_DIELECTRIC
-        if (m.type == SN_MAT_DIELECTRIC) {
-            wi = dielectric_scatter(d, s.n, (real)m.ior, u.w);
-            beta *= convert_real3(m.color.xyz);
+    if (m.type == SN_MAT_DIELECTRIC) {
+        wi = dielectric_scatter(d, s.n, m.ior, u.w);
+        beta = vmul(beta, m.color);
 #ifdef SN_HAS_NEE
-            pdf_bsdf = R(0.0);
+        p->pdf_bsdf = R(0.0);
 #endif
-        }
-#endif
-        ++depth;
-        if (depth >= SN_RR_DEPTH) {
-            /* Unbiased roulette: survive with probability max(beta) when it is below 1. */
-            real pmax = max3(beta);
-            if (pmax < R(1.0)) {
-                if (u.z >= pmax) break;
-                beta /= pmax;
-            }
-        }
-        o = spawn_origin(s, wi);
-        d = wi;
     }
-    return L;
+#endif
+    if (depth + 1u >= SN_RR_DEPTH) {
+        /* Unbiased roulette: survive with probability max(beta) when it is below 1. */
+        real pmax = vmax(beta);
+        if (pmax < R(1.0)) {
+            if (u.z >= pmax) {
+                p->alive = 0;
+                return;
+            }
+            beta = v3(beta.x / pmax, beta.y / pmax, beta.z / pmax);
+        }
+    }
+    p->beta = beta;
+    p->o = spawn_origin(s, wi);
+    p->d = wi;
 }
 
-/* Neumaier's compensated sum, componentwise: (sum, comp) += x. */
-inline void compensated_add(real4 *sum, real4 *comp, real4 x)
+/* A 64-bit counter as two uints (low, high) in the stats buffer: the low word's wrap-around is
+ * seen by exactly one adder (atomic_add returns the old value), which carries into the high word.
+ * One add per work-item and launch, so counting costs nothing measurable. */
+inline void stat_add64(__global uint *c, uint n)
 {
-    real4 t = *sum + x;
-    real4 big = select(x, *sum, isgreaterequal(fabs(*sum), fabs(x)));
-    real4 small = select(*sum, x, isgreaterequal(fabs(*sum), fabs(x)));
+    if (n == 0) return;
+    uint old = atomic_add(&c[0], n);
+    if (old + n < old) atomic_inc(&c[1]);
+}
+
+/* Neumaier's compensated sum of one component: (sum, comp) += x. */
+inline void compensated_add(real *sum, real *comp, real x)
+{
+    real t = *sum + x;
+    int sum_big = fabs(*sum) >= fabs(x);
+    real big = sum_big ? *sum : x, small = sum_big ? x : *sum;
     *comp += (big - t) + small;
     *sum = t;
 }
+
+#pragma clang attribute pop /* real.cl: the helpers end here */
 
 __kernel void sn_render(__global real4 *accum, __global real4 *comp,
                         __global const real *geom, __global const uint *prim_mat,
@@ -126,31 +156,54 @@ __kernel void sn_render(__global real4 *accum, __global real4 *comp,
                         const float bg_prob, __global const uint *sphere_light)
 {
     uint gid = get_global_id(0);
-    if (gid >= width * height) return;
-    uint px = gid % width, py = gid / width;
-    Scene sc = {geom, prim_mat, n_sphere, n_plane, n_cylinder, n_frustum};
+    int valid = gid < width * height;
+    uint pix = valid ? gid : 0u; /* items past the image's end idle along */
+    uint px = pix % width, py = pix / width;
+    Scene sc = scene_make(geom, prim_mat, n_sphere, n_plane, n_cylinder, n_frustum);
 #ifdef SN_HAS_NEE
     Lights lights = {light_list, sphere_light, n_lights, (real)bg_prob};
 #else
     Lights lights = 0;
     (void)light_list; (void)n_lights; (void)bg_prob; (void)sphere_light;
 #endif
-    real3 background = convert_real3(background_f.xyz);
-    real3 origin = load3(cam + SN_CAM_POS);
-    real4 sum = accum[gid], c = comp[gid];
-    uint nonfinite = 0;
+    vec3 background = v3((real)background_f.x, (real)background_f.y, (real)background_f.z);
+    vec3 origin = vload(cam + SN_CAM_POS);
+    __global real *acc = (__global real *)accum + 4 * (size_t)pix, *cmp = (__global real *)comp + 4 * (size_t)pix;
+    real sr = acc[0], sg = acc[1], sb = acc[2], cr = cmp[0], cg = cmp[1], cb = cmp[2];
+    uint nonfinite = 0, segments = 0, shadow_rays = 0;
     for (uint i = 0; i < sample_count; ++i) {
-        RngKey key = {gid, sample_begin + i, seed};
-        real4 j = rng4(key, 0u);
-        real3 d = camera_direction(cam, px, py, j.x, j.y, width, height);
-        real3 L = trace_path(sc, mats, lights, origin, d, key, max_depth, background);
-        if (!all(isfinite(L))) {
-            ++nonfinite;
-            L = (real3)(R(0.0));
+        RngKey key = {pix, sample_begin + i, seed};
+        Rand4 j = rng4(key, 0u);
+        Path p;
+        p.o = origin;
+        p.d = camera_direction(cam, px, py, j.x, j.y, width, height);
+        p.L = v3s(R(0.0));
+        p.beta = v3s(R(1.0));
+#ifdef SN_HAS_NEE
+        p.pdf_bsdf = R(0.0);
+        p.prev_p = origin;
+#endif
+        p.alive = valid;
+        for (uint depth = 0; depth <= max_depth; ++depth) {
+            if (!p.alive) break;
+            if (p.alive) {
+                ++segments;
+                path_step(&p, depth, sc, mats, lights, key, max_depth, background, &shadow_rays);
+            }
         }
-        compensated_add(&sum, &c, (real4)(L, R(0.0)));
+        vec3 L = p.L;
+        if (!(isfinite(L.x) && isfinite(L.y) && isfinite(L.z))) {
+            ++nonfinite;
+            L = v3s(R(0.0));
+        }
+        compensated_add(&sr, &cr, L.x);
+        compensated_add(&sg, &cg, L.y);
+        compensated_add(&sb, &cb, L.z);
     }
-    accum[gid] = sum;
-    comp[gid] = c;
+    if (!valid) return;
+    acc[0] = sr; acc[1] = sg; acc[2] = sb;
+    cmp[0] = cr; cmp[1] = cg; cmp[2] = cb;
     if (nonfinite) atomic_add(&stats[SN_STAT_NONFINITE], nonfinite);
+    stat_add64(stats + SN_STAT_SEGMENTS, segments);
+    stat_add64(stats + SN_STAT_SHADOW_RAYS, shadow_rays);
 }

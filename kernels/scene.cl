@@ -7,6 +7,28 @@ typedef struct {
     uint n_sphere, n_plane, n_cylinder, n_frustum;
 } Scene;
 
+/* The scene with the counts the program was built with (-DSN_N_SPHERE=9, ... from
+ * host/feature_set.c for small counts): constants, so the loops over primitives unroll. The host
+ * passes the same counts as arguments; the all-features program uses those. */
+inline Scene scene_make(__global const real *geom, __global const uint *prim_mat, uint n_sphere, uint n_plane,
+                        uint n_cylinder, uint n_frustum)
+{
+#ifdef SN_N_SPHERE
+    n_sphere = SN_N_SPHERE;
+#endif
+#ifdef SN_N_PLANE
+    n_plane = SN_N_PLANE;
+#endif
+#ifdef SN_N_CYLINDER
+    n_cylinder = SN_N_CYLINDER;
+#endif
+#ifdef SN_N_FRUSTUM
+    n_frustum = SN_N_FRUSTUM;
+#endif
+    Scene sc = {geom, prim_mat, n_sphere, n_plane, n_cylinder, n_frustum};
+    return sc;
+}
+
 inline uint scene_base(Scene sc, uint kind)
 {
     uint b = 0;
@@ -25,7 +47,7 @@ inline uint scene_prim_offset(Scene sc, uint kind)
     return b;
 }
 
-inline Nearest scene_nearest(Scene sc, real3 o, real3 d)
+inline Nearest scene_nearest(Scene sc, vec3 o, vec3 d)
 {
     Nearest best;
     best.t = SN_REAL_MAX;
@@ -38,30 +60,62 @@ inline Nearest scene_nearest(Scene sc, real3 o, real3 d)
     plane_nearest(sc.geom + scene_base(sc, SN_PRIM_PLANE), sc.n_plane, o, d, &best);
 #endif
 #ifdef SN_HAS_CYLINDER
-    cylinder_nearest(sc.geom + scene_base(sc, SN_PRIM_CYLINDER), sc.n_cylinder, o, d, &best);
+    cylinder_nearest(sc.geom + scene_base(sc, SN_PRIM_CYLINDER), sc.n_cylinder, to_real3(o), to_real3(d), &best);
 #endif
 #ifdef SN_HAS_FRUSTUM
-    frustum_nearest(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM), sc.n_frustum, o, d, &best);
+    frustum_nearest(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM), sc.n_frustum, to_real3(o), to_real3(d), &best);
 #endif
     return best;
 }
 
-inline Surface scene_surface(Scene sc, Nearest h, real3 o, real3 d)
+/* Whether the nearest hit of the ray is something other than sphere `target` (SN_NO_TARGET: other
+ * than nothing at all, the background). The answer is scene_nearest's, without its full search:
+ * target's t first, then the other primitives against it, stopping at the first that blocks. */
+inline int scene_blocked(Scene sc, vec3 o, vec3 d, uint target)
+{
+    real tt = SN_REAL_MAX;
+#ifdef SN_HAS_SPHERE
+    if (target != SN_NO_TARGET) {
+        tt = sphere_solve(o, d, sphere_center(sc.geom, target), sphere_radius(sc.geom, target), 0);
+        if (!(tt > R(0.0) && tt < SN_REAL_MAX)) return 1;
+    }
+    if (sphere_blocks(sc.geom, sc.n_sphere, o, d, target, tt)) return 1;
+#endif
+    Nearest best;
+    best.t = tt;
+    best.kind = SN_PRIM_NONE;
+    best.index = 0;
+#ifdef SN_HAS_PLANE
+    plane_nearest(sc.geom + scene_base(sc, SN_PRIM_PLANE), sc.n_plane, o, d, &best);
+    if (best.kind != SN_PRIM_NONE) return 1;
+#endif
+#ifdef SN_HAS_CYLINDER
+    cylinder_nearest(sc.geom + scene_base(sc, SN_PRIM_CYLINDER), sc.n_cylinder, to_real3(o), to_real3(d), &best);
+    if (best.kind != SN_PRIM_NONE) return 1;
+#endif
+#ifdef SN_HAS_FRUSTUM
+    frustum_nearest(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM), sc.n_frustum, to_real3(o), to_real3(d), &best);
+    if (best.kind != SN_PRIM_NONE) return 1;
+#endif
+    return 0;
+}
+
+inline Surf scene_surface(Scene sc, Nearest h, vec3 o, vec3 d)
 {
     __global const real *g = sc.geom + scene_base(sc, h.kind);
 #ifdef SN_HAS_SPHERE
     if (h.kind == SN_PRIM_SPHERE) return sphere_surface(g, h.index, o, d);
 #endif
 #ifdef SN_HAS_CYLINDER
-    if (h.kind == SN_PRIM_CYLINDER) return cylinder_surface(g, h.index, o, d, h.t);
+    if (h.kind == SN_PRIM_CYLINDER) return surf_from(cylinder_surface(g, h.index, to_real3(o), to_real3(d), h.t));
 #endif
 #ifdef SN_HAS_FRUSTUM
-    if (h.kind == SN_PRIM_FRUSTUM) return frustum_surface(g, h.index, o, d, h.t);
+    if (h.kind == SN_PRIM_FRUSTUM) return surf_from(frustum_surface(g, h.index, to_real3(o), to_real3(d), h.t));
 #endif
 #ifdef SN_HAS_PLANE
     return plane_surface(g, h.index, o, d, h.t);
 #else
-    Surface none = {o, d, R(0.0)};
+    Surf none = {o, d, R(0.0)};
     return none;
 #endif
 }
@@ -71,4 +125,21 @@ inline uint scene_material(Scene sc, Nearest h)
     return sc.prim_mat[scene_prim_offset(sc, h.kind) + h.index];
 }
 
-inline real3 material_emission(SnMaterial m) { return convert_real3(m.emission.xyz); }
+/* A material's fields by scalar loads (layout.h: color, emission, ior, type); a struct copy would
+ * load float4 vectors (see vec3 in real.cl). */
+typedef struct {
+    vec3 color, emission;
+    real ior;
+    uint type;
+} Mat;
+
+inline Mat material_load(__global const SnMaterial *mats, uint i)
+{
+    __global const float *f = (__global const float *)(mats + i);
+    Mat m;
+    m.color = v3((real)f[0], (real)f[1], (real)f[2]);
+    m.emission = v3((real)f[4], (real)f[5], (real)f[6]);
+    m.ior = (real)f[8];
+    m.type = ((__global const uint *)f)[9];
+    return m;
+}

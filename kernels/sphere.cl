@@ -5,24 +5,27 @@
  *   ray starting next to a huge sphere (smallpt's walls of radius 1e5) sees the right sign and size.
  * - The discriminant is r^2 - |f - (f.d)d|^2 (Haines et al., Ray Tracing Gems ch. 7) and the roots
  *   come from the stable pair q, c/q. Directions are unit length. */
+/* Sphere i of the buffer: centre and radius, by scalar loads (no real4: see vec3 in real.cl). */
+inline vec3 sphere_center(__global const real *g, uint i) { return vload(g + 4 * i); }
+inline real sphere_radius(__global const real *g, uint i) { return g[4 * i + 3]; }
+
 #ifdef SN_HAS_SPHERE
 
-typedef struct { real shift, tl; real3 fh, fl; } SphereRoot;
+typedef struct { real shift, tl; vec3 fh, fl; } SphereRoot;
+
 
 /* Nearest root t > 0 (in the caller's ray parameter), or -1. Fills r when non-null. */
-inline real sphere_solve(real3 o, real3 d, real4 sph, SphereRoot *root)
+inline real sphere_solve(vec3 o, vec3 d, vec3 c, real rad, SphereRoot *root)
 {
-    real3 c = sph.xyz;
-    real rad = sph.w;
-    real shift = fmax(-dot(o - c, d) - rad, R(0.0));
-    real3 o2 = o + shift * d;
-    real3 fl;
-    real3 fh = two_diff3(o2, c, &fl);
-    real b = dot(fh, d) + dot(fl, d);
-    real3 l = (fh - b * d) + fl;
-    real disc = rad * rad - dot(l, l);
+    real shift = fmax(-vdot(vsub(o, c), d) - rad, R(0.0));
+    vec3 o2 = vmad(o, shift, d);
+    vec3 fl;
+    vec3 fh = vtwo_diff(o2, c, &fl);
+    real b = vdot(fh, d) + vdot(fl, d);
+    vec3 l = vadd(vsub(fh, vscale(b, d)), fl);
+    real disc = rad * rad - vdot(l, l);
     if (!(disc >= R(0.0))) return R(-1.0);
-    real cc = norm2_minus_sq(fh, fl, rad);
+    real cc = vnorm2_minus_sq(fh, fl, rad);
     real q = -(b + copysign(sqrt(disc), b));
     real t0 = q, t1 = (q != R(0.0)) ? cc / q : R(0.0);
     real tn = fmin(t0, t1), tf = fmax(t0, t1);
@@ -32,26 +35,56 @@ inline real sphere_solve(real3 o, real3 d, real4 sph, SphereRoot *root)
     return shift + tl;
 }
 
-inline void sphere_nearest(__global const real *g, uint n, real3 o, real3 d, Nearest *best)
+/* A cheap, conservative test before the robust solve: every point of the sphere lies at a ray
+ * parameter within [b - r, b + r] of the centre's projection b = (c - o).d, so a sphere is skipped
+ * when that interval lies wholly beyond tmax or wholly behind the origin. The margin bounds the
+ * rounding of b (a few ulps of |c - o|) and of the t the solve would compute (a few ulps of t, of
+ * |o| and |c|, of the shift that re-centres far origins, and of r), many times over: a sphere skipped would have
+ * given a t >= tmax (or none), so results are unchanged; it only saves the solve. */
+inline int sphere_may_hit(vec3 o, vec3 d, vec3 c, real rad, real tmax)
+{
+    vec3 f = vsub(c, o);
+    real b = vdot(f, d);
+    real margin = R(32.0) * SN_EPS * (vmax_abs(o) + vmax_abs(c) + fabs(b) + rad + fmin(tmax, SN_REAL_MAX / R(64.0)));
+    return b - rad <= tmax + margin && b + rad >= -margin;
+}
+
+inline void sphere_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best)
 {
     for (uint i = 0; i < n; ++i) {
-        real4 s = vload4(i, g);
-        real t = sphere_solve(o, d, s, 0);
+        vec3 c = sphere_center(g, i);
+        real rad = sphere_radius(g, i);
+        real t = sphere_solve(o, d, c, rad, 0);
         if (t > R(0.0) && t < best->t) { best->t = t; best->kind = SN_PRIM_SPHERE; best->index = i; }
     }
 }
 
-inline Surface sphere_surface(__global const real *g, uint i, real3 o, real3 d)
+/* Whether a primitive other than sphere `target` would be the nearest hit (scene_nearest's answer
+ * differs from target) given target's t: a sphere before target in the buffer blocks at t <= tt (it
+ * wins ties in the nearest search), one after it at t < tt. Stops at the first blocker. */
+inline int sphere_blocks(__global const real *g, uint n, vec3 o, vec3 d, uint target, real tt)
 {
-    real4 s = vload4(i, g);
+    for (uint i = 0; i < n; ++i) {
+        if (i == target) continue;
+        vec3 c = sphere_center(g, i);
+        real rad = sphere_radius(g, i);
+        if (!sphere_may_hit(o, d, c, rad, tt)) continue;
+        real t = sphere_solve(o, d, c, rad, 0);
+        if (t > R(0.0) && ((target != SN_NO_TARGET && i < target) ? t <= tt : t < tt)) return 1;
+    }
+    return 0;
+}
+
+inline Surf sphere_surface(__global const real *g, uint i, vec3 o, vec3 d)
+{
+    real rad = sphere_radius(g, i);
     SphereRoot r;
-    sphere_solve(o, d, s, &r);
-    Surface out;
-    real3 rel = (r.fh + r.tl * d) + r.fl; /* p - c, from the float-float origin */
-    out.n = rel / s.w;
-    out.n = normalize(out.n);
-    out.p = (o + r.shift * d) + r.tl * d;
-    out.err = SN_EPS * (max_abs3(out.p) + fabs(r.tl));
+    sphere_solve(o, d, sphere_center(g, i), rad, &r);
+    Surf out;
+    vec3 rel = vadd(vmad(r.fh, r.tl, d), r.fl); /* p - c, from the float-float origin */
+    out.n = vnormalize(v3(rel.x / rad, rel.y / rad, rel.z / rad));
+    out.p = vmad(vmad(o, r.shift, d), r.tl, d);
+    out.err = SN_EPS * (vmax_abs(out.p) + fabs(r.tl));
     return out;
 }
 #endif
