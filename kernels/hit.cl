@@ -8,8 +8,6 @@
 #define SN_PRIM_CYLINDER 3u
 #define SN_PRIM_FRUSTUM 4u
 
-#define SN_NO_TARGET 0xffffffffu /* scene_blocked: no target primitive (the background) */
-
 typedef struct {
     real t;     /* nearest hit so far */
     uint kind;  /* SN_PRIM_* */

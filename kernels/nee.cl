@@ -84,8 +84,10 @@ inline vec3 nee_sample(Scene sc, __global const SnMaterial *mats, Lights lt, Sur
     real cosv = vdot(wl, nf);
     if (!(cosv > R(0.0)) || !(pdf_l > R(0.0))) return v3s(R(0.0));
     ++*shadow_rays;
-    /* the light is seen when it is the nearest hit (an any-hit test against its t) */
-    if (scene_blocked(sc, spawn_origin(s, wl), wl, target == SN_NO_LIGHT ? SN_NO_TARGET : target))
+    /* The light is seen when it is the nearest hit. (An any-hit test against the light's t, with an
+     * interval pre-test per sphere, measured 5% slower on the SmallptGPU scene: see README.) */
+    Nearest h = scene_nearest(sc, spawn_origin(s, wl), wl);
+    if (target == SN_NO_LIGHT ? h.kind != SN_PRIM_NONE : (h.kind != SN_PRIM_SPHERE || h.index != target))
         return v3s(R(0.0));
     vec3 le = target == SN_NO_LIGHT ? background : material_load(mats, sc.prim_mat[target]).emission;
     real pdf_b = cosv / SN_PI;

@@ -68,38 +68,6 @@ inline Nearest scene_nearest(Scene sc, vec3 o, vec3 d)
     return best;
 }
 
-/* Whether the nearest hit of the ray is something other than sphere `target` (SN_NO_TARGET: other
- * than nothing at all, the background). The answer is scene_nearest's, without its full search:
- * target's t first, then the other primitives against it, stopping at the first that blocks. */
-inline int scene_blocked(Scene sc, vec3 o, vec3 d, uint target)
-{
-    real tt = SN_REAL_MAX;
-#ifdef SN_HAS_SPHERE
-    if (target != SN_NO_TARGET) {
-        tt = sphere_solve(o, d, sphere_center(sc.geom, target), sphere_radius(sc.geom, target), 0);
-        if (!(tt > R(0.0) && tt < SN_REAL_MAX)) return 1;
-    }
-    if (sphere_blocks(sc.geom, sc.n_sphere, o, d, target, tt)) return 1;
-#endif
-    Nearest best;
-    best.t = tt;
-    best.kind = SN_PRIM_NONE;
-    best.index = 0;
-#ifdef SN_HAS_PLANE
-    plane_nearest(sc.geom + scene_base(sc, SN_PRIM_PLANE), sc.n_plane, o, d, &best);
-    if (best.kind != SN_PRIM_NONE) return 1;
-#endif
-#ifdef SN_HAS_CYLINDER
-    cylinder_nearest(sc.geom + scene_base(sc, SN_PRIM_CYLINDER), sc.n_cylinder, to_real3(o), to_real3(d), &best);
-    if (best.kind != SN_PRIM_NONE) return 1;
-#endif
-#ifdef SN_HAS_FRUSTUM
-    frustum_nearest(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM), sc.n_frustum, to_real3(o), to_real3(d), &best);
-    if (best.kind != SN_PRIM_NONE) return 1;
-#endif
-    return 0;
-}
-
 inline Surf scene_surface(Scene sc, Nearest h, vec3 o, vec3 d)
 {
     __global const real *g = sc.geom + scene_base(sc, h.kind);

@@ -35,44 +35,12 @@ inline real sphere_solve(vec3 o, vec3 d, vec3 c, real rad, SphereRoot *root)
     return shift + tl;
 }
 
-/* A cheap, conservative test before the robust solve: every point of the sphere lies at a ray
- * parameter within [b - r, b + r] of the centre's projection b = (c - o).d, so a sphere is skipped
- * when that interval lies wholly beyond tmax or wholly behind the origin. The margin bounds the
- * rounding of b (a few ulps of |c - o|) and of the t the solve would compute (a few ulps of t, of
- * |o| and |c|, of the shift that re-centres far origins, and of r), many times over: a sphere skipped would have
- * given a t >= tmax (or none), so results are unchanged; it only saves the solve. */
-inline int sphere_may_hit(vec3 o, vec3 d, vec3 c, real rad, real tmax)
-{
-    vec3 f = vsub(c, o);
-    real b = vdot(f, d);
-    real margin = R(32.0) * SN_EPS * (vmax_abs(o) + vmax_abs(c) + fabs(b) + rad + fmin(tmax, SN_REAL_MAX / R(64.0)));
-    return b - rad <= tmax + margin && b + rad >= -margin;
-}
-
 inline void sphere_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best)
 {
     for (uint i = 0; i < n; ++i) {
-        vec3 c = sphere_center(g, i);
-        real rad = sphere_radius(g, i);
-        real t = sphere_solve(o, d, c, rad, 0);
+        real t = sphere_solve(o, d, sphere_center(g, i), sphere_radius(g, i), 0);
         if (t > R(0.0) && t < best->t) { best->t = t; best->kind = SN_PRIM_SPHERE; best->index = i; }
     }
-}
-
-/* Whether a primitive other than sphere `target` would be the nearest hit (scene_nearest's answer
- * differs from target) given target's t: a sphere before target in the buffer blocks at t <= tt (it
- * wins ties in the nearest search), one after it at t < tt. Stops at the first blocker. */
-inline int sphere_blocks(__global const real *g, uint n, vec3 o, vec3 d, uint target, real tt)
-{
-    for (uint i = 0; i < n; ++i) {
-        if (i == target) continue;
-        vec3 c = sphere_center(g, i);
-        real rad = sphere_radius(g, i);
-        if (!sphere_may_hit(o, d, c, rad, tt)) continue;
-        real t = sphere_solve(o, d, c, rad, 0);
-        if (t > R(0.0) && ((target != SN_NO_TARGET && i < target) ? t <= tt : t < tt)) return 1;
-    }
-    return 0;
 }
 
 inline Surf sphere_surface(__global const real *g, uint i, vec3 o, vec3 d)
