@@ -24,10 +24,16 @@ static void *to_real(const double *v, size_t n, int use_double)
 int sn_probe_run(SnCl *cl, const SnScene *s, int use_double, const double *rays, size_t n, double *out, char *err,
                  size_t errlen)
 {
+    return sn_probe_run_opts(cl, s, use_double, "", rays, n, out, err, errlen);
+}
+
+int sn_probe_run_opts(SnCl *cl, const SnScene *s, int use_double, const char *extra, const double *rays, size_t n,
+                      double *out, char *err, size_t errlen)
+{
     SnFeatures f;
     sn_features_of_scene(s, &f);
     char options[1024];
-    snprintf(options, sizeof options, "-cl-std=CL1.2 -DSN_PROBE%s", use_double ? " -DSN_DOUBLE" : "");
+    snprintf(options, sizeof options, "-cl-std=CL1.2 -DSN_PROBE%s %s", use_double ? " -DSN_DOUBLE" : "", extra);
     sn_features_options(&f, options, sizeof options);
     cl_program prog = NULL;
     cl_kernel k = NULL;

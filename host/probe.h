@@ -17,6 +17,10 @@
 int sn_probe_run(SnCl *cl, const SnScene *scene, int use_double, const double *rays, size_t n, double *out,
                  char *err, size_t errlen);
 
+/* The same with extra build options (e.g. -cl-denorms-are-zero). */
+int sn_probe_run_opts(SnCl *cl, const SnScene *scene, int use_double, const char *extra, const double *rays, size_t n,
+                      double *out, char *err, size_t errlen);
+
 /* Single dielectric interactions in the kernel's precision: in n * 7 doubles (incident d.xyz,
  * outward normal n.xyz, ior), out n * 7 doubles (F, reflected.xyz, refracted.xyz). */
 #define SN_PROBE_DIELECTRIC_REALS 7

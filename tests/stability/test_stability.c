@@ -487,17 +487,14 @@ static void case_cameras(SnCl *cl)
     }
     /* exactly zero and denormal direction components, with and without denormal flushing */
     const double z[3] = {0, 0, 0}, up[3] = {0, 1, 0};
-    const char *opts[2] = {"", "-cl-denorms-are-zero"};
-    (void)opts;
-    SnScene shapes[3] = {one_object(SN_SCENE_SPHERE, z, z, 1, 1), one_object(SN_SCENE_CYLINDER, z, up, 0.5, 0.5),
-                         one_object(SN_SCENE_PLANE, z, up, 0, 0)};
-    int nan = 0, total = 0;
-    for (int s = 0; s < 3; ++s) {
+    const char *opts[2] = {"", "-cl-denorms-are-zero"}; /* PoCL may flush denormals: both ways */
+    int nan = 0, total = 0, missed = 0;
+    for (int s = 0; s < 6; ++s) {
         enum { N = 64 };
         double rays[N * SN_PROBE_IN], out[N * SN_PROBE_OUT];
-        SnScene sc = one_object(s == 0 ? SN_SCENE_SPHERE : s == 1 ? SN_SCENE_CYLINDER : SN_SCENE_PLANE, z,
-                                s == 0 ? z : up, s == 0 ? 1 : 0.5, s == 0 ? 1 : 0.5);
-        (void)shapes;
+        int shape = s % 3;
+        SnScene sc = one_object(shape == 0 ? SN_SCENE_SPHERE : shape == 1 ? SN_SCENE_CYLINDER : SN_SCENE_PLANE, z,
+                                shape == 0 ? z : up, shape == 0 ? 1 : 0.5, shape == 0 ? 1 : 0.5);
         for (int i = 0; i < N; ++i) {
             double tiny = (i & 1) ? 1e-40 : 0.0, *r = rays + SN_PROBE_IN * i;
             int axis = (i / 2) % 3;
@@ -508,17 +505,20 @@ static void case_cameras(SnCl *cl)
             }
         }
         char err[512];
-        if (sn_probe_run(cl, &sc, 0, rays, N, out, err, sizeof err)) {
+        if (sn_probe_run_opts(cl, &sc, 0, opts[s / 3], rays, N, out, err, sizeof err)) {
             CHECK(0, "probe: %s", err);
             continue;
         }
         for (int i = 0; i < N * SN_PROBE_OUT; ++i) nan += isnan(out[i]);
+        /* axis-aligned rays from 3 units out at the sphere and cylinder all hit them */
+        for (int i = 0; i < N && shape == 0; ++i) missed += !(out[SN_PROBE_OUT * i] > 0);
         total += N;
     }
     char m[96];
-    snprintf(m, sizeof m, "%d rays on sphere, cylinder, plane: %d NaN outputs", total, nan);
-    row("10. ray directions with exactly zero and denormal (1e-40) components", "no NaN t, normal or spawned ray", m,
-        nan == 0);
+    snprintf(m, sizeof m, "%d rays on sphere, cylinder, plane, denormals kept and flushed: %d NaN outputs, %d sphere "
+             "misses", total, nan, missed);
+    row("10. ray directions with exactly zero and denormal (1e-40) components", "no NaN t, normal or spawned ray; the "
+        "sphere hit", m, nan == 0 && missed == 0);
 }
 
 /* --- 11. extreme emission and depth ----------------------------------------------------------- */
@@ -602,7 +602,7 @@ static void case_sizes(const char *snell)
         remove(out);
         remove(scene);
         char m[384];
-        snprintf(m, sizeof m, "exit %d; %s; max |pixel - 1| %.3g", rc, mem, dev);
+        snprintf(m, sizeof m, "exit %d; %s; max deviation from 1: %.3g", rc, mem, dev);
         /* 32 bytes/pixel on the device, the 12-byte image and the library's own on the host */
         row("12. an 8192x8192 image at 1 spp (white furnace)",
             "renders, every pixel 1; device memory = 32 B/pixel; host RSS < 64 B/pixel", m,
