@@ -334,6 +334,69 @@ static void case_thin_far(SnCl *cl)
     thin_far(cl, "sphere radius/distance 1e-4", SN_SCENE_SPHERE, z, z, 1.0, 1.0, o4, 1.0, 1e-2);
 }
 
+/* --- 7. re-intersection at scales 1e-8 ... 1e8 ------------------------------------------------ */
+
+/* From hit points of random rays on each primitive, scaled by s, the renderer's own spawned ray
+ * leaving to the outside (probe.cl) must never hit the same (convex) primitive again. */
+static void case_reintersection(SnCl *cl)
+{
+    enum { N = 50000 };
+    static const double scales[] = {1e-8, 1e-4, 1, 1e4, 1e8};
+    static const char *const names[] = {"sphere", "plane", "cylinder", "frustum", "cone"};
+    double *rays = malloc(sizeof(double) * N * SN_PROBE_IN), *out = malloc(sizeof(double) * N * SN_PROBE_OUT);
+    long hits = 0, again = 0;
+    char per[256] = "";
+    for (int shape = 0; shape < 5; ++shape) {
+        long shape_hits = 0, shape_again = 0;
+        for (size_t k = 0; k < sizeof scales / sizeof *scales; ++k) {
+            double sc = scales[k];
+            double a[3] = {0.1 * sc, -0.2 * sc, 0.05 * sc}, b[3] = {0.4 * sc, 0.9 * sc, -0.3 * sc}, n[3] = {0.3, 1, 0.2};
+            SnScene scene = shape == 0   ? one_object(SN_SCENE_SPHERE, a, a, 0.7 * sc, 0.7 * sc)
+                            : shape == 1 ? one_object(SN_SCENE_PLANE, a, n, 0, 0)
+                            : shape == 2 ? one_object(SN_SCENE_CYLINDER, a, b, 0.5 * sc, 0.5 * sc)
+                            : shape == 3 ? one_object(SN_SCENE_FRUSTUM, a, b, 0.6 * sc, 0.25 * sc)
+                                         : one_object(SN_SCENE_FRUSTUM, a, b, 0.6 * sc, 0);
+            for (int i = 0; i < N; ++i) {
+                double *r = rays + SN_PROBE_IN * i, o[3], t[3], d[3], w[3], ld = 0, lw = 0;
+                for (int j = 0; j < 3; ++j) {
+                    o[j] = (urand() * 6 - 3) * sc;
+                    t[j] = (urand() * 2 - 1) * sc;
+                    d[j] = t[j] - o[j];
+                    w[j] = urand() * 2 - 1;
+                    ld += d[j] * d[j];
+                    lw += w[j] * w[j];
+                }
+                for (int j = 0; j < 3; ++j) {
+                    r[j] = o[j];
+                    r[3 + j] = d[j] / sqrt(ld);
+                    r[6 + j] = w[j] / sqrt(lw);
+                }
+            }
+            char err[512];
+            if (sn_probe_run(cl, &scene, 0, rays, N, out, err, sizeof err)) {
+                CHECK(0, "re-intersection probe: %s", err);
+                continue;
+            }
+            for (int i = 0; i < N; ++i) {
+                if (!(out[SN_PROBE_OUT * i] > 0)) continue;
+                ++shape_hits;
+                shape_again += out[SN_PROBE_OUT * i + 8] > 0;
+            }
+        }
+        hits += shape_hits;
+        again += shape_again;
+        size_t len = strlen(per);
+        snprintf(per + len, sizeof per - len, "%s%s %ld/%ld", shape ? ", " : "", names[shape], shape_again,
+                 shape_hits);
+    }
+    char m[384];
+    snprintf(m, sizeof m, "re-hits/hit points: %s", per);
+    row("7. re-intersection from hit points at scales 1e-8, 1e-4, 1, 1e4, 1e8 (renderer's offset, to the outside)",
+        "never the same primitive again", m, again == 0 && hits > 100000);
+    free(rays);
+    free(out);
+}
+
 /* --- 8. furnaces for every closed shape ------------------------------------------------------- */
 
 static void case_furnaces(void)
@@ -626,6 +689,7 @@ int main(int argc, char **argv)
     case_scale();
     case_smallpt_planes(argv[1]);
     case_thin_far(&cl);
+    case_reintersection(&cl);
     case_furnaces();
     case_cameras(&cl);
     case_extremes();
