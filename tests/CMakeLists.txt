@@ -1,5 +1,6 @@
 # Tests: unit tests of host modules, and end-to-end tests that run the renderer on PoCL.
-# Each PoCL-using test gets its own kernel cache so parallel ctest runs do not race on it.
+# PoCL keeps one kernel cache (POCL_CACHE_DIR, default ~/.cache/pocl) for all tests; it writes each
+# entry to a temporary name and renames it into place, so parallel ctest runs can share it.
 add_library(snell_test_harness STATIC harness.c)
 target_link_libraries(snell_test_harness PUBLIC snell_core)
 
