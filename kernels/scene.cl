@@ -5,6 +5,9 @@ typedef struct {
     __global const real *geom;    /* layout.h: spheres, planes, cylinders, frustums */
     __global const uint *prim_mat; /* material index per primitive, same order */
     uint n_sphere, n_plane, n_cylinder, n_frustum;
+#ifdef SN_SPHERE_SIMD
+    SphereSet spheres; /* sphere.cl: the spheres as SIMD lanes */
+#endif
 } Scene;
 
 /* The scene with the counts the program was built with (-DSN_N_SPHERE=9, ... from
@@ -26,6 +29,9 @@ inline Scene scene_make(__global const real *geom, __global const uint *prim_mat
     n_frustum = SN_N_FRUSTUM;
 #endif
     Scene sc = {geom, prim_mat, n_sphere, n_plane, n_cylinder, n_frustum};
+#ifdef SN_SPHERE_SIMD
+    sc.spheres = sphere_set_load(geom);
+#endif
     return sc;
 }
 
@@ -54,7 +60,11 @@ inline Nearest scene_nearest(Scene sc, vec3 o, vec3 d)
     best.kind = SN_PRIM_NONE;
     best.index = 0;
 #ifdef SN_HAS_SPHERE
+#ifdef SN_SPHERE_SIMD
+    sphere_nearest_v(sc.spheres, o, d, &best);
+#else
     sphere_nearest(sc.geom, sc.n_sphere, o, d, &best);
+#endif
 #endif
 #ifdef SN_HAS_PLANE
     plane_nearest(sc.geom + scene_base(sc, SN_PRIM_PLANE), sc.n_plane, o, d, &best);
