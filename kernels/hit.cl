@@ -8,10 +8,22 @@
 #define SN_PRIM_CYLINDER 3u
 #define SN_PRIM_FRUSTUM 4u
 
+/* sphere.cl's SIMD solve (up to 16 spheres baked in) */
+#if defined(SN_HAS_SPHERE) && defined(SN_N_SPHERE) && SN_N_SPHERE <= 16
+#define SN_SPHERE_SIMD
+#endif
+
+/* A sphere solve's state: the re-centring shift, the root tl after it, and o + shift d - c as a
+ * float-float pair. */
+typedef struct { real shift, tl; vec3 fh, fl; } SphereRoot;
+
 typedef struct {
     real t;     /* nearest hit so far */
     uint kind;  /* SN_PRIM_* */
     uint index; /* index within its type */
+#ifdef SN_SPHERE_SIMD
+    SphereRoot root; /* the winning sphere's solve (kind SN_PRIM_SPHERE), for its surface */
+#endif
 } Nearest;
 
 typedef struct {

@@ -82,7 +82,11 @@ inline Surf scene_surface(Scene sc, Nearest h, vec3 o, vec3 d)
 {
     __global const real *g = sc.geom + scene_base(sc, h.kind);
 #ifdef SN_HAS_SPHERE
+#ifdef SN_SPHERE_SIMD
+    if (h.kind == SN_PRIM_SPHERE) return sphere_surface_root(sphere_radius(g, h.index), h.root, o, d);
+#else
     if (h.kind == SN_PRIM_SPHERE) return sphere_surface(g, h.index, o, d);
+#endif
 #endif
 #ifdef SN_HAS_CYLINDER
     if (h.kind == SN_PRIM_CYLINDER) return surf_from(cylinder_surface(g, h.index, to_real3(o), to_real3(d), h.t));

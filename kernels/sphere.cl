@@ -11,8 +11,6 @@ inline real sphere_radius(__global const real *g, uint i) { return g[4 * i + 3];
 
 #ifdef SN_HAS_SPHERE
 
-typedef struct { real shift, tl; vec3 fh, fl; } SphereRoot;
-
 
 /* Nearest root t > 0 (in the caller's ray parameter), or -1. Fills r when non-null. */
 inline real sphere_solve(vec3 o, vec3 d, vec3 c, real rad, SphereRoot *root)
@@ -48,8 +46,7 @@ inline void sphere_nearest(__global const real *g, uint n, vec3 o, vec3 d, Neare
  * solve written branch-free over them. Every lane does exactly what sphere_solve does for its
  * sphere: the same operations through the same helpers (so the compiler contracts the same
  * products into fma), so hits are the scalar loop's to the bit, ties going to the lower index. */
-#if defined(SN_N_SPHERE) && SN_N_SPHERE <= 16
-#define SN_SPHERE_SIMD
+#ifdef SN_SPHERE_SIMD
 #ifdef SN_DOUBLE
 typedef double16 realv;
 typedef long16 maskv;
@@ -111,7 +108,8 @@ inline SphereSet sphere_set_load(__global const real *g)
 }
 
 /* sphere_solve for every lane: shift + tl where it returns that, and the mask of those lanes */
-inline realv sphere_solve_v(vec3 os, vec3 ds, SphereSet ss, maskv *hit)
+inline realv sphere_solve_v(vec3 os, vec3 ds, SphereSet ss, maskv *hit, realv *shift_out, realv *tl_out,
+                            vec3v *fh_out, vec3v *fl_out)
 {
     vec3v o = vvs(os), d = vvs(ds), c = ss.c;
     realv rad = ss.r;
@@ -130,13 +128,19 @@ inline realv sphere_solve_v(vec3 os, vec3 ds, SphereSet ss, maskv *hit)
     realv tl = select(tf, tn, shift + tn > R(0.0));
     ok = ok & (shift + tl > R(0.0));
     *hit = ok;
+    *shift_out = shift;
+    *tl_out = tl;
+    *fh_out = fh;
+    *fl_out = fl;
     return shift + tl;
 }
 
 inline void sphere_nearest_v(SphereSet ss, vec3 o, vec3 d, Nearest *best)
 {
     maskv hit;
-    realv t = sphere_solve_v(o, d, ss, &hit);
+    realv shift, tl;
+    vec3v fh, fl;
+    realv t = sphere_solve_v(o, d, ss, &hit, &shift, &tl, &fh, &fl);
 #ifdef SN_DOUBLE
     maskv lane = (maskv)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
 #else
@@ -158,19 +162,38 @@ inline void sphere_nearest_v(SphereSet ss, vec3 o, vec3 d, Nearest *best)
     best->t = m;
     best->kind = SN_PRIM_SPHERE;
     best->index = (uint)i;
+    /* lane i of the solve, for sphere_surface_root (the values sphere_solve would recompute) */
+    real a[8][16];
+    vstore16(shift, 0, a[0]);
+    vstore16(tl, 0, a[1]);
+    vstore16(fh.x, 0, a[2]);
+    vstore16(fh.y, 0, a[3]);
+    vstore16(fh.z, 0, a[4]);
+    vstore16(fl.x, 0, a[5]);
+    vstore16(fl.y, 0, a[6]);
+    vstore16(fl.z, 0, a[7]);
+    best->root.shift = a[0][i];
+    best->root.tl = a[1][i];
+    best->root.fh = v3(a[2][i], a[3][i], a[4][i]);
+    best->root.fl = v3(a[5][i], a[6][i], a[7][i]);
 }
 #endif
 
-inline Surf sphere_surface(__global const real *g, uint i, vec3 o, vec3 d)
+inline Surf sphere_surface_root(real rad, SphereRoot r, vec3 o, vec3 d)
 {
-    real rad = sphere_radius(g, i);
-    SphereRoot r;
-    sphere_solve(o, d, sphere_center(g, i), rad, &r);
     Surf out;
     vec3 rel = vadd(vmad(r.fh, r.tl, d), r.fl); /* p - c, from the float-float origin */
     out.n = vnormalize(v3(rel.x / rad, rel.y / rad, rel.z / rad));
     out.p = vmad(vmad(o, r.shift, d), r.tl, d);
     out.err = SN_EPS * (vmax_abs(out.p) + fabs(r.tl));
     return out;
+}
+
+inline Surf sphere_surface(__global const real *g, uint i, vec3 o, vec3 d)
+{
+    real rad = sphere_radius(g, i);
+    SphereRoot r;
+    sphere_solve(o, d, sphere_center(g, i), rad, &r);
+    return sphere_surface_root(rad, r, o, d);
 }
 #endif
