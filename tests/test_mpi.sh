@@ -104,11 +104,12 @@ victim=""
 for _ in $(seq 50); do sleep 0.1; victim=$(rank_pid $mp 1); [ -n "$victim" ] && break; done
 sleep 1
 [ -n "$victim" ] && kill -KILL "$victim"
-start=$(date +%s)
-( sleep 30; kill -KILL $mp 2> /dev/null ) & guard=$!
+# no hang: the job must end within 30 s (polled, so no helper process outlives the test)
+for _ in $(seq 300); do kill -0 $mp 2> /dev/null || break; sleep 0.1; done
+hung=0
+kill -0 $mp 2> /dev/null && hung=1 && kill -KILL $mp
 wait $mp; rc=$?
-kill $guard 2> /dev/null; wait $guard 2> /dev/null
-[ -n "$victim" ] && [ $rc -ne 0 ] && [ $(($(date +%s) - start)) -lt 30 ] && pass || fail "killed rank: exit $rc (pid ${victim:-none})"
+[ -n "$victim" ] && [ $rc -ne 0 ] && [ $hung -eq 0 ] && pass || fail "killed rank: exit $rc, hung $hung (pid ${victim:-none})"
 grep -q "^snell: rank 0 of 2: the MPI job is being terminated .* no image written" err.txt && pass ||
     fail "killed rank: no message from rank 0: $(cat err.txt)"
 ls killed.exr* > /dev/null 2>&1 && fail "a killed job wrote $(ls killed.exr*)" || pass
