@@ -18,12 +18,12 @@
  * the same pass. Set-up and the final combination end in a status check: rank 0 reports the
  * first failed rank's message and every rank exits with the same non-zero status, no image.
  *
- * Signals: Ctrl-C makes mpirun send SIGTERM to every rank (and SIGKILL after its
- * odls_base_sigkill_timeout, 1 s by default). SIGINT and SIGTERM both finish the pass in flight;
- * then the image so far is combined and written (exit 130). When a rank dies, mpirun sends the
- * others SIGTERM too, but their collectives can no longer complete: a rank that got SIGTERM and
- * has waited 60% of the kill timeout gives up at once — rank 0 saying so — and writes nothing.
- * An image is written only when every rank's sums have arrived. */
+ * Signals: on Ctrl-C, Open MPI's mpirun sends every rank SIGCONT, SIGTERM after its
+ * odls_base_sigkill_timeout (1 s by default) and SIGKILL after as long again. SIGINT and SIGTERM
+ * both finish the pass in flight; then the image so far is combined and written (exit 130). When
+ * a rank dies, mpirun sends the others the same sequence, but their collectives can no longer
+ * complete: a rank that got SIGTERM and has waited half the kill timeout gives up at once — rank 0
+ * saying so — and writes nothing. An image is written only when every rank's sums have arrived. */
 #include <mpi.h>
 
 #include <fcntl.h>
@@ -70,13 +70,13 @@ static void catch_signals(void)
     sigaction(SIGTERM, &sa, NULL);
 }
 
-/* Seconds a rank waits for the others after SIGTERM before it takes the job for dead: 60% of
- * the time mpirun gives processes between SIGTERM and SIGKILL. */
+/* Seconds a rank waits for the others after SIGTERM before it takes the job for dead: half the
+ * time mpirun gives processes between SIGTERM and SIGKILL. */
 static double term_grace(void)
 {
     const char *t = getenv("OMPI_MCA_odls_base_sigkill_timeout");
     double s = t ? atof(t) : 1.0;
-    return 0.6 * (s > 0 ? s : 1.0);
+    return 0.5 * (s > 0 ? s : 1.0);
 }
 
 static double since_term(void)
