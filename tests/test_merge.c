@@ -212,6 +212,32 @@ static void test_merge_command(void)
     sn_image_free(&plain);
     CHECK(merge("refused.exr", "plain.exr", "a.exr", NULL) == 1, "not a snell render");
     CHECK(!file_exists("refused.exr"), "a refusal wrote the output");
+
+    /* a file from before snell:sampleRanges: its range is [sampleOffset, +spp) */
+    SnImageMeta *old = calloc(1, sizeof *old);
+    SnImage oldimg;
+    CHECK(old && sn_image_alloc(&oldimg, 4, 3) == 0, "alloc");
+    fill(&oldimg, 3.0f);
+    snprintf(old->scene, sizeof old->scene, "s1");
+    snprintf(old->precision, sizeof old->precision, "float");
+    old->seed = 7;
+    old->spp = 80;
+    old->sample_offset = 20; /* 20..100: the gap between abc.exr's ranges */
+    CHECK(sn_exr_write(path_of("legacy.exr"), &oldimg, old, err, sizeof err) == 0, "write legacy: %s", err);
+    sn_image_free(&oldimg);
+    CHECK(sn_exr_read(path_of("legacy.exr"), &img, m, err, sizeof err) == 0 && m->n_ranges == 0, "legacy header");
+    sn_image_free(&img);
+    CHECK(merge("legacy-merged.exr", "abc.exr", "legacy.exr", NULL) == 0, "merge with a legacy file");
+    CHECK(sn_exr_read(path_of("legacy-merged.exr"), &img, m, err, sizeof err) == 0 && m->n_ranges == 1 &&
+              m->spp == 104 && m->ranges[0].begin == 0 && m->ranges[0].end == 104,
+          "legacy range joined: %d ranges, spp %llu", m->n_ranges, (unsigned long long)m->spp);
+    sn_image_free(&img);
+    old->sample_offset = 2; /* 2..82 overlaps 0..20 */
+    CHECK(sn_image_alloc(&oldimg, 4, 3) == 0, "alloc");
+    CHECK(sn_exr_write(path_of("legacy2.exr"), &oldimg, old, err, sizeof err) == 0, "write legacy2: %s", err);
+    sn_image_free(&oldimg);
+    CHECK(merge("refused.exr", "abc.exr", "legacy2.exr", NULL) == 1, "a legacy file's overlap");
+    free(old);
     free(m);
 }
 
