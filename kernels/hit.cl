@@ -8,8 +8,10 @@
 #define SN_PRIM_CYLINDER 3u
 #define SN_PRIM_FRUSTUM 4u
 
-/* sphere.cl's SIMD solve (up to 16 spheres baked in) */
-#if defined(SN_HAS_SPHERE) && defined(SN_N_SPHERE) && SN_N_SPHERE <= 16
+/* sphere.cl's SIMD solve: for 8 to 16 spheres baked in. With fewer, 16 lanes mostly idle cost
+ * more than the scalar loop (tools/bench, specialised vs all-features: 0.6-0.8x on the bundled
+ * scenes of 1 to 4 spheres, 1.7x on smallpt's 9). */
+#if defined(SN_HAS_SPHERE) && defined(SN_N_SPHERE) && SN_N_SPHERE <= 16 && SN_N_SPHERE >= 8
 #define SN_SPHERE_SIMD
 #endif
 
