@@ -12,28 +12,10 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "cmd_util.h"
 #include "progress.h"
 #include "render.h"
 #include "util.h"
-
-static volatile sig_atomic_t interrupted;
-
-static void on_sigint(int sig)
-{
-    (void)sig;
-    interrupted = 1;
-}
-
-/* The first Ctrl-C finishes the pass in flight and saves; a second one kills (SA_RESETHAND). */
-static void catch_sigint(void)
-{
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_sigint;
-    sa.sa_flags = SA_RESETHAND;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, NULL);
-}
 
 static void render_usage(FILE *f)
 {
@@ -78,21 +60,6 @@ static void render_usage(FILE *f)
             SN_MAX_IMAGE_SIDE, SN_MAX_DEPTH);
 }
 
-/* Parses a number option; a usage error (exit 2) when it is not a number in [lo, hi]. */
-static int opt_number(const char *name, const char *text, double lo, double hi, int integer, double *out)
-{
-    char *end;
-    errno = 0;
-    double v = strtod(text, &end);
-    if (errno || end == text || *end || v != v || v < lo || v > hi || (integer && v != (double)(long long)v)) {
-        fprintf(stderr, "snell render: --%s: expected %s in %g..%g, got '%s'\n", name,
-                integer ? "an integer" : "a number", lo, hi, text);
-        return -1;
-    }
-    *out = v;
-    return 0;
-}
-
 void sn_render_output_path(const SnRenderArgs *a, char *out, size_t n)
 {
     if (a->output) {
@@ -106,27 +73,6 @@ void sn_render_output_path(const SnRenderArgs *a, char *out, size_t n)
     const char *dot = strrchr(base, '.');
     size_t len = dot && dot != base ? (size_t)(dot - base) : strlen(base);
     snprintf(out, n, "%.*s.exr", (int)len, base);
-}
-
-/* Fails early (before any rendering) if PATH cannot be created, by creating and removing a
- * temporary file beside it. */
-int sn_check_output_writable(const char *path, char *err, size_t errlen)
-{
-    struct stat st; /* the probe beside a directory would succeed, and the final rename fail */
-    if (stat(path, &st) == 0 && S_ISDIR(st.st_mode)) {
-        snprintf(err, errlen, "cannot write %s: %s", path, strerror(EISDIR));
-        return -1;
-    }
-    char tmp[4200];
-    snprintf(tmp, sizeof tmp, "%s.tmp.%ld.probe", path, (long)getpid());
-    int fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL, 0644);
-    if (fd < 0) {
-        snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
-        return -1;
-    }
-    close(fd);
-    unlink(tmp);
-    return 0;
 }
 
 int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *command)
@@ -155,16 +101,16 @@ int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *com
         switch (c) {
         case 'o': a->output = optarg; break;
         case O_PNG: a->png = optarg; break;
-        case O_EXPOSURE: if (opt_number("exposure", optarg, -64, 64, 0, &a->exposure)) return SN_EXIT_USAGE; break;
-        case O_SPP: if (opt_number("spp", optarg, 1, SN_MAX_SPP, 1, &v)) return SN_EXIT_USAGE; a->spp = (uint64_t)v; break;
-        case O_SECONDS: if (opt_number("seconds", optarg, 1e-3, 1e9, 0, &a->seconds)) return SN_EXIT_USAGE; break;
-        case O_WIDTH: if (opt_number("width", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->width = (int)v; break;
-        case O_HEIGHT: if (opt_number("height", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->height = (int)v; break;
-        case O_SEED: if (opt_number("seed", optarg, 0, 4294967295.0, 1, &v)) return SN_EXIT_USAGE; a->seed = (long long)v; break;
-        case O_OFFSET: if (opt_number("sample-offset", optarg, 0, 4294967294.0, 1, &v)) return SN_EXIT_USAGE; a->sample_offset = (uint64_t)v; break;
-        case O_DEPTH: if (opt_number("max-depth", optarg, 1, SN_MAX_DEPTH, 1, &v)) return SN_EXIT_USAGE; a->max_depth = (int)v; break;
-        case O_DEVICE: if (opt_number("device", optarg, 0, 1e6, 1, &v)) return SN_EXIT_USAGE; a->device = (int)v; break;
-        case O_SNAPSHOT: if (opt_number("snapshot-every", optarg, 0.01, 1e9, 0, &a->snapshot_every)) return SN_EXIT_USAGE; break;
+        case O_EXPOSURE: if (sn_opt_number(command, "exposure", optarg, -64, 64, 0, &a->exposure)) return SN_EXIT_USAGE; break;
+        case O_SPP: if (sn_opt_number(command, "spp", optarg, 1, SN_MAX_SPP, 1, &v)) return SN_EXIT_USAGE; a->spp = (uint64_t)v; break;
+        case O_SECONDS: if (sn_opt_number(command, "seconds", optarg, 1e-3, 1e9, 0, &a->seconds)) return SN_EXIT_USAGE; break;
+        case O_WIDTH: if (sn_opt_number(command, "width", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->width = (int)v; break;
+        case O_HEIGHT: if (sn_opt_number(command, "height", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->height = (int)v; break;
+        case O_SEED: if (sn_opt_number(command, "seed", optarg, 0, 4294967295.0, 1, &v)) return SN_EXIT_USAGE; a->seed = (long long)v; break;
+        case O_OFFSET: if (sn_opt_number(command, "sample-offset", optarg, 0, 4294967294.0, 1, &v)) return SN_EXIT_USAGE; a->sample_offset = (uint64_t)v; break;
+        case O_DEPTH: if (sn_opt_number(command, "max-depth", optarg, 1, SN_MAX_DEPTH, 1, &v)) return SN_EXIT_USAGE; a->max_depth = (int)v; break;
+        case O_DEVICE: if (sn_opt_number(command, "device", optarg, 0, 1e6, 1, &v)) return SN_EXIT_USAGE; a->device = (int)v; break;
+        case O_SNAPSHOT: if (sn_opt_number(command, "snapshot-every", optarg, 0.01, 1e9, 0, &a->snapshot_every)) return SN_EXIT_USAGE; break;
         case O_PRECISION:
             if (strcmp(optarg, "float") == 0) a->use_double = 0;
             else if (strcmp(optarg, "double") == 0) a->use_double = 1;
@@ -183,7 +129,7 @@ int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *com
             break;
         case O_NOSPEC: a->no_specialize = 1; break;
         case O_STATS: a->stats = 1; break;
-        case O_SPL: if (opt_number("samples-per-launch", optarg, 1, 1e6, 1, &v)) return SN_EXIT_USAGE; a->samples_per_launch = (uint32_t)v; break;
+        case O_SPL: if (sn_opt_number(command, "samples-per-launch", optarg, 1, 1e6, 1, &v)) return SN_EXIT_USAGE; a->samples_per_launch = (uint32_t)v; break;
         case O_KERNELS: a->kernels = optarg; break;
         case 'q': a->quiet = 1; break;
         case 'h': render_usage(stdout); return -1;
@@ -290,7 +236,7 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const
     sn_progress_start(&prog, !a->quiet, target, a->seconds, (double)r->width * r->height);
     double t0 = sn_now(), last_snap = t0, per_sample = 0;
     int status = 0;
-    while (!interrupted) {
+    while (!sn_interrupted) {
         double elapsed = sn_now() - t0;
         if (target && r->spp_done >= target) break;
         if (a->seconds > 0 && elapsed >= a->seconds) break;
@@ -370,7 +316,7 @@ int sn_cmd_render(int argc, char **argv)
         sn_scene_free(&s);
         return SN_EXIT_USAGE;
     }
-    if (sn_check_output_writable(out, err, sizeof err) || (a.png && sn_check_output_writable(a.png, err, sizeof err))) {
+    if (sn_check_writable(out, err, sizeof err) || (a.png && sn_check_writable(a.png, err, sizeof err))) {
         fprintf(stderr, "snell: %s\n", err);
         sn_scene_free(&s);
         return SN_EXIT_INPUT;
@@ -391,7 +337,7 @@ int sn_cmd_render(int argc, char **argv)
         return SN_EXIT_SYSTEM;
     }
     r.sample_offset = a.sample_offset;
-    catch_sigint();
+    sn_catch_sigint();
     double seconds = 0;
     int status = SN_EXIT_OK;
     if (sn_render_loop(&r, &s, &a, out, &seconds, NULL, NULL, err, sizeof err)) {
@@ -407,7 +353,7 @@ int sn_cmd_render(int argc, char **argv)
     if (!a.quiet && r.spp_done > 0) {
         double ms = (double)r.width * r.height * (double)r.spp_done / (seconds > 0 ? seconds : 1e-9) / 1e6;
         fprintf(stderr, "%s %llu spp at %dx%d in %.2f s (%.2f Msamples/s, kernel build %.2f s) -> %s%s%s\n",
-                interrupted ? "interrupted after" : "rendered", (unsigned long long)r.spp_done, r.width, r.height,
+                sn_interrupted ? "interrupted after" : "rendered", (unsigned long long)r.spp_done, r.width, r.height,
                 seconds, ms, r.build_seconds, out, a.png ? ", " : "", a.png ? a.png : "");
     }
     if (a.stats) {
@@ -433,6 +379,6 @@ int sn_cmd_render(int argc, char **argv)
     sn_renderer_free(&r);
     sn_cl_close(&cl);
     sn_scene_free(&s);
-    if (status == SN_EXIT_OK && interrupted) status = SN_EXIT_INTERRUPTED;
+    if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_INTERRUPTED;
     return status;
 }

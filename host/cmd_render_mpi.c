@@ -34,6 +34,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "cmd_util.h"
 #include "commands.h"
 #include "merge.h"
 #include "progress.h"
@@ -359,7 +360,7 @@ int sn_render_mpi(int argc, char **argv)
         code = SN_EXIT_USAGE;
     }
     if (!code && job.rank == 0 &&
-        (sn_check_output_writable(out, msg, sizeof msg) || (a.png && sn_check_output_writable(a.png, msg, sizeof msg))))
+        (sn_check_writable(out, msg, sizeof msg) || (a.png && sn_check_writable(a.png, msg, sizeof msg))))
         code = SN_EXIT_INPUT;
     /* Every rank must render the same scene: rank 0's identity against each rank's own. */
     char id[192] = "", id0[192];

@@ -40,8 +40,6 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const
 
 /* The EXR path of a render: -o, or the scene's base name with .exr in the current directory. */
 void sn_render_output_path(const SnRenderArgs *a, char *out, size_t n);
-/* 0 if PATH can be created (probed with a temporary file beside it), else -1 with err. */
-int sn_check_output_writable(const char *path, char *err, size_t errlen);
 /* -1 with err when --sample-offset plus the spp would pass sample index 2^32 - 1. */
 int sn_check_sample_range(const SnRenderArgs *a, const SnScene *s, char *err, size_t errlen);
 /* Writes the EXR (and the PNG preview with --png). */
