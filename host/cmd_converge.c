@@ -114,59 +114,37 @@ static void suggest_reference(const Args *a)
 
 static int parse(int argc, char **argv, Args *a)
 {
-    enum { O_REF = 256, O_SECONDS, O_SPP, O_CSV, O_PLOT, O_PRECISION, O_CMP, O_PER_DECADE, O_WIDTH, O_HEIGHT,
-           O_SEED, O_DEPTH, O_DEVICE, O_NOSPEC, O_KERNELS, O_INTEGRATOR };
+    enum { O_REF = 256, O_CSV, O_PLOT, O_CMP, O_PER_DECADE };
     static const struct option opts[] = {
-        {"reference", required_argument, 0, O_REF}, {"seconds", required_argument, 0, O_SECONDS},
-        {"spp", required_argument, 0, O_SPP}, {"csv", required_argument, 0, O_CSV},
-        {"plot", required_argument, 0, O_PLOT}, {"precision", required_argument, 0, O_PRECISION},
-        {"compare-precision", no_argument, 0, O_CMP}, {"per-decade", required_argument, 0, O_PER_DECADE},
-        {"width", required_argument, 0, O_WIDTH}, {"height", required_argument, 0, O_HEIGHT},
-        {"seed", required_argument, 0, O_SEED}, {"max-depth", required_argument, 0, O_DEPTH},
-        {"device", required_argument, 0, O_DEVICE}, {"no-specialize", no_argument, 0, O_NOSPEC},
-        {"kernels", required_argument, 0, O_KERNELS}, {"integrator", required_argument, 0, O_INTEGRATOR},
-        {"quiet", no_argument, 0, 'q'},
-        {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+        {"reference", required_argument, 0, O_REF}, {"csv", required_argument, 0, O_CSV},
+        {"plot", required_argument, 0, O_PLOT}, {"compare-precision", no_argument, 0, O_CMP},
+        {"per-decade", required_argument, 0, O_PER_DECADE},
+        /* shared with render (sn_render_option); --spp and --seconds set the checkpoints */
+        {"seconds", required_argument, 0, 0}, {"spp", required_argument, 0, 0},
+        {"precision", required_argument, 0, 0}, {"width", required_argument, 0, 0},
+        {"height", required_argument, 0, 0}, {"seed", required_argument, 0, 0}, {"max-depth", required_argument, 0, 0},
+        {"device", required_argument, 0, 0}, {"no-specialize", no_argument, 0, 0},
+        {"kernels", required_argument, 0, 0}, {"integrator", required_argument, 0, 0},
+        {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
     const char *cmd = "converge";
     memset(a, 0, sizeof *a);
     a->r.seed = -1;
     a->per_decade = 6;
     optind = 1;
     opterr = 0;
-    int c;
+    int c, li = -1;
     double v;
-    while ((c = getopt_long(argc, argv, "qh", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "qh", opts, &li)) != -1) {
+        int rc;
         switch (c) {
+        case 0:
+            if ((rc = sn_render_option(cmd, opts[li].name, optarg, &a->r))) return rc == 1 ? SN_EXIT_USAGE : rc;
+            break;
         case O_REF: a->reference = optarg; break;
-        case O_SECONDS: if (sn_opt_number(cmd, "seconds", optarg, 1e-3, 1e9, 0, &a->seconds)) return SN_EXIT_USAGE; break;
-        case O_SPP: if (sn_opt_number(cmd, "spp", optarg, 1, SN_MAX_SPP, 1, &v)) return SN_EXIT_USAGE; a->spp = (uint64_t)v; break;
         case O_CSV: a->csv = optarg; break;
         case O_PLOT: a->plot = optarg; break;
-        case O_PRECISION:
-            if (strcmp(optarg, "float") == 0) a->r.use_double = 0;
-            else if (strcmp(optarg, "double") == 0) a->r.use_double = 1;
-            else {
-                fprintf(stderr, "snell converge: --precision: expected float or double, got '%s'\n", optarg);
-                return SN_EXIT_USAGE;
-            }
-            break;
         case O_CMP: a->compare_precision = 1; break;
         case O_PER_DECADE: if (sn_opt_number(cmd, "per-decade", optarg, 1, 50, 1, &v)) return SN_EXIT_USAGE; a->per_decade = (int)v; break;
-        case O_WIDTH: if (sn_opt_number(cmd, "width", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->r.width = (int)v; break;
-        case O_HEIGHT: if (sn_opt_number(cmd, "height", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->r.height = (int)v; break;
-        case O_SEED: if (sn_opt_number(cmd, "seed", optarg, 0, 4294967295.0, 1, &v)) return SN_EXIT_USAGE; a->r.seed = (long long)v; break;
-        case O_DEPTH: if (sn_opt_number(cmd, "max-depth", optarg, 1, SN_MAX_DEPTH, 1, &v)) return SN_EXIT_USAGE; a->r.max_depth = (int)v; break;
-        case O_DEVICE: if (sn_opt_number(cmd, "device", optarg, 0, 1e6, 1, &v)) return SN_EXIT_USAGE; a->r.device = (int)v; break;
-        case O_INTEGRATOR:
-            if (strcmp(optarg, "path") == 0) a->r.integrator = SN_INTEGRATOR_PATH;
-            else if (strcmp(optarg, "nee") == 0) a->r.integrator = SN_INTEGRATOR_NEE;
-            else {
-                fprintf(stderr, "snell converge: --integrator: expected path or nee, got '%s'\n", optarg);
-                return SN_EXIT_USAGE;
-            }
-            break;
-        case O_NOSPEC: a->r.no_specialize = 1; break;
-        case O_KERNELS: a->r.kernels = optarg; break;
         case 'q': a->r.quiet = 1; break;
         case 'h': converge_usage(stdout); return -1;
         default:
@@ -180,6 +158,11 @@ static int parse(int argc, char **argv, Args *a)
         return SN_EXIT_USAGE;
     }
     a->r.scene = argv[optind];
+    /* the checkpoints' schedule, not scene overrides: the render loop is driven per checkpoint */
+    a->spp = a->r.spp;
+    a->seconds = a->r.seconds;
+    a->r.spp = 0;
+    a->r.seconds = 0;
     if ((a->seconds > 0) == (a->spp > 0)) {
         fprintf(stderr, "snell converge: give one of --seconds T (checkpoints in time) or --spp N (checkpoints in "
                         "spp)\n");

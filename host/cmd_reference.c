@@ -56,60 +56,29 @@ static void reference_usage(FILE *f)
 
 static int parse(int argc, char **argv, SnRenderArgs *a, uint64_t *spp)
 {
-    enum { O_PNG = 256, O_EXPOSURE, O_SPP, O_SECONDS, O_WIDTH, O_HEIGHT, O_SEED, O_DEPTH, O_DEVICE, O_SNAPSHOT,
-           O_PRECISION, O_NOSPEC, O_SPL, O_KERNELS, O_INTEGRATOR };
+    /* render's options less --stats and --sample-offset (a reference chooses its own samples) */
     static const struct option opts[] = {
-        {"output", required_argument, 0, 'o'}, {"png", required_argument, 0, O_PNG},
-        {"exposure", required_argument, 0, O_EXPOSURE}, {"spp", required_argument, 0, O_SPP},
-        {"seconds", required_argument, 0, O_SECONDS}, {"width", required_argument, 0, O_WIDTH},
-        {"height", required_argument, 0, O_HEIGHT}, {"seed", required_argument, 0, O_SEED},
-        {"max-depth", required_argument, 0, O_DEPTH}, {"device", required_argument, 0, O_DEVICE},
-        {"snapshot-every", required_argument, 0, O_SNAPSHOT}, {"precision", required_argument, 0, O_PRECISION},
-        {"no-specialize", no_argument, 0, O_NOSPEC}, {"samples-per-launch", required_argument, 0, O_SPL},
-        {"kernels", required_argument, 0, O_KERNELS}, {"integrator", required_argument, 0, O_INTEGRATOR},
-        {"quiet", no_argument, 0, 'q'},
-        {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
-    const char *cmd = "reference";
+        {"output", required_argument, 0, 'o'}, {"png", required_argument, 0, 0}, {"exposure", required_argument, 0, 0},
+        {"spp", required_argument, 0, 0}, {"seconds", required_argument, 0, 0}, {"width", required_argument, 0, 0},
+        {"height", required_argument, 0, 0}, {"seed", required_argument, 0, 0}, {"max-depth", required_argument, 0, 0},
+        {"device", required_argument, 0, 0}, {"snapshot-every", required_argument, 0, 0},
+        {"precision", required_argument, 0, 0}, {"no-specialize", no_argument, 0, 0},
+        {"samples-per-launch", required_argument, 0, 0}, {"kernels", required_argument, 0, 0},
+        {"integrator", required_argument, 0, 0}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'},
+        {0, 0, 0, 0}};
     memset(a, 0, sizeof *a);
     a->seed = -1;
     a->use_double = 1;
-    *spp = 0;
     optind = 1;
     opterr = 0;
-    int c;
-    double v;
-    while ((c = getopt_long(argc, argv, "o:qh", opts, NULL)) != -1) {
+    int c, li = -1;
+    while ((c = getopt_long(argc, argv, "o:qh", opts, &li)) != -1) {
+        int rc;
         switch (c) {
+        case 0:
+            if ((rc = sn_render_option("reference", opts[li].name, optarg, a))) return rc == 1 ? SN_EXIT_USAGE : rc;
+            break;
         case 'o': a->output = optarg; break;
-        case O_PNG: a->png = optarg; break;
-        case O_EXPOSURE: if (sn_opt_number(cmd, "exposure", optarg, -64, 64, 0, &a->exposure)) return SN_EXIT_USAGE; break;
-        case O_SPP: if (sn_opt_number(cmd, "spp", optarg, 1, SN_MAX_SPP, 1, &v)) return SN_EXIT_USAGE; *spp = (uint64_t)v; break;
-        case O_SECONDS: if (sn_opt_number(cmd, "seconds", optarg, 1e-3, 1e9, 0, &a->seconds)) return SN_EXIT_USAGE; break;
-        case O_WIDTH: if (sn_opt_number(cmd, "width", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->width = (int)v; break;
-        case O_HEIGHT: if (sn_opt_number(cmd, "height", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->height = (int)v; break;
-        case O_SEED: if (sn_opt_number(cmd, "seed", optarg, 0, 4294967295.0, 1, &v)) return SN_EXIT_USAGE; a->seed = (long long)v; break;
-        case O_DEPTH: if (sn_opt_number(cmd, "max-depth", optarg, 1, SN_MAX_DEPTH, 1, &v)) return SN_EXIT_USAGE; a->max_depth = (int)v; break;
-        case O_DEVICE: if (sn_opt_number(cmd, "device", optarg, 0, 1e6, 1, &v)) return SN_EXIT_USAGE; a->device = (int)v; break;
-        case O_SNAPSHOT: if (sn_opt_number(cmd, "snapshot-every", optarg, 0.01, 1e9, 0, &a->snapshot_every)) return SN_EXIT_USAGE; break;
-        case O_PRECISION:
-            if (strcmp(optarg, "float") == 0) a->use_double = 0;
-            else if (strcmp(optarg, "double") == 0) a->use_double = 1;
-            else {
-                fprintf(stderr, "snell reference: --precision: expected float or double, got '%s'\n", optarg);
-                return SN_EXIT_USAGE;
-            }
-            break;
-        case O_INTEGRATOR:
-            if (strcmp(optarg, "path") == 0) a->integrator = SN_INTEGRATOR_PATH;
-            else if (strcmp(optarg, "nee") == 0) a->integrator = SN_INTEGRATOR_NEE;
-            else {
-                fprintf(stderr, "snell reference: --integrator: expected path or nee, got '%s'\n", optarg);
-                return SN_EXIT_USAGE;
-            }
-            break;
-        case O_NOSPEC: a->no_specialize = 1; break;
-        case O_SPL: if (sn_opt_number(cmd, "samples-per-launch", optarg, 1, 1e6, 1, &v)) return SN_EXIT_USAGE; a->samples_per_launch = (uint32_t)v; break;
-        case O_KERNELS: a->kernels = optarg; break;
         case 'q': a->quiet = 1; break;
         case 'h': reference_usage(stdout); return -1;
         default:
@@ -122,6 +91,8 @@ static int parse(int argc, char **argv, SnRenderArgs *a, uint64_t *spp)
         fprintf(stderr, "snell reference: expected one scene file (see snell reference --help)\n");
         return SN_EXIT_USAGE;
     }
+    *spp = a->spp;
+    a->spp = 0;
     if (!*spp && !(a->seconds > 0)) {
         fprintf(stderr, "snell reference: give the reference's total samples per pixel with --spp N (or a time "
                         "with --seconds T)\n");

@@ -75,62 +75,83 @@ void sn_render_output_path(const SnRenderArgs *a, char *out, size_t n)
     snprintf(out, n, "%.*s.exr", (int)len, base);
 }
 
+/* One choice among names: its index, or -1 after a usage message. */
+static int option_choice(const char *command, const char *name, const char *value, const char *const *names, int n)
+{
+    for (int i = 0; i < n; ++i)
+        if (strcmp(value, names[i]) == 0) return i;
+    fprintf(stderr, "snell %s: --%s: expected %s or %s, got '%s'\n", command, name, names[0], names[1], value);
+    return -1;
+}
+
+int sn_render_option(const char *command, const char *name, const char *value, SnRenderArgs *a)
+{
+    static const char *const precisions[] = {"float", "double"}, *const integrators[] = {"path", "nee"};
+    double v = 0;
+    /* options with a number: name, range, integer */
+    static const struct { const char *name; double lo, hi; int integer; } nums[] = {
+        {"exposure", -64, 64, 0}, {"spp", 1, SN_MAX_SPP, 1}, {"seconds", 1e-3, 1e9, 0},
+        {"width", 1, SN_MAX_IMAGE_SIDE, 1}, {"height", 1, SN_MAX_IMAGE_SIDE, 1}, {"seed", 0, 4294967295.0, 1},
+        {"sample-offset", 0, 4294967294.0, 1}, {"max-depth", 1, SN_MAX_DEPTH, 1}, {"device", 0, 1e6, 1},
+        {"snapshot-every", 0.01, 1e9, 0}, {"samples-per-launch", 1, 1e6, 1}};
+    for (size_t i = 0; i < sizeof nums / sizeof *nums; ++i)
+        if (strcmp(name, nums[i].name) == 0) {
+            if (sn_opt_number(command, name, value, nums[i].lo, nums[i].hi, nums[i].integer, &v)) return SN_EXIT_USAGE;
+            break;
+        }
+    if (strcmp(name, "output") == 0) a->output = value;
+    else if (strcmp(name, "png") == 0) a->png = value;
+    else if (strcmp(name, "kernels") == 0) a->kernels = value;
+    else if (strcmp(name, "exposure") == 0) a->exposure = v;
+    else if (strcmp(name, "spp") == 0) a->spp = (uint64_t)v;
+    else if (strcmp(name, "seconds") == 0) a->seconds = v;
+    else if (strcmp(name, "width") == 0) a->width = (int)v;
+    else if (strcmp(name, "height") == 0) a->height = (int)v;
+    else if (strcmp(name, "seed") == 0) a->seed = (long long)v;
+    else if (strcmp(name, "sample-offset") == 0) a->sample_offset = (uint64_t)v;
+    else if (strcmp(name, "max-depth") == 0) a->max_depth = (int)v;
+    else if (strcmp(name, "device") == 0) a->device = (int)v;
+    else if (strcmp(name, "snapshot-every") == 0) a->snapshot_every = v;
+    else if (strcmp(name, "samples-per-launch") == 0) a->samples_per_launch = (uint32_t)v;
+    else if (strcmp(name, "precision") == 0) {
+        int k = option_choice(command, name, value, precisions, 2);
+        if (k < 0) return SN_EXIT_USAGE;
+        a->use_double = k;
+    } else if (strcmp(name, "integrator") == 0) {
+        int k = option_choice(command, name, value, integrators, 2);
+        if (k < 0) return SN_EXIT_USAGE;
+        a->integrator = k == 0 ? SN_INTEGRATOR_PATH : SN_INTEGRATOR_NEE;
+    } else if (strcmp(name, "no-specialize") == 0) a->no_specialize = 1;
+    else if (strcmp(name, "stats") == 0) a->stats = 1;
+    else if (strcmp(name, "quiet") == 0) a->quiet = 1;
+    else return 1;
+    return 0;
+}
+
 int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *command)
 {
-    enum { O_PNG = 256, O_EXPOSURE, O_SPP, O_SECONDS, O_WIDTH, O_HEIGHT, O_SEED, O_DEPTH, O_DEVICE, O_SNAPSHOT,
-           O_PRECISION, O_NOSPEC, O_STATS, O_SPL, O_KERNELS, O_INTEGRATOR, O_OFFSET };
     static const struct option opts[] = {
-        {"output", required_argument, 0, 'o'}, {"png", required_argument, 0, O_PNG},
-        {"exposure", required_argument, 0, O_EXPOSURE}, {"spp", required_argument, 0, O_SPP},
-        {"seconds", required_argument, 0, O_SECONDS}, {"width", required_argument, 0, O_WIDTH},
-        {"height", required_argument, 0, O_HEIGHT}, {"seed", required_argument, 0, O_SEED},
-        {"max-depth", required_argument, 0, O_DEPTH}, {"device", required_argument, 0, O_DEVICE},
-        {"snapshot-every", required_argument, 0, O_SNAPSHOT}, {"precision", required_argument, 0, O_PRECISION},
-        {"no-specialize", no_argument, 0, O_NOSPEC}, {"stats", no_argument, 0, O_STATS},
-        {"samples-per-launch", required_argument, 0, O_SPL}, {"kernels", required_argument, 0, O_KERNELS},
-        {"integrator", required_argument, 0, O_INTEGRATOR}, {"sample-offset", required_argument, 0, O_OFFSET},
+        {"output", required_argument, 0, 'o'}, {"png", required_argument, 0, 0}, {"exposure", required_argument, 0, 0},
+        {"spp", required_argument, 0, 0}, {"seconds", required_argument, 0, 0}, {"width", required_argument, 0, 0},
+        {"height", required_argument, 0, 0}, {"seed", required_argument, 0, 0}, {"max-depth", required_argument, 0, 0},
+        {"device", required_argument, 0, 0}, {"snapshot-every", required_argument, 0, 0},
+        {"precision", required_argument, 0, 0}, {"no-specialize", no_argument, 0, 0}, {"stats", no_argument, 0, 0},
+        {"samples-per-launch", required_argument, 0, 0}, {"kernels", required_argument, 0, 0},
+        {"integrator", required_argument, 0, 0}, {"sample-offset", required_argument, 0, 0},
         {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
     memset(a, 0, sizeof *a);
     a->seed = -1;
     a->device = 0;
     optind = 1;
     opterr = 0;
-    int c;
-    double v;
-    while ((c = getopt_long(argc, argv, "o:qh", opts, NULL)) != -1) {
+    int c, li = -1;
+    while ((c = getopt_long(argc, argv, "o:qh", opts, &li)) != -1) {
+        int rc;
         switch (c) {
+        case 0:
+            if ((rc = sn_render_option(command, opts[li].name, optarg, a))) return rc == 1 ? SN_EXIT_USAGE : rc;
+            break;
         case 'o': a->output = optarg; break;
-        case O_PNG: a->png = optarg; break;
-        case O_EXPOSURE: if (sn_opt_number(command, "exposure", optarg, -64, 64, 0, &a->exposure)) return SN_EXIT_USAGE; break;
-        case O_SPP: if (sn_opt_number(command, "spp", optarg, 1, SN_MAX_SPP, 1, &v)) return SN_EXIT_USAGE; a->spp = (uint64_t)v; break;
-        case O_SECONDS: if (sn_opt_number(command, "seconds", optarg, 1e-3, 1e9, 0, &a->seconds)) return SN_EXIT_USAGE; break;
-        case O_WIDTH: if (sn_opt_number(command, "width", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->width = (int)v; break;
-        case O_HEIGHT: if (sn_opt_number(command, "height", optarg, 1, SN_MAX_IMAGE_SIDE, 1, &v)) return SN_EXIT_USAGE; a->height = (int)v; break;
-        case O_SEED: if (sn_opt_number(command, "seed", optarg, 0, 4294967295.0, 1, &v)) return SN_EXIT_USAGE; a->seed = (long long)v; break;
-        case O_OFFSET: if (sn_opt_number(command, "sample-offset", optarg, 0, 4294967294.0, 1, &v)) return SN_EXIT_USAGE; a->sample_offset = (uint64_t)v; break;
-        case O_DEPTH: if (sn_opt_number(command, "max-depth", optarg, 1, SN_MAX_DEPTH, 1, &v)) return SN_EXIT_USAGE; a->max_depth = (int)v; break;
-        case O_DEVICE: if (sn_opt_number(command, "device", optarg, 0, 1e6, 1, &v)) return SN_EXIT_USAGE; a->device = (int)v; break;
-        case O_SNAPSHOT: if (sn_opt_number(command, "snapshot-every", optarg, 0.01, 1e9, 0, &a->snapshot_every)) return SN_EXIT_USAGE; break;
-        case O_PRECISION:
-            if (strcmp(optarg, "float") == 0) a->use_double = 0;
-            else if (strcmp(optarg, "double") == 0) a->use_double = 1;
-            else {
-                fprintf(stderr, "snell %s: --precision: expected float or double, got '%s'\n", command, optarg);
-                return SN_EXIT_USAGE;
-            }
-            break;
-        case O_INTEGRATOR:
-            if (strcmp(optarg, "path") == 0) a->integrator = SN_INTEGRATOR_PATH;
-            else if (strcmp(optarg, "nee") == 0) a->integrator = SN_INTEGRATOR_NEE;
-            else {
-                fprintf(stderr, "snell %s: --integrator: expected path or nee, got '%s'\n", command, optarg);
-                return SN_EXIT_USAGE;
-            }
-            break;
-        case O_NOSPEC: a->no_specialize = 1; break;
-        case O_STATS: a->stats = 1; break;
-        case O_SPL: if (sn_opt_number(command, "samples-per-launch", optarg, 1, 1e6, 1, &v)) return SN_EXIT_USAGE; a->samples_per_launch = (uint32_t)v; break;
-        case O_KERNELS: a->kernels = optarg; break;
         case 'q': a->quiet = 1; break;
         case 'h': render_usage(stdout); return -1;
         default:

@@ -26,6 +26,10 @@ enum { SN_INTEGRATOR_AUTO, SN_INTEGRATOR_PATH, SN_INTEGRATOR_NEE };
 /* Called after each pass with the seconds elapsed; non-zero stops the loop. */
 typedef int (*SnPassHook)(void *user, SnRenderer *r, double elapsed);
 
+/* Applies one of the render options shared by render, reference and converge, by its long name
+ * (value NULL for flags): 0 applied, 1 not such an option, SN_EXIT_USAGE after a usage message
+ * for a bad value. Each command lists the options it accepts in its own getopt table. */
+int sn_render_option(const char *command, const char *name, const char *value, SnRenderArgs *a);
 /* 0 ok, -1 after printing --help, else an exit code (usage error already printed). */
 int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *command);
 /* The kernel features for a render: the scene's own (or all with --no-specialize), less
