@@ -38,11 +38,7 @@ typedef float4 real4;
  * error of t; measured re-intersection counts are in the tests. */
 #define SN_OFFSET_ULPS R(32.0)
 
-inline real3 load3(__global const real *p) { return (real3)(p[0], p[1], p[2]); }
-
 inline real max_abs3(real3 v) { return fmax(fabs(v.x), fmax(fabs(v.y), fabs(v.z))); }
-
-inline real max3(real3 v) { return fmax(v.x, fmax(v.y, v.z)); }
 
 /* Knuth's TwoSum: s + e == a + b exactly. */
 inline real two_sum(real a, real b, real *e)
@@ -51,30 +47,6 @@ inline real two_sum(real a, real b, real *e)
     real bb = s - a;
     *e = (a - (s - bb)) + (b - bb);
     return s;
-}
-
-/* Componentwise TwoSum for a - b: returns hi, writes the exact rounding error to *lo. */
-inline real3 two_diff3(real3 a, real3 b, real3 *lo)
-{
-    real3 s = a - b;
-    real3 bb = s - a;
-    *lo = (a - (s - bb)) + (-b - bb);
-    return s;
-}
-
-/* |h + l|^2 - r^2 with h, l a float-float vector: exact products by fma and an error-free
- * summation, so that the cancellation between |f|^2 and r^2 (a ray origin near a sphere of radius
- * 1e5, say) keeps its precision. The l.l term is below the result's rounding and is dropped. */
-inline real norm2_minus_sq(real3 h, real3 l, real r)
-{
-    real px = h.x * h.x, py = h.y * h.y, pz = h.z * h.z, pr = r * r;
-    real ex = fma(h.x, h.x, -px), ey = fma(h.y, h.y, -py), ez = fma(h.z, h.z, -pz);
-    real er = fma(r, r, -pr);
-    real e1, e2, e3;
-    real s = two_sum(px, py, &e1);
-    s = two_sum(s, pz, &e2);
-    s = two_sum(s, -pr, &e3);
-    return s + (((e1 + e2) + (e3 + ex)) + ((ey + ez) - er) + R(2.0) * dot(h, l));
 }
 
 /* a*b - c*d to within 1.5 ulp (Kahan; pbrt-v4 DifferenceOfProducts). */
@@ -129,7 +101,7 @@ inline vec3 vload(__global const real *p) { return v3(p[0], p[1], p[2]); }
 inline real3 to_real3(vec3 v) { return (real3)(v.x, v.y, v.z); }
 inline vec3 from_real3(real3 v) { return v3(v.x, v.y, v.z); }
 
-/* two_diff3, norm2_minus_sq and cross_accurate on vec3 */
+/* Componentwise TwoSum for a - b: returns hi, writes the exact rounding error to *lo. */
 inline vec3 vtwo_diff(vec3 a, vec3 b, vec3 *lo)
 {
     real ex, ey, ez;
@@ -138,6 +110,9 @@ inline vec3 vtwo_diff(vec3 a, vec3 b, vec3 *lo)
     return s;
 }
 
+/* |h + l|^2 - r^2 with h, l a float-float vector: exact products by fma and an error-free
+ * summation, so that the cancellation between |f|^2 and r^2 (a ray origin near a sphere of radius
+ * 1e5, say) keeps its precision. The l.l term is below the result's rounding and is dropped. */
 inline real vnorm2_minus_sq(vec3 h, vec3 l, real r)
 {
     real px = h.x * h.x, py = h.y * h.y, pz = h.z * h.z, pr = r * r;
