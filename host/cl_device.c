@@ -146,6 +146,9 @@ int sn_cl_open(int index, SnCl *cl, char *err, size_t errlen)
     info_str(cl->device, CL_DEVICE_NAME, cl->name, sizeof cl->name);
     info_str(cl->device, CL_DRIVER_VERSION, cl->driver, sizeof cl->driver);
     cl->has_fp64 = device_has_fp64(cl->device);
+    cl_device_type type = 0;
+    clGetDeviceInfo(cl->device, CL_DEVICE_TYPE, sizeof type, &type, NULL);
+    cl->is_cpu = (type & CL_DEVICE_TYPE_CPU) != 0;
     cl_int rc;
     cl_context_properties props[] = {CL_CONTEXT_PLATFORM, (cl_context_properties)cl->platform, 0};
     cl->context = clCreateContext(props, 1, &cl->device, NULL, NULL, &rc);

@@ -84,6 +84,7 @@ static void converge_usage(FILE *f)
             "      --integrator I        path (BSDF sampling only) or nee (next-event estimation with MIS;\n"
             "                            the default wherever the scene has a light to sample)\n"
             "      --no-specialize       build the all-features kernel instead of the scene's own\n"
+            "      --lanes N             paths a work-item traces at once (1, 4, 8, 16; default by device)\n"
             "      --kernels DIR         load kernel sources from DIR instead of the built-in copies\n"
             "  -q, --quiet               print only the fit lines\n"
             "  -h, --help                this help\n"
@@ -124,7 +125,7 @@ static int parse(int argc, char **argv, Args *a)
         {"precision", required_argument, 0, 0}, {"width", required_argument, 0, 0},
         {"height", required_argument, 0, 0}, {"seed", required_argument, 0, 0}, {"max-depth", required_argument, 0, 0},
         {"device", required_argument, 0, 0}, {"no-specialize", no_argument, 0, 0},
-        {"kernels", required_argument, 0, 0}, {"integrator", required_argument, 0, 0},
+        {"lanes", required_argument, 0, 0}, {"kernels", required_argument, 0, 0}, {"integrator", required_argument, 0, 0},
         {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
     const char *cmd = "converge";
     memset(a, 0, sizeof *a);

@@ -43,6 +43,9 @@ static void render_usage(FILE *f)
             "      --integrator I        path (BSDF sampling only) or nee (next-event estimation with MIS;\n"
             "                            the default wherever the scene has a light to sample)\n"
             "      --no-specialize       build the all-features kernel instead of the scene's own\n"
+            "      --lanes N             paths a work-item traces at once in SIMD lanes: 1, 4, 8 or 16\n"
+            "                            (default 16 on a CPU device, 8 there with double, 1 on a GPU);\n"
+            "                            the image is the same for every N\n"
             "      --stats               print render statistics (non-finite samples, timings)\n"
             "      --samples-per-launch N  fix the samples per launch (default: tuned to ~100 ms)\n"
             "      --kernels DIR         load kernel sources from DIR instead of the built-in copies\n"
@@ -93,7 +96,7 @@ int sn_render_option(const char *command, const char *name, const char *value, S
         {"exposure", -64, 64, 0}, {"spp", 1, SN_MAX_SPP, 1}, {"seconds", 1e-3, 1e9, 0},
         {"width", 1, SN_MAX_IMAGE_SIDE, 1}, {"height", 1, SN_MAX_IMAGE_SIDE, 1}, {"seed", 0, 4294967295.0, 1},
         {"sample-offset", 0, 4294967294.0, 1}, {"max-depth", 1, SN_MAX_DEPTH, 1}, {"device", 0, 1e6, 1},
-        {"snapshot-every", 0.01, 1e9, 0}, {"samples-per-launch", 1, 1e6, 1}};
+        {"snapshot-every", 0.01, 1e9, 0}, {"samples-per-launch", 1, 1e6, 1}, {"lanes", 1, 16, 1}};
     for (size_t i = 0; i < sizeof nums / sizeof *nums; ++i)
         if (strcmp(name, nums[i].name) == 0) {
             if (sn_opt_number(command, name, value, nums[i].lo, nums[i].hi, nums[i].integer, &v)) return SN_EXIT_USAGE;
@@ -113,6 +116,13 @@ int sn_render_option(const char *command, const char *name, const char *value, S
     else if (strcmp(name, "device") == 0) a->device = (int)v;
     else if (strcmp(name, "snapshot-every") == 0) a->snapshot_every = v;
     else if (strcmp(name, "samples-per-launch") == 0) a->samples_per_launch = (uint32_t)v;
+    else if (strcmp(name, "lanes") == 0) {
+        if (v != 1 && v != 4 && v != 8 && v != 16) {
+            fprintf(stderr, "snell %s: --lanes: expected 1, 4, 8 or 16, got '%s'\n", command, value);
+            return SN_EXIT_USAGE;
+        }
+        a->lanes = (int)v;
+    }
     else if (strcmp(name, "precision") == 0) {
         int k = option_choice(command, name, value, precisions, 2);
         if (k < 0) return SN_EXIT_USAGE;
@@ -138,7 +148,8 @@ int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *com
         {"precision", required_argument, 0, 0}, {"no-specialize", no_argument, 0, 0}, {"stats", no_argument, 0, 0},
         {"samples-per-launch", required_argument, 0, 0}, {"kernels", required_argument, 0, 0},
         {"integrator", required_argument, 0, 0}, {"sample-offset", required_argument, 0, 0},
-        {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+        {"lanes", required_argument, 0, 0}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'},
+        {0, 0, 0, 0}};
     memset(a, 0, sizeof *a);
     a->seed = -1;
     a->device = 0;
@@ -175,6 +186,7 @@ void sn_features_for(const SnRenderArgs *a, const SnScene *s, SnFeatures *f)
     else
         sn_features_of_scene(s, f);
     if (a->integrator == SN_INTEGRATOR_PATH) f->on[SN_FEAT_NEE] = 0;
+    f->lanes = a->lanes;
 }
 
 int sn_load_scene_for(const SnRenderArgs *a, SnScene *s, char *err, size_t errlen)
@@ -391,6 +403,10 @@ int sn_cmd_render(int argc, char **argv)
         fprintf(stderr, "rays: %llu path segments, %llu shadow rays; %.3f Mrays/s of kernel time (%.3f with shadow rays)\n",
                 (unsigned long long)segments, (unsigned long long)shadow, (double)segments / ks / 1e6,
                 (double)(segments + shadow) / ks / 1e6);
+        uint64_t slots = 0;
+        if (sn_renderer_lane_slots(&r, &slots, err, sizeof err)) slots = 0;
+        fprintf(stderr, "lanes: %d wide, %llu slots, occupancy %.1f%%\n", r.lanes, (unsigned long long)slots,
+                slots ? 100.0 * (double)segments / (double)slots : 0.0);
         fprintf(stderr, "memory: device %.1f MiB (%zu bytes/pixel for the image), peak host RSS %.1f MiB\n",
                 (double)r.device_bytes / 1048576.0, sn_renderer_bytes_per_pixel(r.use_double),
                 (double)ru.ru_maxrss / 1024.0);

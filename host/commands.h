@@ -19,6 +19,7 @@ typedef struct {
     uint32_t samples_per_launch; /* 0: tuned */
     int integrator;              /* SN_INTEGRATOR_* */
     uint64_t sample_offset;      /* --sample-offset: the first sample index (default 0) */
+    int lanes;                   /* --lanes: SN_LANES (0: by device) */
 } SnRenderArgs;
 
 enum { SN_INTEGRATOR_AUTO, SN_INTEGRATOR_PATH, SN_INTEGRATOR_NEE };

@@ -31,6 +31,7 @@ typedef enum {
 typedef struct {
     unsigned char on[SN_FEAT_COUNT];
     int count[SN_SCENE_OBJ_TYPES]; /* objects of each type baked in, or -1: a kernel argument */
+    int lanes; /* paths a work-item traces at once (SN_LANES: 1, 4, 8, 16); 0: chosen by the device */
 } SnFeatures;
 
 typedef struct {

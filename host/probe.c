@@ -7,6 +7,7 @@
 
 #include "feature_set.h"
 #include "pack.h"
+#include "render.h"
 
 static void *to_real(const double *v, size_t n, int use_double)
 {
@@ -33,7 +34,10 @@ int sn_probe_run_opts(SnCl *cl, const SnScene *s, int use_double, const char *ex
     SnFeatures f;
     sn_features_of_scene(s, &f);
     char options[1024];
-    snprintf(options, sizeof options, "-cl-std=CL1.2 -DSN_PROBE%s %s", use_double ? " -DSN_DOUBLE" : "", extra);
+    /* the renderer's lane count for this device: rays run in packets as paths do */
+    int lanes = sn_render_lanes(&f, cl->is_cpu, use_double);
+    snprintf(options, sizeof options, "-cl-std=CL1.2 -DSN_PROBE -DSN_LANES=%d%s %s", lanes, use_double ? " -DSN_DOUBLE" : "",
+             extra);
     sn_features_options(&f, options, sizeof options);
     cl_program prog = NULL;
     cl_kernel k = NULL;
@@ -75,8 +79,10 @@ int sn_probe_run_opts(SnCl *cl, const SnScene *s, int use_double, const char *ex
     e |= clSetKernelArg(k, a++, sizeof(cl_uint), &p.n_frustum);
     e |= clSetKernelArg(k, a++, sizeof(cl_uint), &nn);
     e |= clSetKernelArg(k, a++, sizeof mo, &mo);
-    size_t global = (n + 63) / 64 * 64;
-    if (e == CL_SUCCESS && n) e = clEnqueueNDRangeKernel(cl->queue, k, 1, NULL, &global, NULL, 0, NULL, NULL);
+    /* an explicit work-group size: PoCL's own choice for a large n (thousands of work-items a group)
+     * overflowed its thread stack with the packets' private arrays */
+    size_t global = ((n + (size_t)lanes - 1) / (size_t)lanes + 63) / 64 * 64, local = 64;
+    if (e == CL_SUCCESS && n) e = clEnqueueNDRangeKernel(cl->queue, k, 1, NULL, &global, &local, 0, NULL, NULL);
     if (e == CL_SUCCESS && n) e = clEnqueueReadBuffer(cl->queue, mo, CL_TRUE, 0, n * SN_PROBE_OUT * rs, ro, 0, NULL, NULL);
     if (e != CL_SUCCESS) {
         snprintf(err, errlen, "probe: launch failed: %s", sn_cl_error_name(e));
@@ -100,7 +106,10 @@ done:
 int sn_probe_dielectric(SnCl *cl, int use_double, const double *in, size_t n, double *out, char *err, size_t errlen)
 {
     char options[256];
-    snprintf(options, sizeof options, "-cl-std=CL1.2 -DSN_PROBE -DSN_HAS_DIELECTRIC%s", use_double ? " -DSN_DOUBLE" : "");
+    SnFeatures auto_lanes = {0};
+    int lanes = sn_render_lanes(&auto_lanes, cl->is_cpu, use_double);
+    snprintf(options, sizeof options, "-cl-std=CL1.2 -DSN_PROBE -DSN_HAS_DIELECTRIC -DSN_LANES=%d%s", lanes,
+             use_double ? " -DSN_DOUBLE" : "");
     size_t rs = use_double ? sizeof(double) : sizeof(float), bytes = (n ? n : 1) * SN_PROBE_DIELECTRIC_REALS * rs;
     cl_program prog = NULL;
     cl_kernel k = NULL;
@@ -120,8 +129,10 @@ int sn_probe_dielectric(SnCl *cl, int use_double, const double *in, size_t n, do
     if (e == CL_SUCCESS) e = clSetKernelArg(k, 0, sizeof mi, &mi);
     if (e == CL_SUCCESS) e = clSetKernelArg(k, 1, sizeof nn, &nn);
     if (e == CL_SUCCESS) e = clSetKernelArg(k, 2, sizeof mo, &mo);
-    size_t global = (n + 63) / 64 * 64;
-    if (e == CL_SUCCESS && n) e = clEnqueueNDRangeKernel(cl->queue, k, 1, NULL, &global, NULL, 0, NULL, NULL);
+    /* an explicit work-group size: PoCL's own choice for a large n (thousands of work-items a group)
+     * overflowed its thread stack with the packets' private arrays */
+    size_t global = ((n + (size_t)lanes - 1) / (size_t)lanes + 63) / 64 * 64, local = 64;
+    if (e == CL_SUCCESS && n) e = clEnqueueNDRangeKernel(cl->queue, k, 1, NULL, &global, &local, 0, NULL, NULL);
     if (e == CL_SUCCESS && n) e = clEnqueueReadBuffer(cl->queue, mo, CL_TRUE, 0, n * SN_PROBE_DIELECTRIC_REALS * rs, ro, 0, NULL, NULL);
     if (e != CL_SUCCESS) {
         snprintf(err, errlen, "dielectric probe failed: %s", sn_cl_error_name(e));

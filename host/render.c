@@ -30,10 +30,28 @@ static cl_mem make_buffer(SnRenderer *r, cl_mem_flags flags, size_t size, const 
     return m;
 }
 
-void sn_render_build_options(const SnFeatures *f, int use_double, char *buf, size_t n)
+int sn_render_lanes(const SnFeatures *f, int is_cpu, int use_double)
 {
-    snprintf(buf, n, "-cl-std=CL1.2%s", use_double ? " -DSN_DOUBLE" : "");
+    if (f->lanes) return f->lanes;
+    return is_cpu ? (use_double ? 8 : 16) : 1;
+}
+
+void sn_render_build_options(const SnFeatures *f, int use_double, int lanes, char *buf, size_t n)
+{
+    snprintf(buf, n, "-cl-std=CL1.2%s -DSN_LANES=%d", use_double ? " -DSN_DOUBLE" : "", lanes);
     sn_features_options(f, buf, n);
+}
+
+/* Work-items a work-group: 64 (measured best on PoCL's CPU device, whose default made too few
+ * groups for its threads), within the kernel's limit, and smaller for small images so that every
+ * thread gets groups. */
+#define SN_LOCAL_SIZE 64
+
+static size_t local_size_for(const SnRenderer *r, size_t items)
+{
+    size_t local = r->local_size;
+    while (local > 1 && items < 8 * local) local /= 2;
+    return local;
 }
 
 int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures *f, int use_double,
@@ -50,7 +68,8 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
         snprintf(err, errlen, "device %s has no double precision (cl_khr_fp64); use --precision float", cl->name);
         return -1;
     }
-    sn_render_build_options(f, use_double, r->options, sizeof r->options);
+    r->lanes = sn_render_lanes(f, cl->is_cpu, use_double);
+    sn_render_build_options(f, use_double, r->lanes, r->options, sizeof r->options);
     if (sn_cl_build(cl, kernel_dir, r->options, &r->program, &r->build_seconds, err, errlen)) return -1;
     cl_int rc;
     r->kernel = clCreateKernel(r->program, "sn_render", &rc);
@@ -59,6 +78,11 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
         sn_renderer_free(r);
         return -1;
     }
+    size_t wg_max = SN_LOCAL_SIZE;
+    if (clGetKernelWorkGroupInfo(r->kernel, cl->device, CL_KERNEL_WORK_GROUP_SIZE, sizeof wg_max, &wg_max, NULL)
+        != CL_SUCCESS)
+        wg_max = 1;
+    r->local_size = wg_max < SN_LOCAL_SIZE ? (wg_max ? wg_max : 1) : SN_LOCAL_SIZE;
     SnPacked p;
     if (sn_pack(s, use_double, &p, err, errlen)) {
         sn_renderer_free(r);
@@ -127,6 +151,7 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_uint), &n_lights);
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_float), &r->bg_prob);
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->sphere_light);
+    a++; /* pixels_per_lane: per launch */
     if (rc != CL_SUCCESS) {
         snprintf(err, errlen, "cannot set the kernel's arguments");
         sn_renderer_free(r);
@@ -137,6 +162,17 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
 
 #define ARG_SAMPLE_BEGIN 13
 #define ARG_SAMPLE_COUNT 14
+#define ARG_PIXELS_PER_LANE 22
+
+/* Pixels each lane traces in turn: on a CPU device as many as leave at least 32 work-groups of 64
+ * packets (up to 8), so that the idle tail of a packet, whose lanes finish their paths at different
+ * steps, is short next to each lane's work; 1 elsewhere (a GPU wants every work-item it can get). */
+static cl_uint pixels_per_lane(const SnRenderer *r, size_t npix)
+{
+    if (!r->cl->is_cpu) return 1;
+    size_t p = npix / ((size_t)r->lanes * SN_LOCAL_SIZE * 32);
+    return p < 1 ? 1 : p > 8 ? 8 : (cl_uint)p;
+}
 
 int sn_renderer_pass(SnRenderer *r, uint32_t samples, char *err, size_t errlen)
 {
@@ -149,9 +185,14 @@ int sn_renderer_pass(SnRenderer *r, uint32_t samples, char *err, size_t errlen)
     cl_int rc = clSetKernelArg(r->kernel, ARG_SAMPLE_BEGIN, sizeof b, &b);
     rc |= clSetKernelArg(r->kernel, ARG_SAMPLE_COUNT, sizeof n, &n);
     size_t npix = (size_t)r->width * (size_t)r->height;
-    size_t global = (npix + 63) / 64 * 64;
+    cl_uint ppl = pixels_per_lane(r, npix);
+    size_t per_item = (size_t)r->lanes * ppl;
+    size_t packets = (npix + per_item - 1) / per_item, local = local_size_for(r, packets);
+    if (rc == CL_SUCCESS) rc = clSetKernelArg(r->kernel, ARG_PIXELS_PER_LANE, sizeof ppl, &ppl);
+    size_t global = (packets + local - 1) / local * local;
     double t0 = sn_now();
-    if (rc == CL_SUCCESS) rc = clEnqueueNDRangeKernel(r->cl->queue, r->kernel, 1, NULL, &global, NULL, 0, NULL, NULL);
+    if (rc == CL_SUCCESS)
+        rc = clEnqueueNDRangeKernel(r->cl->queue, r->kernel, 1, NULL, &global, &local, 0, NULL, NULL);
     if (rc == CL_SUCCESS) rc = clFinish(r->cl->queue);
     r->kernel_seconds += sn_now() - t0;
     if (rc != CL_SUCCESS) {
@@ -244,14 +285,23 @@ int sn_renderer_add_to_sums(SnRenderer *r, SnSums *s, char *err, size_t errlen)
     return 0;
 }
 
-int sn_renderer_nonfinite(SnRenderer *r, uint64_t *count, char *err, size_t errlen)
+static int read_stats(SnRenderer *r, cl_uint stats[SN_STAT_COUNT], char *err, size_t errlen)
 {
-    cl_uint stats[SN_STAT_COUNT];
-    cl_int rc = clEnqueueReadBuffer(r->cl->queue, r->stats, CL_TRUE, 0, sizeof stats, stats, 0, NULL, NULL);
+    cl_int rc = clEnqueueReadBuffer(r->cl->queue, r->stats, CL_TRUE, 0, SN_STAT_COUNT * sizeof *stats, stats, 0, NULL,
+                                    NULL);
     if (rc != CL_SUCCESS) {
         snprintf(err, errlen, "cannot read statistics from %s: %s", r->cl->name, sn_cl_error_name(rc));
         return -1;
     }
+    return 0;
+}
+
+static uint64_t stat64(const cl_uint *stats, int at) { return (uint64_t)stats[at] | (uint64_t)stats[at + 1] << 32; }
+
+int sn_renderer_nonfinite(SnRenderer *r, uint64_t *count, char *err, size_t errlen)
+{
+    cl_uint stats[SN_STAT_COUNT];
+    if (read_stats(r, stats, err, errlen)) return -1;
     *count = stats[SN_STAT_NONFINITE];
     return 0;
 }
@@ -259,13 +309,17 @@ int sn_renderer_nonfinite(SnRenderer *r, uint64_t *count, char *err, size_t errl
 int sn_renderer_rays(SnRenderer *r, uint64_t *segments, uint64_t *shadow, char *err, size_t errlen)
 {
     cl_uint stats[SN_STAT_COUNT];
-    cl_int rc = clEnqueueReadBuffer(r->cl->queue, r->stats, CL_TRUE, 0, sizeof stats, stats, 0, NULL, NULL);
-    if (rc != CL_SUCCESS) {
-        snprintf(err, errlen, "cannot read statistics from %s: %s", r->cl->name, sn_cl_error_name(rc));
-        return -1;
-    }
-    *segments = (uint64_t)stats[SN_STAT_SEGMENTS] | (uint64_t)stats[SN_STAT_SEGMENTS + 1] << 32;
-    *shadow = (uint64_t)stats[SN_STAT_SHADOW_RAYS] | (uint64_t)stats[SN_STAT_SHADOW_RAYS + 1] << 32;
+    if (read_stats(r, stats, err, errlen)) return -1;
+    *segments = stat64(stats, SN_STAT_SEGMENTS);
+    *shadow = stat64(stats, SN_STAT_SHADOW_RAYS);
+    return 0;
+}
+
+int sn_renderer_lane_slots(SnRenderer *r, uint64_t *slots, char *err, size_t errlen)
+{
+    cl_uint stats[SN_STAT_COUNT];
+    if (read_stats(r, stats, err, errlen)) return -1;
+    *slots = stat64(stats, SN_STAT_LANE_SLOTS);
     return 0;
 }
 

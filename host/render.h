@@ -24,6 +24,8 @@ typedef struct {
     float bg_prob;
     int width, height;
     int use_double;
+    int lanes;          /* paths a work-item traces at once (SN_LANES) */
+    size_t local_size;  /* work-items a work-group */
     uint32_t seed;
     uint32_t max_depth;
     uint64_t sample_offset; /* first sample index of this render */
@@ -34,8 +36,13 @@ typedef struct {
     char options[1024];     /* the program's build options */
 } SnRenderer;
 
-/* The program's build options for a feature set and precision (what `snell info` prints). */
-void sn_render_build_options(const SnFeatures *f, int use_double, char *buf, size_t n);
+/* Paths a work-item traces at once: f->lanes when set, else 16 float or 8 double lanes (one
+ * AVX-512 register) on a CPU device, whose compiler does not vectorise across work-items, and 1 on
+ * other devices, whose hardware runs work-items in SIMD already. */
+int sn_render_lanes(const SnFeatures *f, int is_cpu, int use_double);
+/* The program's build options for a feature set, precision and lane count (what `snell info`
+ * prints). */
+void sn_render_build_options(const SnFeatures *f, int use_double, int lanes, char *buf, size_t n);
 
 /* Builds the program for `features` (and precision), creates buffers and uploads the scene.
  * kernel_dir: load kernels from there instead of the embedded copies (NULL: embedded). */
@@ -56,6 +63,9 @@ int sn_renderer_nonfinite(SnRenderer *r, uint64_t *count, char *err, size_t errl
 /* Rays the kernel traced so far: path segments (camera rays and rays leaving scattering events)
  * and shadow rays of next-event estimation. */
 int sn_renderer_rays(SnRenderer *r, uint64_t *segments, uint64_t *shadow, char *err, size_t errlen);
+/* Lane slots of the bounce loop so far (steps times lanes): segments / slots is the share of lanes
+ * that did useful work. */
+int sn_renderer_lane_slots(SnRenderer *r, uint64_t *slots, char *err, size_t errlen);
 void sn_renderer_free(SnRenderer *r);
 
 /* Bytes the renderer keeps on the device per pixel. */

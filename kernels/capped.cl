@@ -19,96 +19,97 @@
  * (the 'from' end) and rb at z = +hh. */
 #if defined(SN_HAS_CYLINDER) || defined(SN_HAS_FRUSTUM)
 
+/* A capped primitive in each lane: the same one in every lane while the nearest hit is searched,
+ * each lane's own winner for its surface. */
 typedef struct {
-    real3 m, w;
-    real hh, rm, k, ra, rb, bound;
+    vec3 m, w;
+    lreal hh, rm, k, ra, rb, bound;
 } Capped;
 
 typedef struct {
-    real shift, tl;
-    uint part; /* 0 trunk, 1 cap at 'from', 2 cap at 'to' */
+    lreal shift, tl;
+    luint part; /* 0 trunk, 1 cap at 'from', 2 cap at 'to' */
 } CappedRoot;
 
-/* Nearest hit t > 0 (caller's ray parameter) or -1; fills *root when non-null. */
-inline real capped_solve(Capped s, real3 o, real3 d, CappedRoot *root)
+/* Nearest hit t > 0 (caller's ray parameter) or -1 in each lane; fills *root when non-null. */
+inline lreal capped_solve(Capped s, vec3 o, vec3 d, CappedRoot *root)
 {
-    real shift = fmax(-dot(o - s.m, d) - s.bound, R(0.0));
-    real3 o2 = o + shift * d;
-    real3 f = o2 - s.m;
-    real3 l = f - dot(f, d) * d;
-    if (dot(l, l) > s.bound * s.bound) return R(-1.0); /* misses the bounding sphere */
-    real tol = R(16.0) * SN_EPS * s.bound;             /* cap/trunk overlap at the rim */
-    real fz = dot(f, s.w), dz = dot(d, s.w);
-    real3 u = cross_accurate(f, s.w), v = cross_accurate(d, s.w);
-    real best = SN_REAL_MAX;
-    uint part = 3u;
+    lreal shift = fmax(-vdot(vsub(o, s.m), d) - s.bound, R(0.0));
+    vec3 o2 = vmad(o, shift, d);
+    vec3 f = vsub(o2, s.m);
+    vec3 l = vsub(f, vscale(vdot(f, d), d));
+    lmask in_bound = !(vdot(l, l) > s.bound * s.bound); /* else it misses the bounding sphere */
+    lreal tol = R(16.0) * SN_EPS * s.bound;              /* cap/trunk overlap at the rim */
+    lreal fz = vdot(f, s.w), dz = vdot(d, s.w);
+    vec3 u = vcross_accurate(f, s.w), v = vcross_accurate(d, s.w);
+    lreal best = SN_REAL_MAX;
+    luint part = 3u;
 
     /* trunk: a t^2 + 2 b t + c = 0 */
-    real rho = s.rm + s.k * fz; /* radius at the origin's height */
-    real kdz = s.k * dz;
-    real vl = length(v), ul2 = dot(u, u), ul = sqrt(ul2);
-    real a = (vl - fabs(kdz)) * (vl + fabs(kdz));
-    real b = dot(u, v) - kdz * rho;
-    real gl = length(rho * v - kdz * u), xl = length(cross_accurate(u, v));
-    real c = (ul - rho) * (ul + rho);
+    lreal rho = s.rm + s.k * fz; /* radius at the origin's height */
+    lreal kdz = s.k * dz;
+    lreal vl = vlength(v), ul2 = vdot(u, u), ul = sqrt(ul2);
+    lreal a = (vl - fabs(kdz)) * (vl + fabs(kdz));
+    lreal b = vdot(u, v) - kdz * rho;
+    lreal gl = vlength(vsub(vscale(rho, v), vscale(kdz, u))), xl = vlength(vcross_accurate(u, v));
+    lreal c = (ul - rho) * (ul + rho);
     /* Two forms of b^2 - ac; the one with the smaller propagated rounding of its inputs is used.
      * Lagrange's, a difference of two lengths squared, where b^2 and ac are large and cancel; b^2 - ac
      * itself (one fma) where a is small: for a ray nearly along a cone's generator gl and xl agree to
      * their last few bits and the Lagrange form is all rounding (a chord of 0.8 sizes went missing). */
-    real e_lagrange = (gl + xl) * (fabs(rho) * vl + fabs(kdz) * ul + ul * vl);
-    real e_direct = fabs(b) * (ul * vl + fabs(kdz * rho)) + fabs(a) * (ul2 + rho * rho) + fabs(c) * (vl * vl + kdz * kdz);
-    real disc = e_direct < e_lagrange ? diff_of_products(b, b, a, c) : (gl - xl) * (gl + xl);
-    if (disc >= R(0.0)) {
-        real q = -(b + copysign(sqrt(disc), b));
-        real t1 = q / a, t2 = c / q;
-        if (shift + t1 > R(0.0) && t1 < best && fabs(fz + t1 * dz) <= s.hh + tol) { best = t1; part = 0u; }
-        if (shift + t2 > R(0.0) && t2 < best && fabs(fz + t2 * dz) <= s.hh + tol) { best = t2; part = 0u; }
-    }
+    lreal e_lagrange = (gl + xl) * (fabs(rho) * vl + fabs(kdz) * ul + ul * vl);
+    lreal e_direct = fabs(b) * (ul * vl + fabs(kdz * rho)) + fabs(a) * (ul2 + rho * rho) + fabs(c) * (vl * vl + kdz * kdz);
+    lreal disc = LSEL((gl - xl) * (gl + xl), diff_of_products(b, b, a, c), e_direct < e_lagrange);
+    lmask real_roots = disc >= R(0.0);
+    lreal q = -(b + copysign(sqrt(fmax(disc, R(0.0))), b));
+    lreal t1 = q / a, t2 = c / q;
+    lmask m = real_roots & (shift + t1 > R(0.0)) & (t1 < best) & (fabs(fz + t1 * dz) <= s.hh + tol);
+    best = LSEL(best, t1, m);
+    part = USEL(part, 0u, m);
+    m = real_roots & (shift + t2 > R(0.0)) & (t2 < best) & (fabs(fz + t2 * dz) <= s.hh + tol);
+    best = LSEL(best, t2, m);
+    part = USEL(part, 0u, m);
 
     /* caps: planes z = -hh and z = +hh, hit within their radius plus tol. A cone's apex, an end of
      * radius 0, keeps a cap of radius tol: the trunk roots of a ray through the tip can land just
      * past it (beyond hh + tol), and the ray would be missed or hit on the far side. */
-    if (dz != R(0.0)) {
-        real tb = (-s.hh - fz) / dz, tt = (s.hh - fz) / dz;
-        real3 pb = u + tb * v, pt = u + tt * v;
-        real rb2 = (s.ra + tol) * (s.ra + tol), rt2 = (s.rb + tol) * (s.rb + tol);
-        if (shift + tb > R(0.0) && tb < best && dot(pb, pb) <= rb2) { best = tb; part = 1u; }
-        if (shift + tt > R(0.0) && tt < best && dot(pt, pt) <= rt2) { best = tt; part = 2u; }
-    }
+    lmask crosses = dz != R(0.0);
+    lreal tb = (-s.hh - fz) / dz, tt = (s.hh - fz) / dz;
+    vec3 pb = vmad(u, tb, v), pt = vmad(u, tt, v);
+    lreal rb2 = (s.ra + tol) * (s.ra + tol), rt2 = (s.rb + tol) * (s.rb + tol);
+    m = crosses & (shift + tb > R(0.0)) & (tb < best) & (vdot(pb, pb) <= rb2);
+    best = LSEL(best, tb, m);
+    part = USEL(part, 1u, m);
+    m = crosses & (shift + tt > R(0.0)) & (tt < best) & (vdot(pt, pt) <= rt2);
+    best = LSEL(best, tt, m);
+    part = USEL(part, 2u, m);
     /* From inside (c < 0 and |fz| < hh, in this solver's own view) a ray must leave. Where rounding
      * rejected every candidate, it leaves through the end plane it crosses first. (A ray leaving
      * near a cone's apex along a generator: its trunk roots, c/q with small q, land past the tip.) */
-    if (part == 3u && c < R(0.0) && fabs(fz) < s.hh && dz != R(0.0)) {
-        best = (copysign(s.hh, dz) - fz) / dz;
-        part = dz > R(0.0) ? 2u : 1u;
-    }
-    if (part == 3u) return R(-1.0);
+    m = I2M(part == 3u) & (c < R(0.0)) & (fabs(fz) < s.hh) & crosses;
+    best = LSEL(best, (copysign(s.hh, dz) - fz) / dz, m);
+    part = USEL(part, USEL(1u, 2u, dz > R(0.0)), m);
+    lmask hit = in_bound & I2M(part != 3u);
     if (root) { root->shift = shift; root->tl = best; root->part = part; }
-    return shift + best;
+    return LSEL(R(-1.0), shift + best, hit);
 }
 
-inline Surface capped_surface(Capped s, real3 o, real3 d)
+inline Surf capped_surface(Capped s, vec3 o, vec3 d)
 {
     CappedRoot r;
     capped_solve(s, o, d, &r);
-    Surface out;
-    real3 o2 = o + r.shift * d;
-    out.p = o2 + r.tl * d;
-    out.err = SN_EPS * (max_abs3(out.p) + s.bound + fabs(r.tl));
-    if (r.part == 1u) {
-        out.n = -s.w;
-    } else if (r.part == 2u) {
-        out.n = s.w;
-    } else {
-        real3 f = o2 - s.m;
-        real3 pw = cross_accurate(f, s.w) + r.tl * cross_accurate(d, s.w); /* p x w */
-        real3 radial = cross(s.w, pw);                                      /* p's part off the axis */
-        real rl = length(radial);
-        if (rl > R(0.0))
-            out.n = normalize(radial / rl - s.k * s.w);
-        else /* the apex of a cone: the axis, pointing out of the tip */
-            out.n = s.rb == R(0.0) ? s.w : -s.w;
-    }
+    Surf out;
+    vec3 o2 = vmad(o, r.shift, d);
+    out.p = vmad(o2, r.tl, d);
+    out.err = SN_EPS * (vmax_abs(out.p) + s.bound + fabs(r.tl));
+    vec3 f = vsub(o2, s.m);
+    vec3 pw = vmad(vcross_accurate(f, s.w), r.tl, vcross_accurate(d, s.w)); /* p x w */
+    vec3 radial = vcross(s.w, pw);                                          /* p's part off the axis */
+    lreal rl = vlength(radial);
+    vec3 trunk = vnormalize(vsub(v3(radial.x / rl, radial.y / rl, radial.z / rl), vscale(s.k, s.w)));
+    /* the apex of a cone: the axis, pointing out of the tip */
+    trunk = vsel(trunk, vsel(vneg(s.w), s.w, s.rb == R(0.0)), !(rl > R(0.0)));
+    out.n = vsel(vsel(trunk, s.w, I2M(r.part == 2u)), vneg(s.w), I2M(r.part == 1u));
     return out;
 }
 #endif

@@ -1,30 +1,32 @@
 /* cylinder.cl — capped cylinders (capped.cl with slope 0). Buffer: m.xyz, hh, w.xyz, radius. */
 #ifdef SN_HAS_CYLINDER
 
-inline Capped cylinder_load(__global const real *g, uint i)
+/* From the record's fields f[0..7], each a lane (the same or each lane's own). */
+inline Capped cylinder_from(const lreal *f)
 {
-    real4 a = vload4(2 * i, g), b = vload4(2 * i + 1, g);
     Capped s;
-    s.m = a.xyz;
-    s.hh = a.w;
-    s.w = b.xyz;
-    s.rm = s.ra = s.rb = b.w;
+    s.m = v3(f[0], f[1], f[2]);
+    s.hh = f[3];
+    s.w = v3(f[4], f[5], f[6]);
+    s.rm = s.ra = s.rb = f[7];
     s.k = R(0.0);
     s.bound = sqrt(s.hh * s.hh + s.rm * s.rm) * R(1.001);
     return s;
 }
 
-inline void cylinder_nearest(__global const real *g, uint n, real3 o, real3 d, Nearest *best)
+inline void cylinder_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best)
 {
     for (uint i = 0; i < n; ++i) {
-        real t = capped_solve(cylinder_load(g, i), o, d, 0);
-        if (t > R(0.0) && t < best->t) { best->t = t; best->kind = SN_PRIM_CYLINDER; best->index = i; }
+        lreal f[SN_CYLINDER_STRIDE];
+        for (int k = 0; k < SN_CYLINDER_STRIDE; ++k) f[k] = (lreal)g[SN_CYLINDER_STRIDE * i + k];
+        nearest_update(best, capped_solve(cylinder_from(f), o, d, 0), SN_PRIM_CYLINDER, i);
     }
 }
 
-inline Surface cylinder_surface(__global const real *g, uint i, real3 o, real3 d, real t)
+inline Surf cylinder_surface(__global const real *g, luint i, vec3 o, vec3 d)
 {
-    (void)t;
-    return capped_surface(cylinder_load(g, i), o, d);
+    lreal f[SN_CYLINDER_STRIDE];
+    for (int k = 0; k < SN_CYLINDER_STRIDE; ++k) f[k] = gather_real(g, SN_CYLINDER_STRIDE * i + (uint)k);
+    return capped_surface(cylinder_from(f), o, d);
 }
 #endif

@@ -2,32 +2,34 @@
  * k, r_from, r_to, bounding radius. */
 #ifdef SN_HAS_FRUSTUM
 
-inline Capped frustum_load(__global const real *g, uint i)
+/* From the record's fields f[0..11], each a lane (the same or each lane's own). */
+inline Capped frustum_from(const lreal *f)
 {
-    real4 a = vload4(3 * i, g), b = vload4(3 * i + 1, g), c = vload4(3 * i + 2, g);
     Capped s;
-    s.m = a.xyz;
-    s.hh = a.w;
-    s.w = b.xyz;
-    s.rm = b.w;
-    s.k = c.x;
-    s.ra = c.y;
-    s.rb = c.z;
-    s.bound = c.w;
+    s.m = v3(f[0], f[1], f[2]);
+    s.hh = f[3];
+    s.w = v3(f[4], f[5], f[6]);
+    s.rm = f[7];
+    s.k = f[8];
+    s.ra = f[9];
+    s.rb = f[10];
+    s.bound = f[11];
     return s;
 }
 
-inline void frustum_nearest(__global const real *g, uint n, real3 o, real3 d, Nearest *best)
+inline void frustum_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best)
 {
     for (uint i = 0; i < n; ++i) {
-        real t = capped_solve(frustum_load(g, i), o, d, 0);
-        if (t > R(0.0) && t < best->t) { best->t = t; best->kind = SN_PRIM_FRUSTUM; best->index = i; }
+        lreal f[SN_FRUSTUM_STRIDE];
+        for (int k = 0; k < SN_FRUSTUM_STRIDE; ++k) f[k] = (lreal)g[SN_FRUSTUM_STRIDE * i + k];
+        nearest_update(best, capped_solve(frustum_from(f), o, d, 0), SN_PRIM_FRUSTUM, i);
     }
 }
 
-inline Surface frustum_surface(__global const real *g, uint i, real3 o, real3 d, real t)
+inline Surf frustum_surface(__global const real *g, luint i, vec3 o, vec3 d)
 {
-    (void)t;
-    return capped_surface(frustum_load(g, i), o, d);
+    lreal f[SN_FRUSTUM_STRIDE];
+    for (int k = 0; k < SN_FRUSTUM_STRIDE; ++k) f[k] = gather_real(g, SN_FRUSTUM_STRIDE * i + (uint)k);
+    return capped_surface(frustum_from(f), o, d);
 }
 #endif

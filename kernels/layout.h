@@ -69,6 +69,8 @@ typedef struct {
 #define SN_STAT_SEGMENTS 2    /* path segments traced (rays from the camera or a scattering event):
                                  64 bits, low word then high word */
 #define SN_STAT_SHADOW_RAYS 4 /* shadow rays of next-event estimation (64 bits, likewise) */
+#define SN_STAT_LANE_SLOTS 6  /* lane slots of bounce steps: steps x lanes; segments over slots is the
+                                 share of lanes that did useful work (64 bits, likewise) */
 #define SN_STAT_COUNT 8
 
 #endif

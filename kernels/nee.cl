@@ -12,85 +12,105 @@ typedef struct {
     real bg_prob;
 } Lights;
 
-inline real power_heuristic(real pa, real pb)
+/* Fields of each lane's light li (layout.h: SnLight is four 32-bit words). */
+#define SN_LIGHT_WORDS 4u
+inline luint light_sphere(Lights lt, luint li)
 {
-    real r = pb / pa;
-    return pa > R(0.0) ? R(1.0) / (R(1.0) + r * r) : R(0.0);
+    return gather_uint((__global const uint *)lt.lights, SN_LIGHT_WORDS * li);
+}
+inline lreal light_prob(Lights lt, luint li)
+{
+    return gather_float((__global const float *)lt.lights, SN_LIGHT_WORDS * li + 1u);
+}
+
+inline lreal power_heuristic(lreal pa, lreal pb)
+{
+    lreal r = pb / pa;
+    return LSEL(R(0.0), R(1.0) / (R(1.0) + r * r), pa > R(0.0));
 }
 
 /* 1 - cos(theta_max) of the cone a sphere (centre c, radius r) subtends from p, or 0 when p is
  * inside it, written as s / (1 + sqrt(1 - s)) with s = sin^2(theta_max): 1 - sqrt(1 - s) would
  * cancel for small cones. */
-inline real sphere_cone(vec3 p, vec3 c, real r)
+inline lreal sphere_cone(vec3 p, vec3 c, lreal r)
 {
     vec3 dc = vsub(c, p);
-    real d2 = vdot(dc, dc), r2 = r * r;
-    if (!(d2 > r2)) return R(0.0);
-    real sin2 = r2 / d2;
-    return sin2 / (R(1.0) + sqrt(R(1.0) - sin2));
+    lreal d2 = vdot(dc, dc), r2 = r * r;
+    lreal sin2 = r2 / d2;
+    return LSEL(R(0.0), sin2 / (R(1.0) + sqrt(fmax(R(1.0) - sin2, R(0.0)))), d2 > r2);
 }
 
-/* Solid-angle pdf of sampling sphere light `li` from p (0 when p is inside it). */
-inline real sphere_light_pdf(Lights lt, __global const real *spheres, uint li, vec3 p)
+/* Solid-angle pdf of sampling each lane's sphere light li from p (0 when p is inside it). */
+inline lreal sphere_light_pdf(Lights lt, __global const real *spheres, luint li, vec3 p)
 {
-    uint sp = lt.lights[li].sphere;
-    real omc = sphere_cone(p, sphere_center(spheres, sp), sphere_radius(spheres, sp));
-    return omc > R(0.0) ? (real)lt.lights[li].prob / (SN_TWO_PI * omc) : R(0.0);
+    luint sp = light_sphere(lt, li);
+    lreal omc = sphere_cone(p, vgather(spheres, 4u * sp), gather_real(spheres, 4u * sp + 3u));
+    return LSEL(R(0.0), light_prob(lt, li) / (SN_TWO_PI * omc), omc > R(0.0));
 }
 
-/* The light whose cdf interval holds x: the number of lights before the last with cdf <= x (the
- * cdf is nondecreasing, so that is where a linear search stops). With the sphere count built in,
- * a loop of constant length (lights are spheres), so it unrolls. */
-inline uint light_pick(Lights lt, real x)
+/* Each lane's light: the one whose cdf interval holds x, that is the number of lights before the
+ * last with cdf <= x (the cdf is nondecreasing). The cdf is the same for every lane, so this is a
+ * loop of compares; with the sphere count built in its length is constant (lights are spheres). */
+inline luint light_pick(Lights lt, lreal x)
 {
-    uint li = 0;
+    luint li = 0u;
 #ifdef SN_N_SPHERE
     for (uint k = 0; k + 1 < SN_N_SPHERE; ++k)
-        li += (k + 1 < lt.n && x >= (real)lt.lights[k < lt.n ? k : 0].cdf) ? 1u : 0u;
+        if (k + 1 < lt.n) li += LCOUNT(x >= (real)lt.lights[k].cdf);
 #else
-    while (li + 1 < lt.n && x >= (real)lt.lights[li].cdf) ++li;
+    for (uint k = 0; k + 1 < lt.n; ++k) li += LCOUNT(x >= (real)lt.lights[k].cdf);
 #endif
     return li;
 }
 
-/* The MIS-weighted light contribution at a diffuse vertex s (normal nf on the incident side), to
- * be multiplied by the throughput and the albedo: Le * (cos/pi) * w / pdf. */
+/* The MIS-weighted light contribution at a diffuse vertex s (normal nf on the incident side) in
+ * the lanes of `want`, to be multiplied by the throughput and the albedo: Le * (cos/pi) * w / pdf;
+ * 0 in other lanes. */
 inline vec3 nee_sample(Scene sc, __global const SnMaterial *mats, Lights lt, Surf s, vec3 nf, vec3 background,
-                       Rand4 u, uint *shadow_rays)
+                       Rand4 u, lmask want, luint *shadow_rays)
 {
-    vec3 wl;
-    real pdf_l;
-    uint target = SN_NO_LIGHT;
-    if (u.x >= lt.bg_prob && lt.n == 0) return v3s(R(0.0));
-    if (u.x < lt.bg_prob) {
+    lmask bg = u.x < lt.bg_prob;
+    lmask ok = want & (bg | UMASK(lt.n != 0u));
+    vec3 wl = v3s(R(0.0));
+    lreal pdf_l = R(0.0);
+    luint target = SN_NO_LIGHT; /* the sphere the shadow ray must reach; SN_NO_LIGHT: nothing */
+    if (LANY(ok & bg)) {
         wl = diffuse_sample(nf, u.y, u.z);
         pdf_l = lt.bg_prob * fmax(vdot(wl, nf), R(0.0)) / SN_PI;
-    } else {
-        uint li = light_pick(lt, u.x);
-        uint sp = lt.lights[li].sphere;
-        vec3 c = sphere_center(sc.geom, sp);
-        real omc = sphere_cone(s.p, c, sphere_radius(sc.geom, sp));
-        if (omc == R(0.0)) return v3s(R(0.0));
-        real omct = u.y * omc; /* 1 - cos(theta), sampled uniformly in the cone's solid angle */
-        real cos_t = R(1.0) - omct, sin_t = sqrt(fmax(R(0.0), omct * (R(2.0) - omct)));
-        real sphi, cphi;
+    }
+    lmask lit = ok & !bg;
+    if (LANY(lit)) {
+        luint li = ISEL(0u, light_pick(lt, u.x), M2I(lit));
+        luint sp = light_sphere(lt, li);
+        vec3 c = vgather(sc.geom, 4u * sp);
+        lreal omc = sphere_cone(s.p, c, gather_real(sc.geom, 4u * sp + 3u));
+        lit = lit & (omc != R(0.0));
+        ok = ok & (bg | lit);
+        lreal omct = u.y * omc; /* 1 - cos(theta), sampled uniformly in the cone's solid angle */
+        lreal cos_t = R(1.0) - omct, sin_t = sqrt(fmax(omct * (R(2.0) - omct), R(0.0)));
+        lreal sphi, cphi;
         sincos_turn(u.z, &sphi, &cphi);
         vec3 wc = vnormalize(vsub(c, s.p)), t, b;
         onb(wc, &t, &b);
-        wl = vnormalize(vadd(vadd(vscale(sin_t * cphi, t), vscale(sin_t * sphi, b)), vscale(cos_t, wc)));
-        pdf_l = (real)lt.lights[li].prob / (SN_TWO_PI * omc);
-        target = sp;
+        wl = vsel(wl, vnormalize(vadd(vadd(vscale(sin_t * cphi, t), vscale(sin_t * sphi, b)), vscale(cos_t, wc))), lit);
+        pdf_l = LSEL(pdf_l, light_prob(lt, li) / (SN_TWO_PI * omc), lit);
+        target = USEL(target, sp, lit);
     }
-    real cosv = vdot(wl, nf);
-    if (!(cosv > R(0.0)) || !(pdf_l > R(0.0))) return v3s(R(0.0));
-    ++*shadow_rays;
+    lreal cosv = vdot(wl, nf);
+    ok = ok & (cosv > R(0.0)) & (pdf_l > R(0.0));
+    if (!LANY(ok)) return v3s(R(0.0));
+    *shadow_rays += LCOUNT(ok);
     /* The light is seen when it is the nearest hit. (An any-hit test against the light's t, with an
-     * interval pre-test per sphere, measured 5% slower on the SmallptGPU scene: see README.) */
+     * interval pre-test per sphere, measured 5% slower on the SmallptGPU scene.) */
     Nearest h = scene_nearest(sc, spawn_origin(s, wl), wl);
-    if (target == SN_NO_LIGHT ? h.kind != SN_PRIM_NONE : (h.kind != SN_PRIM_SPHERE || h.index != target))
-        return v3s(R(0.0));
-    vec3 le = target == SN_NO_LIGHT ? background : material_load(mats, sc.prim_mat[target]).emission;
-    real pdf_b = cosv / SN_PI;
-    return vscale(pdf_b * power_heuristic(pdf_l, pdf_b) / pdf_l, le);
+    lint to_light = target != SN_NO_LIGHT;
+    lint seen = (to_light & (h.kind == SN_PRIM_SPHERE) & (h.index == target)) | (!to_light & (h.kind == SN_PRIM_NONE));
+    ok = ok & I2M(seen);
+    if (!LANY(ok)) return v3s(R(0.0));
+    vec3 le = background;
+    lit = lit & ok;
+    if (LANY(lit)) le = vsel(le, material_load(mats, gather_uint(sc.prim_mat, ISEL(0u, target, M2I(lit)))).emission, lit);
+    lreal pdf_b = cosv / SN_PI;
+    return vsel(v3s(R(0.0)), vscale(pdf_b * power_heuristic(pdf_l, pdf_b) / pdf_l, le), ok);
 }
 #endif

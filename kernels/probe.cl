@@ -1,9 +1,10 @@
 /* probe.cl — a test entry point (built only with -DSN_PROBE) that runs the renderer's own
- * intersection and ray-spawning code on arrays of rays, so tests can compare it with an
- * independent double-precision reference. Per ray in: origin, direction, a second direction w;
- * out (SN_PROBE_OUT reals): t (-1: miss), normal, hit point, error bound, then the nearest hit t
- * of a ray spawned from the hit point (with the renderer's offset) along w flipped to the outside
- * of the normal (-1: none), that hit's kind, and the first hit's kind and index.
+ * intersection and ray-spawning code on arrays of rays, SN_LANES rays a work-item as the renderer
+ * runs its paths, so tests can compare it with an independent double-precision reference. Per ray
+ * in: origin, direction, a second direction w; out (SN_PROBE_OUT reals): t (-1: miss), normal, hit
+ * point, error bound, then the nearest hit t of a ray spawned from the hit point (with the
+ * renderer's offset) along w flipped to the outside of the normal (-1: none), that hit's kind, and
+ * the first hit's kind and index.
  * sn_probe_dielectric evaluates single dielectric interactions (Fresnel and Snell). */
 #ifdef SN_PROBE
 #define SN_PROBE_IN 9
@@ -13,28 +14,24 @@ __kernel void sn_probe(__global const real *rays, __global const real *geom, __g
                        const uint n_sphere, const uint n_plane, const uint n_cylinder, const uint n_frustum,
                        const uint n, __global real *out)
 {
-    uint i = get_global_id(0);
-    if (i >= n) return;
+    luint i = (luint)(get_global_id(0) * SN_LANES) + LANE_ID;
+    lint valid = i < n;
+    if (!LANY(valid)) return;
+    i = ISEL(0u, i, valid);
     Scene sc = scene_make(geom, prim_mat, n_sphere, n_plane, n_cylinder, n_frustum);
-    __global const real *r = rays + (size_t)i * SN_PROBE_IN;
-    __global real *o = out + (size_t)i * SN_PROBE_OUT;
-    vec3 org = vload(r), d = vload(r + 3), w = vload(r + 6);
+    luint r = i * SN_PROBE_IN, o = i * SN_PROBE_OUT;
+    vec3 org = vgather(rays, r), d = vgather(rays, r + 3u), w = vgather(rays, r + 6u);
     Nearest h = scene_nearest(sc, org, d);
-    for (int k = 0; k < SN_PROBE_OUT; ++k) o[k] = R(-1.0);
-    o[10] = (real)h.kind;
-    if (h.kind == SN_PRIM_NONE) return;
+    lmask hit = I2M(h.kind != SN_PRIM_NONE);
     Surf s = scene_surface(sc, h, org, d);
-    o[0] = h.t;
-    o[1] = s.n.x; o[2] = s.n.y; o[3] = s.n.z;
-    o[4] = s.p.x; o[5] = s.p.y; o[6] = s.p.z;
-    o[7] = s.err;
-    o[11] = (real)h.index;
-    vec3 wo = vdot(w, s.n) >= R(0.0) ? w : vneg(w);
-    vec3 start = spawn_origin(s, wo);
-    Nearest h2 = scene_nearest(sc, start, wo);
-    if (h2.kind != SN_PRIM_NONE) {
-        o[8] = h2.t;
-        o[9] = (real)h2.kind;
+    vec3 wo = vsel(vneg(w), w, vdot(w, s.n) >= R(0.0));
+    Nearest h2 = scene_nearest(sc, spawn_origin(s, wo), wo);
+    lmask hit2 = hit & I2M(h2.kind != SN_PRIM_NONE);
+    lreal f[SN_PROBE_OUT] = {h.t, s.n.x, s.n.y, s.n.z, s.p.x, s.p.y, s.p.z, s.err, h2.t, TO_LREAL(h2.kind),
+                             TO_LREAL(h.kind), TO_LREAL(h.index)};
+    for (uint k = 0; k < SN_PROBE_OUT; ++k) {
+        lmask set = k == 10 ? UMASK(1) : k >= 8 && k <= 9 ? hit2 : hit;
+        scatter_real(out, o + k, LSEL(R(-1.0), f[k], set), valid);
     }
 }
 
@@ -42,14 +39,13 @@ __kernel void sn_probe(__global const real *rays, __global const real *geom, __g
 /* One dielectric interaction per input (d.xyz, n.xyz, ior): out F, reflected.xyz, refracted.xyz. */
 __kernel void sn_probe_dielectric(__global const real *in, const uint n, __global real *out)
 {
-    uint i = get_global_id(0);
-    if (i >= n) return;
-    __global const real *a = in + (size_t)i * 7;
-    DielectricEvent e = dielectric_eval(vload(a), vload(a + 3), a[6]);
-    __global real *o = out + (size_t)i * 7;
-    o[0] = e.f;
-    o[1] = e.reflected.x; o[2] = e.reflected.y; o[3] = e.reflected.z;
-    o[4] = e.refracted.x; o[5] = e.refracted.y; o[6] = e.refracted.z;
+    luint i = (luint)(get_global_id(0) * SN_LANES) + LANE_ID;
+    lint valid = i < n;
+    if (!LANY(valid)) return;
+    i = ISEL(0u, i, valid) * 7u;
+    DielectricEvent e = dielectric_eval(vgather(in, i), vgather(in, i + 3u), gather_real(in, i + 6u));
+    lreal f[7] = {e.f, e.reflected.x, e.reflected.y, e.reflected.z, e.refracted.x, e.refracted.y, e.refracted.z};
+    for (uint k = 0; k < 7; ++k) scatter_real(out, i + k, f[k], valid);
 }
 #endif
 #endif

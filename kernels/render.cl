@@ -1,6 +1,12 @@
-/* render.cl — the entry kernel: one work-item per pixel, each launch adds `sample_count` samples
- * per pixel to the accumulation buffer. The bounce loop is iterative (PoCL cannot run recursive
- * kernels, and a loop keeps SIMD lanes together) with an explicit throughput `beta`.
+/* render.cl — the entry kernel. One work-item traces a packet of SN_LANES paths; each launch adds
+ * `sample_count` samples to every pixel's accumulator. A work-item owns SN_LANES x
+ * `pixels_per_lane` consecutive pixels (row-major), lane k the k-th of every SN_LANES, and each
+ * lane traces its pixels' samples one path after another: the bounce loop runs until no lane has
+ * work left, and a lane whose path ended starts its next sample at once (path regeneration), so
+ * lanes stay busy while long paths finish elsewhere in the packet (more paths a lane, a smaller
+ * idle tail). A pixel's samples are traced in order by one lane, and each sample's random numbers
+ * depend only on (seed, pixel, sample), so the sums are those of the scalar kernel whatever the
+ * lane count and pixels per lane.
  *
  * Accumulation is Neumaier-compensated and strictly sequential per pixel, so the bits of an image
  * depend only on (scene, seed, spp), not on how samples were split into launches. */
@@ -13,21 +19,40 @@
 typedef int Lights; /* unused placeholder: the path integrator samples no lights */
 #endif
 
-/* A path in flight: one work-item's state between bounces. */
+/* The paths in flight, one a lane: their state between bounces. */
 typedef struct {
     vec3 o, d;    /* the ray to trace next */
     vec3 L, beta; /* radiance so far, throughput */
 #ifdef SN_HAS_NEE
-    real pdf_bsdf; /* solid-angle pdf of the BSDF sample that led here (0 after a specular bounce or
-                      at the camera: emission found then is not also light-sampled, MIS weight 1) */
+    lreal pdf_bsdf; /* solid-angle pdf of the BSDF sample that led here (0 after a specular bounce or
+                       at the camera: emission found then is not also light-sampled, MIS weight 1) */
     vec3 prev_p;
 #endif
-    int alive;
+    luint depth;  /* scattering events so far */
+    luint sample; /* the lane's sample within this launch */
 } Path;
 
-/* One bounce at scattering depth `depth`: trace p's ray, add what it finds, scatter or end. */
-inline void path_step(Path *p, uint depth, Scene sc, __global const SnMaterial *mats, Lights lights, RngKey key,
-                      uint max_depth, vec3 background, uint *shadow_rays)
+/* Starts each lane of m on its pixel's sample key.sample: the camera ray, nothing gathered yet. */
+inline void path_start(Path *p, lmask m, __global const real *cam, luint px, luint py, RngKey key, uint width,
+                       uint height)
+{
+    Rand4 j = rng4(key, 0u);
+    vec3 origin = vload_u(cam + SN_CAM_POS);
+    p->o = vsel(p->o, origin, m);
+    p->d = vsel(p->d, camera_direction(cam, px, py, j.x, j.y, width, height), m);
+    p->L = vsel(p->L, v3s(R(0.0)), m);
+    p->beta = vsel(p->beta, v3s(R(1.0)), m);
+#ifdef SN_HAS_NEE
+    p->pdf_bsdf = LSEL(p->pdf_bsdf, R(0.0), m);
+    p->prev_p = vsel(p->prev_p, origin, m);
+#endif
+    p->depth = USEL(p->depth, 0u, m);
+}
+
+/* One bounce of the lanes in `alive`: trace each one's ray, add what it finds, scatter or end.
+ * Returns the lanes still alive (the others' L is final). */
+inline lmask path_step(Path *p, lmask alive, Scene sc, __global const SnMaterial *mats, Lights lights, RngKey key,
+                       uint max_depth, vec3 background, luint *shadow_rays)
 {
 #ifndef SN_HAS_NEE
     (void)lights;
@@ -35,92 +60,94 @@ inline void path_step(Path *p, uint depth, Scene sc, __global const SnMaterial *
 #endif
     vec3 o = p->o, d = p->d;
     Nearest h = scene_nearest(sc, o, d);
-    if (h.kind == SN_PRIM_NONE) {
+    lmask miss = alive & I2M(h.kind == SN_PRIM_NONE);
 #ifdef SN_HAS_BACKGROUND
-        real w = R(1.0);
+    if (LANY(miss)) {
+        lreal w = R(1.0);
 #ifdef SN_HAS_NEE
-        if (p->pdf_bsdf > R(0.0) && lights.bg_prob > R(0.0))
-            w = power_heuristic(p->pdf_bsdf, lights.bg_prob * p->pdf_bsdf); /* both cosine-weighted */
+        if (lights.bg_prob > R(0.0)) /* both cosine-weighted */
+            w = LSEL(w, power_heuristic(p->pdf_bsdf, lights.bg_prob * p->pdf_bsdf), p->pdf_bsdf > R(0.0));
 #endif
-        p->L = vmad(p->L, w, vmul(p->beta, background));
-#endif
-        p->alive = 0;
-        return;
+        p->L = vsel(p->L, vmad(p->L, w, vmul(p->beta, background)), miss);
     }
+#endif
+    alive = alive & !miss;
+    if (!LANY(alive)) return alive;
     Surf s = scene_surface(sc, h, o, d);
     Mat m = material_load(mats, scene_material(sc, h));
 #ifdef SN_HAS_EMISSION
     vec3 le = m.emission;
 #ifdef SN_HAS_NEE
-    if (p->pdf_bsdf > R(0.0) && h.kind == SN_PRIM_SPHERE && lights.sphere_light[h.index] != SN_NO_LIGHT) {
-        real pdf_l = sphere_light_pdf(lights, sc.geom, lights.sphere_light[h.index], p->prev_p);
-        le = vscale(power_heuristic(p->pdf_bsdf, pdf_l), le);
+    lmask mis = alive & (p->pdf_bsdf > R(0.0)) & I2M(h.kind == SN_PRIM_SPHERE);
+    if (LANY(mis)) {
+        luint li = gather_uint(lights.sphere_light, nearest_index_of(h, SN_PRIM_SPHERE));
+        mis = mis & I2M(li != SN_NO_LIGHT);
+        if (LANY(mis)) { /* then light 0 exists: the index of lanes without a light */
+            lreal pdf_l = sphere_light_pdf(lights, sc.geom, ISEL(0u, li, M2I(mis)), p->prev_p);
+            le = vsel(le, vscale(power_heuristic(p->pdf_bsdf, pdf_l), le), mis);
+        }
     }
 #endif
-    p->L = vadd(p->L, vmul(p->beta, le));
+    p->L = vsel(p->L, vadd(p->L, vmul(p->beta, le)), alive);
 #endif
 #ifdef SN_HAS_EMITTER
-    if (m.type == SN_MAT_EMITTER) {
-        p->alive = 0;
-        return;
-    }
+    alive = alive & I2M(m.type != SN_MAT_EMITTER);
 #endif
-    if (depth == max_depth) {
-        p->alive = 0;
-        return;
-    }
-    Rand4 u = rng4(key, depth + 1u);
+    alive = alive & I2M(p->depth != max_depth);
+    if (!LANY(alive)) return alive;
+    Rand4 u = rng4(key, p->depth + 1u);
     vec3 wi = d;
     vec3 beta = p->beta;
+    lmask is;
 #ifdef SN_HAS_DIFFUSE
-    if (m.type == SN_MAT_DIFFUSE) {
-        vec3 nf = vdot(d, s.n) < R(0.0) ? s.n : vneg(s.n); /* two-sided: the side the ray came from */
+    is = alive & I2M(m.type == SN_MAT_DIFFUSE);
+    if (LANY(is)) {
+        vec3 nf = vsel(vneg(s.n), s.n, vdot(d, s.n) < R(0.0)); /* two-sided: the side the ray came from */
         vec3 albedo = m.color;
 #ifdef SN_HAS_NEE
-        p->L = vadd(p->L, vmul(vmul(beta, albedo),
-                               nee_sample(sc, mats, lights, s, nf, background, rng4(key, SN_NEE_DIM + depth),
-                                          shadow_rays)));
+        vec3 direct = nee_sample(sc, mats, lights, s, nf, background, rng4(key, SN_NEE_DIM + p->depth), is,
+                                 shadow_rays);
+        p->L = vsel(p->L, vadd(p->L, vmul(vmul(beta, albedo), direct)), is);
 #endif
-        wi = diffuse_sample(nf, u.x, u.y);
-        beta = vmul(beta, albedo);
+        wi = vsel(wi, diffuse_sample(nf, u.x, u.y), is);
+        beta = vsel(beta, vmul(beta, albedo), is);
 #ifdef SN_HAS_NEE
-        p->pdf_bsdf = fmax(vdot(wi, nf), R(0.0)) / SN_PI;
-        p->prev_p = s.p;
+        p->pdf_bsdf = LSEL(p->pdf_bsdf, fmax(vdot(wi, nf), R(0.0)) / SN_PI, is);
+        p->prev_p = vsel(p->prev_p, s.p, is);
 #endif
     }
 #endif
 #ifdef SN_HAS_MIRROR
-    if (m.type == SN_MAT_MIRROR) {
-        wi = mirror_reflect(d, s.n);
-        beta = vmul(beta, m.color);
+    is = alive & I2M(m.type == SN_MAT_MIRROR);
+    if (LANY(is)) {
+        wi = vsel(wi, mirror_reflect(d, s.n), is);
+        beta = vsel(beta, vmul(beta, m.color), is);
 #ifdef SN_HAS_NEE
-        p->pdf_bsdf = R(0.0);
+        p->pdf_bsdf = LSEL(p->pdf_bsdf, R(0.0), is);
 #endif
     }
 #endif
 #ifdef SN_HAS_DIELECTRIC
-    if (m.type == SN_MAT_DIELECTRIC) {
-        wi = dielectric_scatter(d, s.n, m.ior, u.w);
-        beta = vmul(beta, m.color);
+    is = alive & I2M(m.type == SN_MAT_DIELECTRIC);
+    if (LANY(is)) {
+        wi = vsel(wi, dielectric_scatter(d, s.n, m.ior, u.w), is);
+        beta = vsel(beta, vmul(beta, m.color), is);
 #ifdef SN_HAS_NEE
-        p->pdf_bsdf = R(0.0);
+        p->pdf_bsdf = LSEL(p->pdf_bsdf, R(0.0), is);
 #endif
     }
 #endif
-    if (depth + 1u >= SN_RR_DEPTH) {
-        /* Unbiased roulette: survive with probability max(beta) when it is below 1. */
-        real pmax = vmax(beta);
-        if (pmax < R(1.0)) {
-            if (u.z >= pmax) {
-                p->alive = 0;
-                return;
-            }
-            beta = v3(beta.x / pmax, beta.y / pmax, beta.z / pmax);
-        }
-    }
-    p->beta = beta;
-    p->o = spawn_origin(s, wi);
-    p->d = wi;
+    (void)is;
+    /* Unbiased roulette: survive with probability max(beta) when it is below 1. */
+    lreal pmax = vmax(beta);
+    lmask rr = alive & I2M(p->depth + 1u >= SN_RR_DEPTH) & (pmax < R(1.0));
+    alive = alive & !(rr & (u.z >= pmax));
+    beta = vsel(beta, v3(beta.x / pmax, beta.y / pmax, beta.z / pmax), rr);
+    p->beta = vsel(p->beta, beta, alive);
+    p->o = vsel(p->o, spawn_origin(s, wi), alive);
+    p->d = vsel(p->d, wi, alive);
+    p->depth += LCOUNT(alive);
+    return alive;
 }
 
 /* A 64-bit counter as two uints (low, high) in the stats buffer: the low word's wrap-around is
@@ -133,19 +160,20 @@ inline void stat_add64(__global uint *c, uint n)
     if (old + n < old) atomic_inc(&c[1]);
 }
 
-/* Neumaier's compensated sum of one component: (sum, comp) += x. */
-inline void compensated_add(real *sum, real *comp, real x)
+/* Neumaier's compensated sum of one component in the lanes of m: (sum, comp) += x. */
+inline void compensated_add(lreal *sum, lreal *comp, lreal x, lmask m)
 {
-    real t = *sum + x;
-    int sum_big = fabs(*sum) >= fabs(x);
-    real big = sum_big ? *sum : x, small = sum_big ? x : *sum;
-    *comp += (big - t) + small;
-    *sum = t;
+    lreal s = *sum;
+    lreal t = s + x;
+    lmask sum_big = fabs(s) >= fabs(x);
+    lreal big = LSEL(x, s, sum_big), small = LSEL(s, x, sum_big);
+    *comp = LSEL(*comp, *comp + ((big - t) + small), m);
+    *sum = LSEL(s, t, m);
 }
 
 #pragma clang attribute pop /* real.cl: the helpers end here */
 
-__kernel void sn_render(__global real4 *accum, __global real4 *comp,
+__kernel void sn_render(__global real *accum, __global real *comp, /* RGBA sums and their compensations */
                         __global const real *geom, __global const uint *prim_mat,
                         __global const SnMaterial *mats, __global const real *cam,
                         const uint n_sphere, const uint n_plane, const uint n_cylinder,
@@ -153,12 +181,15 @@ __kernel void sn_render(__global real4 *accum, __global real4 *comp,
                         const uint seed, const uint sample_begin, const uint sample_count,
                         const uint max_depth, const float4 background_f,
                         __global uint *stats, __global const SnLight *light_list, const uint n_lights,
-                        const float bg_prob, __global const uint *sphere_light)
+                        const float bg_prob, __global const uint *sphere_light, const uint pixels_per_lane)
 {
-    uint gid = get_global_id(0);
-    int valid = gid < width * height;
-    uint pix = valid ? gid : 0u; /* items past the image's end idle along */
-    uint px = pix % width, py = pix / width;
+    uint npix = width * height;
+    luint first = (luint)(get_global_id(0) * SN_LANES * pixels_per_lane) + LANE_ID;
+    luint slot = 0u; /* which of the lane's pixels: first + slot * SN_LANES */
+    lint valid = first < npix; /* lanes past the image's end idle along */
+    if (!LANY(valid)) return;
+    luint pix = ISEL(0u, first, valid);
+    luint px = pix % width, py = pix / width;
     Scene sc = scene_make(geom, prim_mat, n_sphere, n_plane, n_cylinder, n_frustum);
 #ifdef SN_HAS_NEE
     Lights lights = {light_list, sphere_light, n_lights, (real)bg_prob};
@@ -166,44 +197,64 @@ __kernel void sn_render(__global real4 *accum, __global real4 *comp,
     Lights lights = 0;
     (void)light_list; (void)n_lights; (void)bg_prob; (void)sphere_light;
 #endif
-    vec3 background = v3((real)background_f.x, (real)background_f.y, (real)background_f.z);
-    vec3 origin = vload(cam + SN_CAM_POS);
-    __global real *acc = (__global real *)accum + 4 * (size_t)pix, *cmp = (__global real *)comp + 4 * (size_t)pix;
-    real sr = acc[0], sg = acc[1], sb = acc[2], cr = cmp[0], cg = cmp[1], cb = cmp[2];
-    uint nonfinite = 0, segments = 0, shadow_rays = 0;
-    for (uint i = 0; i < sample_count; ++i) {
-        RngKey key = {pix, sample_begin + i, seed};
-        Rand4 j = rng4(key, 0u);
-        Path p;
-        p.o = origin;
-        p.d = camera_direction(cam, px, py, j.x, j.y, width, height);
-        p.L = v3s(R(0.0));
-        p.beta = v3s(R(1.0));
+    vec3 background = v3s(R(0.0));
+    background.x = (real)background_f.x; background.y = (real)background_f.y; background.z = (real)background_f.z;
+    __global real *acc = accum, *cmp = comp;
+    luint at = 4u * pix;
+    lreal sr = gather_real(acc, at), sg = gather_real(acc, at + 1u), sb = gather_real(acc, at + 2u);
+    lreal cr = gather_real(cmp, at), cg = gather_real(cmp, at + 1u), cb = gather_real(cmp, at + 2u);
+    luint nonfinite = 0u, segments = 0u, shadow_rays = 0u;
+    uint steps = 0;
+    Path p;
+    p.o = p.d = p.L = p.beta = v3s(R(0.0));
 #ifdef SN_HAS_NEE
-        p.pdf_bsdf = R(0.0);
-        p.prev_p = origin;
+    p.pdf_bsdf = R(0.0);
+    p.prev_p = p.o;
 #endif
-        p.alive = valid;
-        for (uint depth = 0; depth <= max_depth; ++depth) {
-            if (!p.alive) break;
-            if (p.alive) {
-                ++segments;
-                path_step(&p, depth, sc, mats, lights, key, max_depth, background, &shadow_rays);
-            }
-        }
+    p.depth = p.sample = 0u;
+    RngKey key = {pix, (luint)sample_begin, seed};
+    lmask active = I2M(valid) & UMASK(sample_count > 0u);
+    path_start(&p, active, cam, px, py, key, width, height);
+    while (LANY(active)) {
+        ++steps;
+        segments += LCOUNT(active);
+        lmask alive = path_step(&p, active, sc, mats, lights, key, max_depth, background, &shadow_rays);
+        lmask ended = active & !alive;
+        if (!LANY(ended)) continue;
         vec3 L = p.L;
-        if (!(isfinite(L.x) && isfinite(L.y) && isfinite(L.z))) {
-            ++nonfinite;
-            L = v3s(R(0.0));
+        lmask bad = ended & !(isfinite(L.x) & isfinite(L.y) & isfinite(L.z));
+        nonfinite += LCOUNT(bad);
+        L = vsel(L, v3s(R(0.0)), bad);
+        compensated_add(&sr, &cr, L.x, ended);
+        compensated_add(&sg, &cg, L.y, ended);
+        compensated_add(&sb, &cb, L.z, ended);
+        p.sample += LCOUNT(ended);
+        lint done = M2I(ended) & (p.sample == sample_count); /* the pixel has its samples: on to the next */
+        if (LANY(done)) {
+            scatter_real(acc, at, sr, done); scatter_real(acc, at + 1u, sg, done); scatter_real(acc, at + 2u, sb, done);
+            scatter_real(cmp, at, cr, done); scatter_real(cmp, at + 1u, cg, done); scatter_real(cmp, at + 2u, cb, done);
+            slot += USEL(0u, 1u, done);
+            luint np = first + slot * SN_LANES;
+            lint more = done & (slot < pixels_per_lane) & (np < npix);
+            valid = (valid & !done) | more;
+            pix = ISEL(pix, np, more);
+            px = pix % width;
+            py = pix / width;
+            key.pixel = pix;
+            at = 4u * pix;
+            p.sample = ISEL(p.sample, 0u, done);
+            sr = LSEL(sr, gather_real(acc, at), I2M(more)); sg = LSEL(sg, gather_real(acc, at + 1u), I2M(more));
+            sb = LSEL(sb, gather_real(acc, at + 2u), I2M(more)); cr = LSEL(cr, gather_real(cmp, at), I2M(more));
+            cg = LSEL(cg, gather_real(cmp, at + 1u), I2M(more)); cb = LSEL(cb, gather_real(cmp, at + 2u), I2M(more));
         }
-        compensated_add(&sr, &cr, L.x);
-        compensated_add(&sg, &cg, L.y);
-        compensated_add(&sb, &cb, L.z);
+        lmask next = ended & I2M(valid & (p.sample < sample_count));
+        active = (active & !ended) | next;
+        key.sample = sample_begin + p.sample;
+        if (LANY(next)) path_start(&p, next, cam, px, py, key, width, height);
     }
-    if (!valid) return;
-    acc[0] = sr; acc[1] = sg; acc[2] = sb;
-    cmp[0] = cr; cmp[1] = cg; cmp[2] = cb;
-    if (nonfinite) atomic_add(&stats[SN_STAT_NONFINITE], nonfinite);
-    stat_add64(stats + SN_STAT_SEGMENTS, segments);
-    stat_add64(stats + SN_STAT_SHADOW_RAYS, shadow_rays);
+    uint nf = lsum_u(nonfinite);
+    if (nf) atomic_add(&stats[SN_STAT_NONFINITE], nf);
+    stat_add64(stats + SN_STAT_SEGMENTS, lsum_u(segments));
+    stat_add64(stats + SN_STAT_SHADOW_RAYS, lsum_u(shadow_rays));
+    stat_add64(stats + SN_STAT_LANE_SLOTS, steps * SN_LANES);
 }

@@ -1,23 +1,26 @@
 /* rng.cl — counter-based random numbers: a pure function of (seed, pixel, sample, dimension), so
- * an image is a deterministic function of (scene, seed, spp) whatever the samples per launch, and
- * disjoint sample ranges (other launches, other ranks) draw independent streams.
- * Hash: pcg4d, Jarzynski & Olano, "Hash Functions for GPU Rendering", JCGT 9(3), 2020, written on
- * four scalars (no uint4: see vec3 in real.cl). */
+ * an image is a deterministic function of (scene, seed, spp) whatever the samples per launch, the
+ * lane a path runs in, and the ranks, and disjoint sample ranges draw independent streams.
+ * Hash: pcg4d, Jarzynski & Olano, "Hash Functions for GPU Rendering", JCGT 9(3), 2020, on four
+ * uint lanes. */
 
-typedef struct { uint pixel, sample, seed; } RngKey;
+typedef struct {
+    luint pixel, sample; /* per lane */
+    uint seed;
+} RngKey;
 
-typedef struct { real x, y, z, w; } Rand4;
+typedef struct { lreal x, y, z, w; } Rand4;
 
 /* Four uniforms in [0,1) for dimension `dim`. 24-bit values: exact in float, and the same numbers
  * in a double build, so float and double renders follow the same paths. */
-inline Rand4 rng4(RngKey k, uint dim)
+inline Rand4 rng4(RngKey k, luint dim)
 {
-    uint x = k.pixel * 1664525u + 1013904223u, y = k.sample * 1664525u + 1013904223u;
-    uint z = k.seed * 1664525u + 1013904223u, w = dim * 1664525u + 1013904223u;
+    luint x = k.pixel * 1664525u + 1013904223u, y = k.sample * 1664525u + 1013904223u;
+    luint z = (luint)(k.seed * 1664525u + 1013904223u), w = dim * 1664525u + 1013904223u;
     x += y * w; y += z * x; z += x * y; w += y * z;
     x ^= x >> 16u; y ^= y >> 16u; z ^= z >> 16u; w ^= w >> 16u;
     x += y * w; y += z * x; z += x * y; w += y * z;
-    Rand4 r = {(real)(x >> 8u) * R(0x1.0p-24), (real)(y >> 8u) * R(0x1.0p-24), (real)(z >> 8u) * R(0x1.0p-24),
-               (real)(w >> 8u) * R(0x1.0p-24)};
+    Rand4 r = {TO_LREAL(x >> 8u) * R(0x1.0p-24), TO_LREAL(y >> 8u) * R(0x1.0p-24), TO_LREAL(z >> 8u) * R(0x1.0p-24),
+               TO_LREAL(w >> 8u) * R(0x1.0p-24)};
     return r;
 }

@@ -1,13 +1,10 @@
-/* scene.cl — the nearest hit over every primitive type the program was built with. Each type's
- * block exists only when its SN_HAS_* feature is defined (see host/feature_set.c). */
+/* scene.cl — each lane's nearest hit over every primitive type the program was built with. Each
+ * type's block exists only when its SN_HAS_* feature is defined (see host/feature_set.c). */
 
 typedef struct {
     __global const real *geom;    /* layout.h: spheres, planes, cylinders, frustums */
     __global const uint *prim_mat; /* material index per primitive, same order */
     uint n_sphere, n_plane, n_cylinder, n_frustum;
-#ifdef SN_SPHERE_SIMD
-    SphereSet spheres; /* sphere.cl: the spheres as SIMD lanes */
-#endif
 } Scene;
 
 /* The scene with the counts the program was built with (-DSN_N_SPHERE=9, ... from
@@ -29,9 +26,6 @@ inline Scene scene_make(__global const real *geom, __global const uint *prim_mat
     n_frustum = SN_N_FRUSTUM;
 #endif
     Scene sc = {geom, prim_mat, n_sphere, n_plane, n_cylinder, n_frustum};
-#ifdef SN_SPHERE_SIMD
-    sc.spheres = sphere_set_load(geom);
-#endif
     return sc;
 }
 
@@ -44,12 +38,13 @@ inline uint scene_base(Scene sc, uint kind)
     return b;
 }
 
-inline uint scene_prim_offset(Scene sc, uint kind)
+/* Each lane's index into the per-primitive arrays (prim_mat): its type's offset plus its index. */
+inline luint scene_prim_index(Scene sc, Nearest h)
 {
-    uint b = 0;
-    if (kind > SN_PRIM_SPHERE) b += sc.n_sphere;
-    if (kind > SN_PRIM_PLANE) b += sc.n_plane;
-    if (kind > SN_PRIM_CYLINDER) b += sc.n_cylinder;
+    luint b = h.index;
+    b += ISEL(0u, sc.n_sphere, h.kind > SN_PRIM_SPHERE);
+    b += ISEL(0u, sc.n_plane, h.kind > SN_PRIM_PLANE);
+    b += ISEL(0u, sc.n_cylinder, h.kind > SN_PRIM_CYLINDER);
     return b;
 }
 
@@ -58,70 +53,75 @@ inline Nearest scene_nearest(Scene sc, vec3 o, vec3 d)
     Nearest best;
     best.t = SN_REAL_MAX;
     best.kind = SN_PRIM_NONE;
-    best.index = 0;
+    best.index = 0u;
 #ifdef SN_HAS_SPHERE
-#ifdef SN_SPHERE_SIMD
-    sphere_nearest_v(sc.spheres, o, d, &best);
-#else
     sphere_nearest(sc.geom, sc.n_sphere, o, d, &best);
-#endif
 #endif
 #ifdef SN_HAS_PLANE
     plane_nearest(sc.geom + scene_base(sc, SN_PRIM_PLANE), sc.n_plane, o, d, &best);
 #endif
 #ifdef SN_HAS_CYLINDER
-    cylinder_nearest(sc.geom + scene_base(sc, SN_PRIM_CYLINDER), sc.n_cylinder, to_real3(o), to_real3(d), &best);
+    cylinder_nearest(sc.geom + scene_base(sc, SN_PRIM_CYLINDER), sc.n_cylinder, o, d, &best);
 #endif
 #ifdef SN_HAS_FRUSTUM
-    frustum_nearest(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM), sc.n_frustum, to_real3(o), to_real3(d), &best);
+    frustum_nearest(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM), sc.n_frustum, o, d, &best);
 #endif
     return best;
 }
 
+/* Each lane's surface at its hit, for the types some lane hit (a type no lane hit costs nothing);
+ * lanes that hit nothing get their ray back and error 0. */
 inline Surf scene_surface(Scene sc, Nearest h, vec3 o, vec3 d)
 {
-    __global const real *g = sc.geom + scene_base(sc, h.kind);
+    Surf s = {o, d, (lreal)R(0.0)};
+    lmask is;
 #ifdef SN_HAS_SPHERE
-#ifdef SN_SPHERE_SIMD
-    if (h.kind == SN_PRIM_SPHERE) return sphere_surface_root(sphere_radius(g, h.index), h.root, o, d);
-#else
-    if (h.kind == SN_PRIM_SPHERE) return sphere_surface(g, h.index, o, d);
-#endif
-#endif
-#ifdef SN_HAS_CYLINDER
-    if (h.kind == SN_PRIM_CYLINDER) return surf_from(cylinder_surface(g, h.index, to_real3(o), to_real3(d), h.t));
-#endif
-#ifdef SN_HAS_FRUSTUM
-    if (h.kind == SN_PRIM_FRUSTUM) return surf_from(frustum_surface(g, h.index, to_real3(o), to_real3(d), h.t));
+    is = I2M(h.kind == SN_PRIM_SPHERE);
+    if (LANY(is)) s = surf_sel(s, sphere_surface(sc.geom, nearest_index_of(h, SN_PRIM_SPHERE), o, d), is);
 #endif
 #ifdef SN_HAS_PLANE
-    return plane_surface(g, h.index, o, d, h.t);
-#else
-    Surf none = {o, d, R(0.0)};
-    return none;
+    is = I2M(h.kind == SN_PRIM_PLANE);
+    if (LANY(is))
+        s = surf_sel(s, plane_surface(sc.geom + scene_base(sc, SN_PRIM_PLANE), nearest_index_of(h, SN_PRIM_PLANE), o, d,
+                                      h.t), is);
 #endif
+#ifdef SN_HAS_CYLINDER
+    is = I2M(h.kind == SN_PRIM_CYLINDER);
+    if (LANY(is))
+        s = surf_sel(s, cylinder_surface(sc.geom + scene_base(sc, SN_PRIM_CYLINDER),
+                                         nearest_index_of(h, SN_PRIM_CYLINDER), o, d), is);
+#endif
+#ifdef SN_HAS_FRUSTUM
+    is = I2M(h.kind == SN_PRIM_FRUSTUM);
+    if (LANY(is))
+        s = surf_sel(s, frustum_surface(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM),
+                                        nearest_index_of(h, SN_PRIM_FRUSTUM), o, d), is);
+#endif
+    (void)is;
+    return s;
 }
 
-inline uint scene_material(Scene sc, Nearest h)
+/* Each lane's material index (a lane that hit nothing gets the first primitive's). */
+inline luint scene_material(Scene sc, Nearest h)
 {
-    return sc.prim_mat[scene_prim_offset(sc, h.kind) + h.index];
+    return gather_uint(sc.prim_mat, ISEL(0u, scene_prim_index(sc, h), h.kind != SN_PRIM_NONE));
 }
 
-/* A material's fields by scalar loads (layout.h: color, emission, ior, type); a struct copy would
- * load float4 vectors (see vec3 in real.cl). */
+/* A material's fields (layout.h: color, emission, ior, type), each lane its own. */
 typedef struct {
     vec3 color, emission;
-    real ior;
-    uint type;
+    lreal ior;
+    luint type;
 } Mat;
 
-inline Mat material_load(__global const SnMaterial *mats, uint i)
+inline Mat material_load(__global const SnMaterial *mats, luint i)
 {
-    __global const float *f = (__global const float *)(mats + i);
+    __global const float *f = (__global const float *)mats;
+    luint b = i * (uint)(sizeof(SnMaterial) / sizeof(float));
     Mat m;
-    m.color = v3((real)f[0], (real)f[1], (real)f[2]);
-    m.emission = v3((real)f[4], (real)f[5], (real)f[6]);
-    m.ior = (real)f[8];
-    m.type = ((__global const uint *)f)[9];
+    m.color = v3(gather_float(f, b), gather_float(f, b + 1u), gather_float(f, b + 2u));
+    m.emission = v3(gather_float(f, b + 4u), gather_float(f, b + 5u), gather_float(f, b + 6u));
+    m.ior = gather_float(f, b + 8u);
+    m.type = gather_uint((__global const uint *)f, b + 9u);
     return m;
 }
