@@ -125,6 +125,7 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
               || clFinish(cl->queue) != CL_SUCCESS;
         if (bad) snprintf(err, errlen, "cannot clear the accumulation buffers on %s", cl->name);
     }
+    cl_uint n_materials = (cl_uint)p.n_materials;
     cl_uint args[] = {p.n_sphere, p.n_plane, p.n_cylinder, p.n_frustum, (cl_uint)r->width, (cl_uint)r->height};
     sn_pack_free(&p);
     if (bad) {
@@ -152,6 +153,7 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_float), &r->bg_prob);
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->sphere_light);
     a++; /* pixels_per_lane: per launch */
+    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_uint), &n_materials);
     if (rc != CL_SUCCESS) {
         snprintf(err, errlen, "cannot set the kernel's arguments");
         sn_renderer_free(r);

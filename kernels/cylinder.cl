@@ -23,10 +23,10 @@ inline void cylinder_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nea
     }
 }
 
-inline Surf cylinder_surface(__global const real *g, luint i, vec3 o, vec3 d)
+inline Surf cylinder_surface(__global const real *g, uint n, luint i, vec3 o, vec3 d)
 {
     lreal f[SN_CYLINDER_STRIDE];
-    for (int k = 0; k < SN_CYLINDER_STRIDE; ++k) f[k] = gather_real(g, SN_CYLINDER_STRIDE * i + (uint)k);
+    table_real(g, SN_CYLINDER_STRIDE, n, i, f, SN_CYLINDER_STRIDE);
     return capped_surface(cylinder_from(f), o, d);
 }
 #endif

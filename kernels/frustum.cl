@@ -26,10 +26,10 @@ inline void frustum_nearest(__global const real *g, uint n, vec3 o, vec3 d, Near
     }
 }
 
-inline Surf frustum_surface(__global const real *g, luint i, vec3 o, vec3 d)
+inline Surf frustum_surface(__global const real *g, uint n, luint i, vec3 o, vec3 d)
 {
     lreal f[SN_FRUSTUM_STRIDE];
-    for (int k = 0; k < SN_FRUSTUM_STRIDE; ++k) f[k] = gather_real(g, SN_FRUSTUM_STRIDE * i + (uint)k);
+    table_real(g, SN_FRUSTUM_STRIDE, n, i, f, SN_FRUSTUM_STRIDE);
     return capped_surface(frustum_from(f), o, d);
 }
 #endif

@@ -16,11 +16,21 @@ typedef struct {
 #define SN_LIGHT_WORDS 4u
 inline luint light_sphere(Lights lt, luint li)
 {
-    return gather_uint((__global const uint *)lt.lights, SN_LIGHT_WORDS * li);
+    return table_uint((__global const uint *)lt.lights, SN_LIGHT_WORDS, lt.n, li);
 }
 inline lreal light_prob(Lights lt, luint li)
 {
-    return gather_float((__global const float *)lt.lights, SN_LIGHT_WORDS * li + 1u);
+    lreal p;
+    table_float((__global const float *)lt.lights + 1, SN_LIGHT_WORDS, lt.n, li, &p, 1);
+    return p;
+}
+/* Centre and radius of each lane's sphere sp. */
+inline vec3 sphere_at(Scene sc, luint sp, lreal *radius)
+{
+    lreal f[SN_SPHERE_STRIDE];
+    table_real(sc.geom, SN_SPHERE_STRIDE, sc.n_sphere, sp, f, SN_SPHERE_STRIDE);
+    *radius = f[3];
+    return v3(f[0], f[1], f[2]);
 }
 
 inline lreal power_heuristic(lreal pa, lreal pb)
@@ -41,10 +51,11 @@ inline lreal sphere_cone(vec3 p, vec3 c, lreal r)
 }
 
 /* Solid-angle pdf of sampling each lane's sphere light li from p (0 when p is inside it). */
-inline lreal sphere_light_pdf(Lights lt, __global const real *spheres, luint li, vec3 p)
+inline lreal sphere_light_pdf(Lights lt, Scene sc, luint li, vec3 p)
 {
-    luint sp = light_sphere(lt, li);
-    lreal omc = sphere_cone(p, vgather(spheres, 4u * sp), gather_real(spheres, 4u * sp + 3u));
+    lreal r;
+    vec3 c = sphere_at(sc, light_sphere(lt, li), &r);
+    lreal omc = sphere_cone(p, c, r);
     return LSEL(R(0.0), light_prob(lt, li) / (SN_TWO_PI * omc), omc > R(0.0));
 }
 
@@ -66,8 +77,8 @@ inline luint light_pick(Lights lt, lreal x)
 /* The MIS-weighted light contribution at a diffuse vertex s (normal nf on the incident side) in
  * the lanes of `want`, to be multiplied by the throughput and the albedo: Le * (cos/pi) * w / pdf;
  * 0 in other lanes. */
-inline vec3 nee_sample(Scene sc, __global const SnMaterial *mats, Lights lt, Surf s, vec3 nf, vec3 background,
-                       Rand4 u, lmask want, luint *shadow_rays)
+inline vec3 nee_sample(Scene sc, Lights lt, Surf s, vec3 nf, vec3 background, Rand4 u, lmask want,
+                       luint *shadow_rays)
 {
     lmask bg = u.x < lt.bg_prob;
     lmask ok = want & (bg | UMASK(lt.n != 0u));
@@ -82,8 +93,9 @@ inline vec3 nee_sample(Scene sc, __global const SnMaterial *mats, Lights lt, Sur
     if (LANY(lit)) {
         luint li = ISEL(0u, light_pick(lt, u.x), M2I(lit));
         luint sp = light_sphere(lt, li);
-        vec3 c = vgather(sc.geom, 4u * sp);
-        lreal omc = sphere_cone(s.p, c, gather_real(sc.geom, 4u * sp + 3u));
+        lreal r;
+        vec3 c = sphere_at(sc, sp, &r);
+        lreal omc = sphere_cone(s.p, c, r);
         lit = lit & (omc != R(0.0));
         ok = ok & (bg | lit);
         lreal omct = u.y * omc; /* 1 - cos(theta), sampled uniformly in the cone's solid angle */
@@ -109,7 +121,8 @@ inline vec3 nee_sample(Scene sc, __global const SnMaterial *mats, Lights lt, Sur
     if (!LANY(ok)) return v3s(R(0.0));
     vec3 le = background;
     lit = lit & ok;
-    if (LANY(lit)) le = vsel(le, material_load(mats, gather_uint(sc.prim_mat, ISEL(0u, target, M2I(lit)))).emission, lit);
+    if (LANY(lit))
+        le = vsel(le, material_load(sc, table_uint(sc.prim_mat, 1u, sc.n_sphere, ISEL(0u, target, M2I(lit)))).emission, lit);
     lreal pdf_b = cosv / SN_PI;
     return vsel(v3s(R(0.0)), vscale(pdf_b * power_heuristic(pdf_l, pdf_b) / pdf_l, le), ok);
 }

@@ -13,10 +13,12 @@ inline void plane_nearest(__global const real *g, uint n, vec3 o, vec3 d, Neares
     }
 }
 
-inline Surf plane_surface(__global const real *g, luint i, vec3 o, vec3 d, lreal t)
+inline Surf plane_surface(__global const real *g, uint n, luint i, vec3 o, vec3 d, lreal t)
 {
-    vec3 pn = vgather(g, 4u * i);
-    lreal pd = gather_real(g, 4u * i + 3u);
+    lreal f[SN_PLANE_STRIDE];
+    table_real(g, SN_PLANE_STRIDE, n, i, f, SN_PLANE_STRIDE);
+    vec3 pn = v3(f[0], f[1], f[2]);
+    lreal pd = f[3];
     Surf out;
     vec3 p = vmad(o, t, d);
     out.p = vsub(p, vscale(vdot(pn, p) - pd, pn));

@@ -18,7 +18,7 @@ __kernel void sn_probe(__global const real *rays, __global const real *geom, __g
     lint valid = i < n;
     if (!LANY(valid)) return;
     i = ISEL(0u, i, valid);
-    Scene sc = scene_make(geom, prim_mat, n_sphere, n_plane, n_cylinder, n_frustum);
+    Scene sc = scene_make(geom, prim_mat, 0, 0u, n_sphere, n_plane, n_cylinder, n_frustum);
     luint r = i * SN_PROBE_IN, o = i * SN_PROBE_OUT;
     vec3 org = vgather(rays, r), d = vgather(rays, r + 3u), w = vgather(rays, r + 6u);
     Nearest h = scene_nearest(sc, org, d);

@@ -102,49 +102,92 @@ inline luint gather_uint(__global const uint *p, luint i) { return p[i]; }
 inline uint lsum_u(luint v) { return v; }
 inline void scatter_real(__global real *p, luint i, lreal v, lint m) { if (m) p[i] = v; }
 #else
-inline lreal gather_real(__global const real *p, luint i)
-{
-    uint ix[SN_LANES];
-    real v[SN_LANES];
-    LVSTORE(i, 0, ix);
-    for (int k = 0; k < SN_LANES; ++k) v[k] = p[ix[k]];
-    return LVLOAD(0, v);
-}
-inline lreal gather_float(__global const float *p, luint i)
-{
-    uint ix[SN_LANES];
-    real v[SN_LANES];
-    LVSTORE(i, 0, ix);
-    for (int k = 0; k < SN_LANES; ++k) v[k] = (real)p[ix[k]];
-    return LVLOAD(0, v);
-}
-inline luint gather_uint(__global const uint *p, luint i)
-{
-    uint ix[SN_LANES], v[SN_LANES];
-    LVSTORE(i, 0, ix);
-    for (int k = 0; k < SN_LANES; ++k) v[k] = p[ix[k]];
-    return LVLOAD(0, v);
-}
+/* Each lane's element built straight from scalar loads (a private array stored as vectors and
+ * read back element by element stalled on store forwarding: 38% of the kernel's time). */
+#if SN_LANES == 4
+#define SN_GATHER(p, i) ((p)[(i).s0], (p)[(i).s1], (p)[(i).s2], (p)[(i).s3])
+#define SN_SCATTER(p, i, v, m) { if ((m).s0) (p)[(i).s0] = (v).s0; if ((m).s1) (p)[(i).s1] = (v).s1; if ((m).s2) (p)[(i).s2] = (v).s2; if ((m).s3) (p)[(i).s3] = (v).s3; }
+#elif SN_LANES == 8
+#define SN_GATHER(p, i) ((p)[(i).s0], (p)[(i).s1], (p)[(i).s2], (p)[(i).s3], (p)[(i).s4], (p)[(i).s5], (p)[(i).s6], (p)[(i).s7])
+#define SN_SCATTER(p, i, v, m) { if ((m).s0) (p)[(i).s0] = (v).s0; if ((m).s1) (p)[(i).s1] = (v).s1; if ((m).s2) (p)[(i).s2] = (v).s2; if ((m).s3) (p)[(i).s3] = (v).s3; if ((m).s4) (p)[(i).s4] = (v).s4; if ((m).s5) (p)[(i).s5] = (v).s5; if ((m).s6) (p)[(i).s6] = (v).s6; if ((m).s7) (p)[(i).s7] = (v).s7; }
+#elif SN_LANES == 16
+#define SN_GATHER(p, i) ((p)[(i).s0], (p)[(i).s1], (p)[(i).s2], (p)[(i).s3], (p)[(i).s4], (p)[(i).s5], (p)[(i).s6], (p)[(i).s7], (p)[(i).s8], (p)[(i).s9], (p)[(i).sa], (p)[(i).sb], (p)[(i).sc], (p)[(i).sd], (p)[(i).se], (p)[(i).sf])
+#define SN_SCATTER(p, i, v, m) { if ((m).s0) (p)[(i).s0] = (v).s0; if ((m).s1) (p)[(i).s1] = (v).s1; if ((m).s2) (p)[(i).s2] = (v).s2; if ((m).s3) (p)[(i).s3] = (v).s3; if ((m).s4) (p)[(i).s4] = (v).s4; if ((m).s5) (p)[(i).s5] = (v).s5; if ((m).s6) (p)[(i).s6] = (v).s6; if ((m).s7) (p)[(i).s7] = (v).s7; if ((m).s8) (p)[(i).s8] = (v).s8; if ((m).s9) (p)[(i).s9] = (v).s9; if ((m).sa) (p)[(i).sa] = (v).sa; if ((m).sb) (p)[(i).sb] = (v).sb; if ((m).sc) (p)[(i).sc] = (v).sc; if ((m).sd) (p)[(i).sd] = (v).sd; if ((m).se) (p)[(i).se] = (v).se; if ((m).sf) (p)[(i).sf] = (v).sf; }
+#endif
+inline lreal gather_real(__global const real *p, luint i) { return (lreal)SN_GATHER(p, i); }
+inline lreal gather_float(__global const float *p, luint i) { return TO_LREAL((SN_PASTE(float, SN_LANES))SN_GATHER(p, i)); }
+inline luint gather_uint(__global const uint *p, luint i) { return (luint)SN_GATHER(p, i); }
+/* p[i] = v in each lane of m (lanes write distinct i) */
+inline void scatter_real(__global real *p, luint i, lreal v, lint m) SN_SCATTER(p, i, v, m)
 inline uint lsum_u(luint v)
 {
-    uint a[SN_LANES], s = 0;
-    LVSTORE(v, 0, a);
-    for (int k = 0; k < SN_LANES; ++k) s += a[k];
-    return s;
-}
-/* p[i] = v in each lane of m (lanes write distinct i) */
-inline void scatter_real(__global real *p, luint i, lreal v, lint m)
-{
-    uint ix[SN_LANES];
-    int mk[SN_LANES];
-    real a[SN_LANES];
-    LVSTORE(i, 0, ix);
-    LVSTORE(m, 0, mk);
-    LVSTORE(v, 0, a);
-    for (int k = 0; k < SN_LANES; ++k)
-        if (mk[k]) p[ix[k]] = a[k];
-}
+#if SN_LANES == 16
+    uint8 a = v.lo + v.hi;
+    uint4 b = a.lo + a.hi;
+#elif SN_LANES == 8
+    uint4 b = v.lo + v.hi;
+#else
+    uint4 b = v;
 #endif
+    uint2 c = b.lo + b.hi;
+    return c.x + c.y;
+}
+
+#endif
+/* Small tables the same for every lane (a scene's primitives, materials, lights) are read at each
+ * lane's entry by compares and blends over the entries, with loads the same in every lane: up to
+ * SN_TABLE_BLEND_MAX entries that costs less than a gather's scalar loads and inserts per lane.
+ * Fields [0, nf) of each lane's record i (< n) of a table of records `stride` apart: */
+#define SN_TABLE_BLEND_MAX 16
+inline void table_real(__global const real *g, uint stride, uint n, luint i, lreal *f, uint nf)
+{
+#if SN_LANES == 1
+    (void)n;
+    for (uint j = 0; j < nf; ++j) f[j] = g[i * stride + j];
+#else
+    if (n <= SN_TABLE_BLEND_MAX) {
+        for (uint j = 0; j < nf; ++j) f[j] = (lreal)g[j];
+        for (uint k = 1; k < n; ++k) {
+            lmask is = I2M(i == k);
+            for (uint j = 0; j < nf; ++j) f[j] = LSEL(f[j], g[k * stride + j], is);
+        }
+    } else {
+        for (uint j = 0; j < nf; ++j) f[j] = gather_real(g, i * stride + j);
+    }
+#endif
+}
+/* the same for a table of floats (materials, light probabilities) */
+inline void table_float(__global const float *g, uint stride, uint n, luint i, lreal *f, uint nf)
+{
+#if SN_LANES == 1
+    (void)n;
+    for (uint j = 0; j < nf; ++j) f[j] = (real)g[i * stride + j];
+#else
+    if (n <= SN_TABLE_BLEND_MAX) {
+        for (uint j = 0; j < nf; ++j) f[j] = (lreal)(real)g[j];
+        for (uint k = 1; k < n; ++k) {
+            lmask is = I2M(i == k);
+            for (uint j = 0; j < nf; ++j) f[j] = LSEL(f[j], (real)g[k * stride + j], is);
+        }
+    } else {
+        for (uint j = 0; j < nf; ++j) f[j] = gather_float(g, i * stride + j);
+    }
+#endif
+}
+/* one uint of each lane's record i */
+inline luint table_uint(__global const uint *g, uint stride, uint n, luint i)
+{
+#if SN_LANES == 1
+    (void)n;
+    return g[i * stride];
+#else
+    if (n > SN_TABLE_BLEND_MAX) return gather_uint(g, i * stride);
+    luint v = g[0];
+    for (uint k = 1; k < n; ++k) v = ISEL(v, g[k * stride], i == k);
+    return v;
+#endif
+}
+
 /* 1 in each lane of m, else 0: per-lane counters */
 #define LCOUNT(m) USEL(0u, 1u, m)
 

@@ -51,8 +51,8 @@ inline void path_start(Path *p, lmask m, __global const real *cam, luint px, lui
 
 /* One bounce of the lanes in `alive`: trace each one's ray, add what it finds, scatter or end.
  * Returns the lanes still alive (the others' L is final). */
-inline lmask path_step(Path *p, lmask alive, Scene sc, __global const SnMaterial *mats, Lights lights, RngKey key,
-                       uint max_depth, vec3 background, luint *shadow_rays)
+inline lmask path_step(Path *p, lmask alive, Scene sc, Lights lights, RngKey key, uint max_depth, vec3 background,
+                       luint *shadow_rays)
 {
 #ifndef SN_HAS_NEE
     (void)lights;
@@ -74,16 +74,16 @@ inline lmask path_step(Path *p, lmask alive, Scene sc, __global const SnMaterial
     alive = alive & !miss;
     if (!LANY(alive)) return alive;
     Surf s = scene_surface(sc, h, o, d);
-    Mat m = material_load(mats, scene_material(sc, h));
+    Mat m = material_load(sc, scene_material(sc, h));
 #ifdef SN_HAS_EMISSION
     vec3 le = m.emission;
 #ifdef SN_HAS_NEE
     lmask mis = alive & (p->pdf_bsdf > R(0.0)) & I2M(h.kind == SN_PRIM_SPHERE);
     if (LANY(mis)) {
-        luint li = gather_uint(lights.sphere_light, nearest_index_of(h, SN_PRIM_SPHERE));
+        luint li = table_uint(lights.sphere_light, 1u, sc.n_sphere, nearest_index_of(h, SN_PRIM_SPHERE));
         mis = mis & I2M(li != SN_NO_LIGHT);
         if (LANY(mis)) { /* then light 0 exists: the index of lanes without a light */
-            lreal pdf_l = sphere_light_pdf(lights, sc.geom, ISEL(0u, li, M2I(mis)), p->prev_p);
+            lreal pdf_l = sphere_light_pdf(lights, sc, ISEL(0u, li, M2I(mis)), p->prev_p);
             le = vsel(le, vscale(power_heuristic(p->pdf_bsdf, pdf_l), le), mis);
         }
     }
@@ -105,7 +105,7 @@ inline lmask path_step(Path *p, lmask alive, Scene sc, __global const SnMaterial
         vec3 nf = vsel(vneg(s.n), s.n, vdot(d, s.n) < R(0.0)); /* two-sided: the side the ray came from */
         vec3 albedo = m.color;
 #ifdef SN_HAS_NEE
-        vec3 direct = nee_sample(sc, mats, lights, s, nf, background, rng4(key, SN_NEE_DIM + p->depth), is,
+        vec3 direct = nee_sample(sc, lights, s, nf, background, rng4(key, SN_NEE_DIM + p->depth), is,
                                  shadow_rays);
         p->L = vsel(p->L, vadd(p->L, vmul(vmul(beta, albedo), direct)), is);
 #endif
@@ -181,7 +181,8 @@ __kernel void sn_render(__global real *accum, __global real *comp, /* RGBA sums 
                         const uint seed, const uint sample_begin, const uint sample_count,
                         const uint max_depth, const float4 background_f,
                         __global uint *stats, __global const SnLight *light_list, const uint n_lights,
-                        const float bg_prob, __global const uint *sphere_light, const uint pixels_per_lane)
+                        const float bg_prob, __global const uint *sphere_light, const uint pixels_per_lane,
+                        const uint n_materials)
 {
     uint npix = width * height;
     luint first = (luint)(get_global_id(0) * SN_LANES * pixels_per_lane) + LANE_ID;
@@ -190,7 +191,7 @@ __kernel void sn_render(__global real *accum, __global real *comp, /* RGBA sums 
     if (!LANY(valid)) return;
     luint pix = ISEL(0u, first, valid);
     luint px = pix % width, py = pix / width;
-    Scene sc = scene_make(geom, prim_mat, n_sphere, n_plane, n_cylinder, n_frustum);
+    Scene sc = scene_make(geom, prim_mat, mats, n_materials, n_sphere, n_plane, n_cylinder, n_frustum);
 #ifdef SN_HAS_NEE
     Lights lights = {light_list, sphere_light, n_lights, (real)bg_prob};
 #else
@@ -218,7 +219,7 @@ __kernel void sn_render(__global real *accum, __global real *comp, /* RGBA sums 
     while (LANY(active)) {
         ++steps;
         segments += LCOUNT(active);
-        lmask alive = path_step(&p, active, sc, mats, lights, key, max_depth, background, &shadow_rays);
+        lmask alive = path_step(&p, active, sc, lights, key, max_depth, background, &shadow_rays);
         lmask ended = active & !alive;
         if (!LANY(ended)) continue;
         vec3 L = p.L;

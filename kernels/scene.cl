@@ -4,14 +4,15 @@
 typedef struct {
     __global const real *geom;    /* layout.h: spheres, planes, cylinders, frustums */
     __global const uint *prim_mat; /* material index per primitive, same order */
-    uint n_sphere, n_plane, n_cylinder, n_frustum;
+    __global const SnMaterial *mats;
+    uint n_sphere, n_plane, n_cylinder, n_frustum, n_material;
 } Scene;
 
 /* The scene with the counts the program was built with (-DSN_N_SPHERE=9, ... from
  * host/feature_set.c for small counts): constants, so the loops over primitives unroll. The host
  * passes the same counts as arguments; the all-features program uses those. */
-inline Scene scene_make(__global const real *geom, __global const uint *prim_mat, uint n_sphere, uint n_plane,
-                        uint n_cylinder, uint n_frustum)
+inline Scene scene_make(__global const real *geom, __global const uint *prim_mat, __global const SnMaterial *mats,
+                        uint n_material, uint n_sphere, uint n_plane, uint n_cylinder, uint n_frustum)
 {
 #ifdef SN_N_SPHERE
     n_sphere = SN_N_SPHERE;
@@ -25,7 +26,7 @@ inline Scene scene_make(__global const real *geom, __global const uint *prim_mat
 #ifdef SN_N_FRUSTUM
     n_frustum = SN_N_FRUSTUM;
 #endif
-    Scene sc = {geom, prim_mat, n_sphere, n_plane, n_cylinder, n_frustum};
+    Scene sc = {geom, prim_mat, mats, n_sphere, n_plane, n_cylinder, n_frustum, n_material};
     return sc;
 }
 
@@ -77,34 +78,36 @@ inline Surf scene_surface(Scene sc, Nearest h, vec3 o, vec3 d)
     lmask is;
 #ifdef SN_HAS_SPHERE
     is = I2M(h.kind == SN_PRIM_SPHERE);
-    if (LANY(is)) s = surf_sel(s, sphere_surface(sc.geom, nearest_index_of(h, SN_PRIM_SPHERE), o, d), is);
+    if (LANY(is)) s = surf_sel(s, sphere_surface(sc.geom, sc.n_sphere, nearest_index_of(h, SN_PRIM_SPHERE), o, d), is);
 #endif
 #ifdef SN_HAS_PLANE
     is = I2M(h.kind == SN_PRIM_PLANE);
     if (LANY(is))
-        s = surf_sel(s, plane_surface(sc.geom + scene_base(sc, SN_PRIM_PLANE), nearest_index_of(h, SN_PRIM_PLANE), o, d,
+        s = surf_sel(s, plane_surface(sc.geom + scene_base(sc, SN_PRIM_PLANE), sc.n_plane, nearest_index_of(h, SN_PRIM_PLANE), o, d,
                                       h.t), is);
 #endif
 #ifdef SN_HAS_CYLINDER
     is = I2M(h.kind == SN_PRIM_CYLINDER);
     if (LANY(is))
-        s = surf_sel(s, cylinder_surface(sc.geom + scene_base(sc, SN_PRIM_CYLINDER),
+        s = surf_sel(s, cylinder_surface(sc.geom + scene_base(sc, SN_PRIM_CYLINDER), sc.n_cylinder,
                                          nearest_index_of(h, SN_PRIM_CYLINDER), o, d), is);
 #endif
 #ifdef SN_HAS_FRUSTUM
     is = I2M(h.kind == SN_PRIM_FRUSTUM);
     if (LANY(is))
-        s = surf_sel(s, frustum_surface(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM),
+        s = surf_sel(s, frustum_surface(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM), sc.n_frustum,
                                         nearest_index_of(h, SN_PRIM_FRUSTUM), o, d), is);
 #endif
     (void)is;
     return s;
 }
 
+inline uint scene_prim_count(Scene sc) { return sc.n_sphere + sc.n_plane + sc.n_cylinder + sc.n_frustum; }
+
 /* Each lane's material index (a lane that hit nothing gets the first primitive's). */
 inline luint scene_material(Scene sc, Nearest h)
 {
-    return gather_uint(sc.prim_mat, ISEL(0u, scene_prim_index(sc, h), h.kind != SN_PRIM_NONE));
+    return table_uint(sc.prim_mat, 1u, scene_prim_count(sc), ISEL(0u, scene_prim_index(sc, h), h.kind != SN_PRIM_NONE));
 }
 
 /* A material's fields (layout.h: color, emission, ior, type), each lane its own. */
@@ -114,14 +117,16 @@ typedef struct {
     luint type;
 } Mat;
 
-inline Mat material_load(__global const SnMaterial *mats, luint i)
+#define SN_MAT_FLOATS ((uint)(sizeof(SnMaterial) / sizeof(float)))
+inline Mat material_load(Scene sc, luint i)
 {
-    __global const float *f = (__global const float *)mats;
-    luint b = i * (uint)(sizeof(SnMaterial) / sizeof(float));
+    __global const float *f = (__global const float *)sc.mats;
+    lreal v[9];
+    table_float(f, SN_MAT_FLOATS, sc.n_material, i, v, 9);
     Mat m;
-    m.color = v3(gather_float(f, b), gather_float(f, b + 1u), gather_float(f, b + 2u));
-    m.emission = v3(gather_float(f, b + 4u), gather_float(f, b + 5u), gather_float(f, b + 6u));
-    m.ior = gather_float(f, b + 8u);
-    m.type = gather_uint((__global const uint *)f, b + 9u);
+    m.color = v3(v[0], v[1], v[2]);
+    m.emission = v3(v[4], v[5], v[6]);
+    m.ior = v[8];
+    m.type = table_uint((__global const uint *)f + 9, SN_MAT_FLOATS, sc.n_material, i);
     return m;
 }

@@ -40,11 +40,13 @@ inline void sphere_nearest(__global const real *g, uint n, vec3 o, vec3 d, Neare
 }
 
 /* The surface of each lane's sphere i (its hit found by sphere_nearest: the same solve again). */
-inline Surf sphere_surface(__global const real *g, luint i, vec3 o, vec3 d)
+inline Surf sphere_surface(__global const real *g, uint n, luint i, vec3 o, vec3 d)
 {
-    lreal rad = gather_real(g, 4u * i + 3u);
+    lreal f[SN_SPHERE_STRIDE];
+    table_real(g, SN_SPHERE_STRIDE, n, i, f, SN_SPHERE_STRIDE);
+    lreal rad = f[3];
     SphereRoot r;
-    sphere_solve(o, d, vgather(g, 4u * i), rad, &r);
+    sphere_solve(o, d, v3(f[0], f[1], f[2]), rad, &r);
     Surf out;
     vec3 rel = vadd(vmad(r.fh, r.tl, d), r.fl); /* p - c, from the float-float origin */
     out.n = vnormalize(v3(rel.x / rad, rel.y / rad, rel.z / rad));
