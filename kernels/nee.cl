@@ -87,7 +87,7 @@ inline vec3 nee_sample(Scene sc, Lights lt, Surf s, vec3 nf, vec3 background, Ra
     luint target = SN_NO_LIGHT; /* the sphere the shadow ray must reach; SN_NO_LIGHT: nothing */
     if (LANY(ok & bg)) {
         wl = diffuse_sample(nf, u.y, u.z);
-        pdf_l = lt.bg_prob * fmax(vdot(wl, nf), R(0.0)) / SN_PI;
+        pdf_l = lt.bg_prob * fmax(vdot(wl, nf), R(0.0)) * SN_INV_PI;
     }
     lmask lit = ok & !bg;
     if (LANY(lit)) {
@@ -123,7 +123,7 @@ inline vec3 nee_sample(Scene sc, Lights lt, Surf s, vec3 nf, vec3 background, Ra
     lit = lit & ok;
     if (LANY(lit))
         le = vsel(le, material_load(sc, table_uint(sc.prim_mat, 1u, sc.n_sphere, ISEL(0u, target, M2I(lit)))).emission, lit);
-    lreal pdf_b = cosv / SN_PI;
+    lreal pdf_b = cosv * SN_INV_PI;
     return vsel(v3s(R(0.0)), vscale(pdf_b * power_heuristic(pdf_l, pdf_b) / pdf_l, le), ok);
 }
 #endif

@@ -41,6 +41,7 @@ typedef float real;
 #endif
 #define SN_PI R(3.14159265358979323846)
 #define SN_TWO_PI R(6.28318530717958647692)
+#define SN_INV_PI R(0.318309886183790671538) /* a product, not a division (see vnormalize) */
 
 /* Lane types: lreal (a real a lane), lmask (a comparison of lreals: scalar comparisons give 1 and
  * vector ones -1, and LSEL/USEL/LANY read either), luint and lint (indices and their comparisons). */
@@ -69,7 +70,7 @@ typedef SN_PASTE(SN_MASK_T, SN_LANES) lmask;
 #define LSEL(a, b, m) select((lreal)(a), (lreal)(b), (m))
 #define USEL(a, b, m) select((luint)(a), (luint)(b), M2I(m))
 #define ISEL(a, b, m) select((luint)(a), (luint)(b), (m))
-#define LANY(m) any(m)
+#define LANY(m) lany(m)
 #define UMASK(b) ((lmask)((b) ? -1 : 0))
 #ifdef SN_DOUBLE
 #define M2I(m) SN_PASTE(convert_int, SN_LANES)(m)
@@ -90,6 +91,26 @@ typedef SN_PASTE(SN_MASK_T, SN_LANES) lmask;
 #define LANE_ID ((luint)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
 #else
 #error "SN_LANES must be 1, 4, 8 or 16"
+#endif
+#endif
+
+#if SN_LANES > 1
+/* Whether any lane of a mask is set: the sign bits OR-folded to one lane, with no branch (the
+ * built-in any() tested the halves one after another with a branch each). */
+#define SN_FOLD2(v) ((v).x | (v).y)
+#if SN_LANES == 16
+#define SN_FOLD(v) SN_FOLD8((v).lo | (v).hi)
+#define SN_FOLD8(v) SN_FOLD4((v).lo | (v).hi)
+#define SN_FOLD4(v) SN_FOLD2((v).lo | (v).hi)
+#elif SN_LANES == 8
+#define SN_FOLD(v) SN_FOLD4((v).lo | (v).hi)
+#define SN_FOLD4(v) SN_FOLD2((v).lo | (v).hi)
+#else
+#define SN_FOLD(v) SN_FOLD2((v).lo | (v).hi)
+#endif
+inline int __attribute__((overloadable)) lany(lmask m) { return SN_FOLD(m) < 0; }
+#ifdef SN_DOUBLE
+inline int __attribute__((overloadable)) lany(lint m) { return SN_FOLD(m) < 0; }
 #endif
 #endif
 
@@ -234,10 +255,12 @@ inline vec3 vcross(vec3 a, vec3 b)
     return v3(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
 }
 inline lreal vlength(vec3 a) { return sqrt(vdot(a, a)); }
+/* One division and three products, not three divisions: the divider is the kernel's scarcest unit
+ * (a 16-lane division occupies it ~10 cycles); the result is within an ulp more of unit length. */
 inline vec3 vnormalize(vec3 a)
 {
-    lreal l = vlength(a);
-    return v3(a.x / l, a.y / l, a.z / l);
+    lreal inv = R(1.0) / vlength(a);
+    return v3(a.x * inv, a.y * inv, a.z * inv);
 }
 inline lreal vmax_abs(vec3 v) { return fmax(fabs(v.x), fmax(fabs(v.y), fabs(v.z))); }
 inline lreal vmax(vec3 v) { return fmax(v.x, fmax(v.y, v.z)); }

@@ -112,7 +112,7 @@ inline lmask path_step(Path *p, lmask alive, Scene sc, Lights lights, RngKey key
         wi = vsel(wi, diffuse_sample(nf, u.x, u.y), is);
         beta = vsel(beta, vmul(beta, albedo), is);
 #ifdef SN_HAS_NEE
-        p->pdf_bsdf = LSEL(p->pdf_bsdf, fmax(vdot(wi, nf), R(0.0)) / SN_PI, is);
+        p->pdf_bsdf = LSEL(p->pdf_bsdf, fmax(vdot(wi, nf), R(0.0)) * SN_INV_PI, is);
         p->prev_p = vsel(p->prev_p, s.p, is);
 #endif
     }
@@ -142,7 +142,7 @@ inline lmask path_step(Path *p, lmask alive, Scene sc, Lights lights, RngKey key
     lreal pmax = vmax(beta);
     lmask rr = alive & I2M(p->depth + 1u >= SN_RR_DEPTH) & (pmax < R(1.0));
     alive = alive & !(rr & (u.z >= pmax));
-    beta = vsel(beta, v3(beta.x / pmax, beta.y / pmax, beta.z / pmax), rr);
+    beta = vsel(beta, vscale(R(1.0) / pmax, beta), rr);
     p->beta = vsel(p->beta, beta, alive);
     p->o = vsel(p->o, spawn_origin(s, wi), alive);
     p->d = vsel(p->d, wi, alive);

@@ -49,7 +49,7 @@ inline Surf sphere_surface(__global const real *g, uint n, luint i, vec3 o, vec3
     sphere_solve(o, d, v3(f[0], f[1], f[2]), rad, &r);
     Surf out;
     vec3 rel = vadd(vmad(r.fh, r.tl, d), r.fl); /* p - c, from the float-float origin */
-    out.n = vnormalize(v3(rel.x / rad, rel.y / rad, rel.z / rad));
+    out.n = vnormalize(vscale(R(1.0) / rad, rel)); /* scaled to about unit length first: no underflow */
     out.p = vmad(vmad(o, r.shift, d), r.tl, d);
     out.err = SN_EPS * (vmax_abs(out.p) + fabs(r.tl));
     return out;
