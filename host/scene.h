@@ -1,4 +1,4 @@
-/* scene.h — a validated scene (scene-format-v1, ../shared/scene-format-v1.md), in double precision.
+/* scene.h — a validated scene (scene-format-v1, docs/scene-format.md), in double precision.
  * Everything here has passed validation: finite, in range, with resolved material indices. */
 #ifndef SNELL_SCENE_H
 #define SNELL_SCENE_H
@@ -9,7 +9,7 @@
 enum { SN_SCENE_DIFFUSE, SN_SCENE_MIRROR, SN_SCENE_DIELECTRIC, SN_SCENE_EMITTER, SN_SCENE_MAT_TYPES };
 enum { SN_SCENE_SPHERE, SN_SCENE_PLANE, SN_SCENE_CYLINDER, SN_SCENE_FRUSTUM, SN_SCENE_OBJ_TYPES };
 
-/* Implementation limits, beyond the contract's own rules (README: "Limits"). */
+/* Implementation limits, beyond the contract's own rules (docs/scene-format.md: "Limits"). */
 #define SN_MAX_IMAGE_SIDE 16384
 #define SN_MAX_SPP 4294967295.0 /* sample indices are 32-bit */
 #define SN_MAX_DEPTH 65536

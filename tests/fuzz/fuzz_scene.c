@@ -91,7 +91,8 @@ static void check_scene(const SnScene *s)
 }
 
 /* Every real the kernel would read is finite, in the precision it reads it in, and so is its
- * square in float (README: "Limits"; the intersection code squares coordinates and slopes). */
+ * square in float (docs/scene-format.md: "Limits"; the intersection code squares coordinates and
+ * slopes). */
 static int square_finite(double v) { return isfinite(v) && isfinite((float)v * (float)v); }
 
 static void check_pack(const SnScene *s, int use_double)
