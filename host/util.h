@@ -4,7 +4,7 @@
 
 #include <stddef.h>
 
-/* Exit codes (README: "Exit codes"). */
+/* Exit codes (README: "Exit codes and signals"). */
 #define SN_EXIT_OK 0
 #define SN_EXIT_INPUT 1
 #define SN_EXIT_USAGE 2

@@ -85,7 +85,8 @@ inline vec3 nee_sample(Scene sc, __global const SnMaterial *mats, Lights lt, Sur
     if (!(cosv > R(0.0)) || !(pdf_l > R(0.0))) return v3s(R(0.0));
     ++*shadow_rays;
     /* The light is seen when it is the nearest hit. (An any-hit test against the light's t, with an
-     * interval pre-test per sphere, measured 5% slower on the SmallptGPU scene: see README.) */
+     * interval pre-test per sphere, measured 5% slower on the SmallptGPU scene: see
+     * docs/performance.md.) */
     Nearest h = scene_nearest(sc, spawn_origin(s, wl), wl);
     if (target == SN_NO_LIGHT ? h.kind != SN_PRIM_NONE : (h.kind != SN_PRIM_SPHERE || h.index != target))
         return v3s(R(0.0));

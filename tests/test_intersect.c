@@ -12,7 +12,7 @@
  * sizes away, everything translated 1e4 sizes, sizes 1e-3 and 1e4; frustums also as a cone and with
  * radii 1e-7 apart). Two tables: hit/miss and topology per family, and accuracy.
  *
- * What is required (bounds from the measurement, README "Intersection accuracy"):
+ * What is required (bounds from the measurement, docs/testing.md "Intersection accuracy"):
  * - hit/miss disagreements only within EDGE_ULPS ulps of the coordinates' magnitude of a silhouette
  *   or rim edge (reference edge distance), and none at all on rays along or near the axis (they hit
  *   the cap) or from inside;
@@ -481,7 +481,8 @@ static Sens sensitivity(const Prim *p, V o, V d, RefHit r, double ulps)
 
 /* ---- one case: a primitive, a family, n rays --------------------------------------------- */
 
-/* Bounds, set from the measurement (README, "Intersection accuracy"); see main() for the table. */
+/* Bounds, set from the measurement (docs/testing.md, "Intersection accuracy"); see main() for the
+ * table. */
 #define EDGE_ULPS 64.0   /* hit/miss disagreements only within 64 eps * magnitude of an edge */
 #define AXIS_T_ULPS 16.0 /* axis rays hitting a cap: |t - t_ref| within 16 eps * magnitude */
 #define SELF_ULPS 8.0    /* origins on the surface: a self-hit must be within 8 ulps of the origin */

@@ -1,6 +1,7 @@
 /* test_stability.c — numerical stability on stiff and extreme cases (issue 7), each case asserting a
- * known answer and printing one row of the table in README.md ("Stability"). Cases that live in
- * other tests (intersections against the double reference, Fresnel extremes) are listed there too.
+ * known answer and printing one row of the table in docs/testing.md ("Stability"). Cases that live
+ * in other tests (intersections against the double reference, Fresnel extremes) are listed there
+ * too.
  * Every render here also counts non-finite samples in the kernel; the count must be 0. */
 #include <math.h>
 #include <stdlib.h>
