@@ -54,8 +54,7 @@ static void render_usage(FILE *f)
             "Under mpirun (Open MPI), every rank renders a disjoint range of the sample indices on its\n"
             "own OpenCL device and rank 0 writes the combined image: --spp is the job's total, split\n"
             "into contiguous blocks; with --seconds alone every rank renders for the time. A rank that\n"
-            "fails makes every rank exit non-zero, and no image is written (README: Partial renders and\n"
-            "clusters).\n"
+            "fails makes every rank exit non-zero, and no image is written (docs/clusters.md).\n"
             "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130 interrupted\n",
             SN_MAX_IMAGE_SIDE, SN_MAX_DEPTH);
 }
