@@ -113,7 +113,8 @@ inline vec3 nee_sample(Scene sc, Lights lt, Surf s, vec3 nf, vec3 background, Ra
     if (!LANY(ok)) return v3s(R(0.0));
     *shadow_rays += LCOUNT(ok);
     /* The light is seen when it is the nearest hit. (An any-hit test against the light's t, with an
-     * interval pre-test per sphere, measured 5% slower on the SmallptGPU scene.) */
+     * interval pre-test per sphere, measured 5% slower on the SmallptGPU scene with the scalar
+     * kernel, and per-packet culling 0.92x with this one: see docs/performance.md.) */
     Nearest h = scene_nearest(sc, spawn_origin(s, wl), wl);
     lint to_light = target != SN_NO_LIGHT;
     lint seen = (to_light & (h.kind == SN_PRIM_SPHERE) & (h.index == target)) | (!to_light & (h.kind == SN_PRIM_NONE));
