@@ -15,7 +15,8 @@ typedef struct { lreal shift, tl; vec3 fh, fl; } SphereRoot;
 /* Nearest root t > 0 (in the caller's ray parameter) in each lane, or -1. Fills r when non-null. */
 inline lreal sphere_solve(vec3 o, vec3 d, vec3 c, lreal rad, SphereRoot *root)
 {
-    lreal shift = fmax(-vdot(vsub(o, c), d) - rad, R(0.0));
+    lreal ahead = -vdot(vsub(o, c), d) - rad;
+    lreal shift = LSEL(R(0.0), ahead, ahead > R(0.0));
     vec3 o2 = vmad(o, shift, d);
     vec3 fl;
     vec3 fh = vtwo_diff(o2, c, &fl);
@@ -24,9 +25,11 @@ inline lreal sphere_solve(vec3 o, vec3 d, vec3 c, lreal rad, SphereRoot *root)
     lreal disc = rad * rad - vdot(l, l);
     lmask ok = disc >= R(0.0);
     lreal cc = vnorm2_minus_sq(fh, fl, rad);
-    lreal q = -(b + copysign(sqrt(fmax(disc, R(0.0))), b));
+    lreal q = -(b + copysign(sqrt(disc), b)); /* NaN where disc < 0: those lanes are not ok */
     lreal t0 = q, t1 = LSEL(R(0.0), cc / q, q != R(0.0));
-    lreal tn = fmin(t0, t1), tf = fmax(t0, t1);
+    /* min and max by one compare and two blends (fmin/fmax also handle NaN, which needs more) */
+    lmask lt = t0 < t1;
+    lreal tn = LSEL(t1, t0, lt), tf = LSEL(t0, t1, lt);
     lreal tl = LSEL(tf, tn, shift + tn > R(0.0));
     ok = ok & (shift + tl > R(0.0));
     if (root) { root->shift = shift; root->tl = tl; root->fh = fh; root->fl = fl; }
