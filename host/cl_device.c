@@ -149,6 +149,9 @@ int sn_cl_open(int index, SnCl *cl, char *err, size_t errlen)
     cl_device_type type = 0;
     clGetDeviceInfo(cl->device, CL_DEVICE_TYPE, sizeof type, &type, NULL);
     cl->is_cpu = (type & CL_DEVICE_TYPE_CPU) != 0;
+    cl_uint cu = 1;
+    clGetDeviceInfo(cl->device, CL_DEVICE_MAX_COMPUTE_UNITS, sizeof cu, &cu, NULL);
+    cl->compute_units = cu ? cu : 1;
     cl_int rc;
     cl_context_properties props[] = {CL_CONTEXT_PLATFORM, (cl_context_properties)cl->platform, 0};
     cl->context = clCreateContext(props, 1, &cl->device, NULL, NULL, &rc);

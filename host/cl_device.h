@@ -17,6 +17,7 @@ typedef struct {
     char driver[128];
     int has_fp64;
     int is_cpu; /* CL_DEVICE_TYPE_CPU: packets of paths in SIMD lanes pay there (render.c) */
+    unsigned compute_units;
 } SnCl;
 
 /* Prints every platform and device with its index for --device; 0 ok, -1 with err. */

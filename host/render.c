@@ -42,9 +42,11 @@ void sn_render_build_options(const SnFeatures *f, int use_double, int lanes, cha
     sn_features_options(f, buf, n);
 }
 
-/* Work-items a work-group: 64 (measured best on PoCL's CPU device, whose default made too few
- * groups for its threads), within the kernel's limit, and smaller for small images so that every
- * thread gets groups. */
+/* Work-items a work-group, within the kernel's limit, and smaller for small images so that every
+ * thread gets groups: on a CPU device, where a work-item is a packet of paths, 4 (measured against
+ * 8 to 64 on the SmallptGPU scene: fewer, larger work-items, more pixels for each lane); elsewhere
+ * 64 (one path a work-item, warps and wavefronts of 32 or 64). */
+#define SN_LOCAL_SIZE_CPU 4
 #define SN_LOCAL_SIZE 64
 
 static size_t local_size_for(const SnRenderer *r, size_t items)
@@ -82,7 +84,8 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     if (clGetKernelWorkGroupInfo(r->kernel, cl->device, CL_KERNEL_WORK_GROUP_SIZE, sizeof wg_max, &wg_max, NULL)
         != CL_SUCCESS)
         wg_max = 1;
-    r->local_size = wg_max < SN_LOCAL_SIZE ? (wg_max ? wg_max : 1) : SN_LOCAL_SIZE;
+    size_t want = cl->is_cpu ? SN_LOCAL_SIZE_CPU : SN_LOCAL_SIZE;
+    r->local_size = wg_max < want ? (wg_max ? wg_max : 1) : want;
     SnPacked p;
     if (sn_pack(s, use_double, &p, err, errlen)) {
         sn_renderer_free(r);
@@ -166,14 +169,17 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
 #define ARG_SAMPLE_COUNT 14
 #define ARG_PIXELS_PER_LANE 22
 
-/* Pixels each lane traces in turn: on a CPU device as many as leave at least 32 work-groups of 64
- * packets (up to 8), so that the idle tail of a packet, whose lanes finish their paths at different
- * steps, is short next to each lane's work; 1 elsewhere (a GPU wants every work-item it can get). */
+/* Pixels each lane traces in turn: on a CPU device as many as leave 16 work-groups a compute unit
+ * (up to 64), so that the idle tail of a packet, whose lanes finish their paths at different steps,
+ * is short next to each lane's work (SmallptGPU scene, 640x480: lane occupancy 79% with 8 pixels a
+ * lane, 92% with 64); 1 elsewhere (a GPU wants every work-item it can get). */
+#define SN_GROUPS_PER_UNIT 16
+#define SN_PIXELS_PER_LANE_MAX 64
 static cl_uint pixels_per_lane(const SnRenderer *r, size_t npix)
 {
     if (!r->cl->is_cpu) return 1;
-    size_t p = npix / ((size_t)r->lanes * SN_LOCAL_SIZE * 32);
-    return p < 1 ? 1 : p > 8 ? 8 : (cl_uint)p;
+    size_t p = npix / ((size_t)r->lanes * r->local_size * SN_GROUPS_PER_UNIT * r->cl->compute_units);
+    return p < 1 ? 1 : p > SN_PIXELS_PER_LANE_MAX ? SN_PIXELS_PER_LANE_MAX : (cl_uint)p;
 }
 
 int sn_renderer_pass(SnRenderer *r, uint32_t samples, char *err, size_t errlen)
