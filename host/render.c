@@ -177,6 +177,7 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
 #define SN_PIXELS_PER_LANE_MAX 64
 static cl_uint pixels_per_lane(const SnRenderer *r, size_t npix)
 {
+    if (r->pixels_per_lane) return r->pixels_per_lane;
     if (!r->cl->is_cpu) return 1;
     size_t p = npix / ((size_t)r->lanes * r->local_size * SN_GROUPS_PER_UNIT * r->cl->compute_units);
     return p < 1 ? 1 : p > SN_PIXELS_PER_LANE_MAX ? SN_PIXELS_PER_LANE_MAX : (cl_uint)p;

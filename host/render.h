@@ -26,6 +26,8 @@ typedef struct {
     int use_double;
     int lanes;          /* paths a work-item traces at once (SN_LANES) */
     size_t local_size;  /* work-items a work-group */
+    unsigned pixels_per_lane; /* pixels a lane traces in turn; 0: chosen for the device and image (tests
+                                 set it to show it changes no bits) */
     uint32_t seed;
     uint32_t max_depth;
     uint64_t sample_offset; /* first sample index of this render */

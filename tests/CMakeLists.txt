@@ -52,6 +52,8 @@ add_test(NAME materials COMMAND test_materials)
 
 snell_test(test_specialize)
 add_test(NAME specialized_equals_all_features COMMAND test_specialize "${CMAKE_SOURCE_DIR}/scenes")
+snell_test(test_lanes)
+add_test(NAME lanes_equal_scalar COMMAND test_lanes "${CMAKE_SOURCE_DIR}/scenes" "${CMAKE_SOURCE_DIR}/scenes/bench")
 
 # Issue 6: float against double on every bundled scene; compare/reference/converge end to end.
 snell_test(test_precision)

@@ -64,12 +64,14 @@ int th_render_file(const char *path, const TestRender *opt, SnImage *img, uint64
     else
         sn_features_of_scene(&s, &f);
     if (opt->path_only) f.on[SN_FEAT_NEE] = 0;
+    f.lanes = opt->lanes;
     SnRenderer r;
     if (sn_renderer_init(&r, shared_cl(), &s, &f, opt->use_double, NULL, err, sizeof err)) {
         fprintf(stderr, "harness: %s\n", err);
         sn_scene_free(&s);
         return -1;
     }
+    r.pixels_per_lane = opt->pixels_per_lane;
     uint64_t left = s.spp;
     int rc = 0;
     while (left && !rc) {
@@ -83,6 +85,16 @@ int th_render_file(const char *path, const TestRender *opt, SnImage *img, uint64
     uint64_t nf = 0;
     if (!rc) rc = sn_renderer_nonfinite(&r, &nf, err, sizeof err);
     if (nonfinite) *nonfinite = nf;
+    size_t npix = (size_t)s.width * (size_t)s.height;
+    if (!rc && opt->sums) {
+        *opt->sums = malloc(npix * 3 * sizeof **opt->sums);
+        rc = *opt->sums ? sn_renderer_read_sums(&r, 0, npix, *opt->sums, err, sizeof err) : -1;
+    }
+    uint64_t segments = 0, shadow = 0, slots = 0;
+    if (!rc && (opt->segments || opt->slots))
+        rc = sn_renderer_rays(&r, &segments, &shadow, err, sizeof err) || sn_renderer_lane_slots(&r, &slots, err, sizeof err);
+    if (opt->segments) *opt->segments = segments;
+    if (opt->slots) *opt->slots = slots;
     if (rc) fprintf(stderr, "harness: %s\n", err);
     sn_renderer_free(&r);
     sn_scene_free(&s);

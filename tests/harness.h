@@ -17,9 +17,13 @@ typedef struct {
     int width, height;           /* 0: the scene's */
     const char *kernel_options;  /* extra build options, or NULL */
     int path_only;               /* plain path tracing: no next-event estimation */
+    int lanes;                   /* paths a work-item traces at once (0: by device) */
+    unsigned pixels_per_lane;    /* 0: the renderer's choice */
+    double **sums;               /* when set: gets the raw per-pixel sums (3 a pixel; caller frees) */
+    uint64_t *segments, *slots;  /* when set: path segments traced and lane slots used */
 } TestRender;
 
-#define TEST_RENDER_DEFAULTS {0, 0, 0, 0, -1, 0, 0, NULL, 0}
+#define TEST_RENDER_DEFAULTS {0, 0, 0, 0, -1, 0, 0, NULL, 0, 0, 0, NULL, NULL, NULL}
 
 /* Renders the scene JSON (or the scene file at path, with th_render_file). Returns 0 and fills img
  * (caller frees) and *nonfinite; on failure prints why and returns -1. */

@@ -1,0 +1,114 @@
+/* test_lanes.c — the packet kernel changes nothing but speed: for every bundled scene the image's
+ * bits (the raw per-pixel sums) are the same whether a work-item traces 1, 4, 8 or 16 paths at
+ * once, whatever the pixels each lane traces in turn and however the samples are split into
+ * launches; in double precision for 1 and 8 lanes. Lane slots prove each width really ran: with one
+ * lane every slot is a path segment, with more some slots idle and their count is a multiple of the
+ * width. */
+#include <dirent.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "harness.h"
+
+typedef struct {
+    int lanes, use_double;
+    unsigned pixels_per_lane;
+    uint32_t samples_per_launch;
+} Variant;
+
+static int render(const char *path, const Variant *v, double **sums, uint64_t *segments, uint64_t *slots)
+{
+    TestRender o = TEST_RENDER_DEFAULTS;
+    o.width = 40; /* 1200 pixels: the last packet of 16 is partly past the image */
+    o.height = 30;
+    o.spp = 6;
+    o.use_double = v->use_double;
+    o.lanes = v->lanes;
+    o.pixels_per_lane = v->pixels_per_lane;
+    o.samples_per_launch = v->samples_per_launch;
+    o.sums = sums;
+    o.segments = segments;
+    o.slots = slots;
+    SnImage img;
+    if (th_render_file(path, &o, &img, NULL)) return -1;
+    sn_image_free(&img);
+    return 0;
+}
+
+static void check_scene(const char *path, const char *name, int with_double)
+{
+    static const Variant variants[] = {
+        {1, 0, 0, 0}, {4, 0, 0, 0}, {8, 0, 0, 0}, {16, 0, 0, 0},
+        {16, 0, 3, 4}, /* 3 pixels a lane, launches of 4 + 2 samples */
+        {16, 0, 1, 1}, /* one pixel a lane, one sample a launch */
+        {1, 1, 0, 0}, {8, 1, 0, 0}, {8, 1, 5, 5},
+    };
+    size_t nv = sizeof variants / sizeof *variants;
+    double *ref[2] = {NULL, NULL};
+    size_t n = 40 * 30 * 3;
+    for (size_t i = 0; i < nv; ++i) {
+        const Variant *v = &variants[i];
+        if (v->use_double && !with_double) continue;
+        double *sums = NULL;
+        uint64_t segments = 0, slots = 0;
+        if (render(path, v, &sums, &segments, &slots)) {
+            CHECK(0, "%s: render with %d lanes (%s) failed", name, v->lanes, v->use_double ? "double" : "float");
+            free(sums);
+            continue;
+        }
+        if (v->lanes == 1)
+            CHECK(slots == segments, "%s: 1 lane: %llu slots for %llu segments", name, (unsigned long long)slots,
+                  (unsigned long long)segments);
+        else
+            CHECK(slots > segments && slots % (uint64_t)v->lanes == 0,
+                  "%s: %d lanes: %llu slots for %llu segments (not a %d-lane kernel)", name, v->lanes,
+                  (unsigned long long)slots, (unsigned long long)segments, v->lanes);
+        double **r = &ref[v->use_double];
+        if (!*r) {
+            *r = sums;
+            continue;
+        }
+        size_t diff = 0;
+        for (size_t k = 0; k < n; ++k) diff += memcmp(&sums[k], &(*r)[k], sizeof(double)) != 0;
+        CHECK(diff == 0, "%s: %s, %d lanes, %u pixels a lane, %u samples a launch: %zu of %zu sums differ from 1 lane",
+              name, v->use_double ? "double" : "float", v->lanes, v->pixels_per_lane, v->samples_per_launch, diff, n);
+        printf("%-26s %-6s %2d lanes, %u pixels/lane, %u samples/launch: %s (occupancy %.1f%%)\n", name,
+               v->use_double ? "double" : "float", v->lanes, v->pixels_per_lane, v->samples_per_launch,
+               diff ? "DIFFERENT" : "identical bits", 100.0 * (double)segments / (double)(slots ? slots : 1));
+        free(sums);
+    }
+    free(ref[0]);
+    free(ref[1]);
+}
+
+static int scan(const char *dir, int with_double)
+{
+    DIR *d = opendir(dir);
+    if (!d) {
+        CHECK(0, "cannot open %s", dir);
+        return 0;
+    }
+    struct dirent *e;
+    int count = 0;
+    while ((e = readdir(d))) {
+        size_t len = strlen(e->d_name);
+        if (len < 6 || strcmp(e->d_name + len - 5, ".json") != 0) continue;
+        char path[1024];
+        snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+        check_scene(path, e->d_name, with_double);
+        ++count;
+    }
+    closedir(d);
+    return count;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 3) {
+        fprintf(stderr, "usage: test_lanes SCENES_DIR BENCH_SCENES_DIR\n");
+        return 2;
+    }
+    int count = scan(argv[1], 1) + scan(argv[2], 1);
+    CHECK(count >= 9, "found only %d scenes", count);
+    return th_failures ? 1 : 0;
+}
