@@ -3,23 +3,33 @@
 
 #include <errno.h>
 #include <fcntl.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "util.h"
+
 volatile sig_atomic_t sn_interrupted;
 
 int sn_opt_number(const char *command, const char *name, const char *text, double lo, double hi, int integer,
                   double *out)
 {
-    char *end;
-    errno = 0;
-    double v = strtod(text, &end);
-    if (errno || end == text || *end || v != v || v < lo || v > hi || (integer && v != (double)(long long)v)) {
-        fprintf(stderr, "snell %s: --%s: expected %s in %g..%g, got '%s'\n", command, name,
-                integer ? "an integer" : "a number", lo, hi, text);
+    /* the syntax a scene file accepts for the same setting: no hex, no 1e2 for an integer */
+    double v = sn_json_number_syntax(text, integer) ? strtod(text, NULL) : NAN;
+    if (!(v >= lo && v <= hi)) {
+        char l[32], h[32];
+        if (integer) {
+            snprintf(l, sizeof l, "%.0f", lo);
+            snprintf(h, sizeof h, "%.0f", hi);
+        } else {
+            sn_fmt_real(l, sizeof l, lo);
+            sn_fmt_real(h, sizeof h, hi);
+        }
+        fprintf(stderr, "snell %s: --%s: expected %s in %s..%s, got '%s'\n", command, name,
+                integer ? "an integer" : "a number", l, h, text);
         return -1;
     }
     *out = v;

@@ -98,12 +98,17 @@ static const char *type_name(const json_t *v)
     }
 }
 
-/* A short rendering of a value for messages: numbers verbatim, short strings quoted with JSON's
+/* A short rendering of a value for messages: numbers in their shortest exact form, short strings quoted with JSON's
  * escapes (so a value with a newline or a quote in it still reads as one line). */
 static void describe(const json_t *v, char *out, size_t n)
 {
-    if (json_is_number(v)) {
-        snprintf(out, n, "%.17g", json_number_value(v));
+    if (json_is_integer(v)) {
+        snprintf(out, n, "%lld", (long long)json_integer_value(v));
+        return;
+    }
+    if (json_is_real(v)) { /* a real stays recognisable as one: 100.0, not 100 */
+        sn_fmt_real(out, n, json_real_value(v));
+        if (!strpbrk(out, ".eEin")) strncat(out, ".0", n - strlen(out) - 1);
         return;
     }
     if (json_is_string(v) && json_string_length(v) <= 40) {
@@ -183,7 +188,7 @@ static int get_number(const Ctx *c, const char *path, json_t *obj, const char *k
     if (!isfinite(x) || (rule == POSITIVE && !(x > 0)) || (rule == NONNEGATIVE && !(x >= 0)))
         return fail(c, p, "must be %s, got %s", what, got);
     if (fabs(x) > SN_MAX_MAGNITUDE)
-        return fail(c, p, "magnitude %.17g exceeds snell's limit of %g", x, SN_MAX_MAGNITUDE);
+        return fail(c, p, "magnitude %s exceeds snell's limit of %g", got, SN_MAX_MAGNITUDE);
     *out = x;
     return 0;
 }
@@ -200,8 +205,9 @@ static int get_integer(const Ctx *c, const char *path, json_t *obj, const char *
         return 0;
     }
     describe(v, got, sizeof got);
-    double x = json_is_number(v) ? json_number_value(v) : NAN;
-    if (!json_is_number(v) || !isfinite(x) || x != floor(x) || x < lo || x > hi)
+    /* an integer as JSON writes one: digits, no fraction or exponent (as on the command line) */
+    double x = json_is_integer(v) ? (double)json_integer_value(v) : NAN;
+    if (!(x >= lo && x <= hi))
         return fail(c, p, "must be an integer in %.0f..%.0f, got %s", lo, hi, got);
     *out = x;
     return 0;
@@ -234,7 +240,7 @@ static int get_vec3(const Ctx *c, const char *path, json_t *obj, const char *key
         if (!json_is_number(e) || !isfinite(x) || (rule == NONNEGATIVE && !(x >= 0)))
             return fail(c, pi, "must be %s, got %s", what, got);
         if (fabs(x) > SN_MAX_MAGNITUDE)
-            return fail(c, pi, "magnitude %.17g exceeds snell's limit of %g", x, SN_MAX_MAGNITUDE);
+            return fail(c, pi, "magnitude %s exceeds snell's limit of %g", got, SN_MAX_MAGNITUDE);
         out[i] = x;
     }
     return 0;
@@ -298,8 +304,11 @@ static int load_camera(const Ctx *c, json_t *root, SnScene *s)
         || get_vec3(c, "camera", cam, "up", 0, y_up, ANY, s->up)
         || get_number(c, "camera", cam, "fov", 1, 0, POSITIVE, &s->fov))
         return -1;
-    if (!(s->fov > 0 && s->fov < 180))
-        return fail(c, "camera.fov", "must be a number of degrees with 0 < fov < 180, got %.17g", s->fov);
+    if (!(s->fov > 0 && s->fov < 180)) {
+        char got[32];
+        sn_fmt_real(got, sizeof got, s->fov);
+        return fail(c, "camera.fov", "must be a number of degrees with 0 < fov < 180, got %s", got);
+    }
     char msg[256];
     if (sn_scene_check_camera(s, msg, sizeof msg)) return fail(c, NULL, "%s", msg);
     return 0;
@@ -366,8 +375,10 @@ static int load_material(const Ctx *c, const char *path, json_t *m, SnSceneMater
     case SN_SCENE_DIELECTRIC:
         if (get_number(c, path, m, "ior", 1, 0, POSITIVE, &out->ior)) return -1;
         if (out->ior < 1 / SN_MAX_MAGNITUDE) { /* the kernel divides by it, in float */
+            char got[32];
             join(p, sizeof p, path, "ior");
-            return fail(c, p, "%.17g is below snell's limit of %g (1/ior must not exceed %g)", out->ior,
+            sn_fmt_real(got, sizeof got, out->ior);
+            return fail(c, p, "%s is below snell's limit of %g (1/ior must not exceed %g)", got,
                         1 / SN_MAX_MAGNITUDE, SN_MAX_MAGNITUDE);
         }
         return get_vec3(c, path, m, "color", 0, one, NONNEGATIVE, out->color);

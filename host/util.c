@@ -58,3 +58,51 @@ void sn_vec3_unsubnormal(const double v[3], double out[3])
     if (m > 0 && m < 0x1p-300) frexp(m, &e);
     for (int i = 0; i < 3; ++i) out[i] = ldexp(v[i], -e);
 }
+
+void sn_fmt_real(char *buf, size_t n, double v)
+{
+    int digits = 1;
+    while (digits < 17) {
+        snprintf(buf, n, "%.*g", digits, v);
+        if (strtod(buf, NULL) == v) break;
+        ++digits;
+    }
+    /* whole numbers below 1e15 in full (100, not 1e+02) */
+    double a = fabs(v);
+    if (a >= 1 && a < 1e15) {
+        int whole = (int)floor(log10(a)) + 1;
+        if (whole > digits) digits = whole;
+    }
+    snprintf(buf, n, "%.*g", digits, v);
+}
+
+static const char *digits_end(const char *p)
+{
+    while (*p >= '0' && *p <= '9') ++p;
+    return p;
+}
+
+int sn_json_number_syntax(const char *text, int integer)
+{
+    const char *p = text;
+    if (*p == '-') ++p;
+    if (*p == '0')
+        ++p;
+    else if (*p >= '1' && *p <= '9')
+        p = digits_end(p);
+    else
+        return 0;
+    if (!integer && *p == '.') {
+        const char *q = digits_end(p + 1);
+        if (q == p + 1) return 0;
+        p = q;
+    }
+    if (!integer && (*p == 'e' || *p == 'E')) {
+        ++p;
+        if (*p == '+' || *p == '-') ++p;
+        const char *q = digits_end(p);
+        if (q == p) return 0;
+        p = q;
+    }
+    return *p == '\0';
+}

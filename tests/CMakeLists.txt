@@ -18,13 +18,14 @@ add_test(NAME cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh" $<TARGE
          "${CMAKE_SOURCE_DIR}/scenes")
 
 # Host modules on their own (no OpenCL device needed).
-foreach(t test_image test_metrics test_reference)
+foreach(t test_image test_metrics test_reference test_cmd)
   add_executable(${t} ${t}.c)
   target_link_libraries(${t} PRIVATE snell_core)
 endforeach()
 add_test(NAME test_image COMMAND test_image "${CMAKE_CURRENT_SOURCE_DIR}/data/exr_zip_equal_size.f32")
 add_test(NAME test_metrics COMMAND test_metrics)
 add_test(NAME test_reference COMMAND test_reference)
+add_test(NAME cmd_helpers COMMAND test_cmd)
 
 # Issue 10: partial renders merged (no device: test_merge; end to end: merge_cli) and, when MPI
 # was found, mpirun -np N against one process, failed and killed ranks, Ctrl-C (mpi_render).

@@ -63,6 +63,11 @@ expect_bad zero_vector 'objects[0].normal: must be a non-zero vector' "$(sub 's/
 expect_bad short_vec 'camera.position: must be an array of 3 numbers, got 2 elements' "$(sub 's/"position": \[0, 0, 4\]/"position": [0, 4]/')"
 expect_bad wrong_type 'image.height: must be an integer in 1..16384, got "6"' "$(sub 's/"height": 6/"height": "6"/')"
 expect_bad neg_color 'materials.m.color[1]: must be a finite number >= 0, got -0.5' "$(sub 's/"color": \[0.5, 0.5, 0.5\]/"color": [0.5, -0.5, 0.5]/')"
+# numbers echoed in their shortest exact form, not 17 digits (-0.10000000000000001)
+expect_bad neg_tenth 'materials.m.color[1]: must be a finite number >= 0, got -0.1' "$(sub 's/"color": \[0.5, 0.5, 0.5\]/"color": [0.5, -0.1, 0.5]/')"
+# an integer setting is written as an integer, in a scene file as on the command line (--spp 1e2)
+expect_bad spp_exponent 'render.spp: must be an integer in 1..4294967295, got 100.0' "$(sub 's/"spp": 2/"spp": 1e2/')"
+expect_bad width_real 'image.width: must be an integer in 1..16384, got 8.0' "$(sub 's/"width": 8/"width": 8.0/')"
 expect_bad duplicate 'duplicate' "$(sub 's/"spp": 2/"spp": 2, "spp": 3/')"
 expect_bad missing_camera 'camera: missing' '{"image": {"width": 8, "height": 6}}'
 expect_bad emitter_no_emission 'materials.e.emission: missing' "$(sub 's/"type": "emitter", "emission": \[1, 1, 1\]/"type": "emitter"/')"
@@ -87,6 +92,15 @@ for args in "--help" "render --help" "--version" "devices --help"; do
     if [ $rc -eq 0 ] && [ -s help.txt ]; then pass; else fail "'snell $args': exit $rc"; fi
 done
 grep -q "usage: snell render" <("$snell" render --help) && pass || fail "render --help lacks usage"
+# Numbers on the command line follow the scene file's syntax; integer ranges print as integers.
+for v in 0x10 1e2 16.0 +16 ' 16'; do
+    "$snell" render ok.json -q -o num.exr --spp "$v" 2> err.txt; rc=$?
+    if [ $rc -eq 2 ] && grep -qx "snell render: --spp: expected an integer in 1..4294967295, got '$v'" err.txt; then pass
+    else fail "--spp '$v': exit $rc: $(cat err.txt)"; fi
+done
+"$snell" render ok.json -q -o num.exr --seconds 0x1p-3 2> err.txt; rc=$?
+[ $rc -eq 2 ] && grep -q "expected a number in 0.001..1000000000, got '0x1p-3'" err.txt && pass || fail "--seconds hex: exit $rc: $(cat err.txt)"
+[ ! -e num.exr ] && pass || fail "a refused number rendered num.exr"
 
 # Unwritable output: a clear message, exit 1, nothing rendered.
 "$snell" render ok.json -q -o /nonexistent-dir/x.exr 2> err.txt; rc=$?

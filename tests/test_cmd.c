@@ -1,0 +1,62 @@
+/* test_cmd.c — the command layer's helpers without a device: number syntax and formatting as the
+ * messages print them. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "cmd_util.h"
+#include "util.h"
+
+static int failures;
+#define CHECK(cond, ...)                                                                                               \
+    do {                                                                                                               \
+        if (!(cond)) {                                                                                                 \
+            ++failures;                                                                                                \
+            fprintf(stderr, "FAIL %s:%d: ", __FILE__, __LINE__);                                                       \
+            fprintf(stderr, __VA_ARGS__);                                                                              \
+            fputc('\n', stderr);                                                                                       \
+        }                                                                                                              \
+    } while (0)
+
+/* Numbers echoed in messages: the shortest text that reads back as the same double. */
+static void test_shortest_reals(void)
+{
+    static const struct { double v; const char *want; } cases[] = {
+        {-0.1, "-0.1"}, {0.5, "0.5"}, {1e-3, "0.001"}, {1e15, "1e+15"}, {4294967295.0, "4294967295"}, {100, "100"}, {1e5, "100000"}, {12345.6, "12345.6"},
+        {1.0 / 3.0, "0.3333333333333333"}, {0.1 + 0.2, "0.30000000000000004"}, {5e-324, "5e-324"}};
+    for (size_t i = 0; i < sizeof cases / sizeof *cases; ++i) {
+        char buf[64];
+        sn_fmt_real(buf, sizeof buf, cases[i].v);
+        CHECK(strcmp(buf, cases[i].want) == 0, "sn_fmt_real(%.17g) = %s, want %s", cases[i].v, buf, cases[i].want);
+        CHECK(strtod(buf, NULL) == cases[i].v, "%s does not read back", buf);
+    }
+}
+
+/* The command line takes numbers as a scene file writes them. */
+static void test_number_syntax(void)
+{
+    static const char *const ints_ok[] = {"0", "7", "-3", "4294967295", "100"};
+    static const char *const ints_bad[] = {"", "0x10", "1e2", "100.0", "+5", " 5", "5 ", "08", "-", "1_0", "inf", "nan"};
+    static const char *const reals_ok[] = {"0", "0.5", "-0.25", "1e-3", "2E+9", "10", "1.5e2"};
+    static const char *const reals_bad[] = {".5", "5.", "0x1p3", "inf", "nan", "infinity", "1e", "1e+", "+1", "--1",
+                                            "1.2.3", "01.5", " 1"};
+    for (size_t i = 0; i < sizeof ints_ok / sizeof *ints_ok; ++i)
+        CHECK(sn_json_number_syntax(ints_ok[i], 1), "integer '%s' refused", ints_ok[i]);
+    for (size_t i = 0; i < sizeof ints_bad / sizeof *ints_bad; ++i)
+        CHECK(!sn_json_number_syntax(ints_bad[i], 1), "integer '%s' accepted", ints_bad[i]);
+    for (size_t i = 0; i < sizeof reals_ok / sizeof *reals_ok; ++i)
+        CHECK(sn_json_number_syntax(reals_ok[i], 0), "number '%s' refused", reals_ok[i]);
+    for (size_t i = 0; i < sizeof reals_bad / sizeof *reals_bad; ++i)
+        CHECK(!sn_json_number_syntax(reals_bad[i], 0), "number '%s' accepted", reals_bad[i]);
+}
+
+int main(void)
+{
+    test_shortest_reals();
+    test_number_syntax();
+    if (failures) fprintf(stderr, "%d failures\n", failures);
+    else printf("cmd helpers: all checks passed\n");
+    return failures ? 1 : 0;
+}
