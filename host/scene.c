@@ -42,9 +42,23 @@ static size_t utf8_seq(const unsigned char *p)
     return n;
 }
 
+/* Whether the UTF-8 sequence at p (len bytes) is a C1 control (U+0080..U+009F) or a bidirectional
+ * control (U+061C, U+200E, U+200F, U+202A..U+202E, U+2066..U+2069): printed raw, they move or
+ * reorder what a terminal shows. Sets *cp to the code point. */
+static int invisible_control(const unsigned char *p, size_t len, unsigned *cp)
+{
+    if (len == 2) *cp = (unsigned)(p[0] & 0x1f) << 6 | (p[1] & 0x3f);
+    else if (len == 3) *cp = (unsigned)(p[0] & 0x0f) << 12 | (unsigned)(p[1] & 0x3f) << 6 | (p[2] & 0x3f);
+    else return 0;
+    unsigned c = *cp;
+    return (c >= 0x80 && c <= 0x9f) || c == 0x61c || c == 0x200e || c == 0x200f || (c >= 0x202a && c <= 0x202e)
+           || (c >= 0x2066 && c <= 0x2069);
+}
+
 /* Copies text into out as one line of valid UTF-8: control characters and bytes that are not
- * UTF-8 become \xNN, and truncation never splits a character. Scene text reaches messages
- * through keys, names and the parser's "near '...'" excerpts. */
+ * UTF-8 become \xNN, C1 and bidirectional controls \uNNNN, and truncation never splits a
+ * character. Scene text reaches messages through keys, names and the parser's "near '...'"
+ * excerpts. */
 static void one_line(char *out, size_t n, const char *text)
 {
     size_t o = 0;
@@ -52,12 +66,18 @@ static void one_line(char *out, size_t n, const char *text)
     for (const unsigned char *p = (const unsigned char *)text; *p;) {
         size_t len = utf8_seq(p);
         char esc[8];
+        unsigned cp;
         const char *piece = (const char *)p;
         if (len == 0 || *p < 0x20 || *p == 0x7f) {
             snprintf(esc, sizeof esc, "\\x%02x", *p);
             piece = esc;
             len = 4;
             ++p;
+        } else if (invisible_control(p, len, &cp)) {
+            snprintf(esc, sizeof esc, "\\u%04x", cp);
+            piece = esc;
+            p += len;
+            len = 6;
         } else {
             p += len;
         }

@@ -395,6 +395,16 @@ static void hostile_cases(void)
              "\"radius\":1,\"material\":\"a\\nb\\u001b[31m\"}]}", HEAD, mat);
     write_text(p, sizeof p, "escape.json", text);
     expect_bad("control characters in a value", p, "unknown material \"a\\u000ab\\u001b[31m\"");
+    /* C1 controls (NEL, CSI) and bidirectional overrides print raw through a terminal: escaped */
+    snprintf(text, sizeof text, "{%s, \"materials\": {\"x\\u0085y\\u009b2J\\u202etxt.exe\\u2066\": "
+             "{\"type\": \"metal\"}}, \"objects\": []}", HEAD);
+    write_text(p, sizeof p, "c1.json", text);
+    expect_bad("C1 and bidirectional controls in a name", p,
+               "materials.x\\u0085y\\u009b2J\\u202etxt.exe\\u2066.type: unknown material type \"metal\"");
+    snprintf(text, sizeof text, "{%s, \"materials\": %s, \"objects\": [{\"type\":\"sphere\",\"center\":[0,0,0],"
+             "\"radius\":1,\"material\":\"\\u200f\\u061cz\"}]}", HEAD, mat);
+    write_text(p, sizeof p, "bidi.json", text);
+    expect_bad("bidirectional marks in a value", p, "unknown material \"\\u200f\\u061cz\"");
     unlink(p);
 }
 
