@@ -19,6 +19,8 @@
 #include <openexr.h>
 #include <png.h>
 
+#include "util.h"
+
 /* ---- errors ------------------------------------------------------------------------------ */
 
 static void set_err(char *err, size_t errlen, const char *fmt, ...)
@@ -623,9 +625,23 @@ int sn_exr_read(const char *path, SnImage *img, SnImageMeta *meta, char *err, si
         return -1;
     }
 
-    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    int fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK); /* a FIFO must not block the open */
     if (fd < 0) {
         set_err(err, errlen, "cannot read %s: %s", path, strerror(errno));
+        return -1;
+    }
+    struct stat st;
+    if (fstat(fd, &st) != 0) {
+        set_err(err, errlen, "cannot read %s: %s", path, strerror(errno));
+        close(fd);
+        return -1;
+    }
+    if (!S_ISREG(st.st_mode)) {
+        if (S_ISDIR(st.st_mode))
+            set_err(err, errlen, "cannot read %s: %s", path, strerror(EISDIR));
+        else
+            set_err(err, errlen, "cannot read %s: is %s, not a regular file", path, sn_file_kind(st.st_mode));
+        close(fd);
         return -1;
     }
     /* Check the magic number ourselves: "not an OpenEXR file" beats a header-parse error. */

@@ -678,7 +678,8 @@ int sn_scene_load(const char *path, SnScene *s, char *err, size_t errlen)
 {
     Ctx c = {path, err, errlen};
     memset(s, 0, sizeof *s);
-    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    /* O_NONBLOCK: opening a FIFO would otherwise wait for a writer, forever */
+    int fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK);
     if (fd < 0) return fail(&c, NULL, "cannot open: %s", strerror(errno));
     struct stat st;
     if (fstat(fd, &st)) {
@@ -686,18 +687,20 @@ int sn_scene_load(const char *path, SnScene *s, char *err, size_t errlen)
         close(fd);
         return fail(&c, NULL, "cannot read: %s", strerror(e));
     }
-    if (S_ISDIR(st.st_mode)) {
+    if (!S_ISREG(st.st_mode)) {
         close(fd);
-        return fail(&c, NULL, "is a directory, not a scene file");
+        if (S_ISDIR(st.st_mode)) return fail(&c, NULL, "is a directory, not a scene file");
+        return fail(&c, NULL, "is %s, not a regular file (a scene is read from a file, not a pipe or a device)",
+                    sn_file_kind(st.st_mode));
     }
     size_t limit = SN_MAX_SCENE_BYTES;
-    if (S_ISREG(st.st_mode) && (uintmax_t)st.st_size > limit) {
+    if ((uintmax_t)st.st_size > limit) {
         close(fd);
         return fail(&c, NULL, "%jd bytes exceed snell's limit of %d MiB for a scene file", (intmax_t)st.st_size,
                     (int)(limit >> 20));
     }
-    /* Read at most one byte past the limit: pipes and growing files have no size to check first. */
-    size_t cap = S_ISREG(st.st_mode) ? (size_t)st.st_size + 1 : 65536, n = 0;
+    /* Read at most one byte past the limit: a file growing while it is read has no size to check first. */
+    size_t cap = (size_t)st.st_size + 1, n = 0;
     char *buf = malloc(cap);
     int e = 0;
     while (buf && !e) {

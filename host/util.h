@@ -23,6 +23,8 @@ char *sn_read_file(const char *path, size_t *size, char *err, size_t errlen);
  * any other vector is copied unchanged. */
 void sn_vec3_unsubnormal(const double v[3], double out[3]);
 
+/* "a FIFO", "a character device", ... for a file that is not regular (st_mode from stat). */
+const char *sn_file_kind(unsigned mode);
 /* v in the fewest significant digits that read back as v (-0.1, not -0.10000000000000001). */
 void sn_fmt_real(char *buf, size_t n, double v);
 /* Whether text is a number as JSON writes one (what a scene file accepts): -?(0|[1-9][0-9]*),

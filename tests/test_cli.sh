@@ -79,6 +79,24 @@ rm -f nan.json
 "$snell" render missing.json -q 2> err.txt; rc=$?
 if [ $rc -eq 1 ] && grep -q "missing.json" err.txt; then pass; else fail "missing file: exit $rc: $(cat err.txt)"; fi
 
+# A scene path that is a FIFO or a device: refused at once (opening a FIFO used to wait forever).
+mkfifo pipe.json
+for cmd in render info; do
+    timeout 10 "$snell" $cmd pipe.json -q -o pipe.exr 2> err.txt; rc=$?
+    if [ $rc -eq 1 ] && grep -qx "snell: pipe.json: is a FIFO, not a regular file (a scene is read from a file, not a pipe or a device)" err.txt; then
+        pass
+    else
+        fail "$cmd of a FIFO: exit $rc: $(cat err.txt)"
+    fi
+done
+timeout 10 "$snell" render /dev/null -q -o null.exr 2> err.txt; rc=$?
+[ $rc -eq 1 ] && grep -q "^snell: /dev/null: is a character device, not a regular file" err.txt && pass || fail "/dev/null: exit $rc: $(cat err.txt)"
+mkfifo pipe.exr
+timeout 10 "$snell" compare pipe.exr pipe.exr 2> err.txt; rc=$?
+[ $rc -eq 1 ] && grep -q "cannot read pipe.exr: is a FIFO, not a regular file" err.txt && pass || fail "compare of a FIFO: exit $rc: $(cat err.txt)"
+rm -f pipe.json pipe.exr
+ls pipe.exr* null.exr* > /dev/null 2>&1 && fail "a refused FIFO left files: $(ls)" || pass
+
 # Usage errors exit 2; help and version exit 0.
 printf '%s' "$base" > ok.json
 for args in "render" "render ok.json --spp 0" "render ok.json --spp abc" "render ok.json --bogus" "frobnicate" "" "render ok.json --precision half"; do
