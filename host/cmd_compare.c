@@ -124,7 +124,7 @@ int sn_cmd_compare(int argc, char **argv)
                                          {"metric", required_argument, 0, O_METRIC},
                                          {"help", no_argument, 0, 'h'},
                                          {0, 0, 0, 0}};
-    int as_json = 0, metric = 0, have_threshold = 0;
+    int as_json = 0, metric = 0, metric_set = 0, have_threshold = 0;
     double threshold = 0;
     const char *diff = NULL;
     optind = 1;
@@ -133,12 +133,16 @@ int sn_cmd_compare(int argc, char **argv)
     while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         switch (c) {
         case O_JSON: as_json = 1; break;
-        case O_DIFF: diff = optarg; break;
+        case O_DIFF:
+            if (sn_opt_path("compare", "--diff", optarg)) return SN_EXIT_USAGE;
+            diff = optarg;
+            break;
         case O_THRESHOLD:
             if (sn_opt_number("compare", "threshold", optarg, 0, INFINITY, 0, &threshold)) return SN_EXIT_USAGE;
             have_threshold = 1;
             break;
         case O_METRIC:
+            metric_set = 1;
             for (metric = 0; k_metrics[metric] && strcmp(k_metrics[metric], optarg); ++metric) {}
             if (!k_metrics[metric]) {
                 fprintf(stderr, "snell compare: --metric: expected rmse, mae, relmse or max_abs, got '%s'\n", optarg);
@@ -157,7 +161,16 @@ int sn_cmd_compare(int argc, char **argv)
         return SN_EXIT_USAGE;
     }
     const char *pa = argv[optind], *pb = argv[optind + 1];
-    char err[1024];
+    char err[8400];
+    const SnNamedPath in[] = {{"image A", pa}, {"the reference B", pb}}, out[] = {{"--diff", diff}};
+    if (sn_check_distinct_files(in, 2, out, 1, err, sizeof err)) {
+        fprintf(stderr, "snell compare: %s\n", err);
+        return SN_EXIT_USAGE;
+    }
+    if (diff && sn_check_image_ext("compare", "--diff", diff, "png", "a PNG image")) return SN_EXIT_USAGE;
+    if (metric_set && !have_threshold)
+        fprintf(stderr, "snell compare: warning: --metric has no effect without --threshold (the table and JSON "
+                        "show every metric)\n");
     SnImage a, b;
     SnImageMeta ma, mb;
     if (sn_exr_read(pa, &a, &ma, err, sizeof err)) {

@@ -140,9 +140,19 @@ static int parse(int argc, char **argv, Args *a)
         case 0:
             if ((rc = sn_render_option(cmd, opts[li].name, optarg, &a->r))) return rc == 1 ? SN_EXIT_USAGE : rc;
             break;
-        case O_REF: a->reference = optarg; break;
-        case O_CSV: a->csv = optarg; break;
-        case O_PLOT: a->plot = optarg; break;
+        case O_REF:
+            if (sn_opt_path(cmd, "--reference", optarg)) return SN_EXIT_USAGE;
+            a->reference = optarg;
+            break;
+        case O_CSV:
+            if (sn_opt_path(cmd, "--csv", optarg)) return SN_EXIT_USAGE;
+            a->csv = optarg;
+            break;
+        case O_PLOT:
+            if (sn_opt_path(cmd, "--plot", optarg) || sn_check_image_ext(cmd, "--plot", optarg, "png", "a PNG plot"))
+                return SN_EXIT_USAGE;
+            a->plot = optarg;
+            break;
         case O_CMP: a->compare_precision = 1; break;
         case O_PER_DECADE: if (sn_opt_number(cmd, "per-decade", optarg, 1, 50, 1, &v)) return SN_EXIT_USAGE; a->per_decade = (int)v; break;
         case 'q': a->r.quiet = 1; break;
@@ -444,7 +454,22 @@ int sn_cmd_converge(int argc, char **argv)
     Args a;
     int rc = parse(argc, argv, &a);
     if (rc) return rc < 0 ? SN_EXIT_OK : rc;
-    char err[1024];
+    char err[8400];
+    char csv_paths[2][4200] = {"", ""};
+    int nprec = a.compare_precision ? 2 : 1;
+    for (int k = 0; k < nprec && a.csv; ++k) {
+        if (a.compare_precision)
+            tagged_path(a.csv, k ? "double" : "float", csv_paths[k], sizeof csv_paths[k]);
+        else
+            snprintf(csv_paths[k], sizeof csv_paths[k], "%s", a.csv);
+    }
+    const SnNamedPath in[] = {{"the scene", a.r.scene}, {"--reference", a.reference}},
+                      out[] = {{"--csv", a.csv ? csv_paths[0] : NULL}, {"--csv", a.csv && nprec > 1 ? csv_paths[1] : NULL},
+                               {"--plot", a.plot}};
+    if (sn_check_distinct_files(in, 2, out, 3, err, sizeof err)) {
+        fprintf(stderr, "snell converge: %s\n", err);
+        return SN_EXIT_USAGE;
+    }
     SnScene s;
     if (sn_load_scene_for(&a.r, &s, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
@@ -453,7 +478,6 @@ int sn_cmd_converge(int argc, char **argv)
     int status = SN_EXIT_OK;
     SnImage ref = {0, 0, NULL};
     SnImageMeta rm;
-    char csv_paths[2][4200] = {"", ""};
     Run runs[2];
     int nruns = 0;
     memset(runs, 0, sizeof runs);
@@ -482,12 +506,7 @@ int sn_cmd_converge(int argc, char **argv)
         status = SN_EXIT_INPUT;
         goto done;
     }
-    int nprec = a.compare_precision ? 2 : 1;
     for (int k = 0; k < nprec && a.csv; ++k) {
-        if (a.compare_precision)
-            tagged_path(a.csv, k ? "double" : "float", csv_paths[k], sizeof csv_paths[k]);
-        else
-            snprintf(csv_paths[k], sizeof csv_paths[k], "%s", a.csv);
         if (sn_check_writable(csv_paths[k], err, sizeof err)) {
             fprintf(stderr, "snell converge: %s\n", err);
             status = SN_EXIT_INPUT;

@@ -26,7 +26,7 @@ static void merge_usage(FILE *f)
             "records the union of the ranges and the total spp, so merged images merge again.\n"
             "\n"
             "options:\n"
-            "  -o, --output PATH     the merged EXR (required; may be one of the inputs)\n"
+            "  -o, --output PATH     the merged EXR (required; not one of the inputs)\n"
             "      --png PATH        also write an sRGB PNG preview\n"
             "      --exposure EV     preview exposure in stops (default 0)\n"
             "  -q, --quiet           no summary line\n"
@@ -53,13 +53,20 @@ static int parse(int argc, char **argv, MergeArgs *a, int *first_input)
     memset(a, 0, sizeof *a);
     optind = 1;
     opterr = 0;
-    int c;
+    int c, exposure_set = 0;
     while ((c = getopt_long(argc, argv, "o:qh", opts, NULL)) != -1) {
         switch (c) {
-        case 'o': a->output = optarg; break;
-        case O_PNG: a->png = optarg; break;
+        case 'o':
+            if (sn_opt_path("merge", "-o", optarg)) return SN_EXIT_USAGE;
+            a->output = optarg;
+            break;
+        case O_PNG:
+            if (sn_opt_path("merge", "--png", optarg)) return SN_EXIT_USAGE;
+            a->png = optarg;
+            break;
         case O_EXPOSURE:
             if (sn_opt_number("merge", "exposure", optarg, -64, 64, 0, &a->exposure)) return SN_EXIT_USAGE;
+            exposure_set = 1;
             break;
         case 'q': a->quiet = 1; break;
         case 'h': merge_usage(stdout); return -1;
@@ -77,6 +84,26 @@ static int parse(int argc, char **argv, MergeArgs *a, int *first_input)
         fprintf(stderr, "snell merge: give the output with -o OUT.exr (see snell merge --help)\n");
         return SN_EXIT_USAGE;
     }
+    /* the inputs are read before the output is written, but an input replaced is work lost */
+    int n = argc - optind;
+    SnNamedPath *in = malloc((size_t)n * sizeof *in);
+    if (!in) {
+        fprintf(stderr, "snell merge: out of memory\n");
+        return SN_EXIT_SYSTEM;
+    }
+    for (int i = 0; i < n; ++i) in[i] = (SnNamedPath){"the input", argv[optind + i]};
+    const SnNamedPath outs[] = {{"-o", a->output}, {"--png", a->png}};
+    char err[8400];
+    int bad = sn_check_distinct_files(in, n, outs, 2, err, sizeof err);
+    free(in);
+    if (bad) {
+        fprintf(stderr, "snell merge: %s\n", err);
+        return SN_EXIT_USAGE;
+    }
+    if (sn_check_image_ext("merge", "-o", a->output, "exr", "an OpenEXR image (a PNG preview is --png)")
+        || (a->png && sn_check_image_ext("merge", "--png", a->png, "png", "a PNG preview")))
+        return SN_EXIT_USAGE;
+    if (exposure_set && !a->png) fprintf(stderr, "snell merge: warning: --exposure has no effect without --png\n");
     *first_input = optind;
     return 0;
 }

@@ -78,7 +78,9 @@ static int parse(int argc, char **argv, SnRenderArgs *a, uint64_t *spp)
         case 0:
             if ((rc = sn_render_option("reference", opts[li].name, optarg, a))) return rc == 1 ? SN_EXIT_USAGE : rc;
             break;
-        case 'o': a->output = optarg; break;
+        case 'o':
+            if ((rc = sn_render_option("reference", "output", optarg, a))) return rc;
+            break;
         case 'q': a->quiet = 1; break;
         case 'h': reference_usage(stdout); return -1;
         default:
@@ -211,6 +213,7 @@ int sn_cmd_reference(int argc, char **argv)
         default_output(a.scene, outbuf, sizeof outbuf);
         out = outbuf;
     }
+    if ((rc = sn_check_render_outputs(&a, "reference", out))) return rc;
     SnScene s;
     if (sn_load_scene_for(&a, &s, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);

@@ -75,6 +75,23 @@ void sn_render_output_path(const SnRenderArgs *a, char *out, size_t n)
     snprintf(out, n, "%.*s.exr", (int)len, base);
 }
 
+int sn_check_render_outputs(const SnRenderArgs *a, const char *command, const char *out)
+{
+    const char *label = a->output ? "-o" : "the default output";
+    const SnNamedPath in[] = {{"the scene", a->scene}}, outs[] = {{label, out}, {"--png", a->png}};
+    char err[8400];
+    if (sn_check_distinct_files(in, 1, outs, 2, err, sizeof err)) {
+        fprintf(stderr, "snell %s: %s%s\n", command, err, a->output ? "" : " (choose the output with -o)");
+        return SN_EXIT_USAGE;
+    }
+    if (sn_check_image_ext(command, label, out, "exr", "an OpenEXR image (a PNG preview is --png)")
+        || (a->png && sn_check_image_ext(command, "--png", a->png, "png", "a PNG preview")))
+        return SN_EXIT_USAGE;
+    if (a->exposure_set && !a->png)
+        fprintf(stderr, "snell %s: warning: --exposure has no effect without --png\n", command);
+    return 0;
+}
+
 /* One choice among names: its index, or -1 after a usage message. */
 static int option_choice(const char *command, const char *name, const char *value, const char *const *names, int n)
 {
@@ -99,10 +116,16 @@ int sn_render_option(const char *command, const char *name, const char *value, S
             if (sn_opt_number(command, name, value, nums[i].lo, nums[i].hi, nums[i].integer, &v)) return SN_EXIT_USAGE;
             break;
         }
+    static const char *const paths[][2] = {{"output", "-o"}, {"png", "--png"}, {"kernels", "--kernels"}};
+    for (size_t i = 0; i < sizeof paths / sizeof *paths; ++i)
+        if (strcmp(name, paths[i][0]) == 0 && sn_opt_path(command, paths[i][1], value)) return SN_EXIT_USAGE;
     if (strcmp(name, "output") == 0) a->output = value;
     else if (strcmp(name, "png") == 0) a->png = value;
     else if (strcmp(name, "kernels") == 0) a->kernels = value;
-    else if (strcmp(name, "exposure") == 0) a->exposure = v;
+    else if (strcmp(name, "exposure") == 0) {
+        a->exposure = v;
+        a->exposure_set = 1;
+    }
     else if (strcmp(name, "spp") == 0) a->spp = (uint64_t)v;
     else if (strcmp(name, "seconds") == 0) a->seconds = v;
     else if (strcmp(name, "width") == 0) a->width = (int)v;
@@ -151,7 +174,9 @@ int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *com
         case 0:
             if ((rc = sn_render_option(command, opts[li].name, optarg, a))) return rc == 1 ? SN_EXIT_USAGE : rc;
             break;
-        case 'o': a->output = optarg; break;
+        case 'o':
+            if ((rc = sn_render_option(command, "output", optarg, a))) return rc;
+            break;
         case 'q': a->quiet = 1; break;
         case 'h': render_usage(stdout); return -1;
         default:
@@ -327,6 +352,7 @@ int sn_cmd_render(int argc, char **argv)
     if (rc) return rc < 0 ? SN_EXIT_OK : rc;
     char err[1024], out[4096];
     sn_render_output_path(&a, out, sizeof out);
+    if ((rc = sn_check_render_outputs(&a, "render", out))) return rc;
     SnScene s;
     if (sn_load_scene_for(&a, &s, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);

@@ -195,7 +195,8 @@ static long limit_opencl_threads(void)
     return set ? atol(set) : per;
 }
 
-/* Parses the command line; ranks other than 0 stay silent (the same line gives the same message). */
+/* Parses and checks the command line; ranks other than 0 stay silent (the same line gives the same
+ * message). */
 static int parse_args(const Job *job, int argc, char **argv, SnRenderArgs *a)
 {
     int saved[2] = {-1, -1};
@@ -210,6 +211,11 @@ static int parse_args(const Job *job, int argc, char **argv, SnRenderArgs *a)
         if (null >= 0) close(null);
     }
     int rc = sn_parse_render_args(argc, argv, a, "render");
+    if (rc == 0) {
+        char out[4096];
+        sn_render_output_path(a, out, sizeof out);
+        rc = sn_check_render_outputs(a, "render", out);
+    }
     if (job->rank != 0) {
         fflush(stdout);
         fflush(stderr);

@@ -2,7 +2,9 @@
 #include "cmd_util.h"
 
 #include <errno.h>
+#include <ctype.h>
 #include <fcntl.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -50,6 +52,104 @@ void sn_catch_sigint(void)
     sa.sa_flags = SA_RESETHAND;
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, NULL);
+}
+
+int sn_opt_path(const char *command, const char *option, const char *path)
+{
+    if (path && *path) return 0;
+    fprintf(stderr, "snell %s: %s: expected a path, got an empty string\n", command, option);
+    return -1;
+}
+
+int sn_check_image_ext(const char *command, const char *option, const char *path, const char *ext, const char *what)
+{
+    static const char *const images[] = {"exr", "png", "jpg", "jpeg", "tif", "tiff", "hdr", "bmp", "ppm", "pfm",
+                                         "webp", "gif"};
+    const char *base = strrchr(path, '/'), *dot = strrchr(base ? base + 1 : path, '.');
+    if (!dot || !dot[1]) return 0;
+    char lower[8];
+    size_t n = 0;
+    for (; n < sizeof lower - 1 && dot[1 + n]; ++n) lower[n] = (char)tolower((unsigned char)dot[1 + n]);
+    if (dot[1 + n]) return 0; /* longer than any image extension */
+    lower[n] = '\0';
+    if (strcmp(lower, ext) == 0) return 0;
+    for (size_t i = 0; i < sizeof images / sizeof *images; ++i)
+        if (strcmp(lower, images[i]) == 0) {
+            fprintf(stderr, "snell %s: %s %s: %s writes %s; give it a .%s name\n", command, option, path, option,
+                    what, ext);
+            return -1;
+        }
+    return 0;
+}
+
+/* PATH made absolute, its directory resolved (realpath) as far as it exists, "." and ".." of the
+ * rest removed by hand: two spellings of a file that does not exist yet come out the same. */
+static void resolve_path(const char *path, char *out, size_t n)
+{
+    char dir[PATH_MAX], abs[2 * PATH_MAX + 2];
+    if (path[0] == '/' || !getcwd(dir, sizeof dir))
+        snprintf(abs, sizeof abs, "%s", path);
+    else
+        snprintf(abs, sizeof abs, "%s/%s", dir, path);
+    /* normalise: split on '/', drop "" and ".", pop on ".." */
+    char *parts[1024], *save = NULL;
+    int k = 0;
+    for (char *t = strtok_r(abs, "/", &save); t && k < 1024; t = strtok_r(NULL, "/", &save)) {
+        if (strcmp(t, ".") == 0) continue;
+        if (strcmp(t, "..") == 0) {
+            if (k) --k;
+            continue;
+        }
+        parts[k++] = t;
+    }
+    /* the longest prefix that exists, resolved; the rest appended */
+    size_t o = 0;
+    out[0] = '\0';
+    int resolved = 0;
+    for (int cut = k; cut >= 0 && !resolved; --cut) {
+        char prefix[2 * PATH_MAX + 2] = "", real[PATH_MAX];
+        size_t len = 0;
+        for (int i = 0; i < cut; ++i) len += (size_t)snprintf(prefix + len, sizeof prefix - len, "/%s", parts[i]);
+        if (!realpath(cut ? prefix : "/", real)) continue;
+        o = (size_t)snprintf(out, n, "%s", strcmp(real, "/") == 0 ? "" : real);
+        for (int i = cut; i < k && o < n; ++i) o += (size_t)snprintf(out + o, n - o, "/%s", parts[i]);
+        resolved = 1;
+    }
+    if (!resolved || !out[0]) snprintf(out, n, "/");
+}
+
+int sn_same_file(const char *a, const char *b)
+{
+    struct stat sa, sb;
+    int ea = stat(a, &sa) == 0, eb = stat(b, &sb) == 0;
+    if (ea && eb) return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+    if (ea || eb) return 0;
+    char ra[2 * PATH_MAX + 2], rb[2 * PATH_MAX + 2];
+    resolve_path(a, ra, sizeof ra);
+    resolve_path(b, rb, sizeof rb);
+    return strcmp(ra, rb) == 0;
+}
+
+int sn_check_distinct_files(const SnNamedPath *inputs, int n_in, const SnNamedPath *outputs, int n_out, char *err,
+                            size_t errlen)
+{
+    for (int i = 0; i < n_out; ++i) {
+        const SnNamedPath *o = &outputs[i];
+        if (!o->path) continue;
+        for (int j = 0; j < n_in; ++j)
+            if (inputs[j].path && sn_same_file(o->path, inputs[j].path)) {
+                snprintf(err, errlen, "%s %s is the same file as %s %s: an output must not overwrite an input",
+                         o->label, o->path, inputs[j].label, inputs[j].path);
+                return -1;
+            }
+        for (int j = 0; j < i; ++j)
+            if (outputs[j].path && sn_same_file(o->path, outputs[j].path)) {
+                snprintf(err, errlen, "%s %s is the same file as %s %s: give each output its own path", o->label,
+                         o->path, outputs[j].label, outputs[j].path);
+                return -1;
+            }
+    }
+    return 0;
 }
 
 int sn_check_writable(const char *path, char *err, size_t errlen)

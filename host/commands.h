@@ -10,6 +10,7 @@
 typedef struct {
     const char *scene, *output, *png, *kernels;
     double exposure, seconds, snapshot_every;
+    int exposure_set;  /* --exposure was given (it only changes the --png preview) */
     uint64_t spp;      /* 0: the scene's */
     int width, height; /* 0: the scene's */
     long long seed;    /* -1: the scene's */
@@ -44,6 +45,10 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const
 
 /* The EXR path of a render: -o, or the scene's base name with .exr in the current directory. */
 void sn_render_output_path(const SnRenderArgs *a, char *out, size_t n);
+/* Usage checks of a render's outputs (out: the EXR, as the command will write it), before any
+ * work: formats by extension, no output the scene itself or the other output; a warning for
+ * --exposure without --png. 0 ok, else SN_EXIT_USAGE after the message. */
+int sn_check_render_outputs(const SnRenderArgs *a, const char *command, const char *out);
 /* -1 with err when --sample-offset plus the spp would pass sample index 2^32 - 1. */
 int sn_check_sample_range(const SnRenderArgs *a, const SnScene *s, char *err, size_t errlen);
 /* Writes the EXR (and the PNG preview with --png). */

@@ -51,6 +51,38 @@ check "converge without mode" 2 "--seconds" "$snell" converge tiny.json --refere
 check "converge both modes" 2 "--seconds" "$snell" converge tiny.json --reference x.exr --spp 8 --seconds 1
 check "converge missing reference" 1 "x.exr" "$snell" converge tiny.json --reference x.exr --spp 8
 
+# ---- outputs never overwrite inputs; empty paths and misnamed formats are usage errors
+echo "not an image" > scratch.exr
+cp tiny.json tiny-kept.json
+usage_line() { # NAME LINE COMMAND...: exit 2 with exactly that one line, the inputs unchanged
+    local name=$1 want=$2
+    shift 2
+    check "$name" 2 "" "$@"
+    grep -qx -- "$want" err.txt && [ "$(wc -l < err.txt)" -eq 1 ] && cmp -s tiny.json tiny-kept.json && pass ||
+        fail "$name: $(cat err.txt)"
+}
+usage_line "reference -o the scene" "snell reference: -o tiny.json is the same file as the scene tiny.json: an output must not overwrite an input" \
+    "$snell" reference tiny.json --spp 4 -o tiny.json
+usage_line "reference --png its -o" "snell reference: --png r0.exr is the same file as -o r0.exr: give each output its own path" \
+    "$snell" reference tiny.json --spp 4 -o r0.exr --png r0.exr
+usage_line "compare --diff A" "snell compare: --diff ./scratch.exr is the same file as image A scratch.exr: an output must not overwrite an input" \
+    "$snell" compare scratch.exr tiny.json --diff ./scratch.exr
+usage_line "compare --diff .exr" "snell compare: --diff d.exr: --diff writes a PNG image; give it a .png name" \
+    "$snell" compare scratch.exr scratch.exr --diff d.exr
+usage_line "compare --diff ''" "snell compare: --diff: expected a path, got an empty string" \
+    "$snell" compare scratch.exr scratch.exr --diff ""
+usage_line "converge --csv ''" "snell converge: --csv: expected a path, got an empty string" \
+    "$snell" converge tiny.json --reference scratch.exr --spp 8 --csv ""
+usage_line "converge --plot ''" "snell converge: --plot: expected a path, got an empty string" \
+    "$snell" converge tiny.json --reference scratch.exr --spp 8 --plot ""
+usage_line "converge --csv the reference" "snell converge: --csv scratch.exr is the same file as --reference scratch.exr: an output must not overwrite an input" \
+    "$snell" converge tiny.json --reference scratch.exr --spp 8 --csv scratch.exr
+usage_line "converge --plot the scene's" "snell converge: --plot tiny.json is the same file as the scene tiny.json: an output must not overwrite an input" \
+    "$snell" converge tiny.json --reference scratch.exr --spp 8 --plot tiny.json
+usage_line "converge --plot a --csv" "snell converge: --plot c-float.csv is the same file as --csv c-float.csv: give each output its own path" \
+    "$snell" converge tiny.json --reference scratch.exr --spp 8 --compare-precision --csv c.csv --plot c-float.csv
+ls r0.exr* d.exr c-float.csv > /dev/null 2>&1 && fail "refused commands wrote: $(ls)" || pass
+
 # ---- reference: fresh, resumed, refused
 check "reference 8" 0 "reference 8 spp" "$snell" reference tiny.json --spp 8 -o r.exr
 "$probe" r.exr | grep -q "width=32 height=24 spp=8 seed=7 .*precision=double" && pass || fail "r.exr header: $("$probe" r.exr)"

@@ -120,6 +120,56 @@ done
 [ $rc -eq 2 ] && grep -q "expected a number in 0.001..1000000000, got '0x1p-3'" err.txt && pass || fail "--seconds hex: exit $rc: $(cat err.txt)"
 [ ! -e num.exr ] && pass || fail "a refused number rendered num.exr"
 
+# Inputs are never overwritten: an output that is the scene, or two outputs that are one file, is a
+# usage error before any work (exit 2, one line naming both); by device and inode where the file
+# exists, by resolved path where it does not.
+# expect_usage NAME PATTERN ARGS...: exit 2, one line matching PATTERN, nothing written
+expect_usage() {
+    local name=$1 want=$2
+    shift 2
+    cp ok.json keep.json
+    "$snell" "$@" > out.txt 2> err.txt; rc=$?
+    if [ $rc -eq 2 ] && grep -qx -- "$want" err.txt && [ "$(wc -l < err.txt)" -eq 1 ] && cmp -s ok.json keep.json &&
+        ! ls x.out* ./*.tmp.* > /dev/null 2>&1; then
+        pass
+    else
+        fail "$name: exit $rc: $(cat err.txt) $(ls)"
+    fi
+    cp keep.json ok.json
+}
+expect_usage "-o the scene" "snell render: -o ok.json is the same file as the scene ok.json: an output must not overwrite an input" \
+    render ok.json -q -o ok.json
+expect_usage "--png the scene" "snell render: --png ./ok.json is the same file as the scene ok.json: an output must not overwrite an input" \
+    render ok.json -q -o y.exr --png ./ok.json
+ln ok.json hard.json
+expect_usage "-o a hard link to the scene" "snell render: -o hard.json is the same file as the scene ok.json: an output must not overwrite an input" \
+    render ok.json -q -o hard.json
+rm -f hard.json
+expect_usage "-o and --png one file" "snell render: --png x.out is the same file as -o x.out: give each output its own path" \
+    render ok.json -q -o x.out --png x.out
+mkdir -p sub
+expect_usage "-o and --png one file, spelled apart" "snell render: --png sub/../x.out is the same file as -o ./x.out: give each output its own path" \
+    render ok.json -q -o ./x.out --png sub/../x.out
+cp ok.json weird.exr
+"$snell" render weird.exr -q 2> err.txt; rc=$?
+[ $rc -eq 2 ] && grep -qx "snell render: the default output weird.exr is the same file as the scene weird.exr: an output must not overwrite an input (choose the output with -o)" err.txt &&
+    cmp -s ok.json weird.exr && pass || fail "a scene named weird.exr: exit $rc: $(cat err.txt)"
+rm -f weird.exr
+# An output's name says its format: -o o.png (EXR data) and --png p.exr are refused.
+expect_usage "-o o.png" "snell render: -o o.png: -o writes an OpenEXR image (a PNG preview is --png); give it a .exr name" \
+    render ok.json -q -o o.png
+expect_usage "--png p.EXR" "snell render: --png p.EXR: --png writes a PNG preview; give it a .png name" \
+    render ok.json -q -o y.exr --png p.EXR
+# Empty paths are usage errors, before rendering.
+expect_usage "-o ''" "snell render: -o: expected a path, got an empty string" render ok.json -q -o ""
+expect_usage "--png ''" "snell render: --png: expected a path, got an empty string" render ok.json -q --png ""
+expect_usage "--output=" "snell render: -o: expected a path, got an empty string" render ok.json -q --output=
+ls o.png p.EXR y.exr > /dev/null 2>&1 && fail "refused outputs were written: $(ls)" || pass
+# --exposure without --png changes nothing: a warning says so.
+"$snell" render ok.json -q -o exposure.exr --exposure 2 2> err.txt; rc=$?
+[ $rc -eq 0 ] && grep -qx "snell render: warning: --exposure has no effect without --png" err.txt && pass ||
+    fail "--exposure without --png: exit $rc: $(cat err.txt)"
+
 # Unwritable output: a clear message, exit 1, nothing rendered.
 "$snell" render ok.json -q -o /nonexistent-dir/x.exr 2> err.txt; rc=$?
 if [ $rc -eq 1 ] && grep -q "cannot write /nonexistent-dir/x.exr" err.txt; then pass; else fail "unwritable: exit $rc: $(cat err.txt)"; fi

@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "cmd_util.h"
@@ -52,10 +53,63 @@ static void test_number_syntax(void)
         CHECK(!sn_json_number_syntax(reals_bad[i], 0), "number '%s' accepted", reals_bad[i]);
 }
 
+/* Outputs against inputs: the same file by device and inode where it exists, by resolved path where
+ * it does not. */
+static void test_same_file(void)
+{
+    char dir[] = "/tmp/snell-cmd-XXXXXX";
+    if (!mkdtemp(dir)) {
+        CHECK(0, "mkdtemp");
+        return;
+    }
+    char cwd[4096];
+    if (!getcwd(cwd, sizeof cwd) || chdir(dir) != 0) {
+        CHECK(0, "chdir %s", dir);
+        return;
+    }
+    FILE *f = fopen("scene.json", "w");
+    if (f) fclose(f);
+    CHECK(mkdir("sub", 0755) == 0 && symlink("scene.json", "link.json") == 0 && link("scene.json", "hard.json") == 0
+              && symlink("sub", "sublink") == 0,
+          "fixtures");
+    static const char *const same[][2] = {
+        {"scene.json", "scene.json"}, {"scene.json", "./scene.json"}, {"scene.json", "sub/../scene.json"},
+        {"scene.json", "link.json"},  {"scene.json", "hard.json"},    {"new.exr", "./new.exr"},
+        {"new.exr", "sub/../new.exr"}, {"sub/new.exr", "sublink/new.exr"}, {"sub//new.exr", "sub/./new.exr"},
+        {"missing/a.exr", "missing/../missing/a.exr"}};
+    static const char *const differ[][2] = {
+        {"scene.json", "new.exr"}, {"new.exr", "sub/new.exr"}, {"a.exr", "b.exr"}, {"scene.json", "sub/scene.json"}};
+    for (size_t i = 0; i < sizeof same / sizeof *same; ++i)
+        CHECK(sn_same_file(same[i][0], same[i][1]), "%s and %s should be the same file", same[i][0], same[i][1]);
+    for (size_t i = 0; i < sizeof differ / sizeof *differ; ++i)
+        CHECK(!sn_same_file(differ[i][0], differ[i][1]), "%s and %s are different files", differ[i][0], differ[i][1]);
+    char abs[8192];
+    snprintf(abs, sizeof abs, "%s/new.exr", dir);
+    CHECK(sn_same_file(abs, "new.exr"), "an absolute and a relative spelling of new.exr");
+
+    const SnNamedPath in[] = {{"the scene", "scene.json"}};
+    const SnNamedPath ok[] = {{"-o", "out.exr"}, {"--png", NULL}}, bad_in[] = {{"-o", "link.json"}},
+                      bad_out[] = {{"-o", "out.exr"}, {"--png", "./out.exr"}};
+    char err[512] = "";
+    CHECK(sn_check_distinct_files(in, 1, ok, 2, err, sizeof err) == 0, "distinct outputs refused: %s", err);
+    CHECK(sn_check_distinct_files(in, 1, bad_in, 1, err, sizeof err) == -1 &&
+              strcmp(err, "-o link.json is the same file as the scene scene.json: an output must not overwrite an "
+                          "input") == 0,
+          "output = input: %s", err);
+    CHECK(sn_check_distinct_files(in, 1, bad_out, 2, err, sizeof err) == -1 &&
+              strcmp(err, "--png ./out.exr is the same file as -o out.exr: give each output its own path") == 0,
+          "two outputs one file: %s", err);
+    if (chdir(cwd) != 0) CHECK(0, "chdir back");
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    if (system(cmd) != 0) fprintf(stderr, "cannot remove %s\n", dir);
+}
+
 int main(void)
 {
     test_shortest_reals();
     test_number_syntax();
+    test_same_file();
     if (failures) fprintf(stderr, "%d failures\n", failures);
     else printf("cmd helpers: all checks passed\n");
     return failures ? 1 : 0;

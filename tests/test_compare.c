@@ -324,6 +324,11 @@ static void test_errors(void)
         rc = run_compare(n, args5);
         CHECK(rc == 2, "usage case %d: exit %d, want 2 (%s)", i, rc, err_text);
     }
+    /* --metric chooses what --threshold tests: alone it changes nothing, and a warning says so */
+    const char *metric_only[] = {"--metric", "mae", a, a};
+    rc = run_compare(4, metric_only);
+    CHECK(rc == 0 && strstr(err_text, "warning: --metric has no effect without --threshold"),
+          "--metric without --threshold: exit %d: %s", rc, err_text);
     const char *help[] = {"--help"};
     rc = run_compare(1, help);
     CHECK(rc == 0 && strstr(out_text, "usage: snell compare"), "--help: exit %d", rc);

@@ -78,6 +78,26 @@ refuse "seed" "seed.exr: its seed is 5, a.exr's is 0" a.exr seed.exr
 refuse "precision" "double.exr: its precision is double, a.exr's is float" a.exr double.exr
 refuse "missing" "cannot read missing.exr" a.exr missing.exr
 refuse "not EXR" "text.exr: not an OpenEXR file" a.exr text.exr
+# an output that is an input, or both outputs one file: a usage error, nothing read or written
+cp a.exr a-kept.exr
+refuse_usage() { # NAME LINE ARGS...
+    local name=$1 want=$2
+    shift 2
+    check "$name" 2 "" "$snell" merge "$@"
+    grep -qx -- "$want" err.txt && [ "$(wc -l < err.txt)" -eq 1 ] && pass || fail "$name: $(cat err.txt)"
+    cmp -s a.exr a-kept.exr && pass || fail "$name: a.exr changed"
+}
+refuse_usage "--png an input" "snell merge: --png a.exr is the same file as the input a.exr: an output must not overwrite an input" \
+    a.exr b.exr -o mm.exr --png a.exr
+refuse_usage "-o an input" "snell merge: -o ./a.exr is the same file as the input a.exr: an output must not overwrite an input" \
+    a.exr b.exr -o ./a.exr
+refuse_usage "-o and --png one file" "snell merge: --png mm.exr is the same file as -o mm.exr: give each output its own path" \
+    a.exr b.exr -o mm.exr --png mm.exr
+refuse_usage "-o ''" "snell merge: -o: expected a path, got an empty string" a.exr b.exr -o ""
+refuse_usage "-o m.png" "snell merge: -o m.png: -o writes an OpenEXR image (a PNG preview is --png); give it a .exr name" \
+    a.exr b.exr -o m.png
+[ ! -e mm.exr ] && [ ! -e m.png ] && pass || fail "a refused merge wrote: $(ls)"
+check "--exposure without --png" 0 "warning: --exposure has no effect without --png" "$snell" merge a.exr b.exr -o mm.exr --exposure 1 -q
 check "unwritable output" 1 "cannot write /nonexistent-dir/x.exr" "$snell" merge a.exr b.exr -o /nonexistent-dir/x.exr
 
 # ---- usage
