@@ -74,6 +74,7 @@ add_library(snell_core STATIC
   host/metrics.c
   host/progress.c
   host/util.c
+  host/tempfiles.c
   host/cmd_render.c
   host/cmd_util.c
   host/cmd_compare.c

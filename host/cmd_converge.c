@@ -17,6 +17,7 @@
 #include "fit.h"
 #include "metrics.h"
 #include "render.h"
+#include "tempfiles.h"
 #include "util.h"
 
 #define MAX_CHECKPOINTS 4096
@@ -88,8 +89,10 @@ static void converge_usage(FILE *f)
             "  -q, --quiet               print only the fit lines\n"
             "  -h, --help                this help\n"
             "\n"
-            "Ctrl-C stops after the pass in flight, takes a last checkpoint and writes what there is.\n"
-            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130 interrupted\n",
+            "Ctrl-C (or SIGTERM, SIGHUP) stops after the pass in flight, takes a last checkpoint, writes\n"
+            "what there is and exits 128 + the signal's number; the same signal again stops at once.\n"
+            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130/143/129 stopped by\n"
+            "SIGINT/SIGTERM/SIGHUP\n",
             SN_MAX_IMAGE_SIDE);
 }
 
@@ -344,10 +347,14 @@ static void tagged_path(const char *path, const char *tag, char *out, size_t n)
 static int write_csv(const char *path, const Run *run, char *err, size_t errlen)
 {
     char tmp[4200];
-    snprintf(tmp, sizeof tmp, "%s.tmp.%ld", path, (long)getpid());
+    if (sn_temp_begin(path, "", tmp, sizeof tmp)) {
+        snprintf(err, errlen, "cannot write %s: the path is too long", path);
+        return -1;
+    }
     FILE *f = fopen(tmp, "w");
     if (!f) {
         snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
+        sn_temp_end();
         return -1;
     }
     fprintf(f, "seconds,spp,rmse,relmse,samples_per_s\n");
@@ -358,8 +365,10 @@ static int write_csv(const char *path, const Run *run, char *err, size_t errlen)
     if (fclose(f) || bad || rename(tmp, path)) {
         snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
         unlink(tmp);
+        sn_temp_end();
         return -1;
     }
+    sn_temp_end();
     return 0;
 }
 
@@ -378,10 +387,14 @@ static int write_plot(const char *path, const Args *a, const char *integrator, c
                       size_t errlen)
 {
     char tmp[4200];
-    snprintf(tmp, sizeof tmp, "%s.tmp.%ld.png", path, (long)getpid());
+    if (sn_temp_begin(path, ".png", tmp, sizeof tmp)) {
+        snprintf(err, errlen, "cannot write %s: the path is too long", path);
+        return -1;
+    }
     FILE *gp = popen("gnuplot", "w");
     if (!gp) {
         snprintf(err, errlen, "cannot write %s: cannot run gnuplot: %s", path, strerror(errno));
+        sn_temp_end();
         return -1;
     }
     static const char *const colours[2] = {"#1f77b4", "#d62728"};
@@ -426,15 +439,17 @@ static int write_plot(const char *path, const Args *a, const char *integrator, c
     int st = pclose(gp);
     if (st != 0) {
         unlink(tmp);
+        sn_temp_end();
         snprintf(err, errlen, "cannot write %s: gnuplot failed (status %d)", path, st);
         return -1;
     }
-    if (rename(tmp, path)) {
+    int rc = rename(tmp, path);
+    if (rc) {
         snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
         unlink(tmp);
-        return -1;
     }
-    return 0;
+    sn_temp_end();
+    return rc ? -1 : 0;
 }
 
 static void print_summary(const Args *a, const Run *run, FILE *f)
@@ -552,7 +567,8 @@ int sn_cmd_converge(int argc, char **argv)
         goto done;
     }
     sn_interrupted = 0;
-    sn_catch_sigint();
+    sn_catch_signals("stopping after the pass in flight: a last checkpoint, then the results (the same signal "
+                     "again stops at once)");
     for (int k = 0; k < nprec && !sn_interrupted; ++k) {
         int use_double = a.compare_precision ? k : a.r.use_double;
         if (run_one(&cl, &s, &f, &a, use_double, offset, &ref, &runs[k], err, sizeof err)) {
@@ -599,7 +615,7 @@ int sn_cmd_converge(int argc, char **argv)
             printf("plot: %s\n", a.plot);
         }
     }
-    if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_INTERRUPTED;
+    if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_SIGNAL(sn_interrupted);
 done:
     for (int k = 0; k < 2; ++k) free(runs[k].p);
     sn_image_free(&ref);

@@ -48,9 +48,11 @@ static void reference_usage(FILE *f)
             "  -q, --quiet               no progress and no summary\n"
             "  -h, --help                this help\n"
             "\n"
-            "One of --spp and --seconds is needed. Ctrl-C finishes the pass in flight, writes the\n"
-            "reference so far (still resumable) and exits 130.\n"
-            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130 interrupted\n",
+            "One of --spp and --seconds is needed. Ctrl-C (or SIGTERM, SIGHUP) finishes the pass in\n"
+            "flight, writes the reference so far (still resumable) and exits 128 + the signal's number;\n"
+            "the same signal again stops at once, leaving the file as it was.\n"
+            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130/143/129 stopped by\n"
+            "SIGINT/SIGTERM/SIGHUP\n",
             SN_MAX_IMAGE_SIDE);
 }
 
@@ -278,7 +280,10 @@ int sn_cmd_reference(int argc, char **argv)
     a.spp = missing;
     RefCtx x = {&s, &a, out, have_prev ? &prev : NULL, &prev_meta, sn_now(), 0, ""};
     sn_interrupted = 0;
-    sn_catch_sigint();
+    char note[4400];
+    snprintf(note, sizeof note, "finishing the pass in flight, then writing %s, still resumable (the same signal again "
+             "stops at once)", out);
+    sn_catch_signals(note);
     double seconds = 0;
     if (sn_render_loop(&r, &s, &a, NULL, &seconds, on_pass, &x, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
@@ -309,7 +314,7 @@ int sn_cmd_reference(int argc, char **argv)
         fprintf(stderr, "snell: warning: %llu non-finite samples were dropped\n", (unsigned long long)nonfinite);
     sn_renderer_free(&r);
     sn_cl_close(&cl);
-    if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_INTERRUPTED;
+    if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_SIGNAL(sn_interrupted);
 done_scene:
     sn_image_free(&prev);
     sn_scene_free(&s);

@@ -49,14 +49,17 @@ static void render_usage(FILE *f)
             "  -q, --quiet               no progress and no summary\n"
             "  -h, --help                this help\n"
             "\n"
-            "Ctrl-C finishes the pass in flight, writes the image so far and exits 130.\n"
+            "Ctrl-C (SIGINT), SIGTERM and SIGHUP finish the pass in flight, write the image so far (its\n"
+            "true spp in the header) and exit 128 + the signal's number (130, 143, 129); the same signal\n"
+            "again stops at once, leaving no partial file (the output keeps its last snapshot, if any).\n"
             "\n"
             "Under mpirun (Open MPI), every rank renders a disjoint range of the sample indices on its\n"
             "own OpenCL device and rank 0 writes the combined image: --spp is the job's total, split\n"
             "into contiguous blocks; with --seconds alone every rank renders for the time. A rank that\n"
             "fails makes every rank exit non-zero, and no image is written (README: Partial renders and\n"
             "clusters).\n"
-            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130 interrupted\n",
+            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130/143/129 stopped by\n"
+            "SIGINT/SIGTERM/SIGHUP\n",
             SN_MAX_IMAGE_SIDE, SN_MAX_DEPTH);
 }
 
@@ -295,7 +298,7 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const
         double dt = sn_now() - p0;
         per_sample = dt / n;
         elapsed = sn_now() - t0;
-        sn_progress_update(&prog, r->spp_done, elapsed);
+        if (!sn_interrupted) sn_progress_update(&prog, r->spp_done, elapsed); /* the summary has the rest */
         if (hook && hook(user, r, elapsed)) break;
         if (a->snapshot_every > 0 && out && sn_now() - last_snap >= a->snapshot_every) {
             if (write_outputs(r, s, a, out, elapsed, err, errlen)) {
@@ -384,7 +387,10 @@ int sn_cmd_render(int argc, char **argv)
         return SN_EXIT_SYSTEM;
     }
     r.sample_offset = a.sample_offset;
-    sn_catch_sigint();
+    char note[8400];
+    snprintf(note, sizeof note, "finishing the pass in flight, then writing %s%s%s (the same signal again stops at once)",
+             out, a.png ? " and " : "", a.png ? a.png : "");
+    sn_catch_signals(note);
     double seconds = 0;
     int status = SN_EXIT_OK;
     if (sn_render_loop(&r, &s, &a, out, &seconds, NULL, NULL, err, sizeof err)) {
@@ -426,6 +432,6 @@ int sn_cmd_render(int argc, char **argv)
     sn_renderer_free(&r);
     sn_cl_close(&cl);
     sn_scene_free(&s);
-    if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_INTERRUPTED;
+    if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_SIGNAL(sn_interrupted);
     return status;
 }

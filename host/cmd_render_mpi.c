@@ -19,8 +19,9 @@
  * first failed rank's message and every rank exits with the same non-zero status, no image.
  *
  * Signals: on Ctrl-C, Open MPI's mpirun sends every rank SIGCONT, SIGTERM after its
- * odls_base_sigkill_timeout (1 s by default) and SIGKILL after as long again. SIGINT and SIGTERM
- * both finish the pass in flight; then the image so far is combined and written (exit 130). When
+ * odls_base_sigkill_timeout (1 s by default) and SIGKILL after as long again. SIGINT, SIGTERM and
+ * SIGHUP (cmd_util.h, as without MPI) finish the pass in flight; then the image so far is combined
+ * and written (exit 128 + the signal: 143 for mpirun's SIGTERM). When
  * a rank dies, mpirun sends the others the same sequence, but their collectives can no longer
  * complete: a rank that got SIGTERM and has waited half the kill timeout gives up at once — rank 0
  * saying so — and writes nothing. An image is written only when every rank's sums have arrived. */
@@ -48,28 +49,9 @@ typedef struct {
 
 /* ---- signals ----------------------------------------------------------------------------- */
 
-static volatile sig_atomic_t got_int, got_term;
-static struct timespec term_at;
-
-static void on_signal(int sig)
-{
-    if (sig == SIGTERM) {
-        if (!got_term) clock_gettime(CLOCK_MONOTONIC, &term_at); /* async-signal-safe */
-        got_term = 1;
-    } else
-        got_int = 1;
-}
-
-static void catch_signals(void)
-{
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_signal;
-    sa.sa_flags = SA_RESETHAND; /* a second one kills */
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
-}
+/* The signals are cmd_util.h's, as in a one-process render: SIGINT, SIGTERM and SIGHUP finish the
+ * pass in flight (every rank stops after the same pass), rank 0 writes the image so far, and the
+ * ranks exit 128 + the signal most ranks got. */
 
 /* Seconds a rank waits for the others after SIGTERM before it takes the job for dead: half the
  * time mpirun gives processes between SIGTERM and SIGKILL. */
@@ -80,20 +62,14 @@ static double term_grace(void)
     return 0.5 * (s > 0 ? s : 1.0);
 }
 
-static double since_term(void)
-{
-    struct timespec now;
-    clock_gettime(CLOCK_MONOTONIC, &now);
-    return (double)(now.tv_sec - term_at.tv_sec) + 1e-9 * (double)(now.tv_nsec - term_at.tv_nsec);
-}
-
 /* The job is being torn down (or MPI failed): no image, exit 3 now, without MPI_Finalize (which
  * would wait for the dead). */
 static void abandon(const Job *job, const char *while_doing)
 {
     if (job->rank == 0) {
         fprintf(stderr, "snell: rank 0 of %d: %s while %s (a rank failed or was killed); no image written\n",
-                job->size, got_term ? "the MPI job is being terminated" : "MPI failed", while_doing);
+                job->size, sn_seconds_since_signal(SIGTERM) >= 0 ? "the MPI job is being terminated" : "MPI failed",
+                while_doing);
         fflush(stderr);
     }
     _exit(SN_EXIT_SYSTEM);
@@ -107,7 +83,7 @@ static void wait_for(const Job *job, MPI_Request *req, const char *while_doing)
         int done = 0;
         if (MPI_Test(req, &done, MPI_STATUS_IGNORE) != MPI_SUCCESS) abandon(job, while_doing);
         if (done) return;
-        if (got_term && since_term() > grace) abandon(job, while_doing);
+        if (sn_seconds_since_signal(SIGTERM) > grace) abandon(job, while_doing);
         struct timespec ts = {0, 200000};
         nanosleep(&ts, NULL);
     }
@@ -437,14 +413,17 @@ int sn_render_mpi(int argc, char **argv)
             r.sample_offset = a.sample_offset + rank * block;
         }
 
-        catch_signals();
+        char note[8400];
+        snprintf(note, sizeof note, "finishing the pass in flight on every rank, then writing %s%s%s (the same signal "
+                 "again stops at once)", out, a.png ? " and " : "", a.png ? a.png : "");
+        sn_catch_signals(job.rank == 0 ? note : NULL);
         SnProgress prog;
         sn_progress_start(&prog, job.rank == 0 && !a.quiet, total, a.seconds, (double)r.width * r.height);
         double t0 = sn_now(), last_snap = t0, per_sample = 0;
         int failed = 0;
         for (;;) {
             double elapsed = sn_now() - t0;
-            if (!failed && !got_int && !got_term && r.spp_done < mine && !(a.seconds > 0 && elapsed >= a.seconds)) {
+            if (!failed && !sn_interrupted && r.spp_done < mine && !(a.seconds > 0 && elapsed >= a.seconds)) {
                 uint32_t k = sn_next_samples(&r, mine, a.seconds, elapsed, per_sample, a.samples_per_launch);
                 double p0 = sn_now();
                 if (sn_renderer_pass(&r, k, msg, sizeof msg))
@@ -454,17 +433,20 @@ int sn_render_mpi(int argc, char **argv)
             }
             elapsed = sn_now() - t0;
             int snap = job.rank == 0 && a.snapshot_every > 0 && sn_now() - last_snap >= a.snapshot_every;
-            uint64_t v[6] = {(uint64_t)failed, (uint64_t)(got_int || got_term),
-                             (uint64_t)(a.seconds > 0 && elapsed >= a.seconds), (uint64_t)(r.spp_done < mine),
-                             r.spp_done, (uint64_t)snap};
-            sum_u64(&job, v, 6, "exchanging the ranks' progress");
-            sn_progress_update(&prog, v[4], elapsed);
-            pixels_spp = v[4];
-            if (v[0] || v[1] || v[2] || v[3] == 0) {
-                interrupted = v[0] == 0 && v[1] > 0;
+            /* failed, SIGINT, SIGTERM, SIGHUP, out of time, samples left, spp, snapshot due */
+            uint64_t v[8] = {(uint64_t)failed, (uint64_t)(sn_interrupted == SIGINT), (uint64_t)(sn_interrupted == SIGTERM),
+                             (uint64_t)(sn_interrupted == SIGHUP), (uint64_t)(a.seconds > 0 && elapsed >= a.seconds),
+                             (uint64_t)(r.spp_done < mine), r.spp_done, (uint64_t)snap};
+            sum_u64(&job, v, 8, "exchanging the ranks' progress");
+            if (!sn_interrupted) sn_progress_update(&prog, v[6], elapsed);
+            pixels_spp = v[6];
+            if (v[0] || v[1] || v[2] || v[3] || v[4] || v[5] == 0) {
+                /* every rank exits with the signal most ranks got (ties: SIGINT, SIGTERM, SIGHUP) */
+                if (v[0] == 0 && (v[1] || v[2] || v[3]))
+                    interrupted = v[1] >= v[2] && v[1] >= v[3] ? SIGINT : v[2] >= v[3] ? SIGTERM : SIGHUP;
                 break;
             }
-            if (v[5]) { /* a snapshot: the image so far, combined; a failed write stops the job */
+            if (v[7]) { /* a snapshot: the image so far, combined; a failed write stops the job */
                 if ((status = combine(&c))) break;
                 if (job.rank == 0 && pixels_spp && write_combined(&c, &s, &a, out, elapsed, msg, sizeof msg))
                     failed = 1;
@@ -516,6 +498,6 @@ int sn_render_mpi(int argc, char **argv)
     free(c.ranges);
     sn_sums_free(&c.sums);
     MPI_Finalize();
-    if (status == SN_EXIT_OK && interrupted) status = SN_EXIT_INTERRUPTED;
+    if (status == SN_EXIT_OK && interrupted) status = SN_EXIT_SIGNAL(interrupted);
     return status;
 }

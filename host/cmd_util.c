@@ -10,8 +10,11 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
+#include "progress.h"
+#include "tempfiles.h"
 #include "util.h"
 
 volatile sig_atomic_t sn_interrupted;
@@ -38,20 +41,73 @@ int sn_opt_number(const char *command, const char *name, const char *text, doubl
     return 0;
 }
 
-static void on_sigint(int sig)
+/* ---- signals ------------------------------------------------------------------------------ */
+
+static const int k_signals[3] = {SIGINT, SIGTERM, SIGHUP};
+static struct timespec signal_at[3];
+static volatile sig_atomic_t signal_seen[3];
+static char note_line[4400];
+static size_t note_len;
+
+const char *sn_signal_name(int sig)
 {
-    (void)sig;
-    sn_interrupted = 1;
+    return sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : sig == SIGHUP ? "SIGHUP" : "a signal";
 }
 
-void sn_catch_sigint(void)
+static void say(const char *s)
 {
+    ssize_t rc = write(2, s, strlen(s)); /* async-signal-safe; nothing to do if it fails */
+    (void)rc;
+}
+
+static void on_signal(int sig)
+{
+    int k = sig == SIGINT ? 0 : sig == SIGTERM ? 1 : 2;
+    if (signal_seen[k] && sn_interrupted) { /* the same signal again: stop now, leaving no temporary file */
+        sn_temp_remove_in_flight();
+        signal(sig, SIG_DFL);
+        raise(sig); /* delivered when the handler returns */
+        return;
+    }
+    clock_gettime(CLOCK_MONOTONIC, &signal_at[k]); /* async-signal-safe */
+    signal_seen[k] = 1;
+    if (sn_interrupted) return;
+    sn_interrupted = sig;
+    if (!note_len) return;
+    if (sn_progress_on_line) {
+        say("\n");
+        sn_progress_on_line = 0;
+    }
+    say("snell: interrupted (");
+    say(sn_signal_name(sig));
+    say("): ");
+    ssize_t rc = write(2, note_line, note_len);
+    (void)rc;
+}
+
+void sn_catch_signals(const char *note)
+{
+    note_len = 0;
+    if (note) {
+        snprintf(note_line, sizeof note_line, "%s\n", note);
+        note_len = strlen(note_line);
+    }
+    for (int k = 0; k < 3; ++k) signal_seen[k] = 0;
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_sigint;
-    sa.sa_flags = SA_RESETHAND;
+    sa.sa_handler = on_signal;
     sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, NULL);
+    for (int k = 0; k < 3; ++k) sigaddset(&sa.sa_mask, k_signals[k]);
+    for (int k = 0; k < 3; ++k) sigaction(k_signals[k], &sa, NULL);
+}
+
+double sn_seconds_since_signal(int sig)
+{
+    int k = sig == SIGINT ? 0 : sig == SIGTERM ? 1 : sig == SIGHUP ? 2 : -1;
+    if (k < 0 || !signal_seen[k]) return -1;
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (double)(now.tv_sec - signal_at[k].tv_sec) + 1e-9 * (double)(now.tv_nsec - signal_at[k].tv_nsec);
 }
 
 int sn_opt_path(const char *command, const char *option, const char *path)
@@ -160,14 +216,19 @@ int sn_check_writable(const char *path, char *err, size_t errlen)
         return -1;
     }
     char tmp[4200];
-    snprintf(tmp, sizeof tmp, "%s.tmp.%ld.probe", path, (long)getpid());
+    if (sn_temp_begin(path, ".probe", tmp, sizeof tmp)) {
+        snprintf(err, errlen, "cannot write %s: the path is too long", path);
+        return -1;
+    }
     int fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL, 0644);
     if (fd < 0) {
         snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
+        sn_temp_end();
         return -1;
     }
     close(fd);
     unlink(tmp);
+    sn_temp_end();
     return 0;
 }
 

@@ -11,10 +11,20 @@
 int sn_opt_number(const char *command, const char *name, const char *text, double lo, double hi, int integer,
                   double *out);
 
-/* Installs a SIGINT handler that sets sn_interrupted; the first Ctrl-C asks the command to stop
- * after the pass in flight, a second one kills (SA_RESETHAND). */
+/* Stopping on a signal, one mechanism for every command and for the ranks of an MPI render.
+ * sn_catch_signals handles SIGINT (Ctrl-C), SIGTERM (kill, timeout, batch schedulers) and SIGHUP
+ * (the terminal went away) alike: the first sets sn_interrupted to its number, so that the command
+ * finishes the pass in flight, writes what it has and exits 128 + that number (130, 143, 129), and
+ * prints at once "snell: interrupted (SIGINT): NOTE" when `note` is not NULL. The same signal again
+ * ends the process at once, by that signal, after removing the temporary file being written
+ * (tempfiles.h): the output keeps its previous complete version, if any. Another of the three after
+ * the first is only recorded (mpirun follows a Ctrl-C with SIGTERM). */
 extern volatile sig_atomic_t sn_interrupted;
-void sn_catch_sigint(void);
+void sn_catch_signals(const char *note);
+/* Seconds since `sig` (one of the three) first arrived, or -1 if it has not. */
+double sn_seconds_since_signal(int sig);
+/* "SIGINT", "SIGTERM", "SIGHUP" or "a signal". */
+const char *sn_signal_name(int sig);
 
 /* Usage checks of a path option, each printing "snell COMMAND: ..." and returning -1 (exit 2):
  * an empty path; a file name whose extension names another image format than `ext` (`what`: what

@@ -1,7 +1,7 @@
 /* image.c — SnImage storage and its files: OpenEXR through the OpenEXR C core API (openexr.h),
  * 8-bit sRGB PNG previews through libpng. Every writer writes PATH.tmp.<pid>, fsyncs it and
- * renames it over PATH, deleting the temp file on any failure, so PATH only ever names a
- * complete file. EXR output: scanline, channels B,G,R (the format sorts them) as 32-bit float,
+ * renames it over PATH, deleting the temp file on any failure (and, through tempfiles.h, on a
+ * signal that ends the process), so PATH only ever names a complete file. EXR output: scanline, channels B,G,R (the format sorts them) as 32-bit float,
  * ZIP compression (16 lines per chunk, lossless), data window 0..w-1 x 0..h-1, INCREASING_Y. */
 #include "image.h"
 
@@ -19,6 +19,7 @@
 #include <openexr.h>
 #include <png.h>
 
+#include "tempfiles.h"
 #include "util.h"
 
 /* ---- errors ------------------------------------------------------------------------------ */
@@ -90,10 +91,17 @@ static int atomic_open(AtomicFile *af, const char *path, char *err, size_t errle
         set_err(err, errlen, "cannot write %s: out of memory", path);
         return -1;
     }
-    snprintf(af->tmp_path, len, "%s.tmp.%ld", path, (long)getpid());
+    /* recorded as in flight (a signal that ends the process removes it); stale ones removed */
+    if (sn_temp_begin(path, "", af->tmp_path, len) != 0) {
+        set_err(err, errlen, "cannot write %s: the path is too long", path);
+        free(af->tmp_path);
+        af->tmp_path = NULL;
+        return -1;
+    }
     af->fd = open(af->tmp_path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
     if (af->fd < 0) {
         set_err(err, errlen, "cannot write %s: %s", path, strerror(errno));
+        sn_temp_end();
         free(af->tmp_path);
         af->tmp_path = NULL;
         return -1;
@@ -106,6 +114,7 @@ static void atomic_abort(AtomicFile *af)
     if (af->fd >= 0) close(af->fd);
     af->fd = -1;
     if (af->tmp_path) unlink(af->tmp_path);
+    sn_temp_end();
     free(af->tmp_path);
     af->tmp_path = NULL;
 }
@@ -124,6 +133,7 @@ static int atomic_commit(AtomicFile *af, const char *path, char *err, size_t err
         atomic_abort(af);
         return -1;
     }
+    sn_temp_end();
     free(af->tmp_path);
     af->tmp_path = NULL;
     return 0;

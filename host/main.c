@@ -26,7 +26,8 @@ static void usage(FILE *f)
             "  snell --version       print the version\n"
             "  mpirun -np N snell render SCENE.json ...  render one image on N ranks (Open MPI)\n"
             "\n"
-            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130 interrupted\n",
+            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 128 + N stopped by\n"
+            "signal N, the work so far written (130 SIGINT, 143 SIGTERM, 129 SIGHUP)\n",
             SNELL_VERSION);
 }
 

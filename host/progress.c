@@ -4,6 +4,8 @@
 #include <stdio.h>
 #include <unistd.h>
 
+volatile sig_atomic_t sn_progress_on_line;
+
 void sn_progress_start(SnProgress *p, int enabled, uint64_t target_spp, double target_seconds, double pixels)
 {
     p->enabled = enabled;
@@ -52,6 +54,8 @@ void sn_progress_update(SnProgress *p, uint64_t spp, double elapsed)
         bar[30] = 0;
         fprintf(stderr, "\r[%s] %3d%%  %llu%s spp  %.2f Msamples/s  elapsed %s  ETA %s\033[K", bar,
                 (int)(frac * 100), (unsigned long long)spp, tgt, rate, el, eta);
+        fflush(stderr);
+        sn_progress_on_line = 1;
     } else {
         fprintf(stderr, "progress: %3d%%  %llu%s spp  %.2f Msamples/s  elapsed %s  ETA %s\n", (int)(frac * 100),
                 (unsigned long long)spp, tgt, rate, el, eta);
@@ -62,6 +66,7 @@ void sn_progress_update(SnProgress *p, uint64_t spp, double elapsed)
 
 void sn_progress_end(SnProgress *p)
 {
-    if (p->enabled && p->tty && p->drawn) fputc('\n', stderr);
+    if (p->enabled && p->tty && p->drawn && sn_progress_on_line) fputc('\n', stderr);
+    sn_progress_on_line = 0;
     p->drawn = 0;
 }

@@ -3,6 +3,7 @@
 #ifndef SNELL_PROGRESS_H
 #define SNELL_PROGRESS_H
 
+#include <signal.h>
 #include <stdint.h>
 
 typedef struct {
@@ -14,6 +15,10 @@ typedef struct {
     int last_decile;
     int drawn;
 } SnProgress;
+
+/* 1 while a terminal bar is the last thing on stderr's line (no newline after it): a signal
+ * handler printing a line (cmd_util.h) starts a new line first. */
+extern volatile sig_atomic_t sn_progress_on_line;
 
 void sn_progress_start(SnProgress *p, int enabled, uint64_t target_spp, double target_seconds, double pixels);
 void sn_progress_update(SnProgress *p, uint64_t spp, double elapsed);

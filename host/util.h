@@ -9,7 +9,7 @@
 #define SN_EXIT_INPUT 1
 #define SN_EXIT_USAGE 2
 #define SN_EXIT_SYSTEM 3
-#define SN_EXIT_INTERRUPTED 130
+#define SN_EXIT_SIGNAL(sig) (128 + (sig)) /* stopped by a signal, the image so far written: 130 for SIGINT */
 
 #ifndef SNELL_VERSION
 #define SNELL_VERSION "0.0.0"

@@ -250,6 +250,85 @@ spp=$("$probe" long.exr 2>/dev/null | sed -n 's/.*spp=\([0-9]*\) .*/\1/p')
 if [ $rc -eq 130 ] && [ "${spp:-0}" -gt 0 ] && [ "${spp:-0}" -lt 100000000 ]; then pass; else fail "SIGINT: exit $rc, spp ${spp:-none}"; fi
 ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left after SIGINT: $(ls)" || pass
 
+# SIGTERM (kill, timeout, batch schedulers) and SIGHUP are handled as SIGINT is: the image so far,
+# its true spp, exit 128 + the signal's number.
+for sig in TERM HUP; do
+    want=$((128 + $(kill -l $sig)))
+    rm -f sig.exr
+    "$snell" render long.json -q -o sig.exr --spp 100000000 2> err.txt & pid=$!
+    sleep 2
+    kill -$sig $pid
+    wait $pid; rc=$?
+    spp=$("$probe" sig.exr 2>/dev/null | sed -n 's/.*spp=\([0-9]*\) .*/\1/p')
+    if [ $rc -eq $want ] && [ "${spp:-0}" -gt 0 ] && [ "${spp:-0}" -lt 100000000 ] &&
+        grep -qx "snell: interrupted (SIG$sig): finishing the pass in flight, then writing sig.exr (the same signal again stops at once)" err.txt; then
+        pass
+    else
+        fail "SIG$sig: exit $rc (want $want), spp ${spp:-none}: $(cat err.txt)"
+    fi
+done
+ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left after SIGTERM/SIGHUP: $(ls)" || pass
+
+# The first signal is acknowledged at once, while the pass in flight (here ~3 s) still runs; the
+# image then holds that whole pass.
+"$snell" render long.json -o ack.exr --spp 100000000 --samples-per-launch 8000 2> err.txt & pid=$!
+sleep 0.6
+kill -INT $pid
+sleep 0.4
+if kill -0 $pid 2> /dev/null && grep -q "^snell: interrupted (SIGINT): finishing the pass in flight, then writing ack.exr" err.txt; then
+    pass
+else
+    fail "no acknowledgement while the pass runs: $(cat err.txt)"
+fi
+wait $pid; rc=$?
+spp=$("$probe" ack.exr 2>/dev/null | sed -n 's/.*spp=\([0-9]*\) .*/\1/p')
+[ $rc -eq 130 ] && [ "${spp:-0}" -ge 8000 ] && grep -q "^interrupted after $spp spp" err.txt && pass ||
+    fail "acknowledged SIGINT: exit $rc, spp ${spp:-none}: $(cat err.txt)"
+
+# A second Ctrl-C during the write ends the process at once, but leaves neither a truncated output
+# nor a temporary file: the write of a 2048x2048 EXR and PNG takes long enough to hit.
+printf '%s' '{"camera": {"position": [0, 0, 4], "look_at": [0, 0, 0], "fov": 40},
+ "image": {"width": 2048, "height": 2048}, "render": {"spp": 1}, "background": [0.5, 0.7, 1],
+ "materials": {}, "objects": []}' > sky.json
+hit=0
+for attempt in 1 2 3; do
+    rm -f sky.exr sky.png
+    "$snell" render sky.json -o sky.exr --png sky.png --spp 100000000 2> err.txt & pid=$!
+    sleep 1.5
+    kill -INT $pid
+    seen=0
+    for _ in $(seq 2000); do
+        if [ -e sky.exr.tmp.$pid ] || [ -e sky.png.tmp.$pid ]; then seen=1; kill -INT $pid; break; fi
+        kill -0 $pid 2> /dev/null || break
+        sleep 0.002
+    done
+    wait $pid; rc=$?
+    [ $seen -eq 1 ] || continue
+    hit=1
+    if [ $rc -eq 130 ] && ! grep -q "^interrupted after" err.txt && ! ls ./*.tmp.* > /dev/null 2>&1 &&
+        { [ ! -e sky.exr ] || "$probe" sky.exr > /dev/null; }; then
+        pass
+    else
+        fail "second SIGINT during the write: exit $rc, files $(ls sky.*): $(cat err.txt)"
+    fi
+    break
+done
+[ $hit -eq 1 ] || fail "the second SIGINT never met the write in 3 attempts"
+
+# Temporary files of killed processes (PATH.tmp.PID) are removed by the next write of PATH when
+# their process is gone; nothing else is touched.
+dead=$(sh -c 'echo $$')
+touch "stale.exr.tmp.$dead" "stale.exr.tmp.$dead.probe" "stale.exr.tmp.$$" "stale.exr.tmp.12ab" "other.exr.tmp.$dead"
+mkdir "stale.exr.tmp.$((dead + 1))"
+"$snell" render ok.json -q -o stale.exr; rc=$?
+if [ $rc -eq 0 ] && [ ! -e "stale.exr.tmp.$dead" ] && [ ! -e "stale.exr.tmp.$dead.probe" ] && [ -e "stale.exr.tmp.$$" ] &&
+    [ -e stale.exr.tmp.12ab ] && [ -e "other.exr.tmp.$dead" ] && [ -d "stale.exr.tmp.$((dead + 1))" ]; then
+    pass
+else
+    fail "stale temporary files: exit $rc: $(ls)"
+fi
+rm -rf stale.exr* other.exr.tmp.*
+
 # snell info on a spheres-only diffuse scene: everything else is left out, and no build option
 # enables it.
 printf '%s' "$base" | sed 's/"type": "emitter", "emission": \[1, 1, 1\]/"type": "diffuse", "color": [1, 1, 1]/' > spheres.json
