@@ -115,28 +115,22 @@ typedef struct {
     double last_snap;
     int write_failed;
     char err[1024];
+    SnImage *img; /* the image written, and the sums behind it: allocated before the render */
+    SnSums *sums;
 } RefCtx;
 
 /* Writes prev (prev_meta->spp samples) merged with the renderer's new samples: the sums of both
  * over the total count (merge.h), the header's sample ranges the union of both. */
 static int write_reference(RefCtx *x, SnRenderer *r, double seconds, char *err, size_t errlen)
 {
-    SnImage img;
-    SnSums sums;
-    if (sn_image_alloc(&img, r->width, r->height)) {
-        snprintf(err, errlen, "out of memory for a %dx%d image", r->width, r->height);
-        return -1;
-    }
-    if (sn_sums_init(&sums, r->width, r->height)) {
-        sn_image_free(&img);
-        snprintf(err, errlen, "out of memory for a %dx%d image", r->width, r->height);
-        return -1;
-    }
+    SnSums *sums = x->sums;
+    memset(sums->sum, 0, (size_t)sums->width * (size_t)sums->height * 3 * sizeof *sums->sum);
+    sums->spp = 0;
     SnImageMeta meta;
     sn_image_meta_for(r, x->s, seconds, &meta);
-    int rc = sn_renderer_add_to_sums(r, &sums, err, errlen);
+    int rc = sn_renderer_add_to_sums(r, sums, err, errlen);
     if (!rc && x->prev) {
-        sn_sums_add_mean(&sums, x->prev, x->prev_meta->spp);
+        sn_sums_add_mean(sums, x->prev, x->prev_meta->spp);
         SnSampleRange mine = {r->sample_offset, r->sample_offset + r->spp_done};
         int n = sn_meta_ranges(x->prev_meta, meta.ranges);
         /* the new samples start after the file's last one: they cannot overlap */
@@ -147,11 +141,9 @@ static int write_reference(RefCtx *x, SnRenderer *r, double seconds, char *err, 
             sn_meta_set_ranges(&meta, meta.ranges, n);
         meta.seconds = x->prev_meta->seconds + seconds;
     }
-    if (!rc) sn_sums_mean(&sums, &img);
-    if (!rc) rc = sn_exr_write(x->out, &img, &meta, err, errlen);
-    if (!rc && x->a->png) rc = sn_png_write(x->a->png, &img, x->a->exposure, err, errlen);
-    sn_sums_free(&sums);
-    sn_image_free(&img);
+    if (!rc) sn_sums_mean(sums, x->img);
+    if (!rc) rc = sn_exr_write(x->out, x->img, &meta, err, errlen);
+    if (!rc && x->a->png) rc = sn_png_write(x->a->png, x->img, x->a->exposure, err, errlen);
     return rc ? -1 : 0;
 }
 
@@ -230,7 +222,8 @@ int sn_cmd_reference(int argc, char **argv)
     SnImageMeta want, prev_meta;
     sn_image_meta_for(&want_r, &s, 0, &want);
     memset(&prev_meta, 0, sizeof prev_meta);
-    SnImage prev = {0, 0, NULL};
+    SnImage prev = {0, 0, NULL}, img = {0, 0, NULL};
+    SnSums sums = {0, 0, NULL, 0};
     int have_prev = 0, status = SN_EXIT_OK;
     if (access(out, F_OK) == 0) {
         if (sn_exr_read(out, &prev, &prev_meta, err, sizeof err)) {
@@ -253,9 +246,16 @@ int sn_cmd_reference(int argc, char **argv)
         status = SN_EXIT_INPUT;
         goto done_scene;
     }
-    if (sn_check_writable(out, err, sizeof err) || (a.png && sn_check_writable(a.png, err, sizeof err))) {
+    /* what can be known before the render: the outputs can be written and have room, and the host
+     * memory to write them from is allocated */
+    if ((status = sn_render_outputs_ready(&a, out, s.width, s.height, &img, err, sizeof err))) {
         fprintf(stderr, "snell reference: %s\n", err);
-        status = SN_EXIT_INPUT;
+        goto done_scene;
+    }
+    if (sn_sums_init(&sums, s.width, s.height)) {
+        fprintf(stderr, "snell reference: out of memory: the %dx%d image's sums need %.1f MiB of host memory\n",
+                s.width, s.height, (double)s.width * s.height * 3 * sizeof(double) / 1048576.0);
+        status = SN_EXIT_SYSTEM;
         goto done_scene;
     }
     SnFeatures f;
@@ -278,26 +278,25 @@ int sn_cmd_reference(int argc, char **argv)
     uint64_t missing = target ? target - (have_prev ? prev_meta.spp : 0) : 0;
     s.spp = missing ? missing : 1;
     a.spp = missing;
-    RefCtx x = {&s, &a, out, have_prev ? &prev : NULL, &prev_meta, sn_now(), 0, ""};
+    RefCtx x = {&s, &a, out, have_prev ? &prev : NULL, &prev_meta, sn_now(), 0, "", &img, &sums};
     sn_interrupted = 0;
     char note[4400];
     snprintf(note, sizeof note, "finishing the pass in flight, then writing %s, still resumable (the same signal again "
              "stops at once)", out);
     sn_catch_signals(note);
     double seconds = 0;
-    if (sn_render_loop(&r, &s, &a, NULL, &seconds, on_pass, &x, err, sizeof err)) {
+    /* a failed launch leaves the accumulators unknown, a failed snapshot was reported: no more writes */
+    if (sn_render_loop(&r, &s, &f, &a, NULL, NULL, &seconds, on_pass, &x, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         status = SN_EXIT_SYSTEM;
-    }
-    if (x.write_failed) {
+    } else if (x.write_failed) {
         fprintf(stderr, "snell reference: %s\n", x.err);
         status = SN_EXIT_SYSTEM;
-    }
-    if (r.spp_done > 0 && write_reference(&x, &r, seconds, err, sizeof err)) {
+    } else if (r.spp_done > 0 && write_reference(&x, &r, seconds, err, sizeof err)) {
         fprintf(stderr, "snell reference: %s\n", err);
         status = SN_EXIT_SYSTEM;
     }
-    if (!a.quiet && r.spp_done > 0) {
+    if (status == SN_EXIT_OK && !a.quiet && r.spp_done > 0) {
         uint64_t total = r.spp_done + (have_prev ? prev_meta.spp : 0);
         double ms = (double)r.width * r.height * (double)r.spp_done / (seconds > 0 ? seconds : 1e-9) / 1e6;
         char added[96] = "";
@@ -316,6 +315,8 @@ int sn_cmd_reference(int argc, char **argv)
     sn_cl_close(&cl);
     if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_SIGNAL(sn_interrupted);
 done_scene:
+    sn_sums_free(&sums);
+    sn_image_free(&img);
     sn_image_free(&prev);
     sn_scene_free(&s);
     return status;

@@ -245,19 +245,30 @@ int sn_write_image_files(const SnImage *img, const SnImageMeta *meta, const SnRe
     return a->png && sn_png_write(a->png, img, a->exposure, err, errlen) ? -1 : 0;
 }
 
-static int write_outputs(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const char *out, double seconds,
-                         char *err, size_t errlen)
+/* The image so far into img (allocated at the render's size) and out to the files. */
+static int write_outputs(SnRenderer *r, const SnScene *s, const SnFeatures *f, const SnRenderArgs *a, const char *out,
+                         SnImage *img, double seconds, char *err, size_t errlen)
 {
-    SnImage img;
-    if (sn_image_alloc(&img, r->width, r->height)) {
-        snprintf(err, errlen, "out of memory for a %dx%d image", r->width, r->height);
-        return -1;
-    }
     SnImageMeta meta;
+    (void)f;
     sn_image_meta_for(r, s, seconds, &meta);
-    int rc = sn_renderer_read(r, &img, err, errlen) || sn_write_image_files(&img, &meta, a, out, err, errlen);
-    sn_image_free(&img);
+    int rc = sn_renderer_read(r, img, err, errlen) || sn_write_image_files(img, &meta, a, out, err, errlen);
     return rc ? -1 : 0;
+}
+
+int sn_render_outputs_ready(const SnRenderArgs *a, const char *out, int width, int height, SnImage *img, char *err,
+                            size_t errlen)
+{
+    if (sn_check_writable(out, err, errlen) || (a->png && sn_check_writable(a->png, err, errlen))) return SN_EXIT_INPUT;
+    const char *paths[2] = {out, a->png};
+    const unsigned long long bytes[2] = {sn_exr_size_bound(width, height), sn_png_size_bound(width, height)};
+    if (sn_check_free_space(paths, bytes, 2, err, errlen)) return SN_EXIT_SYSTEM;
+    if (img && sn_image_alloc(img, width, height)) {
+        snprintf(err, errlen, "out of memory: the %dx%d image needs %.1f MiB of host memory", width, height,
+                 (double)width * height * 3 * sizeof(float) / 1048576.0);
+        return SN_EXIT_SYSTEM;
+    }
+    return 0;
 }
 
 /* Samples for the next launch: aim at ~0.1 s per launch from the measured time per sample, grow
@@ -277,8 +288,8 @@ uint32_t sn_next_samples(const SnRenderer *r, uint64_t target, double limit, dou
     return (uint32_t)n;
 }
 
-int sn_render_loop(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const char *out, double *seconds,
-                   SnPassHook hook, void *user, char *err, size_t errlen)
+int sn_render_loop(SnRenderer *r, const SnScene *s, const SnFeatures *f, const SnRenderArgs *a, const char *out,
+                   SnImage *img, double *seconds, SnPassHook hook, void *user, char *err, size_t errlen)
 {
     uint64_t target = a->seconds > 0 && !a->spp ? 0 : s->spp;
     SnProgress prog;
@@ -301,7 +312,7 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const
         if (!sn_interrupted) sn_progress_update(&prog, r->spp_done, elapsed); /* the summary has the rest */
         if (hook && hook(user, r, elapsed)) break;
         if (a->snapshot_every > 0 && out && sn_now() - last_snap >= a->snapshot_every) {
-            if (write_outputs(r, s, a, out, elapsed, err, errlen)) {
+            if (write_outputs(r, s, f, a, out, img, elapsed, err, errlen)) {
                 status = -1;
                 break;
             }
@@ -361,49 +372,52 @@ int sn_cmd_render(int argc, char **argv)
         fprintf(stderr, "snell: %s\n", err);
         return SN_EXIT_INPUT;
     }
-    if (sn_check_sample_range(&a, &s, err, sizeof err)) {
-        fprintf(stderr, "snell render: %s\n", err);
-        sn_scene_free(&s);
-        return SN_EXIT_USAGE;
-    }
-    if (sn_check_writable(out, err, sizeof err) || (a.png && sn_check_writable(a.png, err, sizeof err))) {
-        fprintf(stderr, "snell: %s\n", err);
-        sn_scene_free(&s);
-        return SN_EXIT_INPUT;
-    }
+    int status = SN_EXIT_OK, have_cl = 0, have_r = 0;
+    SnImage img = {0, 0, NULL};
     SnFeatures f;
-    sn_features_for(&a, &s, &f);
     SnCl cl;
     SnRenderer r;
+    if (sn_check_sample_range(&a, &s, err, sizeof err)) {
+        fprintf(stderr, "snell render: %s\n", err);
+        status = SN_EXIT_USAGE;
+        goto done;
+    }
+    /* what can be known before the render: the outputs can be written and have room, and the host
+     * image to write them from is allocated */
+    if ((status = sn_render_outputs_ready(&a, out, s.width, s.height, &img, err, sizeof err))) {
+        fprintf(stderr, "snell: %s\n", err);
+        goto done;
+    }
+    sn_features_for(&a, &s, &f);
     if (sn_cl_open(a.device, &cl, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
-        sn_scene_free(&s);
-        return SN_EXIT_SYSTEM;
+        status = SN_EXIT_SYSTEM;
+        goto done;
     }
+    have_cl = 1;
     if (sn_renderer_init(&r, &cl, &s, &f, a.use_double, a.kernels, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
-        sn_cl_close(&cl);
-        sn_scene_free(&s);
-        return SN_EXIT_SYSTEM;
+        status = SN_EXIT_SYSTEM;
+        goto done;
     }
+    have_r = 1;
     r.sample_offset = a.sample_offset;
     char note[8400];
     snprintf(note, sizeof note, "finishing the pass in flight, then writing %s%s%s (the same signal again stops at once)",
              out, a.png ? " and " : "", a.png ? a.png : "");
     sn_catch_signals(note);
     double seconds = 0;
-    int status = SN_EXIT_OK;
-    if (sn_render_loop(&r, &s, &a, out, &seconds, NULL, NULL, err, sizeof err)) {
+    /* a failed launch leaves the accumulators unknown: nothing more is written */
+    if (sn_render_loop(&r, &s, &f, &a, out, &img, &seconds, NULL, NULL, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         status = SN_EXIT_SYSTEM;
-    }
-    if (r.spp_done > 0 && write_outputs(&r, &s, &a, out, seconds, err, sizeof err)) {
+    } else if (r.spp_done > 0 && write_outputs(&r, &s, &f, &a, out, &img, seconds, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         status = SN_EXIT_SYSTEM;
     }
     uint64_t nonfinite = 0;
     if (sn_renderer_nonfinite(&r, &nonfinite, err, sizeof err)) nonfinite = 0;
-    if (!a.quiet && r.spp_done > 0) {
+    if (status == SN_EXIT_OK && !a.quiet && r.spp_done > 0) {
         double ms = (double)r.width * r.height * (double)r.spp_done / (seconds > 0 ? seconds : 1e-9) / 1e6;
         fprintf(stderr, "%s %llu spp at %dx%d in %.2f s (%.2f Msamples/s, kernel build %.2f s) -> %s%s%s\n",
                 sn_interrupted ? "interrupted after" : "rendered", (unsigned long long)r.spp_done, r.width, r.height,
@@ -429,9 +443,11 @@ int sn_cmd_render(int argc, char **argv)
     }
     if (nonfinite && !a.quiet)
         fprintf(stderr, "snell: warning: %llu non-finite samples were dropped\n", (unsigned long long)nonfinite);
-    sn_renderer_free(&r);
-    sn_cl_close(&cl);
-    sn_scene_free(&s);
     if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_SIGNAL(sn_interrupted);
+done:
+    if (have_r) sn_renderer_free(&r);
+    if (have_cl) sn_cl_close(&cl);
+    sn_image_free(&img);
+    sn_scene_free(&s);
     return status;
 }

@@ -213,6 +213,7 @@ typedef struct {
     SnRenderer *r;
     double *strip;         /* 3 * STRIP_PIXELS doubles: this rank's sums of one strip */
     SnSums sums;           /* rank 0: the job's sums */
+    SnImage img;           /* rank 0: their mean, written (allocated at set-up) */
     uint64_t *all;         /* rank 0: (first sample, spp, non-finite, kernel µs) of every rank */
     SnSampleRange *ranges; /* rank 0: their union */
     int n_ranges;
@@ -271,12 +272,8 @@ static int combine(Combine *c)
 static int write_combined(Combine *c, const SnScene *s, const SnRenderArgs *a, const char *out, double seconds,
                           char *msg, size_t msglen)
 {
-    SnImage img;
-    if (sn_image_alloc(&img, c->r->width, c->r->height)) {
-        snprintf(msg, msglen, "out of memory for a %dx%d image", c->r->width, c->r->height);
-        return SN_EXIT_SYSTEM;
-    }
-    sn_sums_mean(&c->sums, &img);
+    SnImage *img = &c->img;
+    sn_sums_mean(&c->sums, img);
     SnImageMeta *meta = malloc(sizeof *meta);
     int rc = SN_EXIT_SYSTEM;
     if (!meta)
@@ -284,10 +281,9 @@ static int write_combined(Combine *c, const SnScene *s, const SnRenderArgs *a, c
     else {
         sn_image_meta_for(c->r, s, seconds, meta);
         sn_meta_set_ranges(meta, c->ranges, c->n_ranges);
-        rc = sn_write_image_files(&img, meta, a, out, msg, msglen) ? SN_EXIT_SYSTEM : SN_EXIT_OK;
+        rc = sn_write_image_files(img, meta, a, out, msg, msglen) ? SN_EXIT_SYSTEM : SN_EXIT_OK;
     }
     free(meta);
-    sn_image_free(&img);
     return rc;
 }
 
@@ -341,9 +337,8 @@ int sn_render_mpi(int argc, char **argv)
                                   "sample ranges), got %d", SN_MAX_SAMPLE_RANGES, job.size);
         code = SN_EXIT_USAGE;
     }
-    if (!code && job.rank == 0 &&
-        (sn_check_writable(out, msg, sizeof msg) || (a.png && sn_check_writable(a.png, msg, sizeof msg))))
-        code = SN_EXIT_INPUT;
+    /* rank 0 writes: its outputs can be created and have room, its host image is allocated */
+    if (!code && job.rank == 0) code = sn_render_outputs_ready(&a, out, s.width, s.height, &c.img, msg, sizeof msg);
     /* Every rank must render the same scene: rank 0's identity against each rank's own. */
     char id[192] = "", id0[192];
     if (!code) {
@@ -497,6 +492,7 @@ int sn_render_mpi(int argc, char **argv)
     free(c.all);
     free(c.ranges);
     sn_sums_free(&c.sums);
+    sn_image_free(&c.img);
     MPI_Finalize();
     if (status == SN_EXIT_OK && interrupted) status = SN_EXIT_SIGNAL(interrupted);
     return status;

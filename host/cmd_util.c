@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/statvfs.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -229,6 +230,48 @@ int sn_check_writable(const char *path, char *err, size_t errlen)
     close(fd);
     unlink(tmp);
     sn_temp_end();
+    return 0;
+}
+
+/* The directory an output will be created in, for statvfs. */
+static void dir_of(const char *path, char *dir, size_t n)
+{
+    const char *slash = strrchr(path, '/');
+    if (!slash)
+        snprintf(dir, n, ".");
+    else
+        snprintf(dir, n, "%.*s", slash == path ? 1 : (int)(slash - path), path);
+}
+
+int sn_check_free_space(const char *const *paths, const unsigned long long *bytes, int n, char *err, size_t errlen)
+{
+    for (int i = 0; i < n; ++i) {
+        if (!paths[i]) continue;
+        char dir[4200];
+        struct stat di;
+        struct statvfs vf;
+        dir_of(paths[i], dir, sizeof dir);
+        if (stat(dir, &di) != 0 || statvfs(dir, &vf) != 0) continue; /* sn_check_writable reports it */
+        /* root may write into the blocks reserved for it */
+        unsigned long long avail = (unsigned long long)(geteuid() == 0 ? vf.f_bfree : vf.f_bavail) * vf.f_frsize;
+        unsigned long long need = 0;
+        int first = 1;
+        for (int j = 0; j < n; ++j) {
+            char dj[4200];
+            struct stat sj;
+            if (!paths[j]) continue;
+            dir_of(paths[j], dj, sizeof dj);
+            if (stat(dj, &sj) != 0 || sj.st_dev != di.st_dev) continue;
+            if (j < i) first = 0; /* this file system was checked with an earlier path */
+            need += bytes[j];
+        }
+        if (first && need > avail) {
+            snprintf(err, errlen, "cannot write %s: its file system has %.1f MiB free, and the image%s needs up to "
+                     "%.1f MiB", paths[i], (double)avail / 1048576.0, need > bytes[i] ? " with its preview" : "",
+                     (double)need / 1048576.0);
+            return -1;
+        }
+    }
     return 0;
 }
 

@@ -49,6 +49,11 @@ int sn_check_distinct_files(const SnNamedPath *inputs, int n_in, const SnNamedPa
  * "cannot write PATH: reason" in err. */
 int sn_check_writable(const char *path, char *err, size_t errlen);
 
+/* 0 if the file systems of paths[0..n) have room for bytes[i] more bytes each (outputs on the same
+ * file system add up; an output being replaced is not counted as freed, since its new version is
+ * written before the rename), else -1 and "cannot write PATH: ..." in err. */
+int sn_check_free_space(const char *const *paths, const unsigned long long *bytes, int n, char *err, size_t errlen);
+
 /* Whether an executable named `name` is on $PATH. */
 int sn_have_program(const char *name);
 

@@ -39,9 +39,15 @@ void sn_features_for(const SnRenderArgs *a, const SnScene *s, SnFeatures *f);
 /* Loads the scene and applies the command-line overrides. */
 int sn_load_scene_for(const SnRenderArgs *a, SnScene *s, char *err, size_t errlen);
 void sn_image_meta_for(const SnRenderer *r, const SnScene *s, double seconds, SnImageMeta *m);
-/* Runs passes until the spp target, the time limit, Ctrl-C or the hook says stop. */
-int sn_render_loop(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const char *out, double *seconds,
-                   SnPassHook hook, void *user, char *err, size_t errlen);
+/* Runs passes until the spp target, the time limit, a signal or the hook says stop; with out (and
+ * img, allocated at the render's size) writes --snapshot-every snapshots there. */
+int sn_render_loop(SnRenderer *r, const SnScene *s, const SnFeatures *f, const SnRenderArgs *a, const char *out,
+                   SnImage *img, double *seconds, SnPassHook hook, void *user, char *err, size_t errlen);
+/* Before a render, what can be known about writing its image: out and --png can be created (else
+ * SN_EXIT_INPUT), their file systems have room for the largest files they can become and img (when
+ * not NULL) is allocated at width x height on the host (else SN_EXIT_SYSTEM); err says why. */
+int sn_render_outputs_ready(const SnRenderArgs *a, const char *out, int width, int height, SnImage *img, char *err,
+                            size_t errlen);
 
 /* The EXR path of a render: -o, or the scene's base name with .exr in the current directory. */
 void sn_render_output_path(const SnRenderArgs *a, char *out, size_t n);

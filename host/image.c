@@ -233,6 +233,23 @@ static int rgb_index(const char *name)
 
 /* ---- EXR write --------------------------------------------------------------------------- */
 
+unsigned long long sn_exr_size_bound(int width, int height)
+{
+    /* pixels as 32-bit floats, with zlib's worst-case growth (0.1% and a few bytes per chunk of 16
+     * lines), plus the offset table and chunk headers; the header with every attribute (up to
+     * 1024 sample ranges of 44 characters) within 64 KiB */
+    unsigned long long raw = (unsigned long long)width * (unsigned long long)height * 12;
+    unsigned long long chunks = ((unsigned long long)height + 15) / 16;
+    return raw + raw / 1000 + chunks * 64 + 65536;
+}
+
+unsigned long long sn_png_size_bound(int width, int height)
+{
+    /* 8-bit RGB rows with their filter bytes, deflate's stored-block worst case, IDAT framing */
+    unsigned long long raw = ((unsigned long long)width * 3 + 1) * (unsigned long long)height;
+    return raw + raw / 1000 + 65536;
+}
+
 static exr_result_t set_string_attr(exr_context_t ctx, int part, const char *name, const char *s,
                                     size_t cap)
 {

@@ -41,6 +41,11 @@ typedef struct {
 int sn_image_alloc(SnImage *img, int width, int height); /* 0 ok, -1 out of memory */
 void sn_image_free(SnImage *img);
 
+/* Upper bounds of the files the writers below make for a width x height image, header and
+ * compression's worst case included: what an output needs on disk. */
+unsigned long long sn_exr_size_bound(int width, int height);
+unsigned long long sn_png_size_bound(int width, int height);
+
 /* All return 0 on success; on failure -1 with a one-line message (naming the path) in err. */
 int sn_exr_write(const char *path, const SnImage *img, const SnImageMeta *meta, char *err, size_t errlen);
 int sn_exr_read(const char *path, SnImage *img, SnImageMeta *meta, char *err, size_t errlen);

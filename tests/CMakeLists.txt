@@ -15,7 +15,7 @@ add_test(NAME render_properties COMMAND test_render "${CMAKE_SOURCE_DIR}/scenes"
 add_executable(exr_probe exr_probe.c)
 target_link_libraries(exr_probe PRIVATE snell_core)
 add_test(NAME cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh" $<TARGET_FILE:snell> $<TARGET_FILE:exr_probe>
-         "${CMAKE_SOURCE_DIR}/scenes")
+         "${CMAKE_SOURCE_DIR}/scenes" $<BOOL:${SNELL_SANITIZE}>)
 
 # Host modules on their own (no OpenCL device needed).
 foreach(t test_image test_metrics test_reference test_cmd)

@@ -1,11 +1,14 @@
 #!/usr/bin/env bash
-# test_cli.sh SNELL EXR_PROBE SCENES_DIR — the command line as a user meets it: every class of bad
-# input gets its own message and exit 1 and writes no file; usage errors exit 2; a render writes
-# its EXR and PNG; Ctrl-C saves the image so far and exits 130.
+# test_cli.sh SNELL EXR_PROBE SCENES_DIR [SANITIZED] — the command line as a user meets it: every
+# class of bad input gets its own message and exit 1 and writes no file; usage errors exit 2; a
+# render writes its EXR and PNG; signals save the image so far and exit 128 + the signal; what can
+# fail late (memory, disk) is found before the render. SANITIZED (1 under ASan, whose shadow
+# memory a ulimit -v cannot hold) skips the memory-limit cases.
 set -u
-snell=$(realpath "$1") probe=$(realpath "$2") scenes=$(realpath "$3")
+snell=$(realpath "$1") probe=$(realpath "$2") scenes=$(realpath "$3") sanitized=${4:-0}
 work=$(mktemp -d /tmp/snell-cli-XXXXXX)
-trap 'rm -rf "$work"' EXIT
+mounts=()
+trap 'for m in "${mounts[@]}"; do umount "$m"; done; rm -rf "$work"' EXIT
 cd "$work" || exit 1
 fails=0 passes=0
 fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
@@ -205,6 +208,48 @@ if [ "${as_user[0]:-}" = skip ]; then
 else
     "${as_user[@]}" "$snell" render ok.json -q -o readonly/x.exr 2> err.txt; rc=$?
     if [ $rc -eq 1 ] && grep -q "^snell: cannot write readonly/x.exr: Permission denied$" err.txt; then pass; else fail "read-only dir: exit $rc: $(cat err.txt)"; fi
+fi
+
+# Found before the render, where it can be known: a full disk (free space against the largest file
+# the image can become) and host memory (the image is allocated first). A tmpfs of 1 MiB stands
+# for the disk (mounting needs root).
+mkdir -p small
+if [ "$(id -u)" -eq 0 ] && mount -t tmpfs -o size=1m snell-test small 2> /dev/null; then
+    mounts+=("$work/small")
+    "$snell" render ok.json -o small/x.exr --width 512 --height 512 2> err.txt; rc=$?
+    if [ $rc -eq 3 ] && grep -qx "snell: cannot write small/x.exr: its file system has 1.0 MiB free, and the image needs up to 3.1 MiB" err.txt &&
+        [ "$(wc -l < err.txt)" -eq 1 ] && [ -z "$(ls small)" ]; then
+        pass
+    else
+        fail "a full disk: exit $rc: $(cat err.txt) $(ls small)"
+    fi
+    # room at the start, none at the end (the disk fills during the render): exit 3, the error,
+    # no success summary, no temporary file
+    umount small && mounts=() && mount -t tmpfs -o size=4m snell-test small && mounts+=("$work/small")
+    "$snell" render ok.json -o small/y.exr --png small/y.png --width 256 --height 256 --seconds 3 2> err.txt & pid=$!
+    sleep 1
+    dd if=/dev/zero of=small/fill bs=1M count=8 2> /dev/null
+    wait $pid; rc=$?
+    if [ $rc -eq 3 ] && grep -q "^snell: cannot write small/y\.\(exr\|png\): No space left on device$" err.txt &&
+        ! grep -q "^rendered\|^interrupted" err.txt && ! ls small/*.tmp.* > /dev/null 2>&1; then
+        pass
+    else
+        fail "the disk filled during the render: exit $rc: $(cat err.txt) $(ls small)"
+    fi
+    umount small && mounts=()
+else
+    echo "note: the full-disk cases skipped (mounting a tmpfs needs root)"
+fi
+if [ "$sanitized" = 1 ]; then
+    echo "note: the memory-limit cases skipped (ASan's shadow memory does not fit under ulimit -v)"
+else
+    (ulimit -v 2000000; "$snell" render ok.json -q -o huge.exr --width 16384 --height 16384 2> err.txt); rc=$?
+    if [ $rc -eq 3 ] && grep -qx "snell: out of memory: the 16384x16384 image needs 3072.0 MiB of host memory" err.txt &&
+        [ ! -e huge.exr ]; then
+        pass
+    else
+        fail "a host image past the memory limit: exit $rc: $(cat err.txt)"
+    fi
 fi
 
 # No OpenCL platform (no ICD registered): a clear message and exit 3, for render and devices.
