@@ -1,8 +1,11 @@
 /* cl_device.c — platform/device discovery, context creation and program builds. */
+#define _DEFAULT_SOURCE /* MAP_ANONYMOUS */
 #include "cl_device.h"
 
+#include <errno.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 
 #include "kernel_sources.h"
 #include "util.h"
@@ -146,6 +149,14 @@ int sn_cl_open(int index, SnCl *cl, char *err, size_t errlen)
     info_str(cl->device, CL_DEVICE_NAME, cl->name, sizeof cl->name);
     info_str(cl->device, CL_DRIVER_VERSION, cl->driver, sizeof cl->driver);
     cl->has_fp64 = device_has_fp64(cl->device);
+    cl_device_type type = 0;
+    cl_ulong global = 0, max_alloc = 0;
+    clGetDeviceInfo(cl->device, CL_DEVICE_TYPE, sizeof type, &type, NULL);
+    clGetDeviceInfo(cl->device, CL_DEVICE_GLOBAL_MEM_SIZE, sizeof global, &global, NULL);
+    clGetDeviceInfo(cl->device, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof max_alloc, &max_alloc, NULL);
+    cl->is_cpu = (type & CL_DEVICE_TYPE_CPU) != 0;
+    cl->global_mem = global;
+    cl->max_alloc = max_alloc;
     cl_int rc;
     cl_context_properties props[] = {CL_CONTEXT_PLATFORM, (cl_context_properties)cl->platform, 0};
     cl->context = clCreateContext(props, 1, &cl->device, NULL, NULL, &rc);
@@ -159,6 +170,34 @@ int sn_cl_open(int index, SnCl *cl, char *err, size_t errlen)
         clReleaseContext(cl->context);
         cl->context = NULL;
         return -1;
+    }
+    return 0;
+}
+
+int sn_cl_check_memory(const SnCl *cl, unsigned long long total, unsigned long long largest, char *err, size_t errlen)
+{
+    const double mib = 1048576.0;
+    if (cl->max_alloc && largest > cl->max_alloc) {
+        snprintf(err, errlen, "the image's buffers need %.1f MiB each on %s, more than its largest allocation "
+                 "(%.1f MiB); render a smaller image", largest / mib, cl->name, cl->max_alloc / mib);
+        return -1;
+    }
+    if (cl->global_mem && total > cl->global_mem) {
+        snprintf(err, errlen, "the render needs %.1f MiB of device memory on %s, which has %.1f MiB; render a smaller "
+                 "image", total / mib, cl->name, cl->global_mem / mib);
+        return -1;
+    }
+    if (cl->is_cpu && total > 0) {
+        /* map (and unmap, untouched) as much as the buffers will take: refused past ulimit -v, or
+         * past what RAM and swap can back under the kernel's overcommit heuristic */
+        void *p = mmap(NULL, (size_t)total, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+        if (p == MAP_FAILED) {
+            snprintf(err, errlen, "out of memory: the render needs %.1f MiB of device memory on %s (a CPU device: this "
+                     "process's memory), more than it may allocate now (%s; a limit such as ulimit -v?)", total / mib,
+                     cl->name, strerror(errno));
+            return -1;
+        }
+        munmap(p, (size_t)total);
     }
     return 0;
 }

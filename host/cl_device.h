@@ -16,6 +16,9 @@ typedef struct {
     char name[256];
     char driver[128];
     int has_fp64;
+    int is_cpu;                        /* a CPU device: its buffers are this process's memory */
+    unsigned long long global_mem;     /* CL_DEVICE_GLOBAL_MEM_SIZE */
+    unsigned long long max_alloc;      /* CL_DEVICE_MAX_MEM_ALLOC_SIZE: the largest buffer */
 } SnCl;
 
 /* Prints every platform and device with its index for --device; 0 ok, -1 with err. */
@@ -23,6 +26,13 @@ int sn_cl_list(FILE *out, char *err, size_t errlen);
 /* Opens device `index` (in sn_cl_list's numbering) with a context and an in-order queue. */
 int sn_cl_open(int index, SnCl *cl, char *err, size_t errlen);
 void sn_cl_close(SnCl *cl);
+
+/* Whether buffers of `total` bytes, the largest of them `largest`, can be had on the device: its
+ * global memory and largest allocation, and on a CPU device the memory this process may still map
+ * (ulimit -v, or more than RAM and swap can back). The OpenCL API reports a failed allocation no
+ * earlier than the buffer's first use, and PoCL's CPU device does not report it at all: it aborts
+ * (an assertion), which no caller can catch; so this is asked first. -1 with err when they cannot. */
+int sn_cl_check_memory(const SnCl *cl, unsigned long long total, unsigned long long largest, char *err, size_t errlen);
 
 /* Builds the kernel program from the embedded sources, or from kernel_dir when non-NULL, with the
  * given options. On a compiler error the build log goes to stderr. *seconds gets the build time. */

@@ -69,6 +69,14 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     size_t npix = (size_t)r->width * (size_t)r->height;
     size_t acc_bytes = npix * sn_renderer_bytes_per_pixel(use_double) / 2;
     cl_uint stats[SN_STAT_COUNT] = {0};
+    /* ask before allocating: a failed allocation surfaces only at first use, or aborts inside PoCL */
+    unsigned long long scene_bytes = (unsigned long long)p.geom_reals * p.real_size + p.n_prims * sizeof(sn_uint) +
+                                     (unsigned long long)p.n_materials * sizeof(SnMaterial) + cam_bytes + sizeof stats;
+    if (sn_cl_check_memory(cl, 2ull * acc_bytes + scene_bytes, acc_bytes, err, errlen)) {
+        sn_pack_free(&p);
+        sn_renderer_free(r);
+        return -1;
+    }
     int bad = !(r->accum = make_buffer(r, CL_MEM_READ_WRITE, acc_bytes, NULL, "accumulation", err, errlen))
               || !(r->comp = make_buffer(r, CL_MEM_READ_WRITE, acc_bytes, NULL, "compensation", err, errlen))
               || !(r->geom = make_buffer(r, CL_MEM_READ_ONLY, p.geom_reals * p.real_size, p.geom, "geometry", err, errlen))

@@ -250,6 +250,14 @@ else
     else
         fail "a host image past the memory limit: exit $rc: $(cat err.txt)"
     fi
+    # the host image fits, the device buffers (2 GiB) do not: PoCL used to abort (an assertion, 134)
+    (ulimit -v 2000000; "$snell" render ok.json -q -o huge.exr --width 8192 --height 8192 2> err.txt); rc=$?
+    if [ $rc -eq 3 ] && grep -q "^snell: out of memory: the render needs 2048.0 MiB of device memory on .*, more than it may allocate now" err.txt &&
+        [ "$(wc -l < err.txt)" -eq 1 ] && [ ! -e huge.exr ]; then
+        pass
+    else
+        fail "device buffers past the memory limit: exit $rc: $(cat err.txt)"
+    fi
 fi
 
 # No OpenCL platform (no ICD registered): a clear message and exit 3, for render and devices.
