@@ -508,16 +508,20 @@ int sn_cmd_converge(int argc, char **argv)
         status = SN_EXIT_INPUT;
         goto done;
     }
-    SnRenderer like;
-    memset(&like, 0, sizeof like);
-    like.seed = s.seed;
-    like.max_depth = (uint32_t)s.max_depth;
+    /* the reference must show the image this render converges to: its integrator, seed and
+     * precision may differ, its scene, size and depth may not */
+    SnFeatures f;
+    sn_features_for(&a.r, &s, &f);
     SnImageMeta mine;
-    sn_image_meta_for(&like, &s, 0, &mine);
-    if (rm.has_snell && strcmp(rm.scene, mine.scene) != 0) {
-        fprintf(stderr, "snell converge: %s was rendered from another scene or settings (its scene id %s, this "
-                        "render's %s: the scene file, size and max depth must match)\n", a.reference, rm.scene,
-                mine.scene);
+    memset(&mine, 0, sizeof mine);
+    sn_image_identity(&s, &f, a.r.use_double, &mine);
+    char was[128], now[128];
+    const char *what = rm.has_snell ? sn_meta_mismatch(ref.width, ref.height, &rm, s.width, s.height, &mine, 1, was,
+                                                       now, sizeof was)
+                                    : NULL;
+    if (what) {
+        fprintf(stderr, "snell converge: %s shows another image: its %s is %s, this render's is %s\n", a.reference,
+                what, was, now);
         status = SN_EXIT_INPUT;
         goto done;
     }
@@ -548,9 +552,7 @@ int sn_cmd_converge(int argc, char **argv)
         status = SN_EXIT_INPUT;
         goto done;
     }
-    SnFeatures f;
-    sn_features_for(&a.r, &s, &f);
-    const char *integrator = f.on[SN_FEAT_NEE] ? "nee" : "path";
+    const char *integrator = mine.integrator;
     if (!a.r.quiet) {
         printf("converge: %s at %dx%d, integrator %s, seed %u, samples from %llu on; reference %s", a.r.scene,
                s.width, s.height, integrator, s.seed, (unsigned long long)offset, a.reference);

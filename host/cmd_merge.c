@@ -18,8 +18,8 @@ static void merge_usage(FILE *f)
             "\n"
             "Combines partial renders of one scene into one image: each pixel is the sum of all the\n"
             "inputs' samples over their total count, i.e. the inputs' means weighted by the spp in\n"
-            "their headers. The inputs must be snell renders of the same scene (file, size and max\n"
-            "depth), seed and precision, and their sample ranges (snell:sampleRanges; older files:\n"
+            "their headers. The inputs must be snell renders of the same scene, size, max depth,\n"
+            "integrator, seed and precision, and their sample ranges (snell:sampleRanges; older files:\n"
             "snell:sampleOffset and snell:spp) must not overlap; they need not be contiguous. Pieces\n"
             "rendered with `snell render --sample-offset K --spp N` for disjoint K..K+N-1 merge into\n"
             "the image one render of all their samples gives, up to float rounding. The output\n"
@@ -33,8 +33,8 @@ static void merge_usage(FILE *f)
             "  -h, --help            this help\n"
             "\n"
             "A refused input is named in a one-line message and nothing is written.\n"
-            "exit status: 0 ok, 1 bad input (unreadable, not a snell render, another scene, size,\n"
-            "seed or precision, overlapping samples), 2 usage, 3 system failure\n");
+            "exit status: 0 ok, 1 bad input (unreadable, not a snell render, another scene, size, depth,\n"
+            "integrator, seed or precision, overlapping samples), 2 usage, 3 system failure\n");
 }
 
 typedef struct {
@@ -154,7 +154,7 @@ int sn_cmd_merge(int argc, char **argv)
             fprintf(stderr, "snell merge: %s: malformed snell:sampleRanges (the ranges must be ascending, "
                             "disjoint and add up to snell:spp)\n", path);
             status = SN_EXIT_INPUT;
-        } else if (i > 0 && (what = sn_meta_mismatch(img.width, img.height, m, width, height, &metas[0], va, vb,
+        } else if (i > 0 && (what = sn_meta_mismatch(img.width, img.height, m, width, height, &metas[0], 0, va, vb,
                                                       sizeof va))) {
             fprintf(stderr, "snell merge: %s: its %s is %s, %s's is %s; only parts of one render merge\n", path,
                     what, va, argv[first], vb);

@@ -26,7 +26,7 @@ static void reference_usage(FILE *f)
             "sample range and the precision in its header. If it exists already, rendering resumes:\n"
             "the new samples continue after the file's and are averaged in, so running again\n"
             "with a larger --spp refines the same reference. A file from another scene, size, depth,\n"
-            "seed or precision is refused (exit 1): remove it or choose another -o.\n"
+            "integrator, seed or precision is refused (exit 1): remove it or choose another -o.\n"
             "\n"
             "options:\n"
             "      --spp N               total samples per pixel of the reference (with the file's own)\n"
@@ -108,6 +108,7 @@ static int parse(int argc, char **argv, SnRenderArgs *a, uint64_t *spp)
 
 typedef struct {
     const SnScene *s;
+    const SnFeatures *f;
     const SnRenderArgs *a;
     const char *out;
     const SnImage *prev; /* NULL: a fresh reference */
@@ -127,7 +128,7 @@ static int write_reference(RefCtx *x, SnRenderer *r, double seconds, char *err, 
     memset(sums->sum, 0, (size_t)sums->width * (size_t)sums->height * 3 * sizeof *sums->sum);
     sums->spp = 0;
     SnImageMeta meta;
-    sn_image_meta_for(r, x->s, seconds, &meta);
+    sn_image_meta_for(r, x->s, x->f, seconds, &meta);
     int rc = sn_renderer_add_to_sums(r, sums, err, errlen);
     if (!rc && x->prev) {
         sn_sums_add_mean(sums, x->prev, x->prev_meta->spp);
@@ -180,7 +181,7 @@ static int check_resumable(const char *out, const SnImage *img, const SnImageMet
         return SN_EXIT_INPUT;
     }
     char was[128], now[128];
-    const char *what = sn_meta_mismatch(img->width, img->height, have, s->width, s->height, want, was, now,
+    const char *what = sn_meta_mismatch(img->width, img->height, have, s->width, s->height, want, 0, was, now,
                                         sizeof was);
     if (!what && have->n_ranges < 0) {
         fprintf(stderr, "snell reference: %s has a malformed snell:sampleRanges header; remove it or choose "
@@ -214,13 +215,11 @@ int sn_cmd_reference(int argc, char **argv)
         return SN_EXIT_INPUT;
     }
     /* What this render's header will say, to match an existing file against before any OpenCL. */
-    SnRenderer want_r;
-    memset(&want_r, 0, sizeof want_r);
-    want_r.seed = s.seed;
-    want_r.max_depth = (uint32_t)s.max_depth;
-    want_r.use_double = a.use_double;
+    SnFeatures f;
+    sn_features_for(&a, &s, &f);
     SnImageMeta want, prev_meta;
-    sn_image_meta_for(&want_r, &s, 0, &want);
+    memset(&want, 0, sizeof want);
+    sn_image_identity(&s, &f, a.use_double, &want);
     memset(&prev_meta, 0, sizeof prev_meta);
     SnImage prev = {0, 0, NULL}, img = {0, 0, NULL};
     SnSums sums = {0, 0, NULL, 0};
@@ -258,8 +257,6 @@ int sn_cmd_reference(int argc, char **argv)
         status = SN_EXIT_SYSTEM;
         goto done_scene;
     }
-    SnFeatures f;
-    sn_features_for(&a, &s, &f);
     SnCl cl;
     SnRenderer r;
     if (sn_cl_open(a.device, &cl, err, sizeof err)) {
@@ -278,7 +275,7 @@ int sn_cmd_reference(int argc, char **argv)
     uint64_t missing = target ? target - (have_prev ? prev_meta.spp : 0) : 0;
     s.spp = missing ? missing : 1;
     a.spp = missing;
-    RefCtx x = {&s, &a, out, have_prev ? &prev : NULL, &prev_meta, sn_now(), 0, "", &img, &sums};
+    RefCtx x = {&s, &f, &a, out, have_prev ? &prev : NULL, &prev_meta, sn_now(), 0, "", &img, &sums};
     sn_interrupted = 0;
     char note[4400];
     snprintf(note, sizeof note, "finishing the pass in flight, then writing %s, still resumable (the same signal again "
@@ -305,7 +302,7 @@ int sn_cmd_reference(int argc, char **argv)
                      (unsigned long long)prev_meta.spp);
         fprintf(stderr, "%s %llu spp%s at %dx%d, %s, %s, seed %u, in %.2f s (%.2f Msamples/s) -> %s\n",
                 sn_interrupted ? "reference interrupted at" : "reference", (unsigned long long)total, added,
-                r.width, r.height, a.use_double ? "double" : "float", f.on[SN_FEAT_NEE] ? "nee" : "path", r.seed,
+                r.width, r.height, a.use_double ? "double" : "float", want.integrator, r.seed,
                 seconds, ms, out);
     }
     uint64_t nonfinite = 0;

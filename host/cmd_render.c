@@ -220,22 +220,28 @@ int sn_load_scene_for(const SnRenderArgs *a, SnScene *s, char *err, size_t errle
     return 0;
 }
 
-void sn_image_meta_for(const SnRenderer *r, const SnScene *s, double seconds, SnImageMeta *m)
+void sn_image_identity(const SnScene *s, const SnFeatures *f, int use_double, SnImageMeta *m)
+{
+    snprintf(m->scene, sizeof m->scene, "%016llx-%dx%d-d%d", (unsigned long long)s->hash, s->width, s->height,
+             s->max_depth);
+    m->seed = s->seed;
+    snprintf(m->precision, sizeof m->precision, "%s", use_double ? "double" : "float");
+    snprintf(m->integrator, sizeof m->integrator, "%s", sn_features_nee_effective(f, s) ? "nee" : "path");
+    m->max_depth = (uint32_t)s->max_depth;
+}
+
+void sn_image_meta_for(const SnRenderer *r, const SnScene *s, const SnFeatures *f, double seconds, SnImageMeta *m)
 {
     memset(m, 0, sizeof *m);
+    sn_image_identity(s, f, r->use_double, m);
     m->spp = r->spp_done;
     m->sample_offset = r->sample_offset;
     if (r->spp_done > 0) {
         m->n_ranges = 1;
         m->ranges[0] = (SnSampleRange){r->sample_offset, r->sample_offset + r->spp_done};
     }
-    m->seed = r->seed;
     m->seconds = seconds;
     snprintf(m->version, sizeof m->version, "%s", SNELL_VERSION);
-    /* The scene identity covers what changes the image: the file and the overrides. */
-    snprintf(m->scene, sizeof m->scene, "%016llx-%dx%d-d%u", (unsigned long long)s->hash, s->width, s->height,
-             r->max_depth);
-    snprintf(m->precision, sizeof m->precision, "%s", r->use_double ? "double" : "float");
 }
 
 int sn_write_image_files(const SnImage *img, const SnImageMeta *meta, const SnRenderArgs *a, const char *out, char *err,
@@ -250,8 +256,7 @@ static int write_outputs(SnRenderer *r, const SnScene *s, const SnFeatures *f, c
                          SnImage *img, double seconds, char *err, size_t errlen)
 {
     SnImageMeta meta;
-    (void)f;
-    sn_image_meta_for(r, s, seconds, &meta);
+    sn_image_meta_for(r, s, f, seconds, &meta);
     int rc = sn_renderer_read(r, img, err, errlen) || sn_write_image_files(img, &meta, a, out, err, errlen);
     return rc ? -1 : 0;
 }

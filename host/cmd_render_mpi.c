@@ -269,8 +269,8 @@ static int combine(Combine *c)
 }
 
 /* Rank 0: the combined image to the EXR (and PNG). */
-static int write_combined(Combine *c, const SnScene *s, const SnRenderArgs *a, const char *out, double seconds,
-                          char *msg, size_t msglen)
+static int write_combined(Combine *c, const SnScene *s, const SnFeatures *f, const SnRenderArgs *a, const char *out,
+                          double seconds, char *msg, size_t msglen)
 {
     SnImage *img = &c->img;
     sn_sums_mean(&c->sums, img);
@@ -279,7 +279,7 @@ static int write_combined(Combine *c, const SnScene *s, const SnRenderArgs *a, c
     if (!meta)
         snprintf(msg, msglen, "out of memory");
     else {
-        sn_image_meta_for(c->r, s, seconds, meta);
+        sn_image_meta_for(c->r, s, f, seconds, meta);
         sn_meta_set_ranges(meta, c->ranges, c->n_ranges);
         rc = sn_write_image_files(img, meta, a, out, msg, msglen) ? SN_EXIT_SYSTEM : SN_EXIT_OK;
     }
@@ -342,15 +342,12 @@ int sn_render_mpi(int argc, char **argv)
     /* Every rank must render the same scene: rank 0's identity against each rank's own. */
     char id[192] = "", id0[192];
     if (!code) {
-        SnRenderer like;
-        SnImageMeta *m = malloc(sizeof *m);
-        memset(&like, 0, sizeof like);
-        like.seed = s.seed;
-        like.max_depth = (uint32_t)s.max_depth;
-        like.use_double = a.use_double;
+        sn_features_for(&a, &s, &f);
+        SnImageMeta *m = calloc(1, sizeof *m);
         if (m) {
-            sn_image_meta_for(&like, &s, 0, m);
-            snprintf(id, sizeof id, "scene %s, seed %u, %s", m->scene, m->seed, m->precision);
+            sn_image_identity(&s, &f, a.use_double, m);
+            snprintf(id, sizeof id, "scene %s, integrator %s, seed %u, %s", m->scene, m->integrator, m->seed,
+                     m->precision);
             free(m);
         }
     }
@@ -365,7 +362,6 @@ int sn_render_mpi(int argc, char **argv)
         code = SN_EXIT_INPUT;
     }
     if (!code) {
-        sn_features_for(&a, &s, &f);
         if (sn_cl_open(a.device, &cl, msg, sizeof msg))
             code = SN_EXIT_SYSTEM;
         else
@@ -443,7 +439,7 @@ int sn_render_mpi(int argc, char **argv)
             }
             if (v[7]) { /* a snapshot: the image so far, combined; a failed write stops the job */
                 if ((status = combine(&c))) break;
-                if (job.rank == 0 && pixels_spp && write_combined(&c, &s, &a, out, elapsed, msg, sizeof msg))
+                if (job.rank == 0 && pixels_spp && write_combined(&c, &s, &f, &a, out, elapsed, msg, sizeof msg))
                     failed = 1;
                 last_snap = sn_now();
             }
@@ -458,7 +454,7 @@ int sn_render_mpi(int argc, char **argv)
      * which mpirun reports as the job's. */
     if (!status && pixels_spp > 0) {
         status = combine(&c);
-        if (!status && job.rank == 0 && (status = write_combined(&c, &s, &a, out, seconds, msg, sizeof msg)))
+        if (!status && job.rank == 0 && (status = write_combined(&c, &s, &f, &a, out, seconds, msg, sizeof msg)))
             fprintf(stderr, "snell: %s\n", msg);
         double kernel = (double)c.kernel_us * 1e-6;
         if (!status && job.rank == 0) {

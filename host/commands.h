@@ -38,7 +38,13 @@ int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *com
 void sn_features_for(const SnRenderArgs *a, const SnScene *s, SnFeatures *f);
 /* Loads the scene and applies the command-line overrides. */
 int sn_load_scene_for(const SnRenderArgs *a, SnScene *s, char *err, size_t errlen);
-void sn_image_meta_for(const SnRenderer *r, const SnScene *s, double seconds, SnImageMeta *m);
+/* What identifies a render's image in its header (and what `snell merge`, a resumed reference and
+ * the ranks of an MPI job compare): the scene's hash, size and max depth, the seed, the precision
+ * and the integrator as it takes effect. Not what leaves the image's bits alone (samples per
+ * launch, kernel specialisation, work-group size, the number of MPI ranks). */
+void sn_image_identity(const SnScene *s, const SnFeatures *f, int use_double, SnImageMeta *m);
+/* The header of the image a renderer holds: its identity, spp, sample range and seconds. */
+void sn_image_meta_for(const SnRenderer *r, const SnScene *s, const SnFeatures *f, double seconds, SnImageMeta *m);
 /* Runs passes until the spp target, the time limit, a signal or the hook says stop; with out (and
  * img, allocated at the render's size) writes --snapshot-every snapshots there. */
 int sn_render_loop(SnRenderer *r, const SnScene *s, const SnFeatures *f, const SnRenderArgs *a, const char *out,

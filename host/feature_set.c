@@ -81,6 +81,13 @@ int sn_features_check_supported(const SnScene *s, const char *file, char *err, s
     return 0;
 }
 
+int sn_features_nee_effective(const SnFeatures *f, const SnScene *s)
+{
+    SnFeatures own;
+    sn_features_of_scene(s, &own);
+    return f->on[SN_FEAT_NEE] && own.on[SN_FEAT_NEE];
+}
+
 void sn_features_options(const SnFeatures *f, char *buf, size_t n)
 {
     for (int i = 0; i < SN_FEAT_COUNT; ++i) {

@@ -47,6 +47,10 @@ void sn_features_of_scene(const SnScene *scene, SnFeatures *out);
 void sn_features_all(SnFeatures *out);
 /* -1 with "FILE: objects[i]: ... not supported yet" if the scene uses an unsupported feature. */
 int sn_features_check_supported(const SnScene *scene, const char *file, char *err, size_t errlen);
+/* Whether next-event estimation takes effect in a render with features f: built in, and the scene
+ * has a diffuse surface and a light to sample (otherwise the kernel's NEE code adds nothing and
+ * changes no bit). What the image header records as its integrator. */
+int sn_features_nee_effective(const SnFeatures *f, const SnScene *scene);
 /* Appends " -DSN_HAS_X" for each feature on, and " -DSN_N_X=n" for each baked-in count, to buf. */
 void sn_features_options(const SnFeatures *f, char *buf, size_t n);
 

@@ -277,6 +277,10 @@ static exr_result_t set_meta_attrs(exr_context_t ctx, int part, const SnImageMet
         rv = set_string_attr(ctx, part, "snell:scene", m->scene, sizeof m->scene);
     if (rv == EXR_ERR_SUCCESS)
         rv = set_string_attr(ctx, part, "snell:precision", m->precision, sizeof m->precision);
+    if (rv == EXR_ERR_SUCCESS)
+        rv = set_string_attr(ctx, part, "snell:integrator", m->integrator, sizeof m->integrator);
+    if (rv == EXR_ERR_SUCCESS && m->max_depth > 0)
+        rv = exr_attr_set_double(ctx, part, "snell:maxDepth", (double)m->max_depth);
     if (rv == EXR_ERR_SUCCESS && m->n_ranges > 0) {
         /* "BEGIN+COUNT BEGIN+COUNT ...": each at most 20 + 1 + 20 digits and a separator */
         int n = m->n_ranges < SN_MAX_SAMPLE_RANGES ? m->n_ranges : SN_MAX_SAMPLE_RANGES;
@@ -566,6 +570,8 @@ static void read_meta(exr_const_context_t ctx, SnImageMeta *m)
     get_string_attr(ctx, "snell:version", m->version, sizeof m->version);
     get_string_attr(ctx, "snell:scene", m->scene, sizeof m->scene);
     get_string_attr(ctx, "snell:precision", m->precision, sizeof m->precision);
+    get_string_attr(ctx, "snell:integrator", m->integrator, sizeof m->integrator);
+    if (get_number_attr(ctx, "snell:maxDepth", &d)) m->max_depth = (d >= 1.0 && d <= 4294967295.0) ? (uint32_t)d : 0;
     read_ranges(ctx, m);
 }
 

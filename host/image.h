@@ -27,8 +27,12 @@ typedef struct {
     uint32_t seed;          /* render.seed (snell:seed) */
     double seconds;         /* rendering wall time (snell:seconds) */
     char version[32];       /* renderer version (snell:version) */
-    char scene[64];         /* hex hash identifying the scene and its render settings (snell:scene) */
+    char scene[64];         /* the scene's hash, size and max depth: "HASH-WxH-dD" (snell:scene) */
     char precision[8];      /* "float" or "double" (snell:precision) */
+    /* The estimator's settings, each its own attribute so that a refusal can name the one that
+     * differs (with size, seed, precision and the scene above: the image's identity). */
+    char integrator[8];     /* "path" or "nee", as it took effect (snell:integrator; "" if not recorded) */
+    uint32_t max_depth;     /* render.max_depth as rendered (snell:maxDepth; 0 if not recorded) */
     int has_snell;          /* on read: 1 if the file carried snell:spp */
     /* The sample indices in the image (snell:sampleRanges), sorted and disjoint, adjacent ones
      * joined; their lengths sum to spp. 0 ranges: not recorded (written without the attribute;

@@ -70,29 +70,45 @@ void sn_range_text(SnSampleRange r, char *buf, size_t n)
     snprintf(buf, n, "%llu..%llu", (unsigned long long)r.begin, (unsigned long long)r.end);
 }
 
+/* Two recorded strings, "(not recorded)" for an empty one. */
+static const char *strings_differ(const char *a, const char *b, char *va, char *vb, size_t n)
+{
+    if (strcmp(a, b) == 0) return NULL;
+    snprintf(va, n, "%s", a[0] ? a : "(not recorded)");
+    snprintf(vb, n, "%s", b[0] ? b : "(not recorded)");
+    return "";
+}
+
 const char *sn_meta_mismatch(int aw, int ah, const SnImageMeta *am, int bw, int bh, const SnImageMeta *bm,
-                             char *va, char *vb, size_t n)
+                             int same_expectation, char *va, char *vb, size_t n)
 {
     if (aw != bw || ah != bh) {
         snprintf(va, n, "%dx%d", aw, ah);
         snprintf(vb, n, "%dx%d", bw, bh);
         return "size";
     }
-    if (strcmp(am->scene, bm->scene) != 0) {
+    /* an image from before snell:integrator: its scene id hashed the scene file's text */
+    if (!am->integrator[0] != !bm->integrator[0]) {
         snprintf(va, n, "%s", am->scene[0] ? am->scene : "(none)");
         snprintf(vb, n, "%s", bm->scene[0] ? bm->scene : "(none)");
-        return "scene (file, size or max depth)";
+        return "scene id (one of them recorded by an older snell, which hashed the scene file's text: render it "
+               "again)";
     }
-    if (am->seed != bm->seed) {
+    /* the estimator's settings, one by one (a setting a later issue adds goes here and into
+     * sn_image_identity) */
+    if (am->max_depth && bm->max_depth && am->max_depth != bm->max_depth) { /* else in the scene id */
+        snprintf(va, n, am->max_depth ? "%u" : "(not recorded)", am->max_depth);
+        snprintf(vb, n, bm->max_depth ? "%u" : "(not recorded)", bm->max_depth);
+        return "max depth";
+    }
+    if (!same_expectation && strings_differ(am->integrator, bm->integrator, va, vb, n)) return "integrator";
+    if (!same_expectation && am->seed != bm->seed) {
         snprintf(va, n, "%u", am->seed);
         snprintf(vb, n, "%u", bm->seed);
         return "seed";
     }
-    if (strcmp(am->precision, bm->precision) != 0) {
-        snprintf(va, n, "%s", am->precision[0] ? am->precision : "(none)");
-        snprintf(vb, n, "%s", bm->precision[0] ? bm->precision : "(none)");
-        return "precision";
-    }
+    if (!same_expectation && strings_differ(am->precision, bm->precision, va, vb, n)) return "precision";
+    if (strings_differ(am->scene, bm->scene, va, vb, n)) return "scene (camera, background, objects or materials)";
     return NULL;
 }
 

@@ -29,10 +29,14 @@ void sn_range_text(SnSampleRange r, char *buf, size_t n);
 /* ---- compatibility ---------------------------------------------------------------------- */
 
 /* What keeps two snell renders (size aw x ah with header am, bw x bh with bm) from being
- * combined: NULL when nothing does; else "size", "scene (file, size or max depth)", "seed" or
- * "precision", with the two values written to va and vb (n bytes each). */
+ * combined: NULL when nothing does; else the setting that differs — "size", "max depth",
+ * "integrator", "seed", "precision" or "scene (camera, background, objects or materials)", or the
+ * scene id when one image is from before snell:integrator (another identity) — with
+ * the two values written to va and vb (n bytes each). With `same_expectation` only what changes
+ * the image the samples converge to is compared (size, max depth, scene: a reference for
+ * `snell converge` may have another seed, precision or integrator). */
 const char *sn_meta_mismatch(int aw, int ah, const SnImageMeta *am, int bw, int bh, const SnImageMeta *bm,
-                             char *va, char *vb, size_t n);
+                             int same_expectation, char *va, char *vb, size_t n);
 
 /* ---- sums of samples -------------------------------------------------------------------- */
 

@@ -564,13 +564,39 @@ static int load_objects(const Ctx *c, json_t *root, SnScene *s)
     return rc;
 }
 
-/* The scene's identity: FNV-1a over its canonical JSON text (compact, sorted keys), streamed
- * from the encoder so that no copy of a large scene is made. */
-static int fnv1a(const char *buf, size_t size, void *data)
+/* The scene's identity (SnScene.hash): FNV-1a over what the image is made of, as loaded: the
+ * camera, the background and the objects in order, each with its material's properties (not its
+ * name: unused materials and names change nothing). The image and render blocks are left out:
+ * the command line overrides them, and the headers record size, depth, seed and integrator
+ * themselves, as the render used them. */
+static void fnv1a(uint64_t *h, const void *data, size_t size)
 {
-    uint64_t *h = data;
-    for (size_t i = 0; i < size; ++i) *h = (*h ^ (unsigned char)buf[i]) * 1099511628211ull;
-    return 0;
+    const unsigned char *b = data;
+    for (size_t i = 0; i < size; ++i) *h = (*h ^ b[i]) * 1099511628211ull;
+}
+
+static uint64_t content_hash(const SnScene *s)
+{
+    uint64_t h = 1469598103934665603ull;
+    fnv1a(&h, s->position, sizeof s->position);
+    fnv1a(&h, s->look_at, sizeof s->look_at);
+    fnv1a(&h, s->up, sizeof s->up);
+    fnv1a(&h, &s->fov, sizeof s->fov);
+    fnv1a(&h, s->background, sizeof s->background);
+    for (int i = 0; i < s->n_objects; ++i) {
+        const SnSceneObject *o = &s->objects[i];
+        const SnSceneMaterial *m = &s->materials[o->material];
+        int32_t types[2] = {o->type, m->type};
+        fnv1a(&h, types, sizeof types);
+        fnv1a(&h, o->a, sizeof o->a);
+        fnv1a(&h, o->b, sizeof o->b);
+        fnv1a(&h, &o->r0, sizeof o->r0);
+        fnv1a(&h, &o->r1, sizeof o->r1);
+        fnv1a(&h, m->color, sizeof m->color);
+        fnv1a(&h, m->emission, sizeof m->emission);
+        fnv1a(&h, &m->ior, sizeof m->ior);
+    }
+    return h;
 }
 
 /* jansson's allocations while a scene is parsed and checked are counted against a budget, so that
@@ -619,10 +645,7 @@ static int load_root(const Ctx *c, json_t *root, SnScene *s)
     if (check_keys(c, "", root, keys) || load_camera(c, root, s) || load_image_render(c, root, s)
         || load_materials(c, root, s) || load_objects(c, root, s))
         return -1;
-    s->hash = 1469598103934665603ull;
-    if (json_dump_callback(root, fnv1a, &s->hash, JSON_COMPACT | JSON_SORT_KEYS))
-        return fail(c, NULL, "the scene needs more than %d MiB of parser memory (snell's limit)",
-                    (int)(SN_MAX_PARSE_BYTES >> 20));
+    s->hash = content_hash(s);
     return 0;
 }
 

@@ -46,7 +46,8 @@ typedef struct {
     int n_materials;
     SnSceneObject *objects;
     int n_objects;
-    uint64_t hash; /* of the canonical JSON text: identifies the scene in image headers */
+    uint64_t hash; /* of the camera, background, objects and their materials as loaded (not the image
+                      and render blocks, which the command line overrides): the scene in image headers */
 } SnScene;
 
 /* Loads and validates PATH. On failure returns -1 with a one-line message in err (valid UTF-8, no

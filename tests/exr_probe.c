@@ -25,9 +25,10 @@ int main(int argc, char **argv)
         else
             ++nonfinite;
     }
-    printf("width=%d height=%d spp=%llu seed=%u seconds=%.3f precision=%s scene=%s nonfinite=%ld mean=%.6g\n",
+    printf("width=%d height=%d spp=%llu seed=%u seconds=%.3f precision=%s scene=%s nonfinite=%ld mean=%.6g "
+           "integrator=%s max_depth=%u\n",
            img.width, img.height, (unsigned long long)m.spp, m.seed, m.seconds, m.precision, m.scene, nonfinite,
-           sum / ((double)img.width * img.height * 3));
+           sum / ((double)img.width * img.height * 3), m.integrator, m.max_depth);
     sn_image_free(&img);
     return 0;
 }

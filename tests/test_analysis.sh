@@ -96,6 +96,14 @@ check "resume other seed" 1 "seed is 7, this render's is 3" "$snell" reference t
 check "resume other precision" 1 "precision is double" "$snell" reference tiny.json --spp 32 --precision float -o r.exr
 check "resume other size" 1 "size is 32x24" "$snell" reference tiny.json --spp 32 --width 16 -o r.exr
 check "resume other scene" 1 "cannot resume r.exr: its scene" "$snell" reference other.json --spp 32 -o r.exr
+check "resume other integrator" 1 "cannot resume r.exr: its integrator is nee, this render's is path" \
+    "$snell" reference tiny.json --spp 32 --integrator path -o r.exr
+check "resume other depth" 1 "cannot resume r.exr: its max depth is 4, this render's is 9" \
+    "$snell" reference tiny.json --spp 32 --max-depth 9 -o r.exr
+# the scene file's render block is not the identity: a copy saying seed 7 and other spp resumes it
+sed 's/"render": {"spp": 4, "max_depth": 4, "seed": 7}/"render": {"spp": 99, "max_depth": 4, "seed": 7}/' tiny.json > tiny99.json
+cp r.exr r-copy.exr
+check "resume from a file with another spp" 0 "added 8 to 24" "$snell" reference tiny99.json --spp 32 -o r-copy.exr
 echo "not an image" > text.exr
 check "resume non-EXR" 1 "not an OpenEXR file" "$snell" reference tiny.json --spp 8 -o text.exr
 [ "$(spp_of r.exr)" = 24 ] && pass || fail "a refusal changed r.exr: spp $(spp_of r.exr)"
@@ -116,7 +124,13 @@ ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left behind: $(ls)" || pa
 # ---- converge
 check "reference 4096" 0 "" "$snell" reference tiny.json --spp 4096 -o ref.exr -q
 check "converge other size" 1 "ref.exr is 32x24 but the render is 16x24" "$snell" converge tiny.json --reference ref.exr --spp 8 --width 16
-check "converge other scene" 1 "another scene" "$snell" converge other.json --reference ref.exr --spp 8
+check "converge other scene" 1 "ref.exr shows another image: its scene (camera, background, objects or materials) is" \
+    "$snell" converge other.json --reference ref.exr --spp 8
+check "converge other depth" 1 "ref.exr shows another image: its max depth is 4, this render's is 3" \
+    "$snell" converge tiny.json --reference ref.exr --spp 8 --max-depth 3
+# a reference of another integrator shows the same image: accepted (path against a NEE reference)
+check "converge --integrator path against a nee reference" 0 "integrator path" \
+    "$snell" converge tiny.json --reference ref.exr --spp 8 --integrator path
 check "converge plot without gnuplot" 3 "gnuplot-nox" env PATH=/nonexistent "$snell" converge tiny.json --reference ref.exr --spp 8 --plot p.png
 
 check "converge --spp" 0 "fit (float)" "$snell" converge tiny.json --reference ref.exr --spp 256 --csv c.csv --plot c.png

@@ -77,6 +77,51 @@ static void test_ranges(void)
     free(m);
 }
 
+/* Which setting keeps two headers apart, named in that order: size, max depth, integrator, seed,
+ * precision, scene; a reference for converge compares only what changes the expected image. */
+static void test_mismatch(void)
+{
+    SnImageMeta *a = calloc(1, sizeof *a), *b = calloc(1, sizeof *b);
+    snprintf(a->scene, sizeof a->scene, "0123456789abcdef-4x3-d16");
+    snprintf(a->precision, sizeof a->precision, "float");
+    snprintf(a->integrator, sizeof a->integrator, "nee");
+    a->max_depth = 16;
+    a->seed = 7;
+    char va[128], vb[128];
+    const char *w;
+    *b = *a;
+    CHECK(sn_meta_mismatch(4, 3, a, 4, 3, b, 0, va, vb, sizeof va) == NULL, "equal headers differ");
+    snprintf(b->integrator, sizeof b->integrator, "path");
+    w = sn_meta_mismatch(4, 3, b, 4, 3, a, 0, va, vb, sizeof va);
+    CHECK(w && strcmp(w, "integrator") == 0 && strcmp(va, "path") == 0 && strcmp(vb, "nee") == 0,
+          "integrator: %s %s %s", w ? w : "NULL", va, vb);
+    CHECK(sn_meta_mismatch(4, 3, b, 4, 3, a, 1, va, vb, sizeof va) == NULL, "same expectation: integrator ignored");
+    *b = *a;
+    b->max_depth = 5;
+    snprintf(b->scene, sizeof b->scene, "0123456789abcdef-4x3-d5");
+    w = sn_meta_mismatch(4, 3, b, 4, 3, a, 1, va, vb, sizeof va);
+    CHECK(w && strcmp(w, "max depth") == 0 && strcmp(va, "5") == 0 && strcmp(vb, "16") == 0, "max depth: %s",
+          w ? w : "NULL");
+    *b = *a;
+    b->seed = 8;
+    snprintf(b->precision, sizeof b->precision, "double");
+    w = sn_meta_mismatch(4, 3, b, 4, 3, a, 0, va, vb, sizeof va);
+    CHECK(w && strcmp(w, "seed") == 0, "seed first: %s", w ? w : "NULL");
+    CHECK(sn_meta_mismatch(4, 3, b, 4, 3, a, 1, va, vb, sizeof va) == NULL, "same expectation: seed, precision ignored");
+    *b = *a;
+    b->scene[0] = 'f';
+    w = sn_meta_mismatch(4, 3, b, 4, 3, a, 1, va, vb, sizeof va);
+    CHECK(w && strncmp(w, "scene (", 7) == 0, "scene: %s", w ? w : "NULL");
+    /* an image from before snell:integrator: its identity was another hash */
+    *b = *a;
+    b->integrator[0] = '\0';
+    b->max_depth = 0;
+    w = sn_meta_mismatch(4, 3, b, 4, 3, a, 1, va, vb, sizeof va);
+    CHECK(w && strstr(w, "older snell"), "an older header: %s", w ? w : "NULL");
+    free(a);
+    free(b);
+}
+
 static void fill(SnImage *img, float v)
 {
     for (size_t i = 0; i < (size_t)img->width * img->height * 3; ++i) img->rgb[i] = v + 0.001f * (float)(i % 7);
@@ -249,6 +294,7 @@ int main(void)
         return 1;
     }
     test_ranges();
+    test_mismatch();
     test_header_ranges();
     test_merge_command();
     char cmd[300];

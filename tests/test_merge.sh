@@ -60,6 +60,8 @@ r --spp 4 --sample-offset 100 --width 12 -o small.exr
 r --spp 4 --sample-offset 100 --seed 5 -o seed.exr
 r --spp 4 --sample-offset 100 --precision double -o double.exr
 r --spp 4 --sample-offset 6 -o overlap.exr
+r --spp 4 --sample-offset 100 --integrator path -o path.exr
+r --spp 4 --sample-offset 100 --max-depth 5 -o depth.exr
 echo "not an image" > text.exr
 refuse() { # NAME PATTERN FILES...
     local name=$1 pat=$2
@@ -73,9 +75,12 @@ refuse "overlap" "overlap.exr: its samples 6..10 overlap a.exr's samples 0..8" a
 refuse "itself" "a.exr: its samples 0..8 overlap a.exr's samples 0..8" a.exr a.exr
 refuse "merged overlap" "b.exr: its samples 8..16 overlap m.exr's samples 0..16" m.exr b.exr
 refuse "size" "small.exr: its size is 12x18, a.exr's is 24x18" a.exr small.exr
-refuse "scene" "other.exr: its scene (file, size or max depth) is" a.exr other.exr
+refuse "scene" "other.exr: its scene (camera, background, objects or materials) is" a.exr other.exr
 refuse "seed" "seed.exr: its seed is 5, a.exr's is 0" a.exr seed.exr
 refuse "precision" "double.exr: its precision is double, a.exr's is float" a.exr double.exr
+# every setting of the estimator is part of the identity, and the refusal names the one that differs
+refuse "integrator" "path.exr: its integrator is path, a.exr's is nee" a.exr path.exr
+refuse "max depth" "depth.exr: its max depth is 5, a.exr's is 16" a.exr depth.exr
 refuse "missing" "cannot read missing.exr" a.exr missing.exr
 refuse "not EXR" "text.exr: not an OpenEXR file" a.exr text.exr
 # an output that is an input, or both outputs one file: a usage error, nothing read or written
@@ -99,6 +104,28 @@ refuse_usage "-o m.png" "snell merge: -o m.png: -o writes an OpenEXR image (a PN
 [ ! -e mm.exr ] && [ ! -e m.png ] && pass || fail "a refused merge wrote: $(ls)"
 check "--exposure without --png" 0 "warning: --exposure has no effect without --png" "$snell" merge a.exr b.exr -o mm.exr --exposure 1 -q
 check "unwritable output" 1 "cannot write /nonexistent-dir/x.exr" "$snell" merge a.exr b.exr -o /nonexistent-dir/x.exr
+
+# ---- the identity hashes the settings in effect, not the scene file's render block: a file saying
+# seed 7 (and other spp) renders the image a --seed 7 override of the file saying 0 renders
+sed 's/"render": {"spp": 256, "max_depth": 16, "seed": 0}/"render": {"spp": 3, "max_depth": 16, "seed": 7}/' "$scene" > seed7.json
+cmp -s "$scene" seed7.json && fail "seed7.json is not another file"
+r --spp 8 --seed 7 -o s7a.exr
+"$snell" render seed7.json -q --width 24 --height 18 --spp 8 --sample-offset 8 -o s7b.exr
+check "--seed 7 merges with a file saying seed 7" 0 "merged 2 images: 16 spp" "$snell" merge s7a.exr s7b.exr -o s7.exr
+r --spp 16 --seed 7 -o s7whole.exr
+within s7.exr s7whole.exr 1e-5
+# an integrator asked for but without effect is not recorded as such: nee on a scene with no light
+# to sample is path tracing, bit for bit, and merges with it
+printf '%s' '{"camera": {"position": [0, 0, 4], "look_at": [0, 0, 0], "fov": 40}, "image": {"width": 8, "height": 6},
+ "render": {"spp": 2}, "materials": {"m": {"type": "diffuse", "color": [0.5, 0.5, 0.5]}, "e": {"type": "emitter", "emission": [1, 1, 1]}},
+ "objects": [{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "m"},
+             {"type": "plane", "point": [0, 3, 0], "normal": [0, -1, 0], "material": "e"}]}' > unlit.json
+"$snell" render unlit.json -q --spp 4 --integrator nee -o u1.exr
+"$snell" render unlit.json -q --spp 4 --sample-offset 4 --integrator path --no-specialize -o u2.exr
+check "no-effect nee merges with path" 0 "merged 2 images" "$snell" merge u1.exr u2.exr -o u.exr
+"$probe" u1.exr | grep -q " integrator=path max_depth=16$" && pass || fail "u1.exr's header: $("$probe" u1.exr)"
+"$snell" render unlit.json -q --spp 4 --integrator path -o u3.exr
+within u1.exr u3.exr 0
 
 # ---- usage
 check "merge --help" 0 "usage: snell merge" "$snell" merge --help
