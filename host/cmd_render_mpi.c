@@ -256,8 +256,9 @@ static int combine(Combine *c)
             const uint64_t *ri = c->all + 4 * i;
             SnSampleRange add = {ri[0], ri[0] + ri[1]};
             if (sn_ranges_add(c->ranges, &c->n_ranges, add, NULL)) { /* disjoint by construction */
-                snprintf(msg, sizeof msg, "the ranks' sample ranges overlap (rank %d: %llu..%llu)", i,
-                         (unsigned long long)add.begin, (unsigned long long)add.end);
+                char text[64];
+                sn_range_text(add, text, sizeof text);
+                snprintf(msg, sizeof msg, "the ranks' sample ranges overlap (rank %d: samples %s)", i, text);
                 code = SN_EXIT_SYSTEM;
             }
             c->sums.spp += ri[1];

@@ -67,7 +67,10 @@ void sn_meta_set_ranges(SnImageMeta *m, const SnSampleRange *set, int n)
 
 void sn_range_text(SnSampleRange r, char *buf, size_t n)
 {
-    snprintf(buf, n, "%llu..%llu", (unsigned long long)r.begin, (unsigned long long)r.end);
+    if (r.end <= r.begin)
+        snprintf(buf, n, "none");
+    else
+        snprintf(buf, n, "%llu..%llu", (unsigned long long)r.begin, (unsigned long long)(r.end - 1));
 }
 
 /* Two recorded strings, "(not recorded)" for an empty one. */

@@ -23,7 +23,8 @@ uint64_t sn_meta_sample_end(const SnImageMeta *m);
 int sn_ranges_add(SnSampleRange *set, int *n, SnSampleRange add, SnSampleRange *clash);
 /* Sets m->ranges (and n_ranges, sample_offset = the first index, spp = the total). */
 void sn_meta_set_ranges(SnImageMeta *m, const SnSampleRange *set, int n);
-/* "BEGIN..END" (END exclusive) for messages. */
+/* "FIRST..LAST" for messages, both included (samples 0..7 are 8 samples), the convention of every
+ * message and help text (K..K+spp-1); "none" for an empty range. The header says BEGIN+COUNT. */
 void sn_range_text(SnSampleRange r, char *buf, size_t n);
 
 /* ---- compatibility ---------------------------------------------------------------------- */

@@ -64,6 +64,15 @@ static void test_ranges(void)
     CHECK(sn_ranges_add(set, &n, (SnSampleRange){1, 2}, NULL) == 0 && n == SN_MAX_SAMPLE_RANGES - 1,
           "a join still fits at the cap");
 
+    /* messages name a range by its first and last sample, as --help does (K..K+spp-1) */
+    char text[64];
+    sn_range_text((SnSampleRange){0, 8}, text, sizeof text);
+    CHECK(strcmp(text, "0..7") == 0, "8 samples from 0: %s", text);
+    sn_range_text((SnSampleRange){5, 6}, text, sizeof text);
+    CHECK(strcmp(text, "5..5") == 0, "one sample: %s", text);
+    sn_range_text((SnSampleRange){3, 3}, text, sizeof text);
+    CHECK(strcmp(text, "none") == 0, "empty: %s", text);
+
     /* a header without snell:sampleRanges holds [sample_offset, +spp) */
     SnImageMeta *m = calloc(1, sizeof *m);
     m->spp = 8;

@@ -38,7 +38,7 @@ r --spp 16 -o whole.exr
 r --spp 8 -o a.exr
 r --spp 8 --sample-offset 8 -o b.exr
 "$probe" b.exr | grep -q "spp=8 " && pass || fail "b.exr header: $("$probe" b.exr)"
-check "merge halves" 0 "merged 2 images: 16 spp at 24x18, samples 0..16" "$snell" merge a.exr b.exr -o m.exr
+check "merge halves" 0 "merged 2 images: 16 spp at 24x18, samples 0..15" "$snell" merge a.exr b.exr -o m.exr
 # the merged image holds the same samples: equal up to the rounding of the stored float means
 within m.exr whole.exr 1e-5
 "$probe" m.exr | grep -q "width=24 height=18 spp=16 seed=0" && pass || fail "merged header: $("$probe" m.exr)"
@@ -47,12 +47,13 @@ r --spp 5 -o p0.exr
 r --spp 4 --sample-offset 5 -o p1.exr
 r --spp 7 --sample-offset 9 -o p2.exr
 check "merge with a gap" 0 "and 1 more disjoint ranges" "$snell" merge p2.exr p0.exr -o gap.exr
-check "fill the gap" 0 "samples 0..16 ->" "$snell" merge gap.exr p1.exr -o filled.exr
+check "fill the gap" 0 "samples 0..15 ->" "$snell" merge gap.exr p1.exr -o filled.exr
 within filled.exr whole.exr 1e-5
 check "merge --png" 0 "" "$snell" merge a.exr b.exr -o m2.exr --png m2.png -q
 [ -s m2.png ] && [ ! -s out.txt ] && [ ! -s err.txt ] && pass || fail "merge --png -q: $(ls; cat err.txt)"
 
-# ---- refusals: one line naming the file, exit 1, nothing written
+# ---- refusals: one line naming the file, exit 1, nothing written; sample ranges read FIRST..LAST,
+# both included, as in --help (K..K+spp-1)
 sed 's/"fov": 39/"fov": 40/' "$scene" > other.json
 cmp -s "$scene" other.json && fail "other.json is not another scene"
 "$snell" render other.json -q --width 24 --height 18 --spp 4 --sample-offset 100 -o other.exr
@@ -71,9 +72,9 @@ refuse() { # NAME PATTERN FILES...
     [ "$(wc -l < err.txt)" -eq 1 ] && pass || fail "$name: not one line: $(cat err.txt)"
     [ ! -e refused.exr ] && ! ls refused.exr.* > /dev/null 2>&1 && pass || fail "$name: wrote an output"
 }
-refuse "overlap" "overlap.exr: its samples 6..10 overlap a.exr's samples 0..8" a.exr overlap.exr
-refuse "itself" "a.exr: its samples 0..8 overlap a.exr's samples 0..8" a.exr a.exr
-refuse "merged overlap" "b.exr: its samples 8..16 overlap m.exr's samples 0..16" m.exr b.exr
+refuse "overlap" "overlap.exr: its samples 6..9 overlap a.exr's samples 0..7" a.exr overlap.exr
+refuse "itself" "a.exr: its samples 0..7 overlap a.exr's samples 0..7" a.exr a.exr
+refuse "merged overlap" "b.exr: its samples 8..15 overlap m.exr's samples 0..15" m.exr b.exr
 refuse "size" "small.exr: its size is 12x18, a.exr's is 24x18" a.exr small.exr
 refuse "scene" "other.exr: its scene (camera, background, objects or materials) is" a.exr other.exr
 refuse "seed" "seed.exr: its seed is 5, a.exr's is 0" a.exr seed.exr
