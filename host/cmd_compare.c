@@ -115,6 +115,27 @@ static void print_table(const SnMetrics *mt, FILE *f)
     }
 }
 
+/* The threshold check in words, with the reason it fails: the metric above the threshold, the
+ * metric not computable, or non-finite pixels in A (which fail it whatever the metric says). */
+static void threshold_verdict(const char *metric, double value, double threshold, long nonfinite_a, char *out,
+                              size_t n)
+{
+    char v[32], t[32], bad[96] = "";
+    fmt(v, sizeof v, value, "%.6g");
+    sn_fmt_real(t, sizeof t, threshold);
+    if (nonfinite_a > 0)
+        snprintf(bad, sizeof bad, "%ld non-finite pixel%s in A", nonfinite_a, nonfinite_a == 1 ? "" : "s");
+    if (value != value)
+        snprintf(out, n, "%s cannot be computed (no value is finite in both images)%s%s: the check fails", metric,
+                 bad[0] ? ", and " : "", bad);
+    else if (!(value <= threshold))
+        snprintf(out, n, "%s %s exceeds the threshold %s%s%s", metric, v, t, bad[0] ? ", and " : "", bad);
+    else if (bad[0])
+        snprintf(out, n, "%s: the check fails (%s %s is within the threshold %s)", bad, metric, v, t);
+    else
+        snprintf(out, n, "%s %s <= %s", metric, v, t);
+}
+
 int sn_cmd_compare(int argc, char **argv)
 {
     enum { O_JSON = 256, O_DIFF, O_THRESHOLD, O_METRIC };
@@ -232,22 +253,15 @@ int sn_cmd_compare(int argc, char **argv)
         print_table(&mt, stdout);
         if (diff) printf("\ndifference image: %s\n", diff);
         if (have_threshold) {
-            char v[32];
-            fmt(v, sizeof v, value, "%.6g");
-            printf("%sthreshold: %s %s %s %g%s\n", diff ? "" : "\n", k_metrics[metric], v,
-                   exceeded ? "exceeds" : "<=", threshold,
-                   mt.overall.nonfinite_a > 0 ? " (A has non-finite pixels)" : "");
+            char verdict[256];
+            threshold_verdict(k_metrics[metric], value, threshold, mt.overall.nonfinite_a, verdict, sizeof verdict);
+            printf("%sthreshold: %s\n", diff ? "" : "\n", verdict);
         }
     }
     if (exceeded) {
-        char v[32];
-        fmt(v, sizeof v, value, "%.6g");
-        if (mt.overall.nonfinite_a > 0 && value <= threshold)
-            fprintf(stderr, "snell compare: %s has %ld non-finite pixels (threshold check fails)\n", pa,
-                    mt.overall.nonfinite_a);
-        else
-            fprintf(stderr, "snell compare: %s: %s %s exceeds the threshold %g\n", pa, k_metrics[metric], v,
-                    threshold);
+        char verdict[256];
+        threshold_verdict(k_metrics[metric], value, threshold, mt.overall.nonfinite_a, verdict, sizeof verdict);
+        fprintf(stderr, "snell compare: %s: %s\n", pa, verdict);
         status = SN_EXIT_INPUT;
     }
 done:

@@ -270,6 +270,17 @@ static void test_nonfinite(void)
     const char *args2[] = {"--threshold", "10", pa, pb};
     rc = run_compare(4, args2);
     CHECK(rc == 1 && strstr(err_text, "non-finite"), "non-finite A under --threshold: exit %d (%s)", rc, err_text);
+    /* ... and both the table and the error give that reason, not "rmse 0.25 exceeds 10" */
+    CHECK(strstr(out_text, "threshold: 1 non-finite pixel in A: the check fails (rmse 0.25 is within the threshold 10)")
+              && !strstr(out_text, "exceeds"),
+          "non-finite A: the table's threshold line: %s", out_text);
+    CHECK(strstr(err_text, "1 non-finite pixel in A: the check fails") && !strstr(err_text, "exceeds")
+              && strchr(err_text, '\n') == strrchr(err_text, '\n'),
+          "non-finite A: the message: %s", err_text);
+    const char *args2b[] = {"--threshold", "0.1", pa, pb}; /* above it too: both reasons */
+    rc = run_compare(4, args2b);
+    CHECK(rc == 1 && strstr(err_text, "rmse 0.25 exceeds the threshold 0.1, and 1 non-finite pixel in A"),
+          "non-finite A above the threshold: exit %d (%s)", rc, err_text);
     const char *args3[] = {"--threshold", "10", pb, pa}; /* B's non-finite values do not fail it */
     rc = run_compare(4, args3);
     CHECK(rc == 1, "swapped: A = nb.exr also has a non-finite pixel: exit %d", rc);
@@ -284,6 +295,11 @@ static void test_nonfinite(void)
     CHECK(rc == 0 && o && json_is_null(json_object_get(o, "rmse")) && num(o, "nonfinite_a") == 2,
           "all-NaN A: exit %d: %s", rc, out_text);
     json_decref(o);
+    const char *args5[] = {"--threshold", "1", pn, pb};
+    rc = run_compare(4, args5);
+    CHECK(rc == 1 && strstr(err_text, "rmse cannot be computed (no value is finite in both images), and 2 non-finite "
+                                      "pixels in A: the check fails") && !strstr(err_text, "exceeds"),
+          "all-NaN A under --threshold: exit %d (%s)", rc, err_text);
 }
 
 static void test_errors(void)
