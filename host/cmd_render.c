@@ -329,13 +329,48 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnFeatures *f, const S
     return status;
 }
 
-int sn_mpi_launched(int *size)
+/* The first of the variables that is set, as an integer (-1: none set). */
+static int env_int(const char *const *names, const char **which)
 {
-    /* Open MPI's mpirun sets OMPI_COMM_WORLD_*; PMIx and PMI launchers (srun) set PMIX_RANK/PMI_RANK. */
-    const char *n = getenv("OMPI_COMM_WORLD_SIZE");
-    if (!n) n = getenv("PMI_SIZE");
-    *size = n ? atoi(n) : 0;
-    return n || getenv("PMIX_RANK") || getenv("PMI_RANK");
+    for (; *names; ++names) {
+        const char *v = getenv(*names);
+        if (v && *v) {
+            if (which) *which = *names;
+            return atoi(v);
+        }
+    }
+    return -1;
+}
+
+int sn_mpi_launched(int *size, int *rank)
+{
+    /* Open MPI's mpirun sets OMPI_COMM_WORLD_*; PMI launchers (MPICH's hydra, srun) PMI_RANK and
+     * PMI_SIZE; PMIx ones (prterun, srun --mpi=pmix) PMIX_RANK, and the job size only through
+     * the PMIx server (Slurm also says SLURM_STEP_NUM_TASKS). */
+    static const char *const sizes[] = {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "SLURM_STEP_NUM_TASKS", NULL};
+    static const char *const ranks[] = {"OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK", NULL};
+    static const char *const launched[] = {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "PMI_RANK", NULL};
+    int n = env_int(sizes, NULL), r = env_int(ranks, NULL);
+    *size = n > 0 ? n : 0;
+    *rank = r;
+    return env_int(launched, NULL) >= 0;
+}
+
+int sn_mpi_alone(char *err, size_t errlen)
+{
+    int size, rank;
+    if (!sn_mpi_launched(&size, &rank) || size == 1) return 0;
+    static const char *const ranks[] = {"OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK", NULL};
+    const char *var = "a launcher variable";
+    env_int(ranks, &var);
+    if (size > 1)
+        snprintf(err, errlen, "started as one of %d MPI ranks, but this snell was built without MPI: every rank would "
+                 "render and write the same file (rebuild with libopenmpi-dev installed and -DSNELL_WITH_MPI=ON)", size);
+    else /* a PMIx launcher says the size only to an MPI library: it cannot be known to be 1 */
+        snprintf(err, errlen, "started by an MPI launcher (%s) that does not say the job's size, and this snell was "
+                 "built without MPI: each rank would render and write the same file (rebuild with libopenmpi-dev "
+                 "installed and -DSNELL_WITH_MPI=ON, or run snell without the launcher)", var);
+    return rank <= 0 ? -1 : -2;
 }
 
 int sn_check_sample_range(const SnRenderArgs *a, const SnScene *s, char *err, size_t errlen)
@@ -351,21 +386,17 @@ int sn_check_sample_range(const SnRenderArgs *a, const SnScene *s, char *err, si
 
 int sn_cmd_render(int argc, char **argv)
 {
-    int job_size;
-    if (sn_mpi_launched(&job_size)) {
 #ifdef SNELL_WITH_MPI
-        return sn_render_mpi(argc, argv);
+    int job_size, job_rank;
+    if (sn_mpi_launched(&job_size, &job_rank)) return sn_render_mpi(argc, argv);
 #else
-        if (job_size > 1) {
-            const char *rank = getenv("OMPI_COMM_WORLD_RANK");
-            if (!rank) rank = getenv("PMI_RANK");
-            if (!rank || atoi(rank) == 0)
-                fprintf(stderr, "snell: started as one of %d MPI ranks, but this snell was built without MPI "
-                                "(rebuild with libopenmpi-dev installed and -DSNELL_WITH_MPI=ON)\n", job_size);
-            return SN_EXIT_SYSTEM;
-        }
-#endif
+    char why[512];
+    int alone = sn_mpi_alone(why, sizeof why);
+    if (alone) {
+        if (alone == -1) fprintf(stderr, "snell: %s\n", why); /* rank 0 (or unknown) says it, once */
+        return SN_EXIT_SYSTEM;
     }
+#endif
     SnRenderArgs a;
     int rc = sn_parse_render_args(argc, argv, &a, "render");
     if (rc) return rc < 0 ? SN_EXIT_OK : rc;

@@ -70,9 +70,13 @@ int sn_write_image_files(const SnImage *img, const SnImageMeta *meta, const SnRe
  * launch, never past the spp target (0: none) or the time limit (0: none). */
 uint32_t sn_next_samples(const SnRenderer *r, uint64_t target, double limit, double elapsed, double per_sample,
                          uint32_t fixed);
-/* Whether an MPI launcher (mpirun, srun) started this process; *size: the job size if the
- * environment says (else 0). */
-int sn_mpi_launched(int *size);
+/* Whether an MPI launcher (mpirun, srun, prterun) started this process; *size: the job size if the
+ * environment says (else 0), *rank: this process's rank if it says (else -1). */
+int sn_mpi_launched(int *size, int *rank);
+/* For a build without MPI: 0 when this process may render on its own (no launcher, or a job of
+ * one rank); else the reason in err and -1 on rank 0 (or an unknown rank: it prints it) or -2 on
+ * the others. A job whose size the environment does not give (PMIx) cannot be known to be one. */
+int sn_mpi_alone(char *err, size_t errlen);
 
 int sn_cmd_render(int argc, char **argv);
 /* `snell render` as one rank of an MPI job (cmd_render_mpi.c; only with SNELL_WITH_MPI). */

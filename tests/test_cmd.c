@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include "cmd_util.h"
+#include "commands.h"
 #include "util.h"
 
 static int failures;
@@ -105,8 +106,37 @@ static void test_same_file(void)
     if (system(cmd) != 0) fprintf(stderr, "cannot remove %s\n", dir);
 }
 
+/* A build without MPI started by a launcher: alone only when the job is known to be one rank. */
+static void test_launcher(void)
+{
+    static const char *const vars[] = {"OMPI_COMM_WORLD_SIZE", "OMPI_COMM_WORLD_RANK", "PMI_SIZE", "PMI_RANK",
+                                       "PMIX_RANK", "SLURM_STEP_NUM_TASKS"};
+    static const struct { const char *set[3][2]; int want; const char *says; } cases[] = {
+        {{{NULL, NULL}}, 0, NULL},
+        {{{"OMPI_COMM_WORLD_SIZE", "1"}, {"OMPI_COMM_WORLD_RANK", "0"}}, 0, NULL},
+        {{{"OMPI_COMM_WORLD_SIZE", "3"}, {"OMPI_COMM_WORLD_RANK", "0"}}, -1, "one of 3 MPI ranks"},
+        {{{"OMPI_COMM_WORLD_SIZE", "3"}, {"OMPI_COMM_WORLD_RANK", "2"}}, -2, "one of 3 MPI ranks"},
+        {{{"PMI_SIZE", "2"}, {"PMI_RANK", "0"}}, -1, "one of 2 MPI ranks"},
+        /* PMIx alone says no size: every rank would render and write the same file */
+        {{{"PMIX_RANK", "0"}}, -1, "(PMIX_RANK) that does not say the job's size"},
+        {{{"PMIX_RANK", "1"}}, -2, "does not say the job's size"},
+        {{{"PMIX_RANK", "0"}, {"SLURM_STEP_NUM_TASKS", "4"}}, -1, "one of 4 MPI ranks"},
+        {{{"PMIX_RANK", "0"}, {"SLURM_STEP_NUM_TASKS", "1"}}, 0, NULL},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof *cases; ++i) {
+        for (size_t v = 0; v < sizeof vars / sizeof *vars; ++v) unsetenv(vars[v]);
+        for (int k = 0; k < 3 && cases[i].set[k][0]; ++k) setenv(cases[i].set[k][0], cases[i].set[k][1], 1);
+        char err[512] = "";
+        int rc = sn_mpi_alone(err, sizeof err);
+        CHECK(rc == cases[i].want && (!cases[i].says || strstr(err, cases[i].says)), "launcher case %zu: %d (%s)", i, rc,
+              err);
+    }
+    for (size_t v = 0; v < sizeof vars / sizeof *vars; ++v) unsetenv(vars[v]);
+}
+
 int main(void)
 {
+    test_launcher();
     test_shortest_reals();
     test_number_syntax();
     test_same_file();
