@@ -131,6 +131,10 @@ add_executable(test_stability stability/test_stability.c)
 target_link_libraries(test_stability PRIVATE snell_test_harness)
 target_include_directories(test_stability PRIVATE "${CMAKE_SOURCE_DIR}/host" "${CMAKE_CURRENT_SOURCE_DIR}")
 add_test(NAME stability_suite COMMAND test_stability "${CMAKE_SOURCE_DIR}/scenes" $<TARGET_FILE:snell>)
+# The suite's own check: with every render failing and the binary's stderr (its --stats) lost, each
+# case must fail its row instead of leaving the table.
+add_test(NAME stability_self_check COMMAND test_stability --self-check "${CMAKE_SOURCE_DIR}/scenes"
+         "sh -c 'exec \"$0\" \"$@\" 2>/dev/null' $<TARGET_FILE:snell>")
 
 # Hostile scene files against the binary: size, depth, huge strings and numbers, wrong types in
 # every field; bounded time and memory (the RSS bound is not checked under ASan).

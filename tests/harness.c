@@ -46,9 +46,15 @@ static SnCl *shared_cl(void)
     return &cl;
 }
 
+int th_fail_renders;
+
 int th_render_file(const char *path, const TestRender *opt, SnImage *img, uint64_t *nonfinite)
 {
     char err[1024];
+    if (th_fail_renders) {
+        fprintf(stderr, "harness: render failed (injected by the self-check)\n");
+        return -1;
+    }
     SnScene s;
     if (sn_scene_load(path, &s, err, sizeof err)) {
         fprintf(stderr, "harness: %s\n", err);

@@ -25,6 +25,9 @@ typedef struct {
  * (caller frees) and *nonfinite; on failure prints why and returns -1. */
 int th_render_json(const char *json, const TestRender *opt, SnImage *img, uint64_t *nonfinite);
 int th_render_file(const char *path, const TestRender *opt, SnImage *img, uint64_t *nonfinite);
+/* Set by a test's self-check: every render fails (as a broken kernel or device would), to prove
+ * that a failed render fails its case rather than making it disappear. */
+extern int th_fail_renders;
 
 /* Writes text to a fresh temporary file; returns its path (static buffer per call index). */
 const char *th_temp_file(const char *text, const char *suffix);

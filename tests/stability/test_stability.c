@@ -15,7 +15,7 @@
 #include "scene.h"
 #include "util.h"
 
-static int rows;
+static int rows, rows_failed, renders_failed;
 
 static void row(const char *name, const char *asserted, const char *measured, int ok)
 {
@@ -23,7 +23,16 @@ static void row(const char *name, const char *asserted, const char *measured, in
         printf("\n| case | asserted | measured | pass |\n|---|---|---|---|\n");
     printf("| %s | %s | %s | %s |\n", name, asserted, measured, ok ? "yes" : "NO");
     fflush(stdout);
+    rows_failed += !ok;
     CHECK(ok, "%s: %s (measured %s)", name, asserted, measured);
+}
+
+/* A case whose render failed has not shown its answer: its row says so and fails, rather than
+ * leaving the table (and the suite passing without it). */
+static void failed_row(const char *name, const char *asserted)
+{
+    ++renders_failed;
+    row(name, asserted, "the render failed", 0);
 }
 
 static double relmse(const SnImage *a, const SnImage *b)
@@ -112,32 +121,29 @@ static void case_scale(void)
     TestRender o = TEST_RENDER_DEFAULTS;
     SnImage base, other, scaled;
     Xf id = {1, {0, 0, 0}};
-    if (render_counted(all_features_scene(id, 48, 36, 64, 3), &o, &base, &g_nonfinite) ||
-        render_counted(all_features_scene(id, 48, 36, 64, 4), &o, &other, &g_nonfinite)) {
-        CHECK(0, "scale: base render failed");
-        return;
-    }
-    double floor = relmse(&other, &base);
+    static const char *const asserted = "relMSE to scale 1 (same seed) below the noise floor; mean within 1%";
+    int have_base = !render_counted(all_features_scene(id, 48, 36, 64, 3), &o, &base, &g_nonfinite);
+    int have_other = have_base && !render_counted(all_features_scene(id, 48, 36, 64, 4), &o, &other, &g_nonfinite);
+    double floor = have_other ? relmse(&other, &base) : 0;
     const struct { const char *name; Xf x; } v[] = {
         {"scale 1e-4", {1e-4, {0, 0, 0}}},
         {"scale 1e4", {1e4, {0, 0, 0}}},
         {"translated (1e4, -2e4, 1e4)", {1, {1e4, -2e4, 1e4}}},
     };
     for (size_t i = 0; i < sizeof v / sizeof *v; ++i) {
-        if (render_counted(all_features_scene(v[i].x, 48, 36, 64, 3), &o, &scaled, &g_nonfinite)) {
-            CHECK(0, "%s: render failed", v[i].name);
+        char name[96], m[160];
+        snprintf(name, sizeof name, "1. every primitive and material, %s", v[i].name);
+        if (!have_other || render_counted(all_features_scene(v[i].x, 48, 36, 64, 3), &o, &scaled, &g_nonfinite)) {
+            failed_row(name, asserted);
             continue;
         }
         double e = relmse(&scaled, &base), mr = image_mean(&scaled) / image_mean(&base);
-        char name[96], m[160];
-        snprintf(name, sizeof name, "1. every primitive and material, %s", v[i].name);
         snprintf(m, sizeof m, "relMSE %.3g vs noise floor %.3g; mean ratio %.4f", e, floor, mr);
-        row(name, "relMSE to scale 1 (same seed) below the noise floor; mean within 1%", m,
-            e < floor && fabs(mr - 1) < 0.01);
+        row(name, asserted, m, e < floor && fabs(mr - 1) < 0.01);
         sn_image_free(&scaled);
     }
-    sn_image_free(&base);
-    sn_image_free(&other);
+    if (have_base) sn_image_free(&base);
+    if (have_other) sn_image_free(&other);
 }
 
 /* --- 2. smallpt's sphere walls vs planes ---------------------------------------------------- */
@@ -195,21 +201,22 @@ static void case_smallpt_planes(const char *scenes)
     o.height = 48;
     o.spp = 256;
     SnImage sph, pl, sph2;
-    int ok = !th_render_json(text, &o, &sph, &g_nonfinite) && !th_render_json(planes, &o, &pl, &g_nonfinite);
+    int ok = !render_counted(text, &o, &sph, &g_nonfinite) && !render_counted(planes, &o, &pl, &g_nonfinite);
     o.seed = 9;
-    ok = ok && !th_render_json(text, &o, &sph2, &g_nonfinite);
+    ok = ok && !render_counted(text, &o, &sph2, &g_nonfinite);
+    static const char *const name = "2. smallpt: walls of radius-1e5 spheres vs planes",
+                             *const asserted = "same image within the noise floor, mean within 1%";
     if (ok) {
         double e = relmse(&pl, &sph), floor = relmse(&sph2, &sph);
         double mr = image_mean(&pl) / image_mean(&sph);
         char m[160];
         snprintf(m, sizeof m, "relMSE %.3g vs noise floor %.3g; mean ratio %.4f", e, floor, mr);
-        row("2. smallpt: walls of radius-1e5 spheres vs planes", "same image within the noise floor, mean within 1%", m,
-            e < floor && fabs(mr - 1) < 0.01);
+        row(name, asserted, m, e < floor && fabs(mr - 1) < 0.01);
         sn_image_free(&sph);
         sn_image_free(&pl);
         sn_image_free(&sph2);
     } else {
-        CHECK(0, "smallpt renders failed");
+        failed_row(name, asserted); /* the images that did render are not freed: a failing run */
     }
     free(text);
     free(planes);
@@ -430,7 +437,9 @@ static void case_furnaces(void)
             TestRender o = TEST_RENDER_DEFAULTS;
             SnImage img;
             if (render_counted(json, &o, &img, &g_nonfinite)) {
-                CHECK(0, "furnace %s %s failed", shapes[s][0], mats[m][0]);
+                char name[96];
+                snprintf(name, sizeof name, "8. furnace: %s, %s", shapes[s][0], mats[m][0]);
+                failed_row(name, "every pixel 1 within 1e-5, or none above 1 where TIR traps light");
                 continue;
             }
             /* Total internal reflection can trap light in a non-spherical dielectric for longer than
@@ -476,7 +485,7 @@ static void case_furnaces(void)
 
 /* --- 10. camera placements and degenerate directions ----------------------------------------- */
 
-static void case_cameras(SnCl *cl)
+static void case_cameras(void)
 {
     TestRender o = TEST_RENDER_DEFAULTS;
     SnImage img;
@@ -493,6 +502,9 @@ static void case_cameras(SnCl *cl)
         row("10. camera inside an emissive diffuse sphere (albedo 0.5, emission 1)", "mean radiance 1/(1-0.5) = 2 "
             "within 1%", m, fabs(mean / expect - 1) < 0.01);
         sn_image_free(&img);
+    } else {
+        failed_row("10. camera inside an emissive diffuse sphere (albedo 0.5, emission 1)",
+                   "mean radiance 1/(1-0.5) = 2 within 1%");
     }
     /* inside a glass cylinder under a white sky: a colorless dielectric never adds energy; light
      * leaving the centre at more than the critical angle to both the trunk and the caps is trapped
@@ -516,6 +528,8 @@ static void case_cameras(SnCl *cl)
         row("10. camera inside a glass cylinder, white sky", "no pixel above 1 (+1e-5), none non-finite", m,
             above <= 1e-5 && bad == 0);
         sn_image_free(&img);
+    } else {
+        failed_row("10. camera inside a glass cylinder, white sky", "no pixel above 1 (+1e-5), none non-finite");
     }
     /* on a surface, looking along it; and objects behind the camera only */
     const char *on_surface =
@@ -533,6 +547,8 @@ static void case_cameras(SnCl *cl)
         row("10. camera on a plane and on a sphere's surface", "no non-finite sample", m,
             bad == 0 && g_nonfinite == before);
         sn_image_free(&img);
+    } else {
+        failed_row("10. camera on a plane and on a sphere's surface", "no non-finite sample");
     }
     const char *behind =
         "{\"camera\": {\"position\": [0, 0, 0], \"look_at\": [0, 0, -1], \"fov\": 60},"
@@ -547,17 +563,24 @@ static void case_cameras(SnCl *cl)
         snprintf(m, sizeof m, "max pixel %.3g", mx);
         row("10. emitters only behind the camera", "the image is exactly black", m, mx == 0);
         sn_image_free(&img);
+    } else {
+        failed_row("10. emitters only behind the camera", "the image is exactly black");
     }
-    /* exactly zero and denormal direction components, with and without denormal flushing */
-    const double z[3] = {0, 0, 0}, up[3] = {0, 1, 0};
+}
+
+/* exactly zero and denormal direction components, with and without denormal flushing */
+static void case_directions(SnCl *cl)
+{
+    /* the cylinder runs from y = -1 to 1, so that every axis-aligned ray below meets it too */
+    const double z[3] = {0, 0, 0}, up[3] = {0, 1, 0}, down[3] = {0, -1, 0};
     const char *opts[2] = {"", "-cl-denorms-are-zero"}; /* PoCL may flush denormals: both ways */
     int nan = 0, total = 0, missed = 0;
     for (int s = 0; s < 6; ++s) {
         enum { N = 64 };
         double rays[N * SN_PROBE_IN], out[N * SN_PROBE_OUT];
         int shape = s % 3;
-        SnScene sc = one_object(shape == 0 ? SN_SCENE_SPHERE : shape == 1 ? SN_SCENE_CYLINDER : SN_SCENE_PLANE, z,
-                                shape == 0 ? z : up, shape == 0 ? 1 : 0.5, shape == 0 ? 1 : 0.5);
+        SnScene sc = one_object(shape == 0 ? SN_SCENE_SPHERE : shape == 1 ? SN_SCENE_CYLINDER : SN_SCENE_PLANE,
+                                shape == 1 ? down : z, shape == 0 ? z : up, shape == 0 ? 1 : 0.5, shape == 0 ? 1 : 0.5);
         for (int i = 0; i < N; ++i) {
             double tiny = (i & 1) ? 1e-40 : 0.0, *r = rays + SN_PROBE_IN * i;
             int axis = (i / 2) % 3;
@@ -573,15 +596,16 @@ static void case_cameras(SnCl *cl)
             continue;
         }
         for (int i = 0; i < N * SN_PROBE_OUT; ++i) nan += isnan(out[i]);
-        /* axis-aligned rays from 3 units out at the sphere and cylinder all hit them */
-        for (int i = 0; i < N && shape == 0; ++i) missed += !(out[SN_PROBE_OUT * i] > 0);
+        /* axis-aligned rays from 3 units out at the sphere and the cylinder all hit them (the plane's
+         * rays along it miss: only its outputs' finiteness is checked) */
+        for (int i = 0; i < N && shape != 2; ++i) missed += !(out[SN_PROBE_OUT * i] > 0);
         total += N;
     }
-    char m[96];
+    char m[192];
     snprintf(m, sizeof m, "%d rays on sphere, cylinder, plane, denormals kept and flushed: %d NaN outputs, %d sphere "
-             "misses", total, nan, missed);
+             "or cylinder misses", total, nan, missed);
     row("10. ray directions with exactly zero and denormal (1e-40) components", "no NaN t, normal or spawned ray; the "
-        "sphere hit", m, nan == 0 && missed == 0);
+        "sphere and the cylinder hit", m, nan == 0 && missed == 0);
 }
 
 /* --- 11. extreme emission and depth ----------------------------------------------------------- */
@@ -605,10 +629,13 @@ static void case_extremes(void)
         TestRender o = TEST_RENDER_DEFAULTS;
         SnImage img;
         uint64_t before = g_nonfinite;
-        if (render_counted(json, &o, &img, &g_nonfinite)) continue;
-        long bad = th_count_nonfinite(&img);
         char name[96], m[96];
         snprintf(name, sizeof name, "11. emission 1e6 on a light of radius 1e-3, max_depth %d", depths[k]);
+        if (render_counted(json, &o, &img, &g_nonfinite)) {
+            failed_row(name, "no non-finite pixel or sample");
+            continue;
+        }
+        long bad = th_count_nonfinite(&img);
         snprintf(m, sizeof m, "%ld non-finite pixels, %llu non-finite samples", bad,
                  (unsigned long long)(g_nonfinite - before));
         row(name, "no non-finite pixel or sample", m, bad == 0 && g_nonfinite == before);
@@ -626,7 +653,7 @@ static const char *furnace_scene_for_size(void)
 
 /* --- 12. image sizes ----------------------------------------------------------------------------- */
 
-static void case_sizes(const char *snell)
+static void case_sizes(const char *snell, int side)
 {
     TestRender o = TEST_RENDER_DEFAULTS;
     o.width = o.height = 1;
@@ -637,19 +664,24 @@ static void case_sizes(const char *snell)
         snprintf(m, sizeof m, "pixel %.6g", img.rgb[0]);
         row("12. a 1x1 image at 1 spp (white furnace)", "the pixel is 1 within 1e-5", m, fabs(img.rgb[0] - 1) <= 1e-5);
         sn_image_free(&img);
+    } else {
+        failed_row("12. a 1x1 image at 1 spp (white furnace)", "the pixel is 1 within 1e-5");
     }
-    /* 8192x8192 through the binary, for its own --stats memory report */
+    /* side x side (8192) through the binary, for its own --stats memory report */
     if (snell) {
         const char *scene = th_temp_file(furnace_scene_for_size(), ".json");
         char cmd[2048];
-        snprintf(cmd, sizeof cmd, "%s render %s -q --stats --width 8192 --height 8192 --spp 1 -o /tmp/snell-stab-8k-%d.exr"
-                 " 2>&1", snell, scene, (int)getpid());
+        snprintf(cmd, sizeof cmd, "%s render %s -q --stats --width %d --height %d --spp 1 -o /tmp/snell-stab-8k-%d.exr"
+                 " 2>&1", snell, scene, side, side, (int)getpid());
         FILE *p = popen(cmd, "r");
-        char line[1024], mem[256] = "";
-        double dev_mib = -1, rss_mib = -1;
+        char line[1024], mem[256] = "no memory line in its --stats";
+        double dev_mib = 0, rss_mib = 0;
+        int have_mem = 0; /* no figure, no pass: the bounds below hold for any figure left unset */
         while (p && fgets(line, sizeof line, p))
-            if (sscanf(line, "memory: device %lf MiB (%*[^)]), peak host RSS %lf MiB", &dev_mib, &rss_mib) == 2)
+            if (sscanf(line, "memory: device %lf MiB (%*[^)]), peak host RSS %lf MiB", &dev_mib, &rss_mib) == 2) {
                 snprintf(mem, sizeof mem, "device %.0f MiB, peak host RSS %.0f MiB", dev_mib, rss_mib);
+                have_mem = 1;
+            }
         int rc = p ? pclose(p) : -1;
         char out[256];
         snprintf(out, sizeof out, "/tmp/snell-stab-8k-%d.exr", (int)getpid());
@@ -666,18 +698,63 @@ static void case_sizes(const char *snell)
         remove(scene);
         char m[384];
         snprintf(m, sizeof m, "exit %d; %s; max deviation from 1: %.3g", rc, mem, dev);
-        /* 32 bytes/pixel on the device, the 12-byte image and the library's own on the host */
-        row("12. an 8192x8192 image at 1 spp (white furnace)",
-            "renders, every pixel 1; device memory = 32 B/pixel; host RSS < 64 B/pixel", m,
-            rc == 0 && dev >= 0 && dev <= 1e-5 && dev_mib <= 8192.0 * 8192 * 32 / 1048576 + 64 &&
-                rss_mib < 8192.0 * 8192 * 64 / 1048576);
+        /* 32 bytes/pixel on the device, the 12-byte image and the library's own on the host (for a
+         * small side the library's own dominates: the bound then is the 8192x8192 one) */
+        char name[96];
+        double px = (double)side * side, bound_px = px > 8192.0 * 8192 ? px : 8192.0 * 8192;
+        char dims[32];
+        snprintf(dims, sizeof dims, "%dx%d", side, side);
+        int an = dims[0] == '8' || strncmp(dims, "11", 2) == 0 || strncmp(dims, "18", 2) == 0;
+        snprintf(name, sizeof name, "12. %s %s image at 1 spp (white furnace)", an ? "an" : "a", dims);
+        row(name, "renders, every pixel 1; device memory = 32 B/pixel; host RSS < 64 B/pixel", m,
+            rc == 0 && dev >= 0 && dev <= 1e-5 && have_mem && dev_mib <= px * 32 / 1048576 + 64 &&
+                rss_mib < bound_px * 64 / 1048576);
     }
+}
+
+/* The row every render above adds up to. */
+static void total_row(void)
+{
+    char m[96];
+    snprintf(m, sizeof m, "%llu; %d render%s failed", (unsigned long long)g_nonfinite, renders_failed,
+             renders_failed == 1 ? "" : "s");
+    row("all renders above", "non-finite samples counted in the kernel: 0 (every render ran)", m,
+        g_nonfinite == 0 && renders_failed == 0);
+}
+
+/* --self-check: every render fails (th_fail_renders) and the binary's --stats lose their memory line
+ * (SNELL is a wrapper that drops stderr); each case that depends on them must then fail its row,
+ * none may leave the table. The rows: 3 scale, 1 smallpt, 24 furnaces, 4 cameras, 2 extremes,
+ * 2 sizes and the total. */
+static int self_check(const char *scenes, const char *snell)
+{
+    enum { EXPECTED_ROWS = 3 + 1 + 24 + 4 + 2 + 2 + 1 };
+    th_fail_renders = 1;
+    case_scale();
+    case_smallpt_planes(scenes);
+    case_furnaces();
+    case_cameras();
+    case_extremes();
+    case_sizes(snell, 64);
+    total_row();
+    int ok = rows == EXPECTED_ROWS && rows_failed == rows;
+    printf("\nself-check: %d of %d rows failed, %d expected: %s\n", rows_failed, rows, EXPECTED_ROWS,
+           ok ? "every case reports what it could not check" : "A CASE PASSED OR DISAPPEARED WITHOUT CHECKING");
+    return ok ? 0 : 1;
 }
 
 int main(int argc, char **argv)
 {
+    if (argc >= 2 && strcmp(argv[1], "--self-check") == 0) {
+        if (argc < 4) {
+            fprintf(stderr, "usage: test_stability --self-check SCENES_DIR SNELL_WITHOUT_STDERR\n");
+            return 2;
+        }
+        return self_check(argv[2], argv[3]);
+    }
     if (argc < 2) {
-        fprintf(stderr, "usage: test_stability SCENES_DIR [SNELL_BINARY]\n");
+        fprintf(stderr, "usage: test_stability SCENES_DIR [SNELL_BINARY]\n       test_stability --self-check SCENES_DIR "
+                        "SNELL_WITHOUT_STDERR\n");
         return 2;
     }
     SnCl cl;
@@ -691,12 +768,11 @@ int main(int argc, char **argv)
     case_thin_far(&cl);
     case_reintersection(&cl);
     case_furnaces();
-    case_cameras(&cl);
+    case_cameras();
+    case_directions(&cl);
     case_extremes();
-    case_sizes(argc > 2 ? argv[2] : NULL);
-    char m[64];
-    snprintf(m, sizeof m, "%llu", (unsigned long long)g_nonfinite);
-    row("all renders above", "non-finite samples counted in the kernel: 0", m, g_nonfinite == 0);
+    case_sizes(argc > 2 ? argv[2] : NULL, 8192);
+    total_row();
     sn_cl_close(&cl);
     if (th_failures) fprintf(stderr, "%d check(s) failed\n", th_failures);
     return th_failures ? 1 : 0;
