@@ -225,7 +225,8 @@ static void test_bundled_scenes_finite(const char *dir)
         long bad = th_count_nonfinite(&img);
         CHECK(nf == 0 && bad == 0, "%s: %llu non-finite samples, %ld non-finite pixel values", path,
               (unsigned long long)nf, bad);
-        printf("finite: %s (%d x %d, 8 spp): 0 non-finite samples\n", e->d_name, img.width, img.height);
+        printf("finite: %s (%d x %d, 8 spp): %llu non-finite samples, %ld non-finite pixel values\n", e->d_name,
+               img.width, img.height, (unsigned long long)nf, bad);
         sn_image_free(&img);
         ++count;
     }
