@@ -213,10 +213,6 @@ int sn_load_scene_for(const SnRenderArgs *a, SnScene *s, char *err, size_t errle
     if (a->seed >= 0) s->seed = (uint32_t)a->seed;
     if (a->max_depth) s->max_depth = a->max_depth;
     if (a->spp) s->spp = a->spp;
-    if (sn_features_check_supported(s, a->scene, err, errlen)) {
-        sn_scene_free(s);
-        return -1;
-    }
     return 0;
 }
 

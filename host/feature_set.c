@@ -5,17 +5,17 @@
 #include <string.h>
 
 const SnFeatureInfo sn_feature_info[SN_FEAT_COUNT] = {
-    [SN_FEAT_SPHERE] = {"sphere", "SN_HAS_SPHERE", 1},
-    [SN_FEAT_PLANE] = {"plane", "SN_HAS_PLANE", 1},
-    [SN_FEAT_CYLINDER] = {"cylinder", "SN_HAS_CYLINDER", 1},
-    [SN_FEAT_FRUSTUM] = {"frustum", "SN_HAS_FRUSTUM", 1},
-    [SN_FEAT_DIFFUSE] = {"diffuse", "SN_HAS_DIFFUSE", 1},
-    [SN_FEAT_MIRROR] = {"mirror", "SN_HAS_MIRROR", 1},
-    [SN_FEAT_DIELECTRIC] = {"dielectric", "SN_HAS_DIELECTRIC", 1},
-    [SN_FEAT_EMITTER] = {"emitter", "SN_HAS_EMITTER", 1},
-    [SN_FEAT_EMISSION] = {"emission", "SN_HAS_EMISSION", 1},
-    [SN_FEAT_BACKGROUND] = {"background", "SN_HAS_BACKGROUND", 1},
-    [SN_FEAT_NEE] = {"nee", "SN_HAS_NEE", 1},
+    [SN_FEAT_SPHERE] = {"sphere", "SN_HAS_SPHERE"},
+    [SN_FEAT_PLANE] = {"plane", "SN_HAS_PLANE"},
+    [SN_FEAT_CYLINDER] = {"cylinder", "SN_HAS_CYLINDER"},
+    [SN_FEAT_FRUSTUM] = {"frustum", "SN_HAS_FRUSTUM"},
+    [SN_FEAT_DIFFUSE] = {"diffuse", "SN_HAS_DIFFUSE"},
+    [SN_FEAT_MIRROR] = {"mirror", "SN_HAS_MIRROR"},
+    [SN_FEAT_DIELECTRIC] = {"dielectric", "SN_HAS_DIELECTRIC"},
+    [SN_FEAT_EMITTER] = {"emitter", "SN_HAS_EMITTER"},
+    [SN_FEAT_EMISSION] = {"emission", "SN_HAS_EMISSION"},
+    [SN_FEAT_BACKGROUND] = {"background", "SN_HAS_BACKGROUND"},
+    [SN_FEAT_NEE] = {"nee", "SN_HAS_NEE"},
 };
 
 static const SnFeature object_feature[SN_SCENE_OBJ_TYPES] = {
@@ -58,27 +58,8 @@ void sn_features_of_scene(const SnScene *s, SnFeatures *f)
 
 void sn_features_all(SnFeatures *f)
 {
-    for (int i = 0; i < SN_FEAT_COUNT; ++i) f->on[i] = sn_feature_info[i].supported;
+    for (int i = 0; i < SN_FEAT_COUNT; ++i) f->on[i] = 1;
     for (int t = 0; t < SN_SCENE_OBJ_TYPES; ++t) f->count[t] = -1;
-}
-
-int sn_features_check_supported(const SnScene *s, const char *file, char *err, size_t errlen)
-{
-    for (int i = 0; i < s->n_objects; ++i) {
-        const SnSceneObject *o = &s->objects[i];
-        const SnSceneMaterial *m = &s->materials[o->material];
-        if (!sn_feature_info[object_feature[o->type]].supported) {
-            snprintf(err, errlen, "%s: objects[%d]: object type \"%s\" is not supported yet", file, i,
-                     sn_scene_object_names[o->type]);
-            return -1;
-        }
-        if (!sn_feature_info[material_feature[m->type]].supported) {
-            snprintf(err, errlen, "%s: objects[%d].material: material type \"%s\" (of \"%s\") is not supported yet",
-                     file, i, sn_scene_material_names[m->type], m->name);
-            return -1;
-        }
-    }
-    return 0;
 }
 
 int sn_features_nee_effective(const SnFeatures *f, const SnScene *s)

@@ -33,10 +33,11 @@ typedef struct {
     int count[SN_SCENE_OBJ_TYPES]; /* objects of each type baked in, or -1: a kernel argument */
 } SnFeatures;
 
+/* Every feature the scene format has is in the kernel: a scene the loader accepts renders, so
+ * there is nothing to check between loading and building. */
 typedef struct {
     const char *name;   /* as shown by `snell info` */
     const char *define; /* the build option's macro */
-    int supported;      /* 0 while the kernel lacks it: scenes using it are rejected */
 } SnFeatureInfo;
 
 extern const SnFeatureInfo sn_feature_info[SN_FEAT_COUNT];
@@ -45,8 +46,6 @@ extern const SnFeatureInfo sn_feature_info[SN_FEAT_COUNT];
 void sn_features_of_scene(const SnScene *scene, SnFeatures *out);
 /* Every feature and no baked-in counts, for --no-specialize. */
 void sn_features_all(SnFeatures *out);
-/* -1 with "FILE: objects[i]: ... not supported yet" if the scene uses an unsupported feature. */
-int sn_features_check_supported(const SnScene *scene, const char *file, char *err, size_t errlen);
 /* Whether next-event estimation takes effect in a render with features f: built in, and the scene
  * has a diffuse surface and a light to sample (otherwise the kernel's NEE code adds nothing and
  * changes no bit). What the image header records as its integrator. */

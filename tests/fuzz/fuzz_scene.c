@@ -155,7 +155,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     sn_features_of_scene(&s, &f);
     sn_features_all(&all);
     for (int i = 0; i < SN_FEAT_COUNT; ++i) PROMISE(!f.on[i] || all.on[i], "feature outside the all-features set");
-    if (sn_features_check_supported(&s, NAME, err, sizeof err)) check_message(err, sizeof err);
     char options[1024] = "";
     sn_features_options(&f, options, sizeof options);
     PROMISE(strlen(options) < sizeof options - 1, "build options truncated");
