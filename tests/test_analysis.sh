@@ -119,6 +119,18 @@ got=$(spp_of int.exr)
 if [ $rc -eq 130 ] && [ "${got:-0}" -gt 0 ] && [ "${got:-0}" -lt 100000000 ]; then pass; else fail "SIGINT: exit $rc, spp ${got:-none}"; fi
 check "resume after SIGINT" 0 "" "$snell" reference tiny.json --spp $((${got:-0} + 5)) --width 64 --height 48 -o int.exr -q
 [ "$(spp_of int.exr)" = $((${got:-0} + 5)) ] && pass || fail "resumed after SIGINT: spp $(spp_of int.exr)"
+# SIGTERM (a batch scheduler's stop) saves it the same way: exit 143, and it resumes
+before=$(spp_of int.exr)
+"$snell" reference tiny.json --spp 100000000 --width 64 --height 48 -o int.exr -q 2> err.txt & pid=$!
+sleep 2
+kill -TERM $pid
+wait $pid; rc=$?
+got=$(spp_of int.exr)
+if [ $rc -eq 143 ] && [ "${got:-0}" -gt "${before:-0}" ] && grep -q "^snell: interrupted (SIGTERM): finishing the pass in flight, then writing int.exr, still resumable" err.txt; then
+    pass
+else
+    fail "SIGTERM: exit $rc, spp ${before:-none} -> ${got:-none}: $(cat err.txt)"
+fi
 ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left behind: $(ls)" || pass
 
 # ---- converge

@@ -90,6 +90,10 @@ mpi 1 "$snell" render "$scene" "${opts[@]}" --spp 4 -o fail.exr : -np 1 "$snell"
 [ $rc -eq 1 ] && grep -q "rank 1 of 2 .*renders another image than rank 0" err.txt && pass ||
     fail "ranks with other seeds: exit $rc: $(cat err.txt)"
 ls fail.exr* > /dev/null 2>&1 && fail "a refused job wrote $(ls fail.exr*)" || pass
+mpi 1 "$snell" render "$scene" "${opts[@]}" --spp 4 -o fail.exr : -np 1 "$snell" render "$scene" "${opts[@]}" --spp 4 \
+    -o fail.exr --integrator path > out.txt 2> err.txt; rc=$?
+[ $rc -eq 1 ] && grep -q "rank 1 of 2 .*renders another image than rank 0 (.*integrator path" err.txt && pass ||
+    fail "ranks with other integrators: exit $rc: $(cat err.txt)"
 
 # a killed rank: the job ends (no hang), rank 0 says so, no image
 rank_pid() { # MPIRUN_PID RANK: the pid of that rank (a child of mpirun)
