@@ -15,9 +15,13 @@ static volatile sig_atomic_t have_in_flight;
 
 int sn_temp_begin(const char *path, const char *suffix, char *tmp, size_t n)
 {
+    static char cleaned[8192]; /* the output whose directory was last searched: once is enough */
     int len = snprintf(tmp, n, "%s.tmp.%ld%s", path, (long)getpid(), suffix);
     if (len < 0 || (size_t)len >= n || (size_t)len >= sizeof in_flight) return -1;
-    sn_temp_remove_stale(path);
+    if (strcmp(cleaned, path) != 0) {
+        sn_temp_remove_stale(path);
+        snprintf(cleaned, sizeof cleaned, "%s", path);
+    }
     have_in_flight = 0;
     memcpy(in_flight, tmp, (size_t)len + 1);
     have_in_flight = 1;
