@@ -116,6 +116,27 @@ static void print_table(const SnMetrics *mt, FILE *f)
     }
 }
 
+/* The threshold check in words, with the reason it fails: the metric above the threshold, the
+ * metric not computable, or non-finite pixels in A (which fail it whatever the metric says). */
+static void threshold_verdict(const char *metric, double value, double threshold, long nonfinite_a, char *out,
+                              size_t n)
+{
+    char v[32], t[32], bad[96] = "";
+    fmt(v, sizeof v, value, "%.6g");
+    sn_fmt_real(t, sizeof t, threshold);
+    if (nonfinite_a > 0)
+        snprintf(bad, sizeof bad, "%ld non-finite pixel%s in A", nonfinite_a, nonfinite_a == 1 ? "" : "s");
+    if (value != value)
+        snprintf(out, n, "%s cannot be computed (no value is finite in both images)%s%s: the check fails", metric,
+                 bad[0] ? ", and " : "", bad);
+    else if (!(value <= threshold))
+        snprintf(out, n, "%s %s exceeds the threshold %s%s%s", metric, v, t, bad[0] ? ", and " : "", bad);
+    else if (bad[0])
+        snprintf(out, n, "%s: the check fails (%s %s is within the threshold %s)", bad, metric, v, t);
+    else
+        snprintf(out, n, "%s %s <= %s", metric, v, t);
+}
+
 int sn_cmd_compare(int argc, char **argv)
 {
     enum { O_JSON = 256, O_DIFF, O_THRESHOLD, O_METRIC };
@@ -125,7 +146,7 @@ int sn_cmd_compare(int argc, char **argv)
                                          {"metric", required_argument, 0, O_METRIC},
                                          {"help", no_argument, 0, 'h'},
                                          {0, 0, 0, 0}};
-    int as_json = 0, metric = 0, have_threshold = 0;
+    int as_json = 0, metric = 0, metric_set = 0, have_threshold = 0;
     double threshold = 0;
     const char *diff = NULL;
     optind = 1;
@@ -134,12 +155,16 @@ int sn_cmd_compare(int argc, char **argv)
     while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         switch (c) {
         case O_JSON: as_json = 1; break;
-        case O_DIFF: diff = optarg; break;
+        case O_DIFF:
+            if (sn_opt_path("compare", "--diff", optarg)) return SN_EXIT_USAGE;
+            diff = optarg;
+            break;
         case O_THRESHOLD:
             if (sn_opt_number("compare", "threshold", optarg, 0, INFINITY, 0, &threshold)) return SN_EXIT_USAGE;
             have_threshold = 1;
             break;
         case O_METRIC:
+            metric_set = 1;
             for (metric = 0; k_metrics[metric] && strcmp(k_metrics[metric], optarg); ++metric) {}
             if (!k_metrics[metric]) {
                 fprintf(stderr, "snell compare: --metric: expected rmse, mae, relmse or max_abs, got '%s'\n", optarg);
@@ -158,7 +183,16 @@ int sn_cmd_compare(int argc, char **argv)
         return SN_EXIT_USAGE;
     }
     const char *pa = argv[optind], *pb = argv[optind + 1];
-    char err[1024];
+    char err[8400];
+    const SnNamedPath in[] = {{"image A", pa}, {"the reference B", pb}}, out[] = {{"--diff", diff}};
+    if (sn_check_distinct_files(in, 2, out, 1, err, sizeof err)) {
+        fprintf(stderr, "snell compare: %s\n", err);
+        return SN_EXIT_USAGE;
+    }
+    if (diff && sn_check_image_ext("compare", "--diff", diff, "png", "a PNG image")) return SN_EXIT_USAGE;
+    if (metric_set && !have_threshold)
+        fprintf(stderr, "snell compare: warning: --metric has no effect without --threshold (the table and JSON "
+                        "show every metric)\n");
     SnImage a, b;
     SnImageMeta ma, mb;
     if (sn_exr_read(pa, &a, &ma, err, sizeof err)) {
@@ -220,22 +254,15 @@ int sn_cmd_compare(int argc, char **argv)
         print_table(&mt, stdout);
         if (diff) printf("\ndifference image: %s\n", diff);
         if (have_threshold) {
-            char v[32];
-            fmt(v, sizeof v, value, "%.6g");
-            printf("%sthreshold: %s %s %s %g%s\n", diff ? "" : "\n", k_metrics[metric], v,
-                   exceeded ? "exceeds" : "<=", threshold,
-                   mt.overall.nonfinite_a > 0 ? " (A has non-finite pixels)" : "");
+            char verdict[256];
+            threshold_verdict(k_metrics[metric], value, threshold, mt.overall.nonfinite_a, verdict, sizeof verdict);
+            printf("%sthreshold: %s\n", diff ? "" : "\n", verdict);
         }
     }
     if (exceeded) {
-        char v[32];
-        fmt(v, sizeof v, value, "%.6g");
-        if (mt.overall.nonfinite_a > 0 && value <= threshold)
-            fprintf(stderr, "snell compare: %s has %ld non-finite pixels (threshold check fails)\n", pa,
-                    mt.overall.nonfinite_a);
-        else
-            fprintf(stderr, "snell compare: %s: %s %s exceeds the threshold %g\n", pa, k_metrics[metric], v,
-                    threshold);
+        char verdict[256];
+        threshold_verdict(k_metrics[metric], value, threshold, mt.overall.nonfinite_a, verdict, sizeof verdict);
+        fprintf(stderr, "snell compare: %s: %s\n", pa, verdict);
         status = SN_EXIT_INPUT;
     }
 done:

@@ -17,6 +17,7 @@
 #include "fit.h"
 #include "metrics.h"
 #include "render.h"
+#include "tempfiles.h"
 #include "util.h"
 
 #define MAX_CHECKPOINTS 4096
@@ -89,8 +90,10 @@ static void converge_usage(FILE *f)
             "  -q, --quiet               print only the fit lines\n"
             "  -h, --help                this help\n"
             "\n"
-            "Ctrl-C stops after the pass in flight, takes a last checkpoint and writes what there is.\n"
-            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130 interrupted\n",
+            "Ctrl-C (or SIGTERM, SIGHUP) stops after the pass in flight, takes a last checkpoint, writes\n"
+            "what there is and exits 128 + the signal's number; the same signal again stops at once.\n"
+            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130/143/129 stopped by\n"
+            "SIGINT/SIGTERM/SIGHUP\n",
             SN_MAX_IMAGE_SIDE);
 }
 
@@ -141,9 +144,19 @@ static int parse(int argc, char **argv, Args *a)
         case 0:
             if ((rc = sn_render_option(cmd, opts[li].name, optarg, &a->r))) return rc == 1 ? SN_EXIT_USAGE : rc;
             break;
-        case O_REF: a->reference = optarg; break;
-        case O_CSV: a->csv = optarg; break;
-        case O_PLOT: a->plot = optarg; break;
+        case O_REF:
+            if (sn_opt_path(cmd, "--reference", optarg)) return SN_EXIT_USAGE;
+            a->reference = optarg;
+            break;
+        case O_CSV:
+            if (sn_opt_path(cmd, "--csv", optarg)) return SN_EXIT_USAGE;
+            a->csv = optarg;
+            break;
+        case O_PLOT:
+            if (sn_opt_path(cmd, "--plot", optarg) || sn_check_image_ext(cmd, "--plot", optarg, "png", "a PNG plot"))
+                return SN_EXIT_USAGE;
+            a->plot = optarg;
+            break;
         case O_CMP: a->compare_precision = 1; break;
         case O_PER_DECADE: if (sn_opt_number(cmd, "per-decade", optarg, 1, 50, 1, &v)) return SN_EXIT_USAGE; a->per_decade = (int)v; break;
         case 'q': a->r.quiet = 1; break;
@@ -335,10 +348,14 @@ static void tagged_path(const char *path, const char *tag, char *out, size_t n)
 static int write_csv(const char *path, const Run *run, char *err, size_t errlen)
 {
     char tmp[4200];
-    snprintf(tmp, sizeof tmp, "%s.tmp.%ld", path, (long)getpid());
+    if (sn_temp_begin(path, "", tmp, sizeof tmp)) {
+        snprintf(err, errlen, "cannot write %s: the path is too long", path);
+        return -1;
+    }
     FILE *f = fopen(tmp, "w");
     if (!f) {
         snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
+        sn_temp_end();
         return -1;
     }
     fprintf(f, "seconds,spp,rmse,relmse,samples_per_s\n");
@@ -349,8 +366,10 @@ static int write_csv(const char *path, const Run *run, char *err, size_t errlen)
     if (fclose(f) || bad || rename(tmp, path)) {
         snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
         unlink(tmp);
+        sn_temp_end();
         return -1;
     }
+    sn_temp_end();
     return 0;
 }
 
@@ -369,10 +388,14 @@ static int write_plot(const char *path, const Args *a, const char *integrator, c
                       size_t errlen)
 {
     char tmp[4200];
-    snprintf(tmp, sizeof tmp, "%s.tmp.%ld.png", path, (long)getpid());
+    if (sn_temp_begin(path, ".png", tmp, sizeof tmp)) {
+        snprintf(err, errlen, "cannot write %s: the path is too long", path);
+        return -1;
+    }
     FILE *gp = popen("gnuplot", "w");
     if (!gp) {
         snprintf(err, errlen, "cannot write %s: cannot run gnuplot: %s", path, strerror(errno));
+        sn_temp_end();
         return -1;
     }
     static const char *const colours[2] = {"#1f77b4", "#d62728"};
@@ -417,15 +440,17 @@ static int write_plot(const char *path, const Args *a, const char *integrator, c
     int st = pclose(gp);
     if (st != 0) {
         unlink(tmp);
+        sn_temp_end();
         snprintf(err, errlen, "cannot write %s: gnuplot failed (status %d)", path, st);
         return -1;
     }
-    if (rename(tmp, path)) {
+    int rc = rename(tmp, path);
+    if (rc) {
         snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
         unlink(tmp);
-        return -1;
     }
-    return 0;
+    sn_temp_end();
+    return rc ? -1 : 0;
 }
 
 static void print_summary(const Args *a, const Run *run, FILE *f)
@@ -445,7 +470,22 @@ int sn_cmd_converge(int argc, char **argv)
     Args a;
     int rc = parse(argc, argv, &a);
     if (rc) return rc < 0 ? SN_EXIT_OK : rc;
-    char err[1024];
+    char err[8400];
+    char csv_paths[2][4200] = {"", ""};
+    int nprec = a.compare_precision ? 2 : 1;
+    for (int k = 0; k < nprec && a.csv; ++k) {
+        if (a.compare_precision)
+            tagged_path(a.csv, k ? "double" : "float", csv_paths[k], sizeof csv_paths[k]);
+        else
+            snprintf(csv_paths[k], sizeof csv_paths[k], "%s", a.csv);
+    }
+    const SnNamedPath in[] = {{"the scene", a.r.scene}, {"--reference", a.reference}},
+                      out[] = {{"--csv", a.csv ? csv_paths[0] : NULL}, {"--csv", a.csv && nprec > 1 ? csv_paths[1] : NULL},
+                               {"--plot", a.plot}};
+    if (sn_check_distinct_files(in, 2, out, 3, err, sizeof err)) {
+        fprintf(stderr, "snell converge: %s\n", err);
+        return SN_EXIT_USAGE;
+    }
     SnScene s;
     if (sn_load_scene_for(&a.r, &s, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
@@ -454,7 +494,6 @@ int sn_cmd_converge(int argc, char **argv)
     int status = SN_EXIT_OK;
     SnImage ref = {0, 0, NULL};
     SnImageMeta rm;
-    char csv_paths[2][4200] = {"", ""};
     Run runs[2];
     int nruns = 0;
     memset(runs, 0, sizeof runs);
@@ -470,25 +509,24 @@ int sn_cmd_converge(int argc, char **argv)
         status = SN_EXIT_INPUT;
         goto done;
     }
-    SnRenderer like;
-    memset(&like, 0, sizeof like);
-    like.seed = s.seed;
-    like.max_depth = (uint32_t)s.max_depth;
+    /* the reference must show the image this render converges to: its integrator, seed and
+     * precision may differ, its scene, size and depth may not */
+    SnFeatures f;
+    sn_features_for(&a.r, &s, &f);
     SnImageMeta mine;
-    sn_image_meta_for(&like, &s, 0, &mine);
-    if (rm.has_snell && strcmp(rm.scene, mine.scene) != 0) {
-        fprintf(stderr, "snell converge: %s was rendered from another scene or settings (its scene id %s, this "
-                        "render's %s: the scene file, size and max depth must match)\n", a.reference, rm.scene,
-                mine.scene);
+    memset(&mine, 0, sizeof mine);
+    sn_image_identity(&s, &f, a.r.use_double, &mine);
+    char was[128], now[128];
+    const char *what = rm.has_snell ? sn_meta_mismatch(ref.width, ref.height, &rm, s.width, s.height, &mine, 1, was,
+                                                       now, sizeof was)
+                                    : NULL;
+    if (what) {
+        fprintf(stderr, "snell converge: %s shows another image: its %s is %s, this render's is %s\n", a.reference,
+                what, was, now);
         status = SN_EXIT_INPUT;
         goto done;
     }
-    int nprec = a.compare_precision ? 2 : 1;
     for (int k = 0; k < nprec && a.csv; ++k) {
-        if (a.compare_precision)
-            tagged_path(a.csv, k ? "double" : "float", csv_paths[k], sizeof csv_paths[k]);
-        else
-            snprintf(csv_paths[k], sizeof csv_paths[k], "%s", a.csv);
         if (sn_check_writable(csv_paths[k], err, sizeof err)) {
             fprintf(stderr, "snell converge: %s\n", err);
             status = SN_EXIT_INPUT;
@@ -515,9 +553,7 @@ int sn_cmd_converge(int argc, char **argv)
         status = SN_EXIT_INPUT;
         goto done;
     }
-    SnFeatures f;
-    sn_features_for(&a.r, &s, &f);
-    const char *integrator = f.on[SN_FEAT_NEE] ? "nee" : "path";
+    const char *integrator = mine.integrator;
     if (!a.r.quiet) {
         printf("converge: %s at %dx%d, integrator %s, seed %u, samples from %llu on; reference %s", a.r.scene,
                s.width, s.height, integrator, s.seed, (unsigned long long)offset, a.reference);
@@ -534,7 +570,8 @@ int sn_cmd_converge(int argc, char **argv)
         goto done;
     }
     sn_interrupted = 0;
-    sn_catch_sigint();
+    sn_catch_signals("stopping after the pass in flight: a last checkpoint, then the results (the same signal "
+                     "again stops at once)");
     for (int k = 0; k < nprec && !sn_interrupted; ++k) {
         int use_double = a.compare_precision ? k : a.r.use_double;
         if (run_one(&cl, &s, &f, &a, use_double, offset, &ref, &runs[k], err, sizeof err)) {
@@ -581,7 +618,7 @@ int sn_cmd_converge(int argc, char **argv)
             printf("plot: %s\n", a.plot);
         }
     }
-    if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_INTERRUPTED;
+    if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_SIGNAL(sn_interrupted);
 done:
     for (int k = 0; k < 2; ++k) free(runs[k].p);
     sn_image_free(&ref);

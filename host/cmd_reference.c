@@ -26,7 +26,7 @@ static void reference_usage(FILE *f)
             "sample range and the precision in its header. If it exists already, rendering resumes:\n"
             "the new samples continue after the file's and are averaged in, so running again\n"
             "with a larger --spp refines the same reference. A file from another scene, size, depth,\n"
-            "seed or precision is refused (exit 1): remove it or choose another -o.\n"
+            "integrator, seed or precision is refused (exit 1): remove it or choose another -o.\n"
             "\n"
             "options:\n"
             "      --spp N               total samples per pixel of the reference (with the file's own)\n"
@@ -49,9 +49,11 @@ static void reference_usage(FILE *f)
             "  -q, --quiet               no progress and no summary\n"
             "  -h, --help                this help\n"
             "\n"
-            "One of --spp and --seconds is needed. Ctrl-C finishes the pass in flight, writes the\n"
-            "reference so far (still resumable) and exits 130.\n"
-            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130 interrupted\n",
+            "One of --spp and --seconds is needed. Ctrl-C (or SIGTERM, SIGHUP) finishes the pass in\n"
+            "flight, writes the reference so far (still resumable) and exits 128 + the signal's number;\n"
+            "the same signal again stops at once, leaving the file as it was.\n"
+            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130/143/129 stopped by\n"
+            "SIGINT/SIGTERM/SIGHUP\n",
             SN_MAX_IMAGE_SIDE);
 }
 
@@ -79,7 +81,9 @@ static int parse(int argc, char **argv, SnRenderArgs *a, uint64_t *spp)
         case 0:
             if ((rc = sn_render_option("reference", opts[li].name, optarg, a))) return rc == 1 ? SN_EXIT_USAGE : rc;
             break;
-        case 'o': a->output = optarg; break;
+        case 'o':
+            if ((rc = sn_render_option("reference", "output", optarg, a))) return rc;
+            break;
         case 'q': a->quiet = 1; break;
         case 'h': reference_usage(stdout); return -1;
         default:
@@ -105,6 +109,7 @@ static int parse(int argc, char **argv, SnRenderArgs *a, uint64_t *spp)
 
 typedef struct {
     const SnScene *s;
+    const SnFeatures *f;
     const SnRenderArgs *a;
     const char *out;
     const SnImage *prev; /* NULL: a fresh reference */
@@ -112,28 +117,22 @@ typedef struct {
     double last_snap;
     int write_failed;
     char err[1024];
+    SnImage *img; /* the image written, and the sums behind it: allocated before the render */
+    SnSums *sums;
 } RefCtx;
 
 /* Writes prev (prev_meta->spp samples) merged with the renderer's new samples: the sums of both
  * over the total count (merge.h), the header's sample ranges the union of both. */
 static int write_reference(RefCtx *x, SnRenderer *r, double seconds, char *err, size_t errlen)
 {
-    SnImage img;
-    SnSums sums;
-    if (sn_image_alloc(&img, r->width, r->height)) {
-        snprintf(err, errlen, "out of memory for a %dx%d image", r->width, r->height);
-        return -1;
-    }
-    if (sn_sums_init(&sums, r->width, r->height)) {
-        sn_image_free(&img);
-        snprintf(err, errlen, "out of memory for a %dx%d image", r->width, r->height);
-        return -1;
-    }
+    SnSums *sums = x->sums;
+    memset(sums->sum, 0, (size_t)sums->width * (size_t)sums->height * 3 * sizeof *sums->sum);
+    sums->spp = 0;
     SnImageMeta meta;
-    sn_image_meta_for(r, x->s, seconds, &meta);
-    int rc = sn_renderer_add_to_sums(r, &sums, err, errlen);
+    sn_image_meta_for(r, x->s, x->f, seconds, &meta);
+    int rc = sn_renderer_add_to_sums(r, sums, err, errlen);
     if (!rc && x->prev) {
-        sn_sums_add_mean(&sums, x->prev, x->prev_meta->spp);
+        sn_sums_add_mean(sums, x->prev, x->prev_meta->spp);
         SnSampleRange mine = {r->sample_offset, r->sample_offset + r->spp_done};
         int n = sn_meta_ranges(x->prev_meta, meta.ranges);
         /* the new samples start after the file's last one: they cannot overlap */
@@ -144,11 +143,9 @@ static int write_reference(RefCtx *x, SnRenderer *r, double seconds, char *err, 
             sn_meta_set_ranges(&meta, meta.ranges, n);
         meta.seconds = x->prev_meta->seconds + seconds;
     }
-    if (!rc) sn_sums_mean(&sums, &img);
-    if (!rc) rc = sn_exr_write(x->out, &img, &meta, err, errlen);
-    if (!rc && x->a->png) rc = sn_png_write(x->a->png, &img, x->a->exposure, err, errlen);
-    sn_sums_free(&sums);
-    sn_image_free(&img);
+    if (!rc) sn_sums_mean(sums, x->img);
+    if (!rc) rc = sn_exr_write(x->out, x->img, &meta, err, errlen);
+    if (!rc && x->a->png) rc = sn_png_write(x->a->png, x->img, x->a->exposure, err, errlen);
     return rc ? -1 : 0;
 }
 
@@ -185,7 +182,7 @@ static int check_resumable(const char *out, const SnImage *img, const SnImageMet
         return SN_EXIT_INPUT;
     }
     char was[128], now[128];
-    const char *what = sn_meta_mismatch(img->width, img->height, have, s->width, s->height, want, was, now,
+    const char *what = sn_meta_mismatch(img->width, img->height, have, s->width, s->height, want, 0, was, now,
                                         sizeof was);
     if (!what && have->n_ranges < 0) {
         fprintf(stderr, "snell reference: %s has a malformed snell:sampleRanges header; remove it or choose "
@@ -212,21 +209,21 @@ int sn_cmd_reference(int argc, char **argv)
         default_output(a.scene, outbuf, sizeof outbuf);
         out = outbuf;
     }
+    if ((rc = sn_check_render_outputs(&a, "reference", out))) return rc;
     SnScene s;
     if (sn_load_scene_for(&a, &s, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         return SN_EXIT_INPUT;
     }
     /* What this render's header will say, to match an existing file against before any OpenCL. */
-    SnRenderer want_r;
-    memset(&want_r, 0, sizeof want_r);
-    want_r.seed = s.seed;
-    want_r.max_depth = (uint32_t)s.max_depth;
-    want_r.use_double = a.use_double;
+    SnFeatures f;
+    sn_features_for(&a, &s, &f);
     SnImageMeta want, prev_meta;
-    sn_image_meta_for(&want_r, &s, 0, &want);
+    memset(&want, 0, sizeof want);
+    sn_image_identity(&s, &f, a.use_double, &want);
     memset(&prev_meta, 0, sizeof prev_meta);
-    SnImage prev = {0, 0, NULL};
+    SnImage prev = {0, 0, NULL}, img = {0, 0, NULL};
+    SnSums sums = {0, 0, NULL, 0};
     int have_prev = 0, status = SN_EXIT_OK;
     if (access(out, F_OK) == 0) {
         if (sn_exr_read(out, &prev, &prev_meta, err, sizeof err)) {
@@ -249,13 +246,18 @@ int sn_cmd_reference(int argc, char **argv)
         status = SN_EXIT_INPUT;
         goto done_scene;
     }
-    if (sn_check_writable(out, err, sizeof err) || (a.png && sn_check_writable(a.png, err, sizeof err))) {
+    /* what can be known before the render: the outputs can be written and have room, and the host
+     * memory to write them from is allocated */
+    if ((status = sn_render_outputs_ready(&a, out, s.width, s.height, &img, err, sizeof err))) {
         fprintf(stderr, "snell reference: %s\n", err);
-        status = SN_EXIT_INPUT;
         goto done_scene;
     }
-    SnFeatures f;
-    sn_features_for(&a, &s, &f);
+    if (sn_sums_init(&sums, s.width, s.height)) {
+        fprintf(stderr, "snell reference: out of memory: the %dx%d image's sums need %.1f MiB of host memory\n",
+                s.width, s.height, (double)s.width * s.height * 3 * sizeof(double) / 1048576.0);
+        status = SN_EXIT_SYSTEM;
+        goto done_scene;
+    }
     SnCl cl;
     SnRenderer r;
     if (sn_cl_open(a.device, &cl, err, sizeof err)) {
@@ -274,23 +276,25 @@ int sn_cmd_reference(int argc, char **argv)
     uint64_t missing = target ? target - (have_prev ? prev_meta.spp : 0) : 0;
     s.spp = missing ? missing : 1;
     a.spp = missing;
-    RefCtx x = {&s, &a, out, have_prev ? &prev : NULL, &prev_meta, sn_now(), 0, ""};
+    RefCtx x = {&s, &f, &a, out, have_prev ? &prev : NULL, &prev_meta, sn_now(), 0, "", &img, &sums};
     sn_interrupted = 0;
-    sn_catch_sigint();
+    char note[4400];
+    snprintf(note, sizeof note, "finishing the pass in flight, then writing %s, still resumable (the same signal again "
+             "stops at once)", out);
+    sn_catch_signals(note);
     double seconds = 0;
-    if (sn_render_loop(&r, &s, &a, NULL, &seconds, on_pass, &x, err, sizeof err)) {
+    /* a failed launch leaves the accumulators unknown, a failed snapshot was reported: no more writes */
+    if (sn_render_loop(&r, &s, &f, &a, NULL, NULL, &seconds, on_pass, &x, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         status = SN_EXIT_SYSTEM;
-    }
-    if (x.write_failed) {
+    } else if (x.write_failed) {
         fprintf(stderr, "snell reference: %s\n", x.err);
         status = SN_EXIT_SYSTEM;
-    }
-    if (r.spp_done > 0 && write_reference(&x, &r, seconds, err, sizeof err)) {
+    } else if (r.spp_done > 0 && write_reference(&x, &r, seconds, err, sizeof err)) {
         fprintf(stderr, "snell reference: %s\n", err);
         status = SN_EXIT_SYSTEM;
     }
-    if (!a.quiet && r.spp_done > 0) {
+    if (status == SN_EXIT_OK && !a.quiet && r.spp_done > 0) {
         uint64_t total = r.spp_done + (have_prev ? prev_meta.spp : 0);
         double ms = (double)r.width * r.height * (double)r.spp_done / (seconds > 0 ? seconds : 1e-9) / 1e6;
         char added[96] = "";
@@ -299,7 +303,7 @@ int sn_cmd_reference(int argc, char **argv)
                      (unsigned long long)prev_meta.spp);
         fprintf(stderr, "%s %llu spp%s at %dx%d, %s, %s, seed %u, in %.2f s (%.2f Msamples/s) -> %s\n",
                 sn_interrupted ? "reference interrupted at" : "reference", (unsigned long long)total, added,
-                r.width, r.height, a.use_double ? "double" : "float", f.on[SN_FEAT_NEE] ? "nee" : "path", r.seed,
+                r.width, r.height, a.use_double ? "double" : "float", want.integrator, r.seed,
                 seconds, ms, out);
     }
     uint64_t nonfinite = 0;
@@ -307,8 +311,10 @@ int sn_cmd_reference(int argc, char **argv)
         fprintf(stderr, "snell: warning: %llu non-finite samples were dropped\n", (unsigned long long)nonfinite);
     sn_renderer_free(&r);
     sn_cl_close(&cl);
-    if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_INTERRUPTED;
+    if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_SIGNAL(sn_interrupted);
 done_scene:
+    sn_sums_free(&sums);
+    sn_image_free(&img);
     sn_image_free(&prev);
     sn_scene_free(&s);
     return status;

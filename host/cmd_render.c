@@ -52,13 +52,16 @@ static void render_usage(FILE *f)
             "  -q, --quiet               no progress and no summary\n"
             "  -h, --help                this help\n"
             "\n"
-            "Ctrl-C finishes the pass in flight, writes the image so far and exits 130.\n"
+            "Ctrl-C (SIGINT), SIGTERM and SIGHUP finish the pass in flight, write the image so far (its\n"
+            "true spp in the header) and exit 128 + the signal's number (130, 143, 129); the same signal\n"
+            "again stops at once, leaving no partial file (the output keeps its last snapshot, if any).\n"
             "\n"
             "Under mpirun (Open MPI), every rank renders a disjoint range of the sample indices on its\n"
             "own OpenCL device and rank 0 writes the combined image: --spp is the job's total, split\n"
             "into contiguous blocks; with --seconds alone every rank renders for the time. A rank that\n"
             "fails makes every rank exit non-zero, and no image is written (docs/clusters.md).\n"
-            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130 interrupted\n",
+            "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130/143/129 stopped by\n"
+            "SIGINT/SIGTERM/SIGHUP\n",
             SN_MAX_IMAGE_SIDE, SN_MAX_DEPTH);
 }
 
@@ -75,6 +78,23 @@ void sn_render_output_path(const SnRenderArgs *a, char *out, size_t n)
     const char *dot = strrchr(base, '.');
     size_t len = dot && dot != base ? (size_t)(dot - base) : strlen(base);
     snprintf(out, n, "%.*s.exr", (int)len, base);
+}
+
+int sn_check_render_outputs(const SnRenderArgs *a, const char *command, const char *out)
+{
+    const char *label = a->output ? "-o" : "the default output";
+    const SnNamedPath in[] = {{"the scene", a->scene}}, outs[] = {{label, out}, {"--png", a->png}};
+    char err[8400];
+    if (sn_check_distinct_files(in, 1, outs, 2, err, sizeof err)) {
+        fprintf(stderr, "snell %s: %s%s\n", command, err, a->output ? "" : " (choose the output with -o)");
+        return SN_EXIT_USAGE;
+    }
+    if (sn_check_image_ext(command, label, out, "exr", "an OpenEXR image (a PNG preview is --png)")
+        || (a->png && sn_check_image_ext(command, "--png", a->png, "png", "a PNG preview")))
+        return SN_EXIT_USAGE;
+    if (a->exposure_set && !a->png)
+        fprintf(stderr, "snell %s: warning: --exposure has no effect without --png\n", command);
+    return 0;
 }
 
 /* One choice among names: its index, or -1 after a usage message. */
@@ -101,10 +121,16 @@ int sn_render_option(const char *command, const char *name, const char *value, S
             if (sn_opt_number(command, name, value, nums[i].lo, nums[i].hi, nums[i].integer, &v)) return SN_EXIT_USAGE;
             break;
         }
+    static const char *const paths[][2] = {{"output", "-o"}, {"png", "--png"}, {"kernels", "--kernels"}};
+    for (size_t i = 0; i < sizeof paths / sizeof *paths; ++i)
+        if (strcmp(name, paths[i][0]) == 0 && sn_opt_path(command, paths[i][1], value)) return SN_EXIT_USAGE;
     if (strcmp(name, "output") == 0) a->output = value;
     else if (strcmp(name, "png") == 0) a->png = value;
     else if (strcmp(name, "kernels") == 0) a->kernels = value;
-    else if (strcmp(name, "exposure") == 0) a->exposure = v;
+    else if (strcmp(name, "exposure") == 0) {
+        a->exposure = v;
+        a->exposure_set = 1;
+    }
     else if (strcmp(name, "spp") == 0) a->spp = (uint64_t)v;
     else if (strcmp(name, "seconds") == 0) a->seconds = v;
     else if (strcmp(name, "width") == 0) a->width = (int)v;
@@ -161,7 +187,9 @@ int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *com
         case 0:
             if ((rc = sn_render_option(command, opts[li].name, optarg, a))) return rc == 1 ? SN_EXIT_USAGE : rc;
             break;
-        case 'o': a->output = optarg; break;
+        case 'o':
+            if ((rc = sn_render_option(command, "output", optarg, a))) return rc;
+            break;
         case 'q': a->quiet = 1; break;
         case 'h': render_usage(stdout); return -1;
         default:
@@ -196,29 +224,31 @@ int sn_load_scene_for(const SnRenderArgs *a, SnScene *s, char *err, size_t errle
     if (a->seed >= 0) s->seed = (uint32_t)a->seed;
     if (a->max_depth) s->max_depth = a->max_depth;
     if (a->spp) s->spp = a->spp;
-    if (sn_features_check_supported(s, a->scene, err, errlen)) {
-        sn_scene_free(s);
-        return -1;
-    }
     return 0;
 }
 
-void sn_image_meta_for(const SnRenderer *r, const SnScene *s, double seconds, SnImageMeta *m)
+void sn_image_identity(const SnScene *s, const SnFeatures *f, int use_double, SnImageMeta *m)
+{
+    snprintf(m->scene, sizeof m->scene, "%016llx-%dx%d-d%d", (unsigned long long)s->hash, s->width, s->height,
+             s->max_depth);
+    m->seed = s->seed;
+    snprintf(m->precision, sizeof m->precision, "%s", use_double ? "double" : "float");
+    snprintf(m->integrator, sizeof m->integrator, "%s", sn_features_nee_effective(f, s) ? "nee" : "path");
+    m->max_depth = (uint32_t)s->max_depth;
+}
+
+void sn_image_meta_for(const SnRenderer *r, const SnScene *s, const SnFeatures *f, double seconds, SnImageMeta *m)
 {
     memset(m, 0, sizeof *m);
+    sn_image_identity(s, f, r->use_double, m);
     m->spp = r->spp_done;
     m->sample_offset = r->sample_offset;
     if (r->spp_done > 0) {
         m->n_ranges = 1;
         m->ranges[0] = (SnSampleRange){r->sample_offset, r->sample_offset + r->spp_done};
     }
-    m->seed = r->seed;
     m->seconds = seconds;
     snprintf(m->version, sizeof m->version, "%s", SNELL_VERSION);
-    /* The scene identity covers what changes the image: the file and the overrides. */
-    snprintf(m->scene, sizeof m->scene, "%016llx-%dx%d-d%u", (unsigned long long)s->hash, s->width, s->height,
-             r->max_depth);
-    snprintf(m->precision, sizeof m->precision, "%s", r->use_double ? "double" : "float");
 }
 
 int sn_write_image_files(const SnImage *img, const SnImageMeta *meta, const SnRenderArgs *a, const char *out, char *err,
@@ -228,19 +258,29 @@ int sn_write_image_files(const SnImage *img, const SnImageMeta *meta, const SnRe
     return a->png && sn_png_write(a->png, img, a->exposure, err, errlen) ? -1 : 0;
 }
 
-static int write_outputs(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const char *out, double seconds,
-                         char *err, size_t errlen)
+/* The image so far into img (allocated at the render's size) and out to the files. */
+static int write_outputs(SnRenderer *r, const SnScene *s, const SnFeatures *f, const SnRenderArgs *a, const char *out,
+                         SnImage *img, double seconds, char *err, size_t errlen)
 {
-    SnImage img;
-    if (sn_image_alloc(&img, r->width, r->height)) {
-        snprintf(err, errlen, "out of memory for a %dx%d image", r->width, r->height);
-        return -1;
-    }
     SnImageMeta meta;
-    sn_image_meta_for(r, s, seconds, &meta);
-    int rc = sn_renderer_read(r, &img, err, errlen) || sn_write_image_files(&img, &meta, a, out, err, errlen);
-    sn_image_free(&img);
+    sn_image_meta_for(r, s, f, seconds, &meta);
+    int rc = sn_renderer_read(r, img, err, errlen) || sn_write_image_files(img, &meta, a, out, err, errlen);
     return rc ? -1 : 0;
+}
+
+int sn_render_outputs_ready(const SnRenderArgs *a, const char *out, int width, int height, SnImage *img, char *err,
+                            size_t errlen)
+{
+    if (sn_check_writable(out, err, errlen) || (a->png && sn_check_writable(a->png, err, errlen))) return SN_EXIT_INPUT;
+    const char *paths[2] = {out, a->png};
+    const unsigned long long bytes[2] = {sn_exr_size_bound(width, height), sn_png_size_bound(width, height)};
+    if (sn_check_free_space(paths, bytes, 2, err, errlen)) return SN_EXIT_SYSTEM;
+    if (img && sn_image_alloc(img, width, height)) {
+        snprintf(err, errlen, "out of memory: the %dx%d image needs %.1f MiB of host memory", width, height,
+                 (double)width * height * 3 * sizeof(float) / 1048576.0);
+        return SN_EXIT_SYSTEM;
+    }
+    return 0;
 }
 
 /* Samples for the next launch: aim at ~0.1 s per launch from the measured time per sample, grow
@@ -260,8 +300,8 @@ uint32_t sn_next_samples(const SnRenderer *r, uint64_t target, double limit, dou
     return (uint32_t)n;
 }
 
-int sn_render_loop(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const char *out, double *seconds,
-                   SnPassHook hook, void *user, char *err, size_t errlen)
+int sn_render_loop(SnRenderer *r, const SnScene *s, const SnFeatures *f, const SnRenderArgs *a, const char *out,
+                   SnImage *img, double *seconds, SnPassHook hook, void *user, char *err, size_t errlen)
 {
     uint64_t target = a->seconds > 0 && !a->spp ? 0 : s->spp;
     SnProgress prog;
@@ -281,10 +321,10 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const
         double dt = sn_now() - p0;
         per_sample = dt / n;
         elapsed = sn_now() - t0;
-        sn_progress_update(&prog, r->spp_done, elapsed);
+        if (!sn_interrupted) sn_progress_update(&prog, r->spp_done, elapsed); /* the summary has the rest */
         if (hook && hook(user, r, elapsed)) break;
         if (a->snapshot_every > 0 && out && sn_now() - last_snap >= a->snapshot_every) {
-            if (write_outputs(r, s, a, out, elapsed, err, errlen)) {
+            if (write_outputs(r, s, f, a, out, img, elapsed, err, errlen)) {
                 status = -1;
                 break;
             }
@@ -296,13 +336,48 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnRenderArgs *a, const
     return status;
 }
 
-int sn_mpi_launched(int *size)
+/* The first of the variables that is set, as an integer (-1: none set). */
+static int env_int(const char *const *names, const char **which)
 {
-    /* Open MPI's mpirun sets OMPI_COMM_WORLD_*; PMIx and PMI launchers (srun) set PMIX_RANK/PMI_RANK. */
-    const char *n = getenv("OMPI_COMM_WORLD_SIZE");
-    if (!n) n = getenv("PMI_SIZE");
-    *size = n ? atoi(n) : 0;
-    return n || getenv("PMIX_RANK") || getenv("PMI_RANK");
+    for (; *names; ++names) {
+        const char *v = getenv(*names);
+        if (v && *v) {
+            if (which) *which = *names;
+            return atoi(v);
+        }
+    }
+    return -1;
+}
+
+int sn_mpi_launched(int *size, int *rank)
+{
+    /* Open MPI's mpirun sets OMPI_COMM_WORLD_*; PMI launchers (MPICH's hydra, srun) PMI_RANK and
+     * PMI_SIZE; PMIx ones (prterun, srun --mpi=pmix) PMIX_RANK, and the job size only through
+     * the PMIx server (Slurm also says SLURM_STEP_NUM_TASKS). */
+    static const char *const sizes[] = {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "SLURM_STEP_NUM_TASKS", NULL};
+    static const char *const ranks[] = {"OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK", NULL};
+    static const char *const launched[] = {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "PMI_RANK", NULL};
+    int n = env_int(sizes, NULL), r = env_int(ranks, NULL);
+    *size = n > 0 ? n : 0;
+    *rank = r;
+    return env_int(launched, NULL) >= 0;
+}
+
+int sn_mpi_alone(char *err, size_t errlen)
+{
+    int size, rank;
+    if (!sn_mpi_launched(&size, &rank) || size == 1) return 0;
+    static const char *const ranks[] = {"OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK", NULL};
+    const char *var = "a launcher variable";
+    env_int(ranks, &var);
+    if (size > 1)
+        snprintf(err, errlen, "started as one of %d MPI ranks, but this snell was built without MPI: every rank would "
+                 "render and write the same file (rebuild with libopenmpi-dev installed and -DSNELL_WITH_MPI=ON)", size);
+    else /* a PMIx launcher says the size only to an MPI library: it cannot be known to be 1 */
+        snprintf(err, errlen, "started by an MPI launcher (%s) that does not say the job's size, and this snell was "
+                 "built without MPI: each rank would render and write the same file (rebuild with libopenmpi-dev "
+                 "installed and -DSNELL_WITH_MPI=ON, or run snell without the launcher)", var);
+    return rank <= 0 ? -1 : -2;
 }
 
 int sn_check_sample_range(const SnRenderArgs *a, const SnScene *s, char *err, size_t errlen)
@@ -318,71 +393,74 @@ int sn_check_sample_range(const SnRenderArgs *a, const SnScene *s, char *err, si
 
 int sn_cmd_render(int argc, char **argv)
 {
-    int job_size;
-    if (sn_mpi_launched(&job_size)) {
 #ifdef SNELL_WITH_MPI
-        return sn_render_mpi(argc, argv);
+    int job_size, job_rank;
+    if (sn_mpi_launched(&job_size, &job_rank)) return sn_render_mpi(argc, argv);
 #else
-        if (job_size > 1) {
-            const char *rank = getenv("OMPI_COMM_WORLD_RANK");
-            if (!rank) rank = getenv("PMI_RANK");
-            if (!rank || atoi(rank) == 0)
-                fprintf(stderr, "snell: started as one of %d MPI ranks, but this snell was built without MPI "
-                                "(rebuild with libopenmpi-dev installed and -DSNELL_WITH_MPI=ON)\n", job_size);
-            return SN_EXIT_SYSTEM;
-        }
-#endif
+    char why[512];
+    int alone = sn_mpi_alone(why, sizeof why);
+    if (alone) {
+        if (alone == -1) fprintf(stderr, "snell: %s\n", why); /* rank 0 (or unknown) says it, once */
+        return SN_EXIT_SYSTEM;
     }
+#endif
     SnRenderArgs a;
     int rc = sn_parse_render_args(argc, argv, &a, "render");
     if (rc) return rc < 0 ? SN_EXIT_OK : rc;
     char err[1024], out[4096];
     sn_render_output_path(&a, out, sizeof out);
+    if ((rc = sn_check_render_outputs(&a, "render", out))) return rc;
     SnScene s;
     if (sn_load_scene_for(&a, &s, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         return SN_EXIT_INPUT;
     }
-    if (sn_check_sample_range(&a, &s, err, sizeof err)) {
-        fprintf(stderr, "snell render: %s\n", err);
-        sn_scene_free(&s);
-        return SN_EXIT_USAGE;
-    }
-    if (sn_check_writable(out, err, sizeof err) || (a.png && sn_check_writable(a.png, err, sizeof err))) {
-        fprintf(stderr, "snell: %s\n", err);
-        sn_scene_free(&s);
-        return SN_EXIT_INPUT;
-    }
+    int status = SN_EXIT_OK, have_cl = 0, have_r = 0;
+    SnImage img = {0, 0, NULL};
     SnFeatures f;
-    sn_features_for(&a, &s, &f);
     SnCl cl;
     SnRenderer r;
+    if (sn_check_sample_range(&a, &s, err, sizeof err)) {
+        fprintf(stderr, "snell render: %s\n", err);
+        status = SN_EXIT_USAGE;
+        goto done;
+    }
+    /* what can be known before the render: the outputs can be written and have room, and the host
+     * image to write them from is allocated */
+    if ((status = sn_render_outputs_ready(&a, out, s.width, s.height, &img, err, sizeof err))) {
+        fprintf(stderr, "snell: %s\n", err);
+        goto done;
+    }
+    sn_features_for(&a, &s, &f);
     if (sn_cl_open(a.device, &cl, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
-        sn_scene_free(&s);
-        return SN_EXIT_SYSTEM;
+        status = SN_EXIT_SYSTEM;
+        goto done;
     }
+    have_cl = 1;
     if (sn_renderer_init(&r, &cl, &s, &f, a.use_double, a.kernels, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
-        sn_cl_close(&cl);
-        sn_scene_free(&s);
-        return SN_EXIT_SYSTEM;
+        status = SN_EXIT_SYSTEM;
+        goto done;
     }
+    have_r = 1;
     r.sample_offset = a.sample_offset;
-    sn_catch_sigint();
+    char note[8400];
+    snprintf(note, sizeof note, "finishing the pass in flight, then writing %s%s%s (the same signal again stops at once)",
+             out, a.png ? " and " : "", a.png ? a.png : "");
+    sn_catch_signals(note);
     double seconds = 0;
-    int status = SN_EXIT_OK;
-    if (sn_render_loop(&r, &s, &a, out, &seconds, NULL, NULL, err, sizeof err)) {
+    /* a failed launch leaves the accumulators unknown: nothing more is written */
+    if (sn_render_loop(&r, &s, &f, &a, out, &img, &seconds, NULL, NULL, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         status = SN_EXIT_SYSTEM;
-    }
-    if (r.spp_done > 0 && write_outputs(&r, &s, &a, out, seconds, err, sizeof err)) {
+    } else if (r.spp_done > 0 && write_outputs(&r, &s, &f, &a, out, &img, seconds, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         status = SN_EXIT_SYSTEM;
     }
     uint64_t nonfinite = 0;
     if (sn_renderer_nonfinite(&r, &nonfinite, err, sizeof err)) nonfinite = 0;
-    if (!a.quiet && r.spp_done > 0) {
+    if (status == SN_EXIT_OK && !a.quiet && r.spp_done > 0) {
         double ms = (double)r.width * r.height * (double)r.spp_done / (seconds > 0 ? seconds : 1e-9) / 1e6;
         fprintf(stderr, "%s %llu spp at %dx%d in %.2f s (%.2f Msamples/s, kernel build %.2f s) -> %s%s%s\n",
                 sn_interrupted ? "interrupted after" : "rendered", (unsigned long long)r.spp_done, r.width, r.height,
@@ -412,9 +490,11 @@ int sn_cmd_render(int argc, char **argv)
     }
     if (nonfinite && !a.quiet)
         fprintf(stderr, "snell: warning: %llu non-finite samples were dropped\n", (unsigned long long)nonfinite);
-    sn_renderer_free(&r);
-    sn_cl_close(&cl);
+    if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_SIGNAL(sn_interrupted);
+done:
+    if (have_r) sn_renderer_free(&r);
+    if (have_cl) sn_cl_close(&cl);
+    sn_image_free(&img);
     sn_scene_free(&s);
-    if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_INTERRUPTED;
     return status;
 }

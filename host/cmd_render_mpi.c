@@ -19,8 +19,9 @@
  * first failed rank's message and every rank exits with the same non-zero status, no image.
  *
  * Signals: on Ctrl-C, Open MPI's mpirun sends every rank SIGCONT, SIGTERM after its
- * odls_base_sigkill_timeout (1 s by default) and SIGKILL after as long again. SIGINT and SIGTERM
- * both finish the pass in flight; then the image so far is combined and written (exit 130). When
+ * odls_base_sigkill_timeout (1 s by default) and SIGKILL after as long again. SIGINT, SIGTERM and
+ * SIGHUP (cmd_util.h, as without MPI) finish the pass in flight; then the image so far is combined
+ * and written (exit 128 + the signal: 143 for mpirun's SIGTERM). When
  * a rank dies, mpirun sends the others the same sequence, but their collectives can no longer
  * complete: a rank that got SIGTERM and has waited half the kill timeout gives up at once — rank 0
  * saying so — and writes nothing. An image is written only when every rank's sums have arrived. */
@@ -48,28 +49,9 @@ typedef struct {
 
 /* ---- signals ----------------------------------------------------------------------------- */
 
-static volatile sig_atomic_t got_int, got_term;
-static struct timespec term_at;
-
-static void on_signal(int sig)
-{
-    if (sig == SIGTERM) {
-        if (!got_term) clock_gettime(CLOCK_MONOTONIC, &term_at); /* async-signal-safe */
-        got_term = 1;
-    } else
-        got_int = 1;
-}
-
-static void catch_signals(void)
-{
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_signal;
-    sa.sa_flags = SA_RESETHAND; /* a second one kills */
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
-}
+/* The signals are cmd_util.h's, as in a one-process render: SIGINT, SIGTERM and SIGHUP finish the
+ * pass in flight (every rank stops after the same pass), rank 0 writes the image so far, and the
+ * ranks exit 128 + the signal most ranks got. */
 
 /* Seconds a rank waits for the others after SIGTERM before it takes the job for dead: half the
  * time mpirun gives processes between SIGTERM and SIGKILL. */
@@ -80,20 +62,14 @@ static double term_grace(void)
     return 0.5 * (s > 0 ? s : 1.0);
 }
 
-static double since_term(void)
-{
-    struct timespec now;
-    clock_gettime(CLOCK_MONOTONIC, &now);
-    return (double)(now.tv_sec - term_at.tv_sec) + 1e-9 * (double)(now.tv_nsec - term_at.tv_nsec);
-}
-
 /* The job is being torn down (or MPI failed): no image, exit 3 now, without MPI_Finalize (which
  * would wait for the dead). */
 static void abandon(const Job *job, const char *while_doing)
 {
     if (job->rank == 0) {
         fprintf(stderr, "snell: rank 0 of %d: %s while %s (a rank failed or was killed); no image written\n",
-                job->size, got_term ? "the MPI job is being terminated" : "MPI failed", while_doing);
+                job->size, sn_seconds_since_signal(SIGTERM) >= 0 ? "the MPI job is being terminated" : "MPI failed",
+                while_doing);
         fflush(stderr);
     }
     _exit(SN_EXIT_SYSTEM);
@@ -107,7 +83,7 @@ static void wait_for(const Job *job, MPI_Request *req, const char *while_doing)
         int done = 0;
         if (MPI_Test(req, &done, MPI_STATUS_IGNORE) != MPI_SUCCESS) abandon(job, while_doing);
         if (done) return;
-        if (got_term && since_term() > grace) abandon(job, while_doing);
+        if (sn_seconds_since_signal(SIGTERM) > grace) abandon(job, while_doing);
         struct timespec ts = {0, 200000};
         nanosleep(&ts, NULL);
     }
@@ -195,7 +171,8 @@ static long limit_opencl_threads(void)
     return set ? atol(set) : per;
 }
 
-/* Parses the command line; ranks other than 0 stay silent (the same line gives the same message). */
+/* Parses and checks the command line; ranks other than 0 stay silent (the same line gives the same
+ * message). */
 static int parse_args(const Job *job, int argc, char **argv, SnRenderArgs *a)
 {
     int saved[2] = {-1, -1};
@@ -210,6 +187,11 @@ static int parse_args(const Job *job, int argc, char **argv, SnRenderArgs *a)
         if (null >= 0) close(null);
     }
     int rc = sn_parse_render_args(argc, argv, a, "render");
+    if (rc == 0) {
+        char out[4096];
+        sn_render_output_path(a, out, sizeof out);
+        rc = sn_check_render_outputs(a, "render", out);
+    }
     if (job->rank != 0) {
         fflush(stdout);
         fflush(stderr);
@@ -231,6 +213,7 @@ typedef struct {
     SnRenderer *r;
     double *strip;         /* 3 * STRIP_PIXELS doubles: this rank's sums of one strip */
     SnSums sums;           /* rank 0: the job's sums */
+    SnImage img;           /* rank 0: their mean, written (allocated at set-up) */
     uint64_t *all;         /* rank 0: (first sample, spp, non-finite, kernel µs) of every rank */
     SnSampleRange *ranges; /* rank 0: their union */
     int n_ranges;
@@ -273,8 +256,9 @@ static int combine(Combine *c)
             const uint64_t *ri = c->all + 4 * i;
             SnSampleRange add = {ri[0], ri[0] + ri[1]};
             if (sn_ranges_add(c->ranges, &c->n_ranges, add, NULL)) { /* disjoint by construction */
-                snprintf(msg, sizeof msg, "the ranks' sample ranges overlap (rank %d: %llu..%llu)", i,
-                         (unsigned long long)add.begin, (unsigned long long)add.end);
+                char text[64];
+                sn_range_text(add, text, sizeof text);
+                snprintf(msg, sizeof msg, "the ranks' sample ranges overlap (rank %d: samples %s)", i, text);
                 code = SN_EXIT_SYSTEM;
             }
             c->sums.spp += ri[1];
@@ -286,26 +270,21 @@ static int combine(Combine *c)
 }
 
 /* Rank 0: the combined image to the EXR (and PNG). */
-static int write_combined(Combine *c, const SnScene *s, const SnRenderArgs *a, const char *out, double seconds,
-                          char *msg, size_t msglen)
+static int write_combined(Combine *c, const SnScene *s, const SnFeatures *f, const SnRenderArgs *a, const char *out,
+                          double seconds, char *msg, size_t msglen)
 {
-    SnImage img;
-    if (sn_image_alloc(&img, c->r->width, c->r->height)) {
-        snprintf(msg, msglen, "out of memory for a %dx%d image", c->r->width, c->r->height);
-        return SN_EXIT_SYSTEM;
-    }
-    sn_sums_mean(&c->sums, &img);
+    SnImage *img = &c->img;
+    sn_sums_mean(&c->sums, img);
     SnImageMeta *meta = malloc(sizeof *meta);
     int rc = SN_EXIT_SYSTEM;
     if (!meta)
         snprintf(msg, msglen, "out of memory");
     else {
-        sn_image_meta_for(c->r, s, seconds, meta);
+        sn_image_meta_for(c->r, s, f, seconds, meta);
         sn_meta_set_ranges(meta, c->ranges, c->n_ranges);
-        rc = sn_write_image_files(&img, meta, a, out, msg, msglen) ? SN_EXIT_SYSTEM : SN_EXIT_OK;
+        rc = sn_write_image_files(img, meta, a, out, msg, msglen) ? SN_EXIT_SYSTEM : SN_EXIT_OK;
     }
     free(meta);
-    sn_image_free(&img);
     return rc;
 }
 
@@ -359,21 +338,17 @@ int sn_render_mpi(int argc, char **argv)
                                   "sample ranges), got %d", SN_MAX_SAMPLE_RANGES, job.size);
         code = SN_EXIT_USAGE;
     }
-    if (!code && job.rank == 0 &&
-        (sn_check_writable(out, msg, sizeof msg) || (a.png && sn_check_writable(a.png, msg, sizeof msg))))
-        code = SN_EXIT_INPUT;
+    /* rank 0 writes: its outputs can be created and have room, its host image is allocated */
+    if (!code && job.rank == 0) code = sn_render_outputs_ready(&a, out, s.width, s.height, &c.img, msg, sizeof msg);
     /* Every rank must render the same scene: rank 0's identity against each rank's own. */
     char id[192] = "", id0[192];
     if (!code) {
-        SnRenderer like;
-        SnImageMeta *m = malloc(sizeof *m);
-        memset(&like, 0, sizeof like);
-        like.seed = s.seed;
-        like.max_depth = (uint32_t)s.max_depth;
-        like.use_double = a.use_double;
+        sn_features_for(&a, &s, &f);
+        SnImageMeta *m = calloc(1, sizeof *m);
         if (m) {
-            sn_image_meta_for(&like, &s, 0, m);
-            snprintf(id, sizeof id, "scene %s, seed %u, %s", m->scene, m->seed, m->precision);
+            sn_image_identity(&s, &f, a.use_double, m);
+            snprintf(id, sizeof id, "scene %s, integrator %s, seed %u, %s", m->scene, m->integrator, m->seed,
+                     m->precision);
             free(m);
         }
     }
@@ -388,7 +363,6 @@ int sn_render_mpi(int argc, char **argv)
         code = SN_EXIT_INPUT;
     }
     if (!code) {
-        sn_features_for(&a, &s, &f);
         if (sn_cl_open(a.device, &cl, msg, sizeof msg))
             code = SN_EXIT_SYSTEM;
         else
@@ -431,14 +405,17 @@ int sn_render_mpi(int argc, char **argv)
             r.sample_offset = a.sample_offset + rank * block;
         }
 
-        catch_signals();
+        char note[8400];
+        snprintf(note, sizeof note, "finishing the pass in flight on every rank, then writing %s%s%s (the same signal "
+                 "again stops at once)", out, a.png ? " and " : "", a.png ? a.png : "");
+        sn_catch_signals(job.rank == 0 ? note : NULL);
         SnProgress prog;
         sn_progress_start(&prog, job.rank == 0 && !a.quiet, total, a.seconds, (double)r.width * r.height);
         double t0 = sn_now(), last_snap = t0, per_sample = 0;
         int failed = 0;
         for (;;) {
             double elapsed = sn_now() - t0;
-            if (!failed && !got_int && !got_term && r.spp_done < mine && !(a.seconds > 0 && elapsed >= a.seconds)) {
+            if (!failed && !sn_interrupted && r.spp_done < mine && !(a.seconds > 0 && elapsed >= a.seconds)) {
                 uint32_t k = sn_next_samples(&r, mine, a.seconds, elapsed, per_sample, a.samples_per_launch);
                 double p0 = sn_now();
                 if (sn_renderer_pass(&r, k, msg, sizeof msg))
@@ -448,19 +425,22 @@ int sn_render_mpi(int argc, char **argv)
             }
             elapsed = sn_now() - t0;
             int snap = job.rank == 0 && a.snapshot_every > 0 && sn_now() - last_snap >= a.snapshot_every;
-            uint64_t v[6] = {(uint64_t)failed, (uint64_t)(got_int || got_term),
-                             (uint64_t)(a.seconds > 0 && elapsed >= a.seconds), (uint64_t)(r.spp_done < mine),
-                             r.spp_done, (uint64_t)snap};
-            sum_u64(&job, v, 6, "exchanging the ranks' progress");
-            sn_progress_update(&prog, v[4], elapsed);
-            pixels_spp = v[4];
-            if (v[0] || v[1] || v[2] || v[3] == 0) {
-                interrupted = v[0] == 0 && v[1] > 0;
+            /* failed, SIGINT, SIGTERM, SIGHUP, out of time, samples left, spp, snapshot due */
+            uint64_t v[8] = {(uint64_t)failed, (uint64_t)(sn_interrupted == SIGINT), (uint64_t)(sn_interrupted == SIGTERM),
+                             (uint64_t)(sn_interrupted == SIGHUP), (uint64_t)(a.seconds > 0 && elapsed >= a.seconds),
+                             (uint64_t)(r.spp_done < mine), r.spp_done, (uint64_t)snap};
+            sum_u64(&job, v, 8, "exchanging the ranks' progress");
+            if (!sn_interrupted) sn_progress_update(&prog, v[6], elapsed);
+            pixels_spp = v[6];
+            if (v[0] || v[1] || v[2] || v[3] || v[4] || v[5] == 0) {
+                /* every rank exits with the signal most ranks got (ties: SIGINT, SIGTERM, SIGHUP) */
+                if (v[0] == 0 && (v[1] || v[2] || v[3]))
+                    interrupted = v[1] >= v[2] && v[1] >= v[3] ? SIGINT : v[2] >= v[3] ? SIGTERM : SIGHUP;
                 break;
             }
-            if (v[5]) { /* a snapshot: the image so far, combined; a failed write stops the job */
+            if (v[7]) { /* a snapshot: the image so far, combined; a failed write stops the job */
                 if ((status = combine(&c))) break;
-                if (job.rank == 0 && pixels_spp && write_combined(&c, &s, &a, out, elapsed, msg, sizeof msg))
+                if (job.rank == 0 && pixels_spp && write_combined(&c, &s, &f, &a, out, elapsed, msg, sizeof msg))
                     failed = 1;
                 last_snap = sn_now();
             }
@@ -475,7 +455,7 @@ int sn_render_mpi(int argc, char **argv)
      * which mpirun reports as the job's. */
     if (!status && pixels_spp > 0) {
         status = combine(&c);
-        if (!status && job.rank == 0 && (status = write_combined(&c, &s, &a, out, seconds, msg, sizeof msg)))
+        if (!status && job.rank == 0 && (status = write_combined(&c, &s, &f, &a, out, seconds, msg, sizeof msg)))
             fprintf(stderr, "snell: %s\n", msg);
         double kernel = (double)c.kernel_us * 1e-6;
         if (!status && job.rank == 0) {
@@ -509,7 +489,8 @@ int sn_render_mpi(int argc, char **argv)
     free(c.all);
     free(c.ranges);
     sn_sums_free(&c.sums);
+    sn_image_free(&c.img);
     MPI_Finalize();
-    if (status == SN_EXIT_OK && interrupted) status = SN_EXIT_INTERRUPTED;
+    if (status == SN_EXIT_OK && interrupted) status = SN_EXIT_SIGNAL(interrupted);
     return status;
 }

@@ -1,7 +1,7 @@
 /* image.c — SnImage storage and its files: OpenEXR through the OpenEXR C core API (openexr.h),
  * 8-bit sRGB PNG previews through libpng. Every writer writes PATH.tmp.<pid>, fsyncs it and
- * renames it over PATH, deleting the temp file on any failure, so PATH only ever names a
- * complete file. EXR output: scanline, channels B,G,R (the format sorts them) as 32-bit float,
+ * renames it over PATH, deleting the temp file on any failure (and, through tempfiles.h, on a
+ * signal that ends the process), so PATH only ever names a complete file. EXR output: scanline, channels B,G,R (the format sorts them) as 32-bit float,
  * ZIP compression (16 lines per chunk, lossless), data window 0..w-1 x 0..h-1, INCREASING_Y. */
 #include "image.h"
 
@@ -18,6 +18,9 @@
 
 #include <openexr.h>
 #include <png.h>
+
+#include "tempfiles.h"
+#include "util.h"
 
 /* ---- errors ------------------------------------------------------------------------------ */
 
@@ -88,10 +91,17 @@ static int atomic_open(AtomicFile *af, const char *path, char *err, size_t errle
         set_err(err, errlen, "cannot write %s: out of memory", path);
         return -1;
     }
-    snprintf(af->tmp_path, len, "%s.tmp.%ld", path, (long)getpid());
+    /* recorded as in flight (a signal that ends the process removes it); stale ones removed */
+    if (sn_temp_begin(path, "", af->tmp_path, len) != 0) {
+        set_err(err, errlen, "cannot write %s: the path is too long", path);
+        free(af->tmp_path);
+        af->tmp_path = NULL;
+        return -1;
+    }
     af->fd = open(af->tmp_path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
     if (af->fd < 0) {
         set_err(err, errlen, "cannot write %s: %s", path, strerror(errno));
+        sn_temp_end();
         free(af->tmp_path);
         af->tmp_path = NULL;
         return -1;
@@ -104,6 +114,7 @@ static void atomic_abort(AtomicFile *af)
     if (af->fd >= 0) close(af->fd);
     af->fd = -1;
     if (af->tmp_path) unlink(af->tmp_path);
+    sn_temp_end();
     free(af->tmp_path);
     af->tmp_path = NULL;
 }
@@ -122,6 +133,7 @@ static int atomic_commit(AtomicFile *af, const char *path, char *err, size_t err
         atomic_abort(af);
         return -1;
     }
+    sn_temp_end();
     free(af->tmp_path);
     af->tmp_path = NULL;
     return 0;
@@ -221,6 +233,23 @@ static int rgb_index(const char *name)
 
 /* ---- EXR write --------------------------------------------------------------------------- */
 
+unsigned long long sn_exr_size_bound(int width, int height)
+{
+    /* pixels as 32-bit floats, with zlib's worst-case growth (0.1% and a few bytes per chunk of 16
+     * lines), plus the offset table and chunk headers; the header with every attribute (up to
+     * 1024 sample ranges of 44 characters) within 64 KiB */
+    unsigned long long raw = (unsigned long long)width * (unsigned long long)height * 12;
+    unsigned long long chunks = ((unsigned long long)height + 15) / 16;
+    return raw + raw / 1000 + chunks * 64 + 65536;
+}
+
+unsigned long long sn_png_size_bound(int width, int height)
+{
+    /* 8-bit RGB rows with their filter bytes, deflate's stored-block worst case, IDAT framing */
+    unsigned long long raw = ((unsigned long long)width * 3 + 1) * (unsigned long long)height;
+    return raw + raw / 1000 + 65536;
+}
+
 static exr_result_t set_string_attr(exr_context_t ctx, int part, const char *name, const char *s,
                                     size_t cap)
 {
@@ -248,6 +277,10 @@ static exr_result_t set_meta_attrs(exr_context_t ctx, int part, const SnImageMet
         rv = set_string_attr(ctx, part, "snell:scene", m->scene, sizeof m->scene);
     if (rv == EXR_ERR_SUCCESS)
         rv = set_string_attr(ctx, part, "snell:precision", m->precision, sizeof m->precision);
+    if (rv == EXR_ERR_SUCCESS)
+        rv = set_string_attr(ctx, part, "snell:integrator", m->integrator, sizeof m->integrator);
+    if (rv == EXR_ERR_SUCCESS && m->max_depth > 0)
+        rv = exr_attr_set_double(ctx, part, "snell:maxDepth", (double)m->max_depth);
     if (rv == EXR_ERR_SUCCESS && m->n_ranges > 0) {
         /* "BEGIN+COUNT BEGIN+COUNT ...": each at most 20 + 1 + 20 digits and a separator */
         int n = m->n_ranges < SN_MAX_SAMPLE_RANGES ? m->n_ranges : SN_MAX_SAMPLE_RANGES;
@@ -537,6 +570,8 @@ static void read_meta(exr_const_context_t ctx, SnImageMeta *m)
     get_string_attr(ctx, "snell:version", m->version, sizeof m->version);
     get_string_attr(ctx, "snell:scene", m->scene, sizeof m->scene);
     get_string_attr(ctx, "snell:precision", m->precision, sizeof m->precision);
+    get_string_attr(ctx, "snell:integrator", m->integrator, sizeof m->integrator);
+    if (get_number_attr(ctx, "snell:maxDepth", &d)) m->max_depth = (d >= 1.0 && d <= 4294967295.0) ? (uint32_t)d : 0;
     read_ranges(ctx, m);
 }
 
@@ -623,9 +658,23 @@ int sn_exr_read(const char *path, SnImage *img, SnImageMeta *meta, char *err, si
         return -1;
     }
 
-    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    int fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK); /* a FIFO must not block the open */
     if (fd < 0) {
         set_err(err, errlen, "cannot read %s: %s", path, strerror(errno));
+        return -1;
+    }
+    struct stat st;
+    if (fstat(fd, &st) != 0) {
+        set_err(err, errlen, "cannot read %s: %s", path, strerror(errno));
+        close(fd);
+        return -1;
+    }
+    if (!S_ISREG(st.st_mode)) {
+        if (S_ISDIR(st.st_mode))
+            set_err(err, errlen, "cannot read %s: %s", path, strerror(EISDIR));
+        else
+            set_err(err, errlen, "cannot read %s: is %s, not a regular file", path, sn_file_kind(st.st_mode));
+        close(fd);
         return -1;
     }
     /* Check the magic number ourselves: "not an OpenEXR file" beats a header-parse error. */

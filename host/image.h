@@ -27,8 +27,12 @@ typedef struct {
     uint32_t seed;          /* render.seed (snell:seed) */
     double seconds;         /* rendering wall time (snell:seconds) */
     char version[32];       /* renderer version (snell:version) */
-    char scene[64];         /* hex hash identifying the scene and its render settings (snell:scene) */
+    char scene[64];         /* the scene's hash, size and max depth: "HASH-WxH-dD" (snell:scene) */
     char precision[8];      /* "float" or "double" (snell:precision) */
+    /* The estimator's settings, each its own attribute so that a refusal can name the one that
+     * differs (with size, seed, precision and the scene above: the image's identity). */
+    char integrator[8];     /* "path" or "nee", as it took effect (snell:integrator; "" if not recorded) */
+    uint32_t max_depth;     /* render.max_depth as rendered (snell:maxDepth; 0 if not recorded) */
     int has_snell;          /* on read: 1 if the file carried snell:spp */
     /* The sample indices in the image (snell:sampleRanges), sorted and disjoint, adjacent ones
      * joined; their lengths sum to spp. 0 ranges: not recorded (written without the attribute;
@@ -40,6 +44,11 @@ typedef struct {
 
 int sn_image_alloc(SnImage *img, int width, int height); /* 0 ok, -1 out of memory */
 void sn_image_free(SnImage *img);
+
+/* Upper bounds of the files the writers below make for a width x height image, header and
+ * compression's worst case included: what an output needs on disk. */
+unsigned long long sn_exr_size_bound(int width, int height);
+unsigned long long sn_png_size_bound(int width, int height);
 
 /* All return 0 on success; on failure -1 with a one-line message (naming the path) in err. */
 int sn_exr_write(const char *path, const SnImage *img, const SnImageMeta *meta, char *err, size_t errlen);

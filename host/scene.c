@@ -42,9 +42,23 @@ static size_t utf8_seq(const unsigned char *p)
     return n;
 }
 
+/* Whether the UTF-8 sequence at p (len bytes) is a C1 control (U+0080..U+009F) or a bidirectional
+ * control (U+061C, U+200E, U+200F, U+202A..U+202E, U+2066..U+2069): printed raw, they move or
+ * reorder what a terminal shows. Sets *cp to the code point. */
+static int invisible_control(const unsigned char *p, size_t len, unsigned *cp)
+{
+    if (len == 2) *cp = (unsigned)(p[0] & 0x1f) << 6 | (p[1] & 0x3f);
+    else if (len == 3) *cp = (unsigned)(p[0] & 0x0f) << 12 | (unsigned)(p[1] & 0x3f) << 6 | (p[2] & 0x3f);
+    else return 0;
+    unsigned c = *cp;
+    return (c >= 0x80 && c <= 0x9f) || c == 0x61c || c == 0x200e || c == 0x200f || (c >= 0x202a && c <= 0x202e)
+           || (c >= 0x2066 && c <= 0x2069);
+}
+
 /* Copies text into out as one line of valid UTF-8: control characters and bytes that are not
- * UTF-8 become \xNN, and truncation never splits a character. Scene text reaches messages
- * through keys, names and the parser's "near '...'" excerpts. */
+ * UTF-8 become \xNN, C1 and bidirectional controls \uNNNN, and truncation never splits a
+ * character. Scene text reaches messages through keys, names and the parser's "near '...'"
+ * excerpts. */
 static void one_line(char *out, size_t n, const char *text)
 {
     size_t o = 0;
@@ -52,12 +66,18 @@ static void one_line(char *out, size_t n, const char *text)
     for (const unsigned char *p = (const unsigned char *)text; *p;) {
         size_t len = utf8_seq(p);
         char esc[8];
+        unsigned cp;
         const char *piece = (const char *)p;
         if (len == 0 || *p < 0x20 || *p == 0x7f) {
             snprintf(esc, sizeof esc, "\\x%02x", *p);
             piece = esc;
             len = 4;
             ++p;
+        } else if (invisible_control(p, len, &cp)) {
+            snprintf(esc, sizeof esc, "\\u%04x", cp);
+            piece = esc;
+            p += len;
+            len = 6;
         } else {
             p += len;
         }
@@ -98,12 +118,17 @@ static const char *type_name(const json_t *v)
     }
 }
 
-/* A short rendering of a value for messages: numbers verbatim, short strings quoted with JSON's
+/* A short rendering of a value for messages: numbers in their shortest exact form, short strings quoted with JSON's
  * escapes (so a value with a newline or a quote in it still reads as one line). */
 static void describe(const json_t *v, char *out, size_t n)
 {
-    if (json_is_number(v)) {
-        snprintf(out, n, "%.17g", json_number_value(v));
+    if (json_is_integer(v)) {
+        snprintf(out, n, "%lld", (long long)json_integer_value(v));
+        return;
+    }
+    if (json_is_real(v)) { /* a real stays recognisable as one: 100.0, not 100 */
+        sn_fmt_real(out, n, json_real_value(v));
+        if (!strpbrk(out, ".eEin")) strncat(out, ".0", n - strlen(out) - 1);
         return;
     }
     if (json_is_string(v) && json_string_length(v) <= 40) {
@@ -183,7 +208,7 @@ static int get_number(const Ctx *c, const char *path, json_t *obj, const char *k
     if (!isfinite(x) || (rule == POSITIVE && !(x > 0)) || (rule == NONNEGATIVE && !(x >= 0)))
         return fail(c, p, "must be %s, got %s", what, got);
     if (fabs(x) > SN_MAX_MAGNITUDE)
-        return fail(c, p, "magnitude %.17g exceeds snell's limit of %g", x, SN_MAX_MAGNITUDE);
+        return fail(c, p, "magnitude %s exceeds snell's limit of %g", got, SN_MAX_MAGNITUDE);
     *out = x;
     return 0;
 }
@@ -200,8 +225,9 @@ static int get_integer(const Ctx *c, const char *path, json_t *obj, const char *
         return 0;
     }
     describe(v, got, sizeof got);
-    double x = json_is_number(v) ? json_number_value(v) : NAN;
-    if (!json_is_number(v) || !isfinite(x) || x != floor(x) || x < lo || x > hi)
+    /* an integer as JSON writes one: digits, no fraction or exponent (as on the command line) */
+    double x = json_is_integer(v) ? (double)json_integer_value(v) : NAN;
+    if (!(x >= lo && x <= hi))
         return fail(c, p, "must be an integer in %.0f..%.0f, got %s", lo, hi, got);
     *out = x;
     return 0;
@@ -234,7 +260,7 @@ static int get_vec3(const Ctx *c, const char *path, json_t *obj, const char *key
         if (!json_is_number(e) || !isfinite(x) || (rule == NONNEGATIVE && !(x >= 0)))
             return fail(c, pi, "must be %s, got %s", what, got);
         if (fabs(x) > SN_MAX_MAGNITUDE)
-            return fail(c, pi, "magnitude %.17g exceeds snell's limit of %g", x, SN_MAX_MAGNITUDE);
+            return fail(c, pi, "magnitude %s exceeds snell's limit of %g", got, SN_MAX_MAGNITUDE);
         out[i] = x;
     }
     return 0;
@@ -298,8 +324,11 @@ static int load_camera(const Ctx *c, json_t *root, SnScene *s)
         || get_vec3(c, "camera", cam, "up", 0, y_up, ANY, s->up)
         || get_number(c, "camera", cam, "fov", 1, 0, POSITIVE, &s->fov))
         return -1;
-    if (!(s->fov > 0 && s->fov < 180))
-        return fail(c, "camera.fov", "must be a number of degrees with 0 < fov < 180, got %.17g", s->fov);
+    if (!(s->fov > 0 && s->fov < 180)) {
+        char got[32];
+        sn_fmt_real(got, sizeof got, s->fov);
+        return fail(c, "camera.fov", "must be a number of degrees with 0 < fov < 180, got %s", got);
+    }
     char msg[256];
     if (sn_scene_check_camera(s, msg, sizeof msg)) return fail(c, NULL, "%s", msg);
     return 0;
@@ -366,8 +395,10 @@ static int load_material(const Ctx *c, const char *path, json_t *m, SnSceneMater
     case SN_SCENE_DIELECTRIC:
         if (get_number(c, path, m, "ior", 1, 0, POSITIVE, &out->ior)) return -1;
         if (out->ior < 1 / SN_MAX_MAGNITUDE) { /* the kernel divides by it, in float */
+            char got[32];
             join(p, sizeof p, path, "ior");
-            return fail(c, p, "%.17g is below snell's limit of %g (1/ior must not exceed %g)", out->ior,
+            sn_fmt_real(got, sizeof got, out->ior);
+            return fail(c, p, "%s is below snell's limit of %g (1/ior must not exceed %g)", got,
                         1 / SN_MAX_MAGNITUDE, SN_MAX_MAGNITUDE);
         }
         return get_vec3(c, path, m, "color", 0, one, NONNEGATIVE, out->color);
@@ -533,13 +564,39 @@ static int load_objects(const Ctx *c, json_t *root, SnScene *s)
     return rc;
 }
 
-/* The scene's identity: FNV-1a over its canonical JSON text (compact, sorted keys), streamed
- * from the encoder so that no copy of a large scene is made. */
-static int fnv1a(const char *buf, size_t size, void *data)
+/* The scene's identity (SnScene.hash): FNV-1a over what the image is made of, as loaded: the
+ * camera, the background and the objects in order, each with its material's properties (not its
+ * name: unused materials and names change nothing). The image and render blocks are left out:
+ * the command line overrides them, and the headers record size, depth, seed and integrator
+ * themselves, as the render used them. */
+static void fnv1a(uint64_t *h, const void *data, size_t size)
 {
-    uint64_t *h = data;
-    for (size_t i = 0; i < size; ++i) *h = (*h ^ (unsigned char)buf[i]) * 1099511628211ull;
-    return 0;
+    const unsigned char *b = data;
+    for (size_t i = 0; i < size; ++i) *h = (*h ^ b[i]) * 1099511628211ull;
+}
+
+static uint64_t content_hash(const SnScene *s)
+{
+    uint64_t h = 1469598103934665603ull;
+    fnv1a(&h, s->position, sizeof s->position);
+    fnv1a(&h, s->look_at, sizeof s->look_at);
+    fnv1a(&h, s->up, sizeof s->up);
+    fnv1a(&h, &s->fov, sizeof s->fov);
+    fnv1a(&h, s->background, sizeof s->background);
+    for (int i = 0; i < s->n_objects; ++i) {
+        const SnSceneObject *o = &s->objects[i];
+        const SnSceneMaterial *m = &s->materials[o->material];
+        int32_t types[2] = {o->type, m->type};
+        fnv1a(&h, types, sizeof types);
+        fnv1a(&h, o->a, sizeof o->a);
+        fnv1a(&h, o->b, sizeof o->b);
+        fnv1a(&h, &o->r0, sizeof o->r0);
+        fnv1a(&h, &o->r1, sizeof o->r1);
+        fnv1a(&h, m->color, sizeof m->color);
+        fnv1a(&h, m->emission, sizeof m->emission);
+        fnv1a(&h, &m->ior, sizeof m->ior);
+    }
+    return h;
 }
 
 /* jansson's allocations while a scene is parsed and checked are counted against a budget, so that
@@ -588,10 +645,7 @@ static int load_root(const Ctx *c, json_t *root, SnScene *s)
     if (check_keys(c, "", root, keys) || load_camera(c, root, s) || load_image_render(c, root, s)
         || load_materials(c, root, s) || load_objects(c, root, s))
         return -1;
-    s->hash = 1469598103934665603ull;
-    if (json_dump_callback(root, fnv1a, &s->hash, JSON_COMPACT | JSON_SORT_KEYS))
-        return fail(c, NULL, "the scene needs more than %d MiB of parser memory (snell's limit)",
-                    (int)(SN_MAX_PARSE_BYTES >> 20));
+    s->hash = content_hash(s);
     return 0;
 }
 
@@ -647,7 +701,8 @@ int sn_scene_load(const char *path, SnScene *s, char *err, size_t errlen)
 {
     Ctx c = {path, err, errlen};
     memset(s, 0, sizeof *s);
-    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    /* O_NONBLOCK: opening a FIFO would otherwise wait for a writer, forever */
+    int fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK);
     if (fd < 0) return fail(&c, NULL, "cannot open: %s", strerror(errno));
     struct stat st;
     if (fstat(fd, &st)) {
@@ -655,18 +710,20 @@ int sn_scene_load(const char *path, SnScene *s, char *err, size_t errlen)
         close(fd);
         return fail(&c, NULL, "cannot read: %s", strerror(e));
     }
-    if (S_ISDIR(st.st_mode)) {
+    if (!S_ISREG(st.st_mode)) {
         close(fd);
-        return fail(&c, NULL, "is a directory, not a scene file");
+        if (S_ISDIR(st.st_mode)) return fail(&c, NULL, "is a directory, not a scene file");
+        return fail(&c, NULL, "is %s, not a regular file (a scene is read from a file, not a pipe or a device)",
+                    sn_file_kind(st.st_mode));
     }
     size_t limit = SN_MAX_SCENE_BYTES;
-    if (S_ISREG(st.st_mode) && (uintmax_t)st.st_size > limit) {
+    if ((uintmax_t)st.st_size > limit) {
         close(fd);
         return fail(&c, NULL, "%jd bytes exceed snell's limit of %d MiB for a scene file", (intmax_t)st.st_size,
                     (int)(limit >> 20));
     }
-    /* Read at most one byte past the limit: pipes and growing files have no size to check first. */
-    size_t cap = S_ISREG(st.st_mode) ? (size_t)st.st_size + 1 : 65536, n = 0;
+    /* Read at most one byte past the limit: a file growing while it is read has no size to check first. */
+    size_t cap = (size_t)st.st_size + 1, n = 0;
     char *buf = malloc(cap);
     int e = 0;
     while (buf && !e) {

@@ -9,7 +9,7 @@
 #define SN_EXIT_INPUT 1
 #define SN_EXIT_USAGE 2
 #define SN_EXIT_SYSTEM 3
-#define SN_EXIT_INTERRUPTED 130
+#define SN_EXIT_SIGNAL(sig) (128 + (sig)) /* stopped by a signal, the image so far written: 130 for SIGINT */
 
 #ifndef SNELL_VERSION
 #define SNELL_VERSION "0.0.0"
@@ -22,5 +22,14 @@ char *sn_read_file(const char *path, size_t *size, char *err, size_t errlen);
  * [0.5, 1) when every component is below 2^-300, where squares and cross products underflow;
  * any other vector is copied unchanged. */
 void sn_vec3_unsubnormal(const double v[3], double out[3]);
+
+/* "a FIFO", "a character device", ... for a file that is not regular (st_mode from stat). */
+const char *sn_file_kind(unsigned mode);
+/* v in the fewest significant digits that read back as v (-0.1, not -0.10000000000000001). */
+void sn_fmt_real(char *buf, size_t n, double v);
+/* Whether text is a number as JSON writes one (what a scene file accepts): -?(0|[1-9][0-9]*),
+ * then, unless `integer`, an optional fraction .[0-9]+ and exponent [eE][+-]?[0-9]+. No hex, no
+ * inf or nan, no sign '+', no spaces. */
+int sn_json_number_syntax(const char *text, int integer);
 
 #endif

@@ -15,16 +15,17 @@ add_test(NAME render_properties COMMAND test_render "${CMAKE_SOURCE_DIR}/scenes"
 add_executable(exr_probe exr_probe.c)
 target_link_libraries(exr_probe PRIVATE snell_core)
 add_test(NAME cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh" $<TARGET_FILE:snell> $<TARGET_FILE:exr_probe>
-         "${CMAKE_SOURCE_DIR}/scenes")
+         "${CMAKE_SOURCE_DIR}/scenes" $<BOOL:${SNELL_SANITIZE}>)
 
 # Host modules on their own (no OpenCL device needed).
-foreach(t test_image test_metrics test_reference)
+foreach(t test_image test_metrics test_reference test_cmd)
   add_executable(${t} ${t}.c)
   target_link_libraries(${t} PRIVATE snell_core)
 endforeach()
 add_test(NAME test_image COMMAND test_image "${CMAKE_CURRENT_SOURCE_DIR}/data/exr_zip_equal_size.f32")
 add_test(NAME test_metrics COMMAND test_metrics)
 add_test(NAME test_reference COMMAND test_reference)
+add_test(NAME cmd_helpers COMMAND test_cmd)
 
 # Issue 10: partial renders merged (no device: test_merge; end to end: merge_cli) and, when MPI
 # was found, mpirun -np N against one process, failed and killed ranks, Ctrl-C (mpi_render).
@@ -132,6 +133,10 @@ add_executable(test_stability stability/test_stability.c)
 target_link_libraries(test_stability PRIVATE snell_test_harness)
 target_include_directories(test_stability PRIVATE "${CMAKE_SOURCE_DIR}/host" "${CMAKE_CURRENT_SOURCE_DIR}")
 add_test(NAME stability_suite COMMAND test_stability "${CMAKE_SOURCE_DIR}/scenes" $<TARGET_FILE:snell>)
+# The suite's own check: with every render failing and the binary's stderr (its --stats) lost, each
+# case must fail its row instead of leaving the table.
+add_test(NAME stability_self_check COMMAND test_stability --self-check "${CMAKE_SOURCE_DIR}/scenes"
+         "sh -c 'exec \"$0\" \"$@\" 2>/dev/null' $<TARGET_FILE:snell>")
 
 # Hostile scene files against the binary: size, depth, huge strings and numbers, wrong types in
 # every field; bounded time and memory (the RSS bound is not checked under ASan).

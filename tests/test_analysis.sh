@@ -51,6 +51,38 @@ check "converge without mode" 2 "--seconds" "$snell" converge tiny.json --refere
 check "converge both modes" 2 "--seconds" "$snell" converge tiny.json --reference x.exr --spp 8 --seconds 1
 check "converge missing reference" 1 "x.exr" "$snell" converge tiny.json --reference x.exr --spp 8
 
+# ---- outputs never overwrite inputs; empty paths and misnamed formats are usage errors
+echo "not an image" > scratch.exr
+cp tiny.json tiny-kept.json
+usage_line() { # NAME LINE COMMAND...: exit 2 with exactly that one line, the inputs unchanged
+    local name=$1 want=$2
+    shift 2
+    check "$name" 2 "" "$@"
+    grep -qx -- "$want" err.txt && [ "$(wc -l < err.txt)" -eq 1 ] && cmp -s tiny.json tiny-kept.json && pass ||
+        fail "$name: $(cat err.txt)"
+}
+usage_line "reference -o the scene" "snell reference: -o tiny.json is the same file as the scene tiny.json: an output must not overwrite an input" \
+    "$snell" reference tiny.json --spp 4 -o tiny.json
+usage_line "reference --png its -o" "snell reference: --png r0.exr is the same file as -o r0.exr: give each output its own path" \
+    "$snell" reference tiny.json --spp 4 -o r0.exr --png r0.exr
+usage_line "compare --diff A" "snell compare: --diff ./scratch.exr is the same file as image A scratch.exr: an output must not overwrite an input" \
+    "$snell" compare scratch.exr tiny.json --diff ./scratch.exr
+usage_line "compare --diff .exr" "snell compare: --diff d.exr: --diff writes a PNG image; give it a .png name" \
+    "$snell" compare scratch.exr scratch.exr --diff d.exr
+usage_line "compare --diff ''" "snell compare: --diff: expected a path, got an empty string" \
+    "$snell" compare scratch.exr scratch.exr --diff ""
+usage_line "converge --csv ''" "snell converge: --csv: expected a path, got an empty string" \
+    "$snell" converge tiny.json --reference scratch.exr --spp 8 --csv ""
+usage_line "converge --plot ''" "snell converge: --plot: expected a path, got an empty string" \
+    "$snell" converge tiny.json --reference scratch.exr --spp 8 --plot ""
+usage_line "converge --csv the reference" "snell converge: --csv scratch.exr is the same file as --reference scratch.exr: an output must not overwrite an input" \
+    "$snell" converge tiny.json --reference scratch.exr --spp 8 --csv scratch.exr
+usage_line "converge --plot the scene's" "snell converge: --plot tiny.json is the same file as the scene tiny.json: an output must not overwrite an input" \
+    "$snell" converge tiny.json --reference scratch.exr --spp 8 --plot tiny.json
+usage_line "converge --plot a --csv" "snell converge: --plot c-float.csv is the same file as --csv c-float.csv: give each output its own path" \
+    "$snell" converge tiny.json --reference scratch.exr --spp 8 --compare-precision --csv c.csv --plot c-float.csv
+ls r0.exr* d.exr c-float.csv > /dev/null 2>&1 && fail "refused commands wrote: $(ls)" || pass
+
 # ---- reference: fresh, resumed, refused
 check "reference 8" 0 "reference 8 spp" "$snell" reference tiny.json --spp 8 -o r.exr
 "$probe" r.exr | grep -q "width=32 height=24 spp=8 seed=7 .*precision=double" && pass || fail "r.exr header: $("$probe" r.exr)"
@@ -64,6 +96,14 @@ check "resume other seed" 1 "seed is 7, this render's is 3" "$snell" reference t
 check "resume other precision" 1 "precision is double" "$snell" reference tiny.json --spp 32 --precision float -o r.exr
 check "resume other size" 1 "size is 32x24" "$snell" reference tiny.json --spp 32 --width 16 -o r.exr
 check "resume other scene" 1 "cannot resume r.exr: its scene" "$snell" reference other.json --spp 32 -o r.exr
+check "resume other integrator" 1 "cannot resume r.exr: its integrator is nee, this render's is path" \
+    "$snell" reference tiny.json --spp 32 --integrator path -o r.exr
+check "resume other depth" 1 "cannot resume r.exr: its max depth is 4, this render's is 9" \
+    "$snell" reference tiny.json --spp 32 --max-depth 9 -o r.exr
+# the scene file's render block is not the identity: a copy saying seed 7 and other spp resumes it
+sed 's/"render": {"spp": 4, "max_depth": 4, "seed": 7}/"render": {"spp": 99, "max_depth": 4, "seed": 7}/' tiny.json > tiny99.json
+cp r.exr r-copy.exr
+check "resume from a file with another spp" 0 "added 8 to 24" "$snell" reference tiny99.json --spp 32 -o r-copy.exr
 echo "not an image" > text.exr
 check "resume non-EXR" 1 "not an OpenEXR file" "$snell" reference tiny.json --spp 8 -o text.exr
 [ "$(spp_of r.exr)" = 24 ] && pass || fail "a refusal changed r.exr: spp $(spp_of r.exr)"
@@ -79,12 +119,30 @@ got=$(spp_of int.exr)
 if [ $rc -eq 130 ] && [ "${got:-0}" -gt 0 ] && [ "${got:-0}" -lt 100000000 ]; then pass; else fail "SIGINT: exit $rc, spp ${got:-none}"; fi
 check "resume after SIGINT" 0 "" "$snell" reference tiny.json --spp $((${got:-0} + 5)) --width 64 --height 48 -o int.exr -q
 [ "$(spp_of int.exr)" = $((${got:-0} + 5)) ] && pass || fail "resumed after SIGINT: spp $(spp_of int.exr)"
+# SIGTERM (a batch scheduler's stop) saves it the same way: exit 143, and it resumes
+before=$(spp_of int.exr)
+"$snell" reference tiny.json --spp 100000000 --width 64 --height 48 -o int.exr -q 2> err.txt & pid=$!
+sleep 2
+kill -TERM $pid
+wait $pid; rc=$?
+got=$(spp_of int.exr)
+if [ $rc -eq 143 ] && [ "${got:-0}" -gt "${before:-0}" ] && grep -q "^snell: interrupted (SIGTERM): finishing the pass in flight, then writing int.exr, still resumable" err.txt; then
+    pass
+else
+    fail "SIGTERM: exit $rc, spp ${before:-none} -> ${got:-none}: $(cat err.txt)"
+fi
 ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left behind: $(ls)" || pass
 
 # ---- converge
 check "reference 4096" 0 "" "$snell" reference tiny.json --spp 4096 -o ref.exr -q
 check "converge other size" 1 "ref.exr is 32x24 but the render is 16x24" "$snell" converge tiny.json --reference ref.exr --spp 8 --width 16
-check "converge other scene" 1 "another scene" "$snell" converge other.json --reference ref.exr --spp 8
+check "converge other scene" 1 "ref.exr shows another image: its scene (camera, background, objects or materials) is" \
+    "$snell" converge other.json --reference ref.exr --spp 8
+check "converge other depth" 1 "ref.exr shows another image: its max depth is 4, this render's is 3" \
+    "$snell" converge tiny.json --reference ref.exr --spp 8 --max-depth 3
+# a reference of another integrator shows the same image: accepted (path against a NEE reference)
+check "converge --integrator path against a nee reference" 0 "integrator path" \
+    "$snell" converge tiny.json --reference ref.exr --spp 8 --integrator path
 check "converge plot without gnuplot" 3 "gnuplot-nox" env PATH=/nonexistent "$snell" converge tiny.json --reference ref.exr --spp 8 --plot p.png
 
 check "converge --spp" 0 "fit (float)" "$snell" converge tiny.json --reference ref.exr --spp 256 --csv c.csv --plot c.png

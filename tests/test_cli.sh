@@ -1,11 +1,14 @@
 #!/usr/bin/env bash
-# test_cli.sh SNELL EXR_PROBE SCENES_DIR — the command line as a user meets it: every class of bad
-# input gets its own message and exit 1 and writes no file; usage errors exit 2; a render writes
-# its EXR and PNG; Ctrl-C saves the image so far and exits 130.
+# test_cli.sh SNELL EXR_PROBE SCENES_DIR [SANITIZED] — the command line as a user meets it: every
+# class of bad input gets its own message and exit 1 and writes no file; usage errors exit 2; a
+# render writes its EXR and PNG; signals save the image so far and exit 128 + the signal; what can
+# fail late (memory, disk) is found before the render. SANITIZED (1 under ASan, whose shadow
+# memory a ulimit -v cannot hold) skips the memory-limit cases.
 set -u
-snell=$(realpath "$1") probe=$(realpath "$2") scenes=$(realpath "$3")
+snell=$(realpath "$1") probe=$(realpath "$2") scenes=$(realpath "$3") sanitized=${4:-0}
 work=$(mktemp -d /tmp/snell-cli-XXXXXX)
-trap 'rm -rf "$work"' EXIT
+mounts=()
+trap 'for m in "${mounts[@]}"; do umount "$m"; done; rm -rf "$work"' EXIT
 cd "$work" || exit 1
 fails=0 passes=0
 fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
@@ -63,6 +66,11 @@ expect_bad zero_vector 'objects[0].normal: must be a non-zero vector' "$(sub 's/
 expect_bad short_vec 'camera.position: must be an array of 3 numbers, got 2 elements' "$(sub 's/"position": \[0, 0, 4\]/"position": [0, 4]/')"
 expect_bad wrong_type 'image.height: must be an integer in 1..16384, got "6"' "$(sub 's/"height": 6/"height": "6"/')"
 expect_bad neg_color 'materials.m.color[1]: must be a finite number >= 0, got -0.5' "$(sub 's/"color": \[0.5, 0.5, 0.5\]/"color": [0.5, -0.5, 0.5]/')"
+# numbers echoed in their shortest exact form, not 17 digits (-0.10000000000000001)
+expect_bad neg_tenth 'materials.m.color[1]: must be a finite number >= 0, got -0.1' "$(sub 's/"color": \[0.5, 0.5, 0.5\]/"color": [0.5, -0.1, 0.5]/')"
+# an integer setting is written as an integer, in a scene file as on the command line (--spp 1e2)
+expect_bad spp_exponent 'render.spp: must be an integer in 1..4294967295, got 100.0' "$(sub 's/"spp": 2/"spp": 1e2/')"
+expect_bad width_real 'image.width: must be an integer in 1..16384, got 8.0' "$(sub 's/"width": 8/"width": 8.0/')"
 expect_bad duplicate 'duplicate' "$(sub 's/"spp": 2/"spp": 2, "spp": 3/')"
 expect_bad missing_camera 'camera: missing' '{"image": {"width": 8, "height": 6}}'
 expect_bad emitter_no_emission 'materials.e.emission: missing' "$(sub 's/"type": "emitter", "emission": \[1, 1, 1\]/"type": "emitter"/')"
@@ -73,6 +81,24 @@ rm -f nan.json
 # A missing scene file.
 "$snell" render missing.json -q 2> err.txt; rc=$?
 if [ $rc -eq 1 ] && grep -q "missing.json" err.txt; then pass; else fail "missing file: exit $rc: $(cat err.txt)"; fi
+
+# A scene path that is a FIFO or a device: refused at once (opening a FIFO used to wait forever).
+mkfifo pipe.json
+for cmd in render info; do
+    timeout 10 "$snell" $cmd pipe.json -q -o pipe.exr 2> err.txt; rc=$?
+    if [ $rc -eq 1 ] && grep -qx "snell: pipe.json: is a FIFO, not a regular file (a scene is read from a file, not a pipe or a device)" err.txt; then
+        pass
+    else
+        fail "$cmd of a FIFO: exit $rc: $(cat err.txt)"
+    fi
+done
+timeout 10 "$snell" render /dev/null -q -o null.exr 2> err.txt; rc=$?
+[ $rc -eq 1 ] && grep -q "^snell: /dev/null: is a character device, not a regular file" err.txt && pass || fail "/dev/null: exit $rc: $(cat err.txt)"
+mkfifo pipe.exr
+timeout 10 "$snell" compare pipe.exr pipe.exr 2> err.txt; rc=$?
+[ $rc -eq 1 ] && grep -q "cannot read pipe.exr: is a FIFO, not a regular file" err.txt && pass || fail "compare of a FIFO: exit $rc: $(cat err.txt)"
+rm -f pipe.json pipe.exr
+ls pipe.exr* null.exr* > /dev/null 2>&1 && fail "a refused FIFO left files: $(ls)" || pass
 
 # Usage errors exit 2; help and version exit 0.
 printf '%s' "$base" > ok.json
@@ -87,6 +113,65 @@ for args in "--help" "render --help" "--version" "devices --help"; do
     if [ $rc -eq 0 ] && [ -s help.txt ]; then pass; else fail "'snell $args': exit $rc"; fi
 done
 grep -q "usage: snell render" <("$snell" render --help) && pass || fail "render --help lacks usage"
+# Numbers on the command line follow the scene file's syntax; integer ranges print as integers.
+for v in 0x10 1e2 16.0 +16 ' 16'; do
+    "$snell" render ok.json -q -o num.exr --spp "$v" 2> err.txt; rc=$?
+    if [ $rc -eq 2 ] && grep -qx "snell render: --spp: expected an integer in 1..4294967295, got '$v'" err.txt; then pass
+    else fail "--spp '$v': exit $rc: $(cat err.txt)"; fi
+done
+"$snell" render ok.json -q -o num.exr --seconds 0x1p-3 2> err.txt; rc=$?
+[ $rc -eq 2 ] && grep -q "expected a number in 0.001..1000000000, got '0x1p-3'" err.txt && pass || fail "--seconds hex: exit $rc: $(cat err.txt)"
+[ ! -e num.exr ] && pass || fail "a refused number rendered num.exr"
+
+# Inputs are never overwritten: an output that is the scene, or two outputs that are one file, is a
+# usage error before any work (exit 2, one line naming both); by device and inode where the file
+# exists, by resolved path where it does not.
+# expect_usage NAME PATTERN ARGS...: exit 2, one line matching PATTERN, nothing written
+expect_usage() {
+    local name=$1 want=$2
+    shift 2
+    cp ok.json keep.json
+    "$snell" "$@" > out.txt 2> err.txt; rc=$?
+    if [ $rc -eq 2 ] && grep -qx -- "$want" err.txt && [ "$(wc -l < err.txt)" -eq 1 ] && cmp -s ok.json keep.json &&
+        ! ls x.out* ./*.tmp.* > /dev/null 2>&1; then
+        pass
+    else
+        fail "$name: exit $rc: $(cat err.txt) $(ls)"
+    fi
+    cp keep.json ok.json
+}
+expect_usage "-o the scene" "snell render: -o ok.json is the same file as the scene ok.json: an output must not overwrite an input" \
+    render ok.json -q -o ok.json
+expect_usage "--png the scene" "snell render: --png ./ok.json is the same file as the scene ok.json: an output must not overwrite an input" \
+    render ok.json -q -o y.exr --png ./ok.json
+ln ok.json hard.json
+expect_usage "-o a hard link to the scene" "snell render: -o hard.json is the same file as the scene ok.json: an output must not overwrite an input" \
+    render ok.json -q -o hard.json
+rm -f hard.json
+expect_usage "-o and --png one file" "snell render: --png x.out is the same file as -o x.out: give each output its own path" \
+    render ok.json -q -o x.out --png x.out
+mkdir -p sub
+expect_usage "-o and --png one file, spelled apart" "snell render: --png sub/../x.out is the same file as -o ./x.out: give each output its own path" \
+    render ok.json -q -o ./x.out --png sub/../x.out
+cp ok.json weird.exr
+"$snell" render weird.exr -q 2> err.txt; rc=$?
+[ $rc -eq 2 ] && grep -qx "snell render: the default output weird.exr is the same file as the scene weird.exr: an output must not overwrite an input (choose the output with -o)" err.txt &&
+    cmp -s ok.json weird.exr && pass || fail "a scene named weird.exr: exit $rc: $(cat err.txt)"
+rm -f weird.exr
+# An output's name says its format: -o o.png (EXR data) and --png p.exr are refused.
+expect_usage "-o o.png" "snell render: -o o.png: -o writes an OpenEXR image (a PNG preview is --png); give it a .exr name" \
+    render ok.json -q -o o.png
+expect_usage "--png p.EXR" "snell render: --png p.EXR: --png writes a PNG preview; give it a .png name" \
+    render ok.json -q -o y.exr --png p.EXR
+# Empty paths are usage errors, before rendering.
+expect_usage "-o ''" "snell render: -o: expected a path, got an empty string" render ok.json -q -o ""
+expect_usage "--png ''" "snell render: --png: expected a path, got an empty string" render ok.json -q --png ""
+expect_usage "--output=" "snell render: -o: expected a path, got an empty string" render ok.json -q --output=
+ls o.png p.EXR y.exr > /dev/null 2>&1 && fail "refused outputs were written: $(ls)" || pass
+# --exposure without --png changes nothing: a warning says so.
+"$snell" render ok.json -q -o exposure.exr --exposure 2 2> err.txt; rc=$?
+[ $rc -eq 0 ] && grep -qx "snell render: warning: --exposure has no effect without --png" err.txt && pass ||
+    fail "--exposure without --png: exit $rc: $(cat err.txt)"
 
 # Unwritable output: a clear message, exit 1, nothing rendered.
 "$snell" render ok.json -q -o /nonexistent-dir/x.exr 2> err.txt; rc=$?
@@ -123,6 +208,56 @@ if [ "${as_user[0]:-}" = skip ]; then
 else
     "${as_user[@]}" "$snell" render ok.json -q -o readonly/x.exr 2> err.txt; rc=$?
     if [ $rc -eq 1 ] && grep -q "^snell: cannot write readonly/x.exr: Permission denied$" err.txt; then pass; else fail "read-only dir: exit $rc: $(cat err.txt)"; fi
+fi
+
+# Found before the render, where it can be known: a full disk (free space against the largest file
+# the image can become) and host memory (the image is allocated first). A tmpfs of 1 MiB stands
+# for the disk (mounting needs root).
+mkdir -p small
+if [ "$(id -u)" -eq 0 ] && mount -t tmpfs -o size=1m snell-test small 2> /dev/null; then
+    mounts+=("$work/small")
+    "$snell" render ok.json -o small/x.exr --width 512 --height 512 2> err.txt; rc=$?
+    if [ $rc -eq 3 ] && grep -qx "snell: cannot write small/x.exr: its file system has 1.0 MiB free, and the image needs up to 3.1 MiB" err.txt &&
+        [ "$(wc -l < err.txt)" -eq 1 ] && [ -z "$(ls small)" ]; then
+        pass
+    else
+        fail "a full disk: exit $rc: $(cat err.txt) $(ls small)"
+    fi
+    # room at the start, none at the end (the disk fills during the render): exit 3, the error,
+    # no success summary, no temporary file
+    umount small && mounts=() && mount -t tmpfs -o size=4m snell-test small && mounts+=("$work/small")
+    "$snell" render ok.json -o small/y.exr --png small/y.png --width 256 --height 256 --seconds 3 2> err.txt & pid=$!
+    sleep 1
+    dd if=/dev/zero of=small/fill bs=1M count=8 2> /dev/null
+    wait $pid; rc=$?
+    if [ $rc -eq 3 ] && grep -q "^snell: cannot write small/y\.\(exr\|png\): No space left on device$" err.txt &&
+        ! grep -q "^rendered\|^interrupted" err.txt && ! ls small/*.tmp.* > /dev/null 2>&1; then
+        pass
+    else
+        fail "the disk filled during the render: exit $rc: $(cat err.txt) $(ls small)"
+    fi
+    umount small && mounts=()
+else
+    echo "note: the full-disk cases skipped (mounting a tmpfs needs root)"
+fi
+if [ "$sanitized" = 1 ]; then
+    echo "note: the memory-limit cases skipped (ASan's shadow memory does not fit under ulimit -v)"
+else
+    (ulimit -v 2000000; "$snell" render ok.json -q -o huge.exr --width 16384 --height 16384 2> err.txt); rc=$?
+    if [ $rc -eq 3 ] && grep -qx "snell: out of memory: the 16384x16384 image needs 3072.0 MiB of host memory" err.txt &&
+        [ ! -e huge.exr ]; then
+        pass
+    else
+        fail "a host image past the memory limit: exit $rc: $(cat err.txt)"
+    fi
+    # the host image fits, the device buffers (2 GiB) do not: PoCL used to abort (an assertion, 134)
+    (ulimit -v 2000000; "$snell" render ok.json -q -o huge.exr --width 8192 --height 8192 2> err.txt); rc=$?
+    if [ $rc -eq 3 ] && grep -q "^snell: out of memory: the render needs 2048.0 MiB of device memory on .*, more than it may allocate now" err.txt &&
+        [ "$(wc -l < err.txt)" -eq 1 ] && [ ! -e huge.exr ]; then
+        pass
+    else
+        fail "device buffers past the memory limit: exit $rc: $(cat err.txt)"
+    fi
 fi
 
 # No OpenCL platform (no ICD registered): a clear message and exit 3, for render and devices.
@@ -167,6 +302,85 @@ wait $pid; rc=$?
 spp=$("$probe" long.exr 2>/dev/null | sed -n 's/.*spp=\([0-9]*\) .*/\1/p')
 if [ $rc -eq 130 ] && [ "${spp:-0}" -gt 0 ] && [ "${spp:-0}" -lt 100000000 ]; then pass; else fail "SIGINT: exit $rc, spp ${spp:-none}"; fi
 ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left after SIGINT: $(ls)" || pass
+
+# SIGTERM (kill, timeout, batch schedulers) and SIGHUP are handled as SIGINT is: the image so far,
+# its true spp, exit 128 + the signal's number.
+for sig in TERM HUP; do
+    want=$((128 + $(kill -l $sig)))
+    rm -f sig.exr
+    "$snell" render long.json -q -o sig.exr --spp 100000000 2> err.txt & pid=$!
+    sleep 2
+    kill -$sig $pid
+    wait $pid; rc=$?
+    spp=$("$probe" sig.exr 2>/dev/null | sed -n 's/.*spp=\([0-9]*\) .*/\1/p')
+    if [ $rc -eq $want ] && [ "${spp:-0}" -gt 0 ] && [ "${spp:-0}" -lt 100000000 ] &&
+        grep -qx "snell: interrupted (SIG$sig): finishing the pass in flight, then writing sig.exr (the same signal again stops at once)" err.txt; then
+        pass
+    else
+        fail "SIG$sig: exit $rc (want $want), spp ${spp:-none}: $(cat err.txt)"
+    fi
+done
+ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left after SIGTERM/SIGHUP: $(ls)" || pass
+
+# The first signal is acknowledged at once, while the pass in flight (here ~3 s) still runs; the
+# image then holds that whole pass.
+"$snell" render long.json -o ack.exr --spp 100000000 --samples-per-launch 8000 2> err.txt & pid=$!
+sleep 0.6
+kill -INT $pid
+sleep 0.4
+if kill -0 $pid 2> /dev/null && grep -q "^snell: interrupted (SIGINT): finishing the pass in flight, then writing ack.exr" err.txt; then
+    pass
+else
+    fail "no acknowledgement while the pass runs: $(cat err.txt)"
+fi
+wait $pid; rc=$?
+spp=$("$probe" ack.exr 2>/dev/null | sed -n 's/.*spp=\([0-9]*\) .*/\1/p')
+[ $rc -eq 130 ] && [ "${spp:-0}" -ge 8000 ] && grep -q "^interrupted after $spp spp" err.txt && pass ||
+    fail "acknowledged SIGINT: exit $rc, spp ${spp:-none}: $(cat err.txt)"
+
+# A second Ctrl-C during the write ends the process at once, but leaves neither a truncated output
+# nor a temporary file: the write of a 2048x2048 EXR and PNG takes long enough to hit.
+printf '%s' '{"camera": {"position": [0, 0, 4], "look_at": [0, 0, 0], "fov": 40},
+ "image": {"width": 2048, "height": 2048}, "render": {"spp": 1}, "background": [0.5, 0.7, 1],
+ "materials": {}, "objects": []}' > sky.json
+hit=0
+for attempt in 1 2 3; do
+    rm -f sky.exr sky.png
+    "$snell" render sky.json -o sky.exr --png sky.png --spp 100000000 2> err.txt & pid=$!
+    sleep 1.5
+    kill -INT $pid
+    seen=0
+    for _ in $(seq 2000); do
+        if [ -e sky.exr.tmp.$pid ] || [ -e sky.png.tmp.$pid ]; then seen=1; kill -INT $pid; break; fi
+        kill -0 $pid 2> /dev/null || break
+        sleep 0.002
+    done
+    wait $pid; rc=$?
+    [ $seen -eq 1 ] || continue
+    hit=1
+    if [ $rc -eq 130 ] && ! grep -q "^interrupted after" err.txt && ! ls ./*.tmp.* > /dev/null 2>&1 &&
+        { [ ! -e sky.exr ] || "$probe" sky.exr > /dev/null; }; then
+        pass
+    else
+        fail "second SIGINT during the write: exit $rc, files $(ls sky.*): $(cat err.txt)"
+    fi
+    break
+done
+[ $hit -eq 1 ] || fail "the second SIGINT never met the write in 3 attempts"
+
+# Temporary files of killed processes (PATH.tmp.PID) are removed by the next write of PATH when
+# their process is gone; nothing else is touched.
+dead=$(sh -c 'echo $$')
+touch "stale.exr.tmp.$dead" "stale.exr.tmp.$dead.probe" "stale.exr.tmp.$$" "stale.exr.tmp.12ab" "other.exr.tmp.$dead"
+mkdir "stale.exr.tmp.$((dead + 1))"
+"$snell" render ok.json -q -o stale.exr; rc=$?
+if [ $rc -eq 0 ] && [ ! -e "stale.exr.tmp.$dead" ] && [ ! -e "stale.exr.tmp.$dead.probe" ] && [ -e "stale.exr.tmp.$$" ] &&
+    [ -e stale.exr.tmp.12ab ] && [ -e "other.exr.tmp.$dead" ] && [ -d "stale.exr.tmp.$((dead + 1))" ]; then
+    pass
+else
+    fail "stale temporary files: exit $rc: $(ls)"
+fi
+rm -rf stale.exr* other.exr.tmp.*
 
 # snell info on a spheres-only diffuse scene: everything else is left out, and no build option
 # enables it.
