@@ -23,9 +23,9 @@ volatile sig_atomic_t sn_interrupted;
 int sn_opt_number(const char *command, const char *name, const char *text, double lo, double hi, int integer,
                   double *out)
 {
-    /* the syntax a scene file accepts for the same setting: no hex, no 1e2 for an integer */
-    double v = sn_json_number_syntax(text, integer) ? strtod(text, NULL) : NAN;
-    if (!(v >= lo && v <= hi)) {
+    /* the syntax a scene file accepts for the same setting: no hex, no '+', no inf */
+    double v = sn_json_number_syntax(text) ? strtod(text, NULL) : NAN;
+    if (!(v >= lo && v <= hi) || (integer && v != floor(v))) {
         char l[32], h[32];
         if (integer) {
             snprintf(l, sizeof l, "%.0f", lo);

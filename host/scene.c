@@ -225,9 +225,9 @@ static int get_integer(const Ctx *c, const char *path, json_t *obj, const char *
         return 0;
     }
     describe(v, got, sizeof got);
-    /* an integer as JSON writes one: digits, no fraction or exponent (as on the command line) */
-    double x = json_is_integer(v) ? (double)json_integer_value(v) : NAN;
-    if (!(x >= lo && x <= hi))
+    /* any JSON number with an integral value (64, 64.0, 6.4e1), as on the command line */
+    double x = json_is_number(v) ? json_number_value(v) : NAN;
+    if (!(x >= lo && x <= hi) || x != floor(x))
         return fail(c, p, "must be an integer in %.0f..%.0f, got %s", lo, hi, got);
     *out = x;
     return 0;

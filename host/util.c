@@ -83,7 +83,7 @@ static const char *digits_end(const char *p)
     return p;
 }
 
-int sn_json_number_syntax(const char *text, int integer)
+int sn_json_number_syntax(const char *text)
 {
     const char *p = text;
     if (*p == '-') ++p;
@@ -93,12 +93,12 @@ int sn_json_number_syntax(const char *text, int integer)
         p = digits_end(p);
     else
         return 0;
-    if (!integer && *p == '.') {
+    if (*p == '.') {
         const char *q = digits_end(p + 1);
         if (q == p + 1) return 0;
         p = q;
     }
-    if (!integer && (*p == 'e' || *p == 'E')) {
+    if (*p == 'e' || *p == 'E') {
         ++p;
         if (*p == '+' || *p == '-') ++p;
         const char *q = digits_end(p);

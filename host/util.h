@@ -27,9 +27,10 @@ void sn_vec3_unsubnormal(const double v[3], double out[3]);
 const char *sn_file_kind(unsigned mode);
 /* v in the fewest significant digits that read back as v (-0.1, not -0.10000000000000001). */
 void sn_fmt_real(char *buf, size_t n, double v);
-/* Whether text is a number as JSON writes one (what a scene file accepts): -?(0|[1-9][0-9]*),
- * then, unless `integer`, an optional fraction .[0-9]+ and exponent [eE][+-]?[0-9]+. No hex, no
- * inf or nan, no sign '+', no spaces. */
-int sn_json_number_syntax(const char *text, int integer);
+/* Whether text is a number as JSON writes one (what a scene file accepts): -?(0|[1-9][0-9]*), an
+ * optional fraction .[0-9]+ and exponent [eE][+-]?[0-9]+. No hex, no inf or nan, no sign '+', no
+ * spaces. An integer setting takes any such number whose value is integral (64, 64.0, 6.4e1), in a
+ * scene file as on the command line. */
+int sn_json_number_syntax(const char *text);
 
 #endif

@@ -68,9 +68,9 @@ expect_bad wrong_type 'image.height: must be an integer in 1..16384, got "6"' "$
 expect_bad neg_color 'materials.m.color[1]: must be a finite number >= 0, got -0.5' "$(sub 's/"color": \[0.5, 0.5, 0.5\]/"color": [0.5, -0.5, 0.5]/')"
 # numbers echoed in their shortest exact form, not 17 digits (-0.10000000000000001)
 expect_bad neg_tenth 'materials.m.color[1]: must be a finite number >= 0, got -0.1' "$(sub 's/"color": \[0.5, 0.5, 0.5\]/"color": [0.5, -0.1, 0.5]/')"
-# an integer setting is written as an integer, in a scene file as on the command line (--spp 1e2)
-expect_bad spp_exponent 'render.spp: must be an integer in 1..4294967295, got 100.0' "$(sub 's/"spp": 2/"spp": 1e2/')"
-expect_bad width_real 'image.width: must be an integer in 1..16384, got 8.0' "$(sub 's/"width": 8/"width": 8.0/')"
+# an integer setting takes any JSON number with an integral value, in a scene file as on the
+# command line (spp 2e0 and width 8.0 render below); a fraction is refused
+expect_bad spp_fraction 'render.spp: must be an integer in 1..4294967295, got 2.5' "$(sub 's/"spp": 2/"spp": 2.5/')"
 expect_bad duplicate 'duplicate' "$(sub 's/"spp": 2/"spp": 2, "spp": 3/')"
 expect_bad missing_camera 'camera: missing' '{"image": {"width": 8, "height": 6}}'
 expect_bad emitter_no_emission 'materials.e.emission: missing' "$(sub 's/"type": "emitter", "emission": \[1, 1, 1\]/"type": "emitter"/')"
@@ -114,7 +114,10 @@ for args in "--help" "render --help" "--version" "devices --help"; do
 done
 grep -q "usage: snell render" <("$snell" render --help) && pass || fail "render --help lacks usage"
 # Numbers on the command line follow the scene file's syntax; integer ranges print as integers.
-for v in 0x10 1e2 16.0 +16 ' 16'; do
+sub 's/"spp": 2/"spp": 2e0/; s/"width": 8/"width": 8.0/' > integral.json
+"$snell" render integral.json -q -o integral.exr && [ -s integral.exr ] && pass || fail "spp 2e0, width 8.0: not rendered"
+"$snell" render ok.json -q -o integral.exr --spp 1e1 --width 8.0 && pass || fail "--spp 1e1 --width 8.0 refused"
+for v in 0x10 1.5 +16 ' 16' inf; do
     "$snell" render ok.json -q -o num.exr --spp "$v" 2> err.txt; rc=$?
     if [ $rc -eq 2 ] && grep -qx "snell render: --spp: expected an integer in 1..4294967295, got '$v'" err.txt; then pass
     else fail "--spp '$v': exit $rc: $(cat err.txt)"; fi
@@ -322,9 +325,9 @@ for sig in TERM HUP; do
 done
 ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left after SIGTERM/SIGHUP: $(ls)" || pass
 
-# The first signal is acknowledged at once, while the pass in flight (here ~3 s) still runs; the
-# image then holds that whole pass.
-"$snell" render long.json -o ack.exr --spp 100000000 --samples-per-launch 8000 2> err.txt & pid=$!
+# The first signal is acknowledged at once, while the pass in flight (80000 samples of this small
+# image: seconds, even at the packet kernel's rate) still runs; the image then holds that whole pass.
+"$snell" render long.json -o ack.exr --spp 100000000 --samples-per-launch 80000 2> err.txt & pid=$!
 sleep 0.6
 kill -INT $pid
 sleep 0.4

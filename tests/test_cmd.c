@@ -36,22 +36,15 @@ static void test_shortest_reals(void)
     }
 }
 
-/* The command line takes numbers as a scene file writes them. */
+/* The command line takes numbers as a scene file writes them (JSON's grammar). */
 static void test_number_syntax(void)
 {
-    static const char *const ints_ok[] = {"0", "7", "-3", "4294967295", "100"};
-    static const char *const ints_bad[] = {"", "0x10", "1e2", "100.0", "+5", " 5", "5 ", "08", "-", "1_0", "inf", "nan"};
-    static const char *const reals_ok[] = {"0", "0.5", "-0.25", "1e-3", "2E+9", "10", "1.5e2"};
-    static const char *const reals_bad[] = {".5", "5.", "0x1p3", "inf", "nan", "infinity", "1e", "1e+", "+1", "--1",
-                                            "1.2.3", "01.5", " 1"};
-    for (size_t i = 0; i < sizeof ints_ok / sizeof *ints_ok; ++i)
-        CHECK(sn_json_number_syntax(ints_ok[i], 1), "integer '%s' refused", ints_ok[i]);
-    for (size_t i = 0; i < sizeof ints_bad / sizeof *ints_bad; ++i)
-        CHECK(!sn_json_number_syntax(ints_bad[i], 1), "integer '%s' accepted", ints_bad[i]);
-    for (size_t i = 0; i < sizeof reals_ok / sizeof *reals_ok; ++i)
-        CHECK(sn_json_number_syntax(reals_ok[i], 0), "number '%s' refused", reals_ok[i]);
-    for (size_t i = 0; i < sizeof reals_bad / sizeof *reals_bad; ++i)
-        CHECK(!sn_json_number_syntax(reals_bad[i], 0), "number '%s' accepted", reals_bad[i]);
+    static const char *const ok[] = {"0", "7", "-3", "4294967295", "100", "1e2", "100.0", "0.5", "-0.25", "1e-3",
+                                     "2E+9", "10", "1.5e2"};
+    static const char *const bad[] = {"", "0x10", "+5", " 5", "5 ", "08", "-", "1_0", "inf", "nan", ".5", "5.",
+                                      "0x1p3", "infinity", "1e", "1e+", "+1", "--1", "1.2.3", "01.5", " 1"};
+    for (size_t i = 0; i < sizeof ok / sizeof *ok; ++i) CHECK(sn_json_number_syntax(ok[i]), "'%s' refused", ok[i]);
+    for (size_t i = 0; i < sizeof bad / sizeof *bad; ++i) CHECK(!sn_json_number_syntax(bad[i]), "'%s' accepted", bad[i]);
 }
 
 /* Outputs against inputs: the same file by device and inode where it exists, by resolved path where
