@@ -18,10 +18,11 @@ add_test(NAME cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh" $<TARGE
          "${CMAKE_SOURCE_DIR}/scenes" $<BOOL:${SNELL_SANITIZE}>)
 
 # Host modules on their own (no OpenCL device needed).
-foreach(t test_image test_metrics test_reference test_cmd)
+foreach(t test_image test_metrics test_reference)
   add_executable(${t} ${t}.c)
   target_link_libraries(${t} PRIVATE snell_core)
 endforeach()
+snell_test(test_cmd) # the harness's CHECK; it opens no device
 add_test(NAME test_image COMMAND test_image "${CMAKE_CURRENT_SOURCE_DIR}/data/exr_zip_equal_size.f32")
 add_test(NAME test_metrics COMMAND test_metrics)
 add_test(NAME test_reference COMMAND test_reference)

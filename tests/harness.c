@@ -1,6 +1,7 @@
 /* harness.c — render scenes for tests through the renderer library (no subprocess). */
 #include "harness.h"
 
+#include <dirent.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -117,6 +118,27 @@ int th_render_json(const char *json, const TestRender *opt, SnImage *img, uint64
     int rc = th_render_file(path, opt, img, nonfinite);
     unlink(path);
     return rc;
+}
+
+int th_for_each_scene(const char *dir, void (*fn)(const char *path, const char *name, void *user), void *user)
+{
+    DIR *d = opendir(dir);
+    if (!d) {
+        CHECK(0, "cannot open %s", dir);
+        return -1;
+    }
+    struct dirent *e;
+    int count = 0;
+    while ((e = readdir(d))) {
+        size_t len = strlen(e->d_name);
+        if (len < 6 || strcmp(e->d_name + len - 5, ".json") != 0) continue;
+        char path[1024];
+        snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+        fn(path, e->d_name, user);
+        ++count;
+    }
+    closedir(d);
+    return count;
 }
 
 int th_images_identical(const SnImage *a, const SnImage *b)

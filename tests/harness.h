@@ -36,6 +36,10 @@ extern int th_fail_renders;
 /* Writes text to a fresh temporary file; returns its path (static buffer per call index). */
 const char *th_temp_file(const char *text, const char *suffix);
 
+/* Calls fn(path, file name, user) for every *.json in dir; returns how many, or -1 (after a
+ * failed CHECK) when dir cannot be read. */
+int th_for_each_scene(const char *dir, void (*fn)(const char *path, const char *name, void *user), void *user);
+
 int th_images_identical(const SnImage *a, const SnImage *b);
 long th_count_nonfinite(const SnImage *img);
 

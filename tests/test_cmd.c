@@ -8,19 +8,10 @@
 #include <unistd.h>
 
 #include "cmd_util.h"
+#include "harness.h"
 #include "commands.h"
 #include "util.h"
 
-static int failures;
-#define CHECK(cond, ...)                                                                                               \
-    do {                                                                                                               \
-        if (!(cond)) {                                                                                                 \
-            ++failures;                                                                                                \
-            fprintf(stderr, "FAIL %s:%d: ", __FILE__, __LINE__);                                                       \
-            fprintf(stderr, __VA_ARGS__);                                                                              \
-            fputc('\n', stderr);                                                                                       \
-        }                                                                                                              \
-    } while (0)
 
 /* Numbers echoed in messages: the shortest text that reads back as the same double. */
 static void test_shortest_reals(void)
@@ -133,7 +124,7 @@ int main(void)
     test_shortest_reals();
     test_number_syntax();
     test_same_file();
-    if (failures) fprintf(stderr, "%d failures\n", failures);
+    if (th_failures) fprintf(stderr, "%d failures\n", th_failures);
     else printf("cmd helpers: all checks passed\n");
-    return failures ? 1 : 0;
+    return th_failures ? 1 : 0;
 }

@@ -4,7 +4,6 @@
  * launches; in double precision for 1 and 8 lanes. Lane slots prove each width really ran: with one
  * lane every slot is a path segment, with more some slots idle and their count is a multiple of the
  * width. */
-#include <dirent.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -81,25 +80,10 @@ static void check_scene(const char *path, const char *name, int with_double)
     free(ref[1]);
 }
 
-static int scan(const char *dir, int with_double)
+static void scene(const char *path, const char *name, void *user)
 {
-    DIR *d = opendir(dir);
-    if (!d) {
-        CHECK(0, "cannot open %s", dir);
-        return 0;
-    }
-    struct dirent *e;
-    int count = 0;
-    while ((e = readdir(d))) {
-        size_t len = strlen(e->d_name);
-        if (len < 6 || strcmp(e->d_name + len - 5, ".json") != 0) continue;
-        char path[1024];
-        snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
-        check_scene(path, e->d_name, with_double);
-        ++count;
-    }
-    closedir(d);
-    return count;
+    (void)user;
+    check_scene(path, name, 1);
 }
 
 int main(int argc, char **argv)
@@ -108,7 +92,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: test_lanes SCENES_DIR BENCH_SCENES_DIR\n");
         return 2;
     }
-    int count = scan(argv[1], 1) + scan(argv[2], 1);
+    int count = th_for_each_scene(argv[1], scene, NULL) + th_for_each_scene(argv[2], scene, NULL);
     CHECK(count >= 9, "found only %d scenes", count);
     return th_failures ? 1 : 0;
 }
