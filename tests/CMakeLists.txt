@@ -149,3 +149,22 @@ add_test(NAME hostile_scenes COMMAND test_hostile $<TARGET_FILE:snell> $<BOOL:${
 add_executable(test_fp64 test_fp64.c)
 target_link_libraries(test_fp64 PRIVATE snell_core)
 add_test(NAME no_fp64_device COMMAND test_fp64)
+
+# Labels: `ctest -L unit` is the fast tier for the edit-compile-test loop (host code only, no
+# OpenCL device, a few seconds); `device` renders through PoCL; `slow` runs a minute or so; `mpi`
+# needs mpirun; `fuzz` is the fuzzer. The whole suite stays the CI gate. A test added without a
+# label here is still run by `ctest`.
+set_property(TEST test_image test_metrics test_reference cmd_helpers test_merge compare fit fuzz_regressions
+             APPEND PROPERTY LABELS unit)
+foreach(t render_properties cli merge_cli fresnel_snell materials specialized_equals_all_features
+          lanes_equal_scalar float_vs_double analysis_cli intersect_vs_reference nee_unbiased stability_suite
+          stability_self_check hostile_scenes no_fp64_device)
+  if(TEST ${t})
+    set_property(TEST ${t} APPEND PROPERTY LABELS device)
+  endif()
+endforeach()
+set_property(TEST lanes_equal_scalar intersect_vs_reference stability_suite hostile_scenes APPEND PROPERTY LABELS slow)
+set_property(TEST fuzz_scene_loader APPEND PROPERTY LABELS fuzz slow)
+if(TEST mpi_render)
+  set_property(TEST mpi_render APPEND PROPERTY LABELS mpi device)
+endif()
