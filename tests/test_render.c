@@ -1,6 +1,5 @@
 /* test_render.c — end-to-end properties of the renderer with known answers:
  * white furnace, emitter coverage, determinism across launch splits, seeds, finite bundled scenes. */
-#include <dirent.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -198,39 +197,30 @@ static void test_determinism(const char *scene_path)
 }
 
 /* Every bundled scene renders without a single non-finite sample. */
-static void test_bundled_scenes_finite(const char *dir)
+static void scene_finite(const char *path, const char *name, void *user)
 {
-    DIR *d = opendir(dir);
-    if (!d) {
-        CHECK(0, "cannot open %s", dir);
+    (void)user;
+    TestRender o = TEST_RENDER_DEFAULTS;
+    o.width = 64;
+    o.height = 48;
+    o.spp = 8;
+    SnImage img;
+    uint64_t nf;
+    if (th_render_file(path, &o, &img, &nf)) {
+        CHECK(0, "%s: render failed", path);
         return;
     }
-    struct dirent *e;
-    int count = 0;
-    while ((e = readdir(d))) {
-        size_t len = strlen(e->d_name);
-        if (len < 6 || strcmp(e->d_name + len - 5, ".json") != 0) continue;
-        char path[1024];
-        snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
-        TestRender o = TEST_RENDER_DEFAULTS;
-        o.width = 64;
-        o.height = 48;
-        o.spp = 8;
-        SnImage img;
-        uint64_t nf;
-        if (th_render_file(path, &o, &img, &nf)) {
-            CHECK(0, "%s: render failed", path);
-            continue;
-        }
-        long bad = th_count_nonfinite(&img);
-        CHECK(nf == 0 && bad == 0, "%s: %llu non-finite samples, %ld non-finite pixel values", path,
-              (unsigned long long)nf, bad);
-        printf("finite: %s (%d x %d, 8 spp): %llu non-finite samples, %ld non-finite pixel values\n", e->d_name,
-               img.width, img.height, (unsigned long long)nf, bad);
-        sn_image_free(&img);
-        ++count;
-    }
-    closedir(d);
+    long bad = th_count_nonfinite(&img);
+    CHECK(nf == 0 && bad == 0, "%s: %llu non-finite samples, %ld non-finite pixel values", path,
+          (unsigned long long)nf, bad);
+    printf("finite: %s (%d x %d, 8 spp): %llu non-finite samples, %ld non-finite pixel values\n", name, img.width,
+           img.height, (unsigned long long)nf, bad);
+    sn_image_free(&img);
+}
+
+static void test_bundled_scenes_finite(const char *dir)
+{
+    int count = th_for_each_scene(dir, scene_finite, NULL);
     CHECK(count >= 2, "found only %d bundled scenes in %s", count, dir);
 }
 
