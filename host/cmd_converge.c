@@ -304,7 +304,7 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *f, const Args *
     if (sn_renderer_init(&r, cl, s, f, use_double, a->r.kernels, err, errlen)) return -1;
     run->build_seconds = r.build_seconds;
     r.sample_offset = sample_offset;
-    Ctx x = {&r, ref, {0, 0, NULL}, run, 0, 0, a->r.quiet};
+    Ctx x = {&r, ref, {0, 0, NULL, NULL}, run, 0, 0, a->r.quiet};
     int rc = sn_image_alloc(&x.img, r.width, r.height);
     if (rc) snprintf(err, errlen, "out of memory for a %dx%d image", r.width, r.height);
     /* An empty launch first, off the clock: PoCL finishes compiling the kernel at its first launch. */
@@ -492,7 +492,7 @@ int sn_cmd_converge(int argc, char **argv)
         return SN_EXIT_INPUT;
     }
     int status = SN_EXIT_OK;
-    SnImage ref = {0, 0, NULL};
+    SnImage ref = {0, 0, NULL, NULL};
     SnImageMeta rm;
     Run runs[2];
     int nruns = 0;

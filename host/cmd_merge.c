@@ -123,8 +123,8 @@ int sn_cmd_merge(int argc, char **argv)
     /* Every input's header is kept, to name the earlier input an overlapping one clashes with. */
     SnImageMeta *metas = malloc((size_t)n * sizeof *metas), *out = malloc(sizeof *out);
     SnSampleRange *mine = malloc(SN_MAX_SAMPLE_RANGES * sizeof *mine);
-    SnSums sums = {0, 0, NULL, 0};
-    SnImage img = {0, 0, NULL};
+    SnSums sums = {0, 0, NULL, NULL, 0, 0};
+    SnImage img = {0, 0, NULL, NULL};
     int status = SN_EXIT_OK, width = 0, height = 0;
     if (!metas || !out || !mine) {
         fprintf(stderr, "snell merge: out of memory\n");

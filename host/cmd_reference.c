@@ -222,8 +222,8 @@ int sn_cmd_reference(int argc, char **argv)
     memset(&want, 0, sizeof want);
     sn_image_identity(&s, &f, a.use_double, &want);
     memset(&prev_meta, 0, sizeof prev_meta);
-    SnImage prev = {0, 0, NULL}, img = {0, 0, NULL};
-    SnSums sums = {0, 0, NULL, 0};
+    SnImage prev = {0, 0, NULL, NULL}, img = {0, 0, NULL, NULL};
+    SnSums sums = {0, 0, NULL, NULL, 0, 0};
     int have_prev = 0, status = SN_EXIT_OK;
     if (access(out, F_OK) == 0) {
         if (sn_exr_read(out, &prev, &prev_meta, err, sizeof err)) {
@@ -284,7 +284,7 @@ int sn_cmd_reference(int argc, char **argv)
     sn_catch_signals(note);
     double seconds = 0;
     /* a failed launch leaves the accumulators unknown, a failed snapshot was reported: no more writes */
-    if (sn_render_loop(&r, &s, &f, &a, NULL, NULL, &seconds, on_pass, &x, err, sizeof err)) {
+    if (sn_render_loop(&r, &s, &f, &a, NULL, NULL, &seconds, on_pass, &x, NULL, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         status = SN_EXIT_SYSTEM;
     } else if (x.write_failed) {

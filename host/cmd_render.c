@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "cmd_util.h"
+#include "estimate.h"
 #include "progress.h"
 #include "render.h"
 #include "util.h"
@@ -31,6 +32,9 @@ static void render_usage(FILE *f)
             "      --exposure EV         preview exposure in stops (default 0)\n"
             "      --spp N               samples per pixel\n"
             "      --seconds T           render until T seconds are spent (with --spp: whichever first)\n"
+            "      --target-error E      render until the estimated relMSE is <= E (checked from %d spp on,\n"
+            "                            each check at 1.125x the last one's spp); with --spp or\n"
+            "                            --seconds: whichever first (alone, the scene's spp is no limit)\n"
             "      --width W, --height H image size (1..%d)\n"
             "      --seed S              random seed (0..4294967295)\n"
             "      --sample-offset K     first sample index (default 0): renders samples K..K+spp-1 of the\n"
@@ -62,7 +66,7 @@ static void render_usage(FILE *f)
             "fails makes every rank exit non-zero, and no image is written (docs/clusters.md).\n"
             "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130/143/129 stopped by\n"
             "SIGINT/SIGTERM/SIGHUP\n",
-            SN_MAX_IMAGE_SIDE, SN_MAX_DEPTH);
+            SN_TARGET_MIN_SPP, SN_MAX_IMAGE_SIDE, SN_MAX_DEPTH);
 }
 
 void sn_render_output_path(const SnRenderArgs *a, char *out, size_t n)
@@ -115,7 +119,8 @@ int sn_render_option(const char *command, const char *name, const char *value, S
         {"exposure", -64, 64, 0}, {"spp", 1, SN_MAX_SPP, 1}, {"seconds", 1e-3, 1e9, 0},
         {"width", 1, SN_MAX_IMAGE_SIDE, 1}, {"height", 1, SN_MAX_IMAGE_SIDE, 1}, {"seed", 0, 4294967295.0, 1},
         {"sample-offset", 0, 4294967294.0, 1}, {"max-depth", 1, SN_MAX_DEPTH, 1}, {"device", 0, 1e6, 1},
-        {"snapshot-every", 0.01, 1e9, 0}, {"samples-per-launch", 1, 1e6, 1}, {"lanes", 1, 16, 1}};
+        {"snapshot-every", 0.01, 1e9, 0}, {"samples-per-launch", 1, 1e6, 1}, {"lanes", 1, 16, 1},
+        {"target-error", 1e-12, 1e6, 0}};
     for (size_t i = 0; i < sizeof nums / sizeof *nums; ++i)
         if (strcmp(name, nums[i].name) == 0) {
             if (sn_opt_number(command, name, value, nums[i].lo, nums[i].hi, nums[i].integer, &v)) return SN_EXIT_USAGE;
@@ -133,6 +138,7 @@ int sn_render_option(const char *command, const char *name, const char *value, S
     }
     else if (strcmp(name, "spp") == 0) a->spp = (uint64_t)v;
     else if (strcmp(name, "seconds") == 0) a->seconds = v;
+    else if (strcmp(name, "target-error") == 0) a->target_error = v;
     else if (strcmp(name, "width") == 0) a->width = (int)v;
     else if (strcmp(name, "height") == 0) a->height = (int)v;
     else if (strcmp(name, "seed") == 0) a->seed = (long long)v;
@@ -173,8 +179,8 @@ int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *com
         {"precision", required_argument, 0, 0}, {"no-specialize", no_argument, 0, 0}, {"stats", no_argument, 0, 0},
         {"samples-per-launch", required_argument, 0, 0}, {"kernels", required_argument, 0, 0},
         {"integrator", required_argument, 0, 0}, {"sample-offset", required_argument, 0, 0},
-        {"lanes", required_argument, 0, 0}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'},
-        {0, 0, 0, 0}};
+        {"lanes", required_argument, 0, 0}, {"target-error", required_argument, 0, 0},
+        {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
     memset(a, 0, sizeof *a);
     a->seed = -1;
     a->device = 0;
@@ -254,17 +260,35 @@ void sn_image_meta_for(const SnRenderer *r, const SnScene *s, const SnFeatures *
 int sn_write_image_files(const SnImage *img, const SnImageMeta *meta, const SnRenderArgs *a, const char *out, char *err,
                          size_t errlen)
 {
-    if (sn_exr_write(out, img, meta, err, errlen)) return -1;
+    SnImageMeta *m = malloc(sizeof *m);
+    if (!m) {
+        snprintf(err, errlen, "cannot write %s: out of memory", out);
+        return -1;
+    }
+    *m = *meta;
+    SnImage with = *img; /* one sample a pixel has no variance: no layer */
+    if (meta->spp < 2) with.var = NULL;
+    sn_estimate_into_meta(&with, m);
+    int rc = sn_exr_write(out, &with, m, err, errlen);
+    free(m);
+    if (rc) return -1;
     return a->png && sn_png_write(a->png, img, a->exposure, err, errlen) ? -1 : 0;
 }
 
-/* The image so far into img (allocated at the render's size) and out to the files. */
+/* The image so far into img (allocated at the render's size) and out to the files; its estimate
+ * into end (when not NULL). */
 static int write_outputs(SnRenderer *r, const SnScene *s, const SnFeatures *f, const SnRenderArgs *a, const char *out,
-                         SnImage *img, double seconds, char *err, size_t errlen)
+                         SnImage *img, double seconds, SnLoopEnd *end, char *err, size_t errlen)
 {
     SnImageMeta meta;
     sn_image_meta_for(r, s, f, seconds, &meta);
     int rc = sn_renderer_read(r, img, err, errlen) || sn_write_image_files(img, &meta, a, out, err, errlen);
+    SnEstimate e;
+    if (!rc && end && img->var && r->spp_done >= 2 && sn_estimate(img, &e) == 0) {
+        end->has_est = 1;
+        end->est_rmse = e.rmse;
+        end->est_relmse = e.relmse;
+    }
     return rc ? -1 : 0;
 }
 
@@ -277,7 +301,13 @@ int sn_render_outputs_ready(const SnRenderArgs *a, const char *out, int width, i
     if (sn_check_free_space(paths, bytes, 2, err, errlen)) return SN_EXIT_SYSTEM;
     if (img && sn_image_alloc(img, width, height)) {
         snprintf(err, errlen, "out of memory: the %dx%d image needs %.1f MiB of host memory", width, height,
-                 (double)width * height * 3 * sizeof(float) / 1048576.0);
+                 (double)width * height * 6 * sizeof(float) / 1048576.0);
+        return SN_EXIT_SYSTEM;
+    }
+    if (img && sn_image_alloc_var(img)) { /* the variance layer beside the image */
+        sn_image_free(img);
+        snprintf(err, errlen, "out of memory: the %dx%d image needs %.1f MiB of host memory", width, height,
+                 (double)width * height * 6 * sizeof(float) / 1048576.0);
         return SN_EXIT_SYSTEM;
     }
     return 0;
@@ -300,32 +330,94 @@ uint32_t sn_next_samples(const SnRenderer *r, uint64_t target, double limit, dou
     return (uint32_t)n;
 }
 
-int sn_render_loop(SnRenderer *r, const SnScene *s, const SnFeatures *f, const SnRenderArgs *a, const char *out,
-                   SnImage *img, double *seconds, SnPassHook hook, void *user, char *err, size_t errlen)
+/* The image's estimated error now (into img, with its variance plane): 0, or -1 when there is none
+ * (fewer than 2 spp) or the read failed (err set, *failed 1). */
+static int loop_estimate(SnRenderer *r, SnImage *img, SnEstimate *e, int *failed, char *err, size_t errlen)
 {
-    uint64_t target = a->seconds > 0 && !a->spp ? 0 : s->spp;
+    if (!img || !img->var || r->spp_done < 2) return -1;
+    if (sn_renderer_read(r, img, err, errlen)) {
+        *failed = 1;
+        return -1;
+    }
+    return sn_estimate(img, e);
+}
+
+/* The estimate is shown at most this often: each read-back costs a copy of the sums. */
+#define SN_ESTIMATE_EVERY 0.5
+
+int sn_render_loop(SnRenderer *r, const SnScene *s, const SnFeatures *f, const SnRenderArgs *a, const char *out,
+                   SnImage *img, double *seconds, SnPassHook hook, void *user, SnLoopEnd *end, char *err,
+                   size_t errlen)
+{
+    int open_ended = (a->seconds > 0 || a->target_error > 0) && !a->spp;
+    uint64_t target = open_ended ? 0 : s->spp;
+    SnLoopEnd mine = {SN_STOP_SPP, 0, 0, 0};
+    if (!end) end = &mine;
+    *end = mine;
+    int estimating = img && img->var;
+    uint64_t next_check = a->target_error > 0 && estimating ? sn_target_next_check(r->spp_done) : 0;
     SnProgress prog;
     sn_progress_start(&prog, !a->quiet, target, a->seconds, (double)r->width * r->height);
-    double t0 = sn_now(), last_snap = t0, per_sample = 0;
+    double t0 = sn_now(), last_snap = t0, last_est = t0, per_sample = 0;
     int status = 0;
-    while (!sn_interrupted) {
+    for (;;) {
+        if (sn_interrupted) {
+            end->stop = SN_STOP_SIGNAL;
+            break;
+        }
         double elapsed = sn_now() - t0;
-        if (target && r->spp_done >= target) break;
-        if (a->seconds > 0 && elapsed >= a->seconds) break;
+        if (target && r->spp_done >= target) {
+            end->stop = SN_STOP_SPP;
+            break;
+        }
+        if (a->seconds > 0 && elapsed >= a->seconds) {
+            end->stop = SN_STOP_TIME;
+            break;
+        }
         uint32_t n = sn_next_samples(r, target, a->seconds, elapsed, per_sample, a->samples_per_launch);
+        if (next_check && n > next_check - r->spp_done) n = (uint32_t)(next_check - r->spp_done);
         double p0 = sn_now();
         if (sn_renderer_pass(r, n, err, errlen)) {
             status = -1;
+            end->stop = SN_STOP_FAILED;
             break;
         }
         double dt = sn_now() - p0;
         per_sample = dt / n;
+        SnEstimate e;
+        int failed = 0, have = 0;
+        if (next_check && r->spp_done == next_check) { /* the target's check, at a fixed spp */
+            have = loop_estimate(r, img, &e, &failed, err, errlen) == 0;
+            next_check = sn_target_next_check(r->spp_done);
+        } else if (estimating && (!a->quiet || a->stats) && sn_now() - last_est >= SN_ESTIMATE_EVERY) {
+            have = loop_estimate(r, img, &e, &failed, err, errlen) == 0;
+        }
+        if (failed) {
+            status = -1;
+            end->stop = SN_STOP_FAILED;
+            break;
+        }
+        if (have) {
+            last_est = sn_now();
+            end->has_est = 1;
+            end->est_rmse = e.rmse;
+            end->est_relmse = e.relmse;
+            sn_progress_estimate(&prog, e.rmse, e.relmse);
+        }
         elapsed = sn_now() - t0;
         if (!sn_interrupted) sn_progress_update(&prog, r->spp_done, elapsed); /* the summary has the rest */
-        if (hook && hook(user, r, elapsed)) break;
+        if (have && a->target_error > 0 && r->spp_done >= SN_TARGET_MIN_SPP && e.relmse <= a->target_error) {
+            end->stop = SN_STOP_TARGET;
+            break;
+        }
+        if (hook && hook(user, r, elapsed)) {
+            end->stop = SN_STOP_HOOK;
+            break;
+        }
         if (a->snapshot_every > 0 && out && sn_now() - last_snap >= a->snapshot_every) {
-            if (write_outputs(r, s, f, a, out, img, elapsed, err, errlen)) {
+            if (write_outputs(r, s, f, a, out, img, elapsed, NULL, err, errlen)) {
                 status = -1;
+                end->stop = SN_STOP_FAILED;
                 break;
             }
             last_snap = sn_now();
@@ -416,7 +508,7 @@ int sn_cmd_render(int argc, char **argv)
         return SN_EXIT_INPUT;
     }
     int status = SN_EXIT_OK, have_cl = 0, have_r = 0;
-    SnImage img = {0, 0, NULL};
+    SnImage img = {0, 0, NULL, NULL};
     SnFeatures f;
     SnCl cl;
     SnRenderer r;
@@ -451,10 +543,11 @@ int sn_cmd_render(int argc, char **argv)
     sn_catch_signals(note);
     double seconds = 0;
     /* a failed launch leaves the accumulators unknown: nothing more is written */
-    if (sn_render_loop(&r, &s, &f, &a, out, &img, &seconds, NULL, NULL, err, sizeof err)) {
+    SnLoopEnd end;
+    if (sn_render_loop(&r, &s, &f, &a, out, &img, &seconds, NULL, NULL, &end, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         status = SN_EXIT_SYSTEM;
-    } else if (r.spp_done > 0 && write_outputs(&r, &s, &f, &a, out, &img, seconds, err, sizeof err)) {
+    } else if (r.spp_done > 0 && write_outputs(&r, &s, &f, &a, out, &img, seconds, &end, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         status = SN_EXIT_SYSTEM;
     }
@@ -462,9 +555,13 @@ int sn_cmd_render(int argc, char **argv)
     if (sn_renderer_nonfinite(&r, &nonfinite, err, sizeof err)) nonfinite = 0;
     if (status == SN_EXIT_OK && !a.quiet && r.spp_done > 0) {
         double ms = (double)r.width * r.height * (double)r.spp_done / (seconds > 0 ? seconds : 1e-9) / 1e6;
-        fprintf(stderr, "%s %llu spp at %dx%d in %.2f s (%.2f Msamples/s, kernel build %.2f s) -> %s%s%s\n",
-                sn_interrupted ? "interrupted after" : "rendered", (unsigned long long)r.spp_done, r.width, r.height,
-                seconds, ms, r.build_seconds, out, a.png ? ", " : "", a.png ? a.png : "");
+        static const char *const why[] = {"spp", "time", "target error", "signal", "", ""};
+        char est[160] = "";
+        if (end.has_est)
+            snprintf(est, sizeof est, ", est. RMSE %.4g relMSE %.4g", end.est_rmse, end.est_relmse);
+        fprintf(stderr, "%s %llu spp at %dx%d in %.2f s (%.2f Msamples/s, kernel build %.2f s%s; stopped by %s) -> "
+                "%s%s%s\n", sn_interrupted ? "interrupted after" : "rendered", (unsigned long long)r.spp_done, r.width,
+                r.height, seconds, ms, r.build_seconds, est, why[end.stop], out, a.png ? ", " : "", a.png ? a.png : "");
     }
     if (a.stats) {
         struct rusage ru;
@@ -484,6 +581,9 @@ int sn_cmd_render(int argc, char **argv)
         if (sn_renderer_lane_slots(&r, &slots, err, sizeof err)) slots = 0;
         fprintf(stderr, "lanes: %d wide, %llu slots, occupancy %.1f%%\n", r.lanes, (unsigned long long)slots,
                 slots ? 100.0 * (double)segments / (double)slots : 0.0);
+        if (end.has_est)
+            fprintf(stderr, "estimate: RMSE %.6g, relMSE %.6g (sample variance of each pixel's mean; relMSE over "
+                    "the neighbours' mean)\n", end.est_rmse, end.est_relmse);
         fprintf(stderr, "memory: device %.1f MiB (%zu bytes/pixel for the image), peak host RSS %.1f MiB\n",
                 (double)r.device_bytes / 1048576.0, sn_renderer_bytes_per_pixel(r.use_double),
                 (double)ru.ru_maxrss / 1024.0);

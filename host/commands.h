@@ -21,7 +21,18 @@ typedef struct {
     int integrator;              /* SN_INTEGRATOR_* */
     uint64_t sample_offset;      /* --sample-offset: the first sample index (default 0) */
     int lanes;                   /* --lanes: SN_LANES (0: by device) */
+    double target_error;         /* --target-error: stop at this estimated relMSE (0: none) */
 } SnRenderArgs;
+
+/* Why a render loop stopped. */
+enum { SN_STOP_SPP, SN_STOP_TIME, SN_STOP_TARGET, SN_STOP_SIGNAL, SN_STOP_HOOK, SN_STOP_FAILED };
+
+/* What a render loop ends with: why it stopped and the last estimate it made (has_est 0: none). */
+typedef struct {
+    int stop;
+    int has_est;
+    double est_rmse, est_relmse;
+} SnLoopEnd;
 
 enum { SN_INTEGRATOR_AUTO, SN_INTEGRATOR_PATH, SN_INTEGRATOR_NEE };
 
@@ -46,10 +57,14 @@ int sn_load_scene_for(const SnRenderArgs *a, SnScene *s, char *err, size_t errle
 void sn_image_identity(const SnScene *s, const SnFeatures *f, int use_double, SnImageMeta *m);
 /* The header of the image a renderer holds: its identity, spp, sample range and seconds. */
 void sn_image_meta_for(const SnRenderer *r, const SnScene *s, const SnFeatures *f, double seconds, SnImageMeta *m);
-/* Runs passes until the spp target, the time limit, a signal or the hook says stop; with out (and
- * img, allocated at the render's size) writes --snapshot-every snapshots there. */
+/* Runs passes until the spp target, the time limit, the target error, a signal or the hook says
+ * stop; with out (and img, allocated at the render's size) writes --snapshot-every snapshots there.
+ * With img->var allocated it estimates the image's error: at most every 0.5 s for the progress
+ * bar, and with --target-error at the fixed spp of sn_target_next_check (launches are cut to
+ * end there). end (NULL: not wanted) gets why it stopped and the last estimate. */
 int sn_render_loop(SnRenderer *r, const SnScene *s, const SnFeatures *f, const SnRenderArgs *a, const char *out,
-                   SnImage *img, double *seconds, SnPassHook hook, void *user, char *err, size_t errlen);
+                   SnImage *img, double *seconds, SnPassHook hook, void *user, SnLoopEnd *end, char *err,
+                   size_t errlen);
 /* Before a render, what can be known about writing its image: out and --png can be created (else
  * SN_EXIT_INPUT), their file systems have room for the largest files they can become and img (when
  * not NULL) is allocated at width x height on the host (else SN_EXIT_SYSTEM); err says why. */
@@ -64,7 +79,8 @@ void sn_render_output_path(const SnRenderArgs *a, char *out, size_t n);
 int sn_check_render_outputs(const SnRenderArgs *a, const char *command, const char *out);
 /* -1 with err when --sample-offset plus the spp would pass sample index 2^32 - 1. */
 int sn_check_sample_range(const SnRenderArgs *a, const SnScene *s, char *err, size_t errlen);
-/* Writes the EXR (and the PNG preview with --png). */
+/* Writes the EXR (and the PNG preview with --png); with img->var and spp >= 2, the variance layer
+ * and the header's estimates (computed here from img). */
 int sn_write_image_files(const SnImage *img, const SnImageMeta *meta, const SnRenderArgs *a, const char *out, char *err,
                          size_t errlen);
 /* Samples for the next launch: ~0.1 s from the measured time per sample, growing at most 2x a

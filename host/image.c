@@ -45,7 +45,7 @@ int sn_image_alloc(SnImage *img, int width, int height)
 {
     if (!img) return -1;
     img->width = img->height = 0;
-    img->rgb = NULL;
+    img->rgb = img->var = NULL;
     if (width <= 0 || height <= 0) return -1;
     size_t pixels = (size_t)width;
     if (pixels > SIZE_MAX / (size_t)height) return -1;
@@ -63,8 +63,16 @@ void sn_image_free(SnImage *img)
 {
     if (!img) return;
     free(img->rgb);
-    img->rgb = NULL;
+    free(img->var);
+    img->rgb = img->var = NULL;
     img->width = img->height = 0;
+}
+
+int sn_image_alloc_var(SnImage *img)
+{
+    if (!img || !img->rgb) return -1;
+    if (!img->var) img->var = calloc((size_t)img->width * (size_t)img->height * 3, sizeof(float));
+    return img->var ? 0 : -1;
 }
 
 /* Both codecs address a row as width*12 bytes in an int32, so that bounds the width. */
@@ -219,9 +227,14 @@ static const char *exr_reason(const ExrIo *io, exr_result_t rv)
     return exr_get_default_error_message(rv);
 }
 
-/* Interleaved SnImage offset of an EXR channel, -1 for one we do not carry. */
+/* Interleaved SnImage offset of an EXR channel, -1 for one we do not carry: 0..2 for R, G, B in
+ * img->rgb, 3..5 for variance.R, variance.G, variance.B in img->var. */
 static int rgb_index(const char *name)
 {
+    if (name && strncmp(name, "variance.", 9) == 0) {
+        int k = name[9] && !name[10] ? (name[9] == 'R' ? 0 : name[9] == 'G' ? 1 : name[9] == 'B' ? 2 : -1) : -1;
+        return k < 0 ? -1 : 3 + k;
+    }
     if (!name || name[0] == '\0' || name[1] != '\0') return -1;
     switch (name[0]) {
     case 'R': return 0;
@@ -235,10 +248,10 @@ static int rgb_index(const char *name)
 
 unsigned long long sn_exr_size_bound(int width, int height)
 {
-    /* pixels as 32-bit floats, with zlib's worst-case growth (0.1% and a few bytes per chunk of 16
+    /* pixels (RGB and the variance layer) as 32-bit floats, with zlib's worst-case growth (0.1% and a few bytes per chunk of 16
      * lines), plus the offset table and chunk headers; the header with every attribute (up to
      * 1024 sample ranges of 44 characters) within 64 KiB */
-    unsigned long long raw = (unsigned long long)width * (unsigned long long)height * 12;
+    unsigned long long raw = (unsigned long long)width * (unsigned long long)height * 24; /* RGB and variance */
     unsigned long long chunks = ((unsigned long long)height + 15) / 16;
     return raw + raw / 1000 + chunks * 64 + 65536;
 }
@@ -281,6 +294,10 @@ static exr_result_t set_meta_attrs(exr_context_t ctx, int part, const SnImageMet
         rv = set_string_attr(ctx, part, "snell:integrator", m->integrator, sizeof m->integrator);
     if (rv == EXR_ERR_SUCCESS && m->max_depth > 0)
         rv = exr_attr_set_double(ctx, part, "snell:maxDepth", (double)m->max_depth);
+    if (rv == EXR_ERR_SUCCESS && m->has_est)
+        rv = exr_attr_set_double(ctx, part, "snell:estRMSE", m->est_rmse);
+    if (rv == EXR_ERR_SUCCESS && m->has_est)
+        rv = exr_attr_set_double(ctx, part, "snell:estRelMSE", m->est_relmse);
     if (rv == EXR_ERR_SUCCESS && m->n_ranges > 0) {
         /* "BEGIN+COUNT BEGIN+COUNT ...": each at most 20 + 1 + 20 digits and a separator */
         int n = m->n_ranges < SN_MAX_SAMPLE_RANGES ? m->n_ranges : SN_MAX_SAMPLE_RANGES;
@@ -335,12 +352,13 @@ static exr_result_t encode_scanlines(exr_context_t ctx, int part, const SnImage 
         for (int c = 0; c < enc.channel_count; ++c) {
             exr_coding_channel_info_t *ch = &enc.channels[c];
             int k = rgb_index(ch->channel_name);
-            if (k < 0) { /* cannot happen: we declared R,G,B */
+            if (k < 0 || (k >= 3 && !img->var)) { /* cannot happen: we declared R,G,B (and variance) */
                 rv = EXR_ERR_INVALID_ARGUMENT;
                 break;
             }
+            const float *plane = k < 3 ? img->rgb : img->var;
             ch->encode_from_ptr =
-                (const uint8_t *)(img->rgb + ((size_t)ci.start_y * (size_t)img->width) * 3 + k);
+                (const uint8_t *)(plane + ((size_t)ci.start_y * (size_t)img->width) * 3 + k % 3);
             ch->user_pixel_stride = (int32_t)(3 * sizeof(float));
             ch->user_line_stride = row_bytes;
             ch->user_data_type = EXR_PIXEL_FLOAT;
@@ -378,6 +396,9 @@ static exr_result_t exr_write_stream(ExrIo *io, const char *name, const SnImage 
     for (int c = 0; c < 3 && rv == EXR_ERR_SUCCESS; ++c)
         rv = exr_add_channel(ctx, part, names[c], EXR_PIXEL_FLOAT, EXR_PERCEPTUALLY_LOGARITHMIC,
                              1, 1);
+    static const char *const var_names[3] = {"variance.R", "variance.G", "variance.B"};
+    for (int c = 0; c < 3 && rv == EXR_ERR_SUCCESS && img->var; ++c)
+        rv = exr_add_channel(ctx, part, var_names[c], EXR_PIXEL_FLOAT, EXR_PERCEPTUALLY_LINEAR, 1, 1);
     if (rv == EXR_ERR_SUCCESS && meta) rv = set_meta_attrs(ctx, part, meta);
     if (rv == EXR_ERR_SUCCESS) rv = exr_write_header(ctx);
     if (rv == EXR_ERR_SUCCESS) rv = encode_scanlines(ctx, part, img);
@@ -432,14 +453,15 @@ static exr_result_t decode_chunk(exr_const_context_t ctx, const exr_chunk_info_t
     for (int c = 0; c < dec.channel_count; ++c) {
         exr_coding_channel_info_t *ch = &dec.channels[c];
         int k = rgb_index(ch->channel_name);
+        if (k >= 3 && !img->var) k = -1;
         if (k < 0 || ch->height == 0) { /* NULL: the library skips this channel */
             ch->decode_to_ptr = NULL;
             ch->user_pixel_stride = 0;
             ch->user_line_stride = 0;
             continue;
         }
-        ch->decode_to_ptr =
-            (uint8_t *)(img->rgb + ((size_t)y0 * (size_t)img->width + (size_t)x0) * 3 + k);
+        ch->decode_to_ptr = (uint8_t *)((k < 3 ? img->rgb : img->var) +
+                                        ((size_t)y0 * (size_t)img->width + (size_t)x0) * 3 + k % 3);
         ch->user_pixel_stride = (int32_t)(3 * sizeof(float));
         ch->user_line_stride = img->width * (int32_t)(3 * sizeof(float));
         ch->user_data_type = EXR_PIXEL_FLOAT; /* half converts to float */
@@ -571,6 +593,12 @@ static void read_meta(exr_const_context_t ctx, SnImageMeta *m)
     get_string_attr(ctx, "snell:scene", m->scene, sizeof m->scene);
     get_string_attr(ctx, "snell:precision", m->precision, sizeof m->precision);
     get_string_attr(ctx, "snell:integrator", m->integrator, sizeof m->integrator);
+    double e2;
+    if (get_number_attr(ctx, "snell:estRMSE", &d) && get_number_attr(ctx, "snell:estRelMSE", &e2)) {
+        m->has_est = 1;
+        m->est_rmse = d;
+        m->est_relmse = e2;
+    }
     if (get_number_attr(ctx, "snell:maxDepth", &d)) m->max_depth = (d >= 1.0 && d <= 4294967295.0) ? (uint32_t)d : 0;
     read_ranges(ctx, m);
 }
@@ -582,7 +610,7 @@ static int check_channels(const exr_attr_chlist_t *chl, char *why, size_t whylen
     for (int i = 0; i < chl->num_channels; ++i) {
         const exr_attr_chlist_entry_t *e = &chl->entries[i];
         int k = (e->name.length == 1) ? rgb_index(e->name.str) : -1;
-        if (k < 0) continue;
+        if (k < 0 || k >= 3) continue;
         if (e->x_sampling != 1 || e->y_sampling != 1) {
             snprintf(why, whylen, "channel %s is subsampled (%d x %d), which is not supported",
                      e->name.str, (int)e->x_sampling, (int)e->y_sampling);
@@ -636,6 +664,16 @@ static int exr_read_context(exr_context_t ctx, const ExrIo *io, SnImage *img, Sn
         snprintf(why, whylen, "out of memory for %lld x %lld pixels", (long long)w, (long long)h);
         return -1;
     }
+    int var_found = 0; /* the variance layer: all three channels, unsubsampled */
+    for (int i = 0; i < chl->num_channels; ++i) {
+        const exr_attr_chlist_entry_t *e = &chl->entries[i];
+        var_found += rgb_index(e->name.str) >= 3 && e->x_sampling == 1 && e->y_sampling == 1;
+    }
+    if (var_found == 3 && sn_image_alloc_var(img) != 0) {
+        snprintf(why, whylen, "out of memory for %lld x %lld pixels", (long long)w, (long long)h);
+        sn_image_free(img);
+        return -1;
+    }
     rv = decode_pixels(ctx, storage, &dw, img);
     if (rv != EXR_ERR_SUCCESS) {
         snprintf(why, whylen, "%s", exr_reason(io, rv));
@@ -650,7 +688,7 @@ int sn_exr_read(const char *path, SnImage *img, SnImageMeta *meta, char *err, si
 {
     if (img) {
         img->width = img->height = 0;
-        img->rgb = NULL;
+        img->rgb = img->var = NULL;
     }
     if (meta) memset(meta, 0, sizeof *meta);
     if (!path || !path[0] || !img) {

@@ -10,6 +10,8 @@
 typedef struct {
     int width, height;
     float *rgb; /* width*height*3 floats, row 0 at the top, linear radiance */
+    float *var; /* NULL, or width*height*3 floats likewise: the estimated variance of each pixel's
+                   mean (the EXR's variance.R, variance.G, variance.B) */
 } SnImage;
 
 /* A run of sample indices [begin, end) of the counter-based random streams. */
@@ -34,6 +36,10 @@ typedef struct {
     char integrator[8];     /* "path" or "nee", as it took effect (snell:integrator; "" if not recorded) */
     uint32_t max_depth;     /* render.max_depth as rendered (snell:maxDepth; 0 if not recorded) */
     int has_snell;          /* on read: 1 if the file carried snell:spp */
+    /* The image's estimated error (snell:estRMSE, snell:estRelMSE), each defined as `snell compare`
+     * defines rmse and relmse against a reference (host/estimate.h); has_est 0: not recorded. */
+    int has_est;
+    double est_rmse, est_relmse;
     /* The sample indices in the image (snell:sampleRanges), sorted and disjoint, adjacent ones
      * joined; their lengths sum to spp. 0 ranges: not recorded (written without the attribute;
      * read from a file without it, the image holds [sample_offset, sample_offset + spp)).
@@ -43,14 +49,17 @@ typedef struct {
 } SnImageMeta;
 
 int sn_image_alloc(SnImage *img, int width, int height); /* 0 ok, -1 out of memory */
-void sn_image_free(SnImage *img);
+void sn_image_free(SnImage *img); /* and its variance plane, if any */
+int sn_image_alloc_var(SnImage *img); /* the (zeroed) variance plane of an allocated image; 0 ok */
 
 /* Upper bounds of the files the writers below make for a width x height image, header and
  * compression's worst case included: what an output needs on disk. */
 unsigned long long sn_exr_size_bound(int width, int height);
 unsigned long long sn_png_size_bound(int width, int height);
 
-/* All return 0 on success; on failure -1 with a one-line message (naming the path) in err. */
+/* All return 0 on success; on failure -1 with a one-line message (naming the path) in err.
+ * sn_exr_write writes the variance layer when img->var is set and the estimates when finite;
+ * sn_exr_read fills img->var when the file has the three variance channels (else NULL). */
 int sn_exr_write(const char *path, const SnImage *img, const SnImageMeta *meta, char *err, size_t errlen);
 int sn_exr_read(const char *path, SnImage *img, SnImageMeta *meta, char *err, size_t errlen);
 /* sRGB-encoded 8-bit PNG, radiance scaled by 2^exposure_ev and clamped to [0,1]. */

@@ -5,6 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "estimate.h"
+
 int sn_meta_ranges(const SnImageMeta *m, SnSampleRange *out)
 {
     if (m->n_ranges < 0) return -1;
@@ -120,16 +122,21 @@ int sn_sums_init(SnSums *s, int width, int height)
     s->width = width;
     s->height = height;
     s->spp = 0;
-    s->sum = NULL;
+    s->sum = s->sq = NULL;
+    s->has_sq = 1;
     if (width <= 0 || height <= 0) return -1;
     s->sum = calloc((size_t)width * (size_t)height * 3, sizeof *s->sum);
-    return s->sum ? 0 : -1;
+    s->sq = calloc((size_t)width * (size_t)height * 3, sizeof *s->sq);
+    if (s->sum && s->sq) return 0;
+    sn_sums_free(s);
+    return -1;
 }
 
 void sn_sums_free(SnSums *s)
 {
     free(s->sum);
-    s->sum = NULL;
+    free(s->sq);
+    s->sum = s->sq = NULL;
 }
 
 void sn_sums_add_mean(SnSums *s, const SnImage *mean, uint64_t spp)
@@ -137,6 +144,11 @@ void sn_sums_add_mean(SnSums *s, const SnImage *mean, uint64_t spp)
     size_t count = (size_t)s->width * (size_t)s->height * 3;
     double w = (double)spp;
     for (size_t i = 0; i < count; ++i) s->sum[i] += (double)mean->rgb[i] * w;
+    if (!mean->var || spp < 2) s->has_sq = 0;
+    for (size_t i = 0; s->has_sq && i < count; ++i) {
+        double m = mean->rgb[i], v = mean->var[i];
+        s->sq[i] += w * (w - 1.0) * v + w * m * m;
+    }
     s->spp += spp;
 }
 
@@ -145,4 +157,6 @@ void sn_sums_mean(const SnSums *s, SnImage *img)
     size_t count = (size_t)s->width * (size_t)s->height * 3;
     double inv = s->spp ? 1.0 / (double)s->spp : 0.0;
     for (size_t i = 0; i < count; ++i) img->rgb[i] = (float)(s->sum[i] * inv);
+    if (img->var && s->has_sq)
+        for (size_t i = 0; i < count; ++i) img->var[i] = (float)sn_var_of_mean(s->sum[i], s->sq[i], s->spp);
 }

@@ -44,14 +44,20 @@ const char *sn_meta_mismatch(int aw, int ah, const SnImageMeta *am, int bw, int 
 typedef struct {
     int width, height;
     double *sum;  /* width*height*3: per pixel and channel, the sum of every sample added */
+    double *sq;   /* likewise, the sum of the samples' squares */
+    int has_sq;   /* 0 once a part without its squares (no variance layer) was added */
     uint64_t spp; /* samples per pixel added */
 } SnSums;
 
 int sn_sums_init(SnSums *s, int width, int height); /* zeros; 0 ok, -1 out of memory */
 void sn_sums_free(SnSums *s);
-/* Adds an image of means over spp samples (same size): sum += mean * spp. */
+/* Adds an image of means over spp samples (same size): sum += mean * spp, and with the image's
+ * variance of the mean v (mean->var) the squares it implies, sq += spp (spp - 1) v + spp mean^2
+ * (the sample variance's definition solved for the sum of squares). An image without mean->var
+ * (an older file, or one of 1 spp, which has no variance) leaves has_sq 0: no estimate. */
 void sn_sums_add_mean(SnSums *s, const SnImage *mean, uint64_t spp);
-/* The mean of the samples added (zeros when none): img must be allocated at the size. */
+/* The mean of the samples added (zeros when none): img must be allocated at the size; when
+ * img->var is allocated and the squares are known, the variance of each pixel's mean. */
 void sn_sums_mean(const SnSums *s, SnImage *img);
 
 #endif

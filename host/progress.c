@@ -16,6 +16,14 @@ void sn_progress_start(SnProgress *p, int enabled, uint64_t target_spp, double t
     p->last_draw = -1e9;
     p->last_decile = 0;
     p->drawn = 0;
+    p->has_est = 0;
+}
+
+void sn_progress_estimate(SnProgress *p, double rmse, double relmse)
+{
+    p->has_est = 1;
+    p->est_rmse = rmse;
+    p->est_relmse = relmse;
 }
 
 static void format_time(double s, char *buf, size_t n)
@@ -40,7 +48,8 @@ void sn_progress_update(SnProgress *p, uint64_t spp, double elapsed)
     p->last_draw = elapsed;
     p->last_decile = decile;
     double rate = elapsed > 0 ? p->pixels * (double)spp / elapsed / 1e6 : 0;
-    char el[16], eta[16], tgt[32];
+    char el[16], eta[16], tgt[32], est[64] = "";
+    if (p->has_est) snprintf(est, sizeof est, "  est. RMSE %.3g relMSE %.3g", p->est_rmse, p->est_relmse);
     format_time(elapsed, el, sizeof el);
     format_time(frac > 0 ? elapsed * (1 - frac) / frac : -1, eta, sizeof eta);
     if (p->target_spp)
@@ -52,13 +61,13 @@ void sn_progress_update(SnProgress *p, uint64_t spp, double elapsed)
         int fill = (int)(frac * 30);
         for (int i = 0; i < 30; ++i) bar[i] = i < fill ? '#' : '.';
         bar[30] = 0;
-        fprintf(stderr, "\r[%s] %3d%%  %llu%s spp  %.2f Msamples/s  elapsed %s  ETA %s\033[K", bar,
-                (int)(frac * 100), (unsigned long long)spp, tgt, rate, el, eta);
+        fprintf(stderr, "\r[%s] %3d%%  %llu%s spp%s  %.2f Msamples/s  elapsed %s  ETA %s\033[K", bar,
+                (int)(frac * 100), (unsigned long long)spp, tgt, est, rate, el, eta);
         fflush(stderr);
         sn_progress_on_line = 1;
     } else {
-        fprintf(stderr, "progress: %3d%%  %llu%s spp  %.2f Msamples/s  elapsed %s  ETA %s\n", (int)(frac * 100),
-                (unsigned long long)spp, tgt, rate, el, eta);
+        fprintf(stderr, "progress: %3d%%  %llu%s spp%s  %.2f Msamples/s  elapsed %s  ETA %s\n", (int)(frac * 100),
+                (unsigned long long)spp, tgt, est, rate, el, eta);
     }
     p->drawn = 1;
     fflush(stderr);

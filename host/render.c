@@ -5,11 +5,13 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "estimate.h"
 #include "util.h"
 
 size_t sn_renderer_bytes_per_pixel(int use_double)
 {
-    return 2 * 4 * (use_double ? sizeof(double) : sizeof(float)); /* sum and compensation, RGBA */
+    /* sum and sum of squares, each with its compensation, RGBA (A unused: aligned gathers) */
+    return 4 * 4 * (use_double ? sizeof(double) : sizeof(float));
 }
 
 static cl_mem make_buffer(SnRenderer *r, cl_mem_flags flags, size_t size, const void *data, const char *what,
@@ -94,18 +96,21 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     double cam[SN_CAM_SIZE];
     size_t cam_bytes = sn_pack_camera_bytes(&p, cam);
     size_t npix = (size_t)r->width * (size_t)r->height;
-    size_t acc_bytes = npix * sn_renderer_bytes_per_pixel(use_double) / 2;
+    size_t acc_bytes = npix * sn_renderer_bytes_per_pixel(use_double) / 4; /* one of the four buffers */
     cl_uint stats[SN_STAT_COUNT] = {0};
     /* ask before allocating: a failed allocation surfaces only at first use, or aborts inside PoCL */
     unsigned long long scene_bytes = (unsigned long long)p.geom_reals * p.real_size + p.n_prims * sizeof(sn_uint) +
                                      (unsigned long long)p.n_materials * sizeof(SnMaterial) + cam_bytes + sizeof stats;
-    if (sn_cl_check_memory(cl, 2ull * acc_bytes + scene_bytes, acc_bytes, err, errlen)) {
+    if (sn_cl_check_memory(cl, 4ull * acc_bytes + scene_bytes, acc_bytes, err, errlen)) {
         sn_pack_free(&p);
         sn_renderer_free(r);
         return -1;
     }
     int bad = !(r->accum = make_buffer(r, CL_MEM_READ_WRITE, acc_bytes, NULL, "accumulation", err, errlen))
               || !(r->comp = make_buffer(r, CL_MEM_READ_WRITE, acc_bytes, NULL, "compensation", err, errlen))
+              || !(r->accum_sq = make_buffer(r, CL_MEM_READ_WRITE, acc_bytes, NULL, "sum of squares", err, errlen))
+              || !(r->comp_sq = make_buffer(r, CL_MEM_READ_WRITE, acc_bytes, NULL, "squares' compensation", err,
+                                            errlen))
               || !(r->geom = make_buffer(r, CL_MEM_READ_ONLY, p.geom_reals * p.real_size, p.geom, "geometry", err, errlen))
               || !(r->prim_mat = make_buffer(r, CL_MEM_READ_ONLY, p.n_prims * sizeof(sn_uint), p.prim_mat, "material index",
                                              err, errlen))
@@ -133,6 +138,8 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
         const cl_uint zero = 0;
         bad = clEnqueueFillBuffer(cl->queue, r->accum, &zero, sizeof zero, 0, acc_bytes, 0, NULL, NULL) != CL_SUCCESS
               || clEnqueueFillBuffer(cl->queue, r->comp, &zero, sizeof zero, 0, acc_bytes, 0, NULL, NULL) != CL_SUCCESS
+              || clEnqueueFillBuffer(cl->queue, r->accum_sq, &zero, sizeof zero, 0, acc_bytes, 0, NULL, NULL) != CL_SUCCESS
+              || clEnqueueFillBuffer(cl->queue, r->comp_sq, &zero, sizeof zero, 0, acc_bytes, 0, NULL, NULL) != CL_SUCCESS
               || clFinish(cl->queue) != CL_SUCCESS;
         if (bad) snprintf(err, errlen, "cannot clear the accumulation buffers on %s", cl->name);
     }
@@ -147,6 +154,8 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     cl_uint a = 0;
     rc = clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->accum);
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->comp);
+    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->accum_sq);
+    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->comp_sq);
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->geom);
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->prim_mat);
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->materials);
@@ -173,9 +182,9 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     return 0;
 }
 
-#define ARG_SAMPLE_BEGIN 13
-#define ARG_SAMPLE_COUNT 14
-#define ARG_PIXELS_PER_LANE 22
+#define ARG_SAMPLE_BEGIN 15
+#define ARG_SAMPLE_COUNT 16
+#define ARG_PIXELS_PER_LANE 24
 
 /* Pixels each lane traces in turn: on a CPU device as many as leave 16 work-groups a compute unit
  * (up to 64), so that the idle tail of a packet, whose lanes finish their paths at different steps,
@@ -225,7 +234,8 @@ int sn_renderer_pass(SnRenderer *r, uint32_t samples, char *err, size_t errlen)
  * otherwise stage 4 GiB). */
 #define SN_READ_STRIP ((size_t)1 << 20)
 
-int sn_renderer_read_sums(SnRenderer *r, size_t first, size_t count, double *out, char *err, size_t errlen)
+/* One pair of buffers (a sum and its compensation) into out, 3 doubles a pixel. */
+static cl_int read_pair(SnRenderer *r, cl_mem sum_buf, cl_mem comp_buf, size_t first, size_t count, double *out)
 {
     size_t rs = r->use_double ? sizeof(double) : sizeof(float);
     size_t strip = count < SN_READ_STRIP ? count : SN_READ_STRIP;
@@ -233,8 +243,8 @@ int sn_renderer_read_sums(SnRenderer *r, size_t first, size_t count, double *out
     cl_int rc = sum && comp ? CL_SUCCESS : CL_OUT_OF_HOST_MEMORY;
     for (size_t done = 0; done < count && rc == CL_SUCCESS; done += strip) {
         size_t n = count - done < strip ? count - done : strip, bytes = n * 4 * rs, at = (first + done) * 4 * rs;
-        rc = clEnqueueReadBuffer(r->cl->queue, r->accum, CL_TRUE, at, bytes, sum, 0, NULL, NULL);
-        if (rc == CL_SUCCESS) rc = clEnqueueReadBuffer(r->cl->queue, r->comp, CL_TRUE, at, bytes, comp, 0, NULL, NULL);
+        rc = clEnqueueReadBuffer(r->cl->queue, sum_buf, CL_TRUE, at, bytes, sum, 0, NULL, NULL);
+        if (rc == CL_SUCCESS) rc = clEnqueueReadBuffer(r->cl->queue, comp_buf, CL_TRUE, at, bytes, comp, 0, NULL, NULL);
         for (size_t i = 0; rc == CL_SUCCESS && i < n; ++i)
             for (int c = 0; c < 3; ++c) {
                 size_t k = 4 * i + (size_t)c;
@@ -244,6 +254,14 @@ int sn_renderer_read_sums(SnRenderer *r, size_t first, size_t count, double *out
     }
     free(sum);
     free(comp);
+    return rc;
+}
+
+int sn_renderer_read_moments(SnRenderer *r, size_t first, size_t count, double *sums, double *squares, char *err,
+                             size_t errlen)
+{
+    cl_int rc = sums ? read_pair(r, r->accum, r->comp, first, count, sums) : CL_SUCCESS;
+    if (rc == CL_SUCCESS && squares) rc = read_pair(r, r->accum_sq, r->comp_sq, first, count, squares);
     if (rc != CL_SUCCESS) {
         snprintf(err, errlen, "cannot read the image back from %s: %s", r->cl->name, sn_cl_error_name(rc));
         return -1;
@@ -251,53 +269,70 @@ int sn_renderer_read_sums(SnRenderer *r, size_t first, size_t count, double *out
     return 0;
 }
 
-/* Calls fn on the sums of each strip of pixels in turn (a bounded staging buffer). */
-static int for_each_strip(SnRenderer *r, void (*fn)(void *user, size_t first, size_t n, const double *sums),
+int sn_renderer_read_sums(SnRenderer *r, size_t first, size_t count, double *out, char *err, size_t errlen)
+{
+    return sn_renderer_read_moments(r, first, count, out, NULL, err, errlen);
+}
+
+/* Calls fn on the sums (and, with `squares`, the sums of squares) of each strip of pixels in turn
+ * (a bounded staging buffer). */
+static int for_each_strip(SnRenderer *r, int squares,
+                          void (*fn)(void *user, size_t first, size_t n, const double *sums, const double *sq),
                           void *user, char *err, size_t errlen)
 {
     size_t npix = (size_t)r->width * (size_t)r->height;
     size_t strip = npix < SN_READ_STRIP ? npix : SN_READ_STRIP;
-    double *sums = malloc(strip * 3 * sizeof *sums + 1);
-    if (!sums) {
+    double *sums = malloc(strip * 3 * sizeof *sums + 1), *sq = squares ? malloc(strip * 3 * sizeof *sq + 1) : NULL;
+    if (!sums || (squares && !sq)) {
+        free(sums);
+        free(sq);
         snprintf(err, errlen, "out of memory reading the image back");
         return -1;
     }
     int rc = 0;
     for (size_t first = 0; first < npix && rc == 0; first += strip) {
         size_t n = npix - first < strip ? npix - first : strip;
-        rc = sn_renderer_read_sums(r, first, n, sums, err, errlen);
-        if (rc == 0) fn(user, first, n, sums);
+        rc = sn_renderer_read_moments(r, first, n, sums, sq, err, errlen);
+        if (rc == 0) fn(user, first, n, sums, sq);
     }
     free(sums);
+    free(sq);
     return rc;
 }
 
 typedef struct {
-    float *rgb;
-    double inv;
+    float *rgb, *var;
+    uint64_t spp;
 } MeanOut;
 
-static void strip_to_mean(void *user, size_t first, size_t n, const double *sums)
+static void strip_to_mean(void *user, size_t first, size_t n, const double *sums, const double *sq)
 {
     MeanOut *m = user;
-    for (size_t k = 0; k < 3 * n; ++k) m->rgb[3 * first + k] = (float)(sums[k] * m->inv);
+    double inv = m->spp ? 1.0 / (double)m->spp : 0.0;
+    for (size_t k = 0; k < 3 * n; ++k) m->rgb[3 * first + k] = (float)(sums[k] * inv);
+    if (m->var)
+        for (size_t k = 0; k < 3 * n; ++k) m->var[3 * first + k] = (float)sn_var_of_mean(sums[k], sq[k], m->spp);
 }
 
 int sn_renderer_read(SnRenderer *r, SnImage *img, char *err, size_t errlen)
 {
-    MeanOut m = {img->rgb, r->spp_done ? 1.0 / (double)r->spp_done : 0.0};
-    return for_each_strip(r, strip_to_mean, &m, err, errlen);
+    MeanOut m = {img->rgb, img->var, r->spp_done};
+    return for_each_strip(r, img->var != NULL, strip_to_mean, &m, err, errlen);
 }
 
-static void strip_to_sums(void *user, size_t first, size_t n, const double *sums)
+static void strip_to_sums(void *user, size_t first, size_t n, const double *sums, const double *sq)
 {
-    double *to = ((SnSums *)user)->sum + 3 * first;
-    for (size_t k = 0; k < 3 * n; ++k) to[k] += sums[k];
+    SnSums *s = user;
+    double *to = s->sum + 3 * first, *tq = s->sq + 3 * first;
+    for (size_t k = 0; k < 3 * n; ++k) {
+        to[k] += sums[k];
+        tq[k] += sq[k];
+    }
 }
 
 int sn_renderer_add_to_sums(SnRenderer *r, SnSums *s, char *err, size_t errlen)
 {
-    if (for_each_strip(r, strip_to_sums, s, err, errlen)) return -1;
+    if (for_each_strip(r, 1, strip_to_sums, s, err, errlen)) return -1;
     s->spp += r->spp_done;
     return 0;
 }
@@ -342,7 +377,7 @@ int sn_renderer_lane_slots(SnRenderer *r, uint64_t *slots, char *err, size_t err
 
 void sn_renderer_free(SnRenderer *r)
 {
-    cl_mem *bufs[] = {&r->accum, &r->comp, &r->geom, &r->prim_mat, &r->materials, &r->camera, &r->stats,
+    cl_mem *bufs[] = {&r->accum, &r->comp, &r->accum_sq, &r->comp_sq, &r->geom, &r->prim_mat, &r->materials, &r->camera, &r->stats,
                       &r->lights, &r->sphere_light};
     for (size_t i = 0; i < sizeof bufs / sizeof *bufs; ++i)
         if (*bufs[i]) clReleaseMemObject(*bufs[i]);

@@ -18,7 +18,7 @@ typedef struct {
     SnCl *cl;
     cl_program program;
     cl_kernel kernel;
-    cl_mem accum, comp, geom, prim_mat, materials, camera, stats;
+    cl_mem accum, comp, accum_sq, comp_sq, geom, prim_mat, materials, camera, stats;
     cl_mem lights, sphere_light; /* next-event estimation (NULL without it) */
     int n_lights;
     float bg_prob;
@@ -52,13 +52,19 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *scene, const SnFeat
                      const char *kernel_dir, char *err, size_t errlen);
 /* Adds `samples` samples per pixel (one launch, waited for). */
 int sn_renderer_pass(SnRenderer *r, uint32_t samples, char *err, size_t errlen);
-/* The mean of the samples so far (zeros before any). img must be allocated at the render size. */
+/* The mean of the samples so far (zeros before any). img must be allocated at the render size;
+ * when img->var is allocated too, it gets each pixel's variance of the mean (sn_var_of_mean). */
 int sn_renderer_read(SnRenderer *r, SnImage *img, char *err, size_t errlen);
 /* The raw sums of the samples so far (not the mean) for pixels [first, first + count) in
  * row-major order: out gets 3*count doubles, R, G, B, each the device's sum plus its
  * compensation term. Combining renders adds these; the mean is their total over the spp. */
 int sn_renderer_read_sums(SnRenderer *r, size_t first, size_t count, double *out, char *err, size_t errlen);
-/* Adds the sums of every pixel to s (of the render's size) and spp_done to s->spp. */
+/* As sn_renderer_read_sums, and the sums of the samples' squares into `squares` (3*count
+ * doubles, likewise); either output may be NULL. */
+int sn_renderer_read_moments(SnRenderer *r, size_t first, size_t count, double *sums, double *squares, char *err,
+                             size_t errlen);
+/* Adds the sums and sums of squares of every pixel to s (of the render's size) and spp_done to
+ * s->spp. */
 int sn_renderer_add_to_sums(SnRenderer *r, SnSums *s, char *err, size_t errlen);
 /* Non-finite samples the kernel counted (and dropped) so far. */
 int sn_renderer_nonfinite(SnRenderer *r, uint64_t *count, char *err, size_t errlen);

@@ -8,8 +8,9 @@
  * depend only on (seed, pixel, sample), so the sums are those of the scalar kernel whatever the
  * lane count and pixels per lane.
  *
- * Accumulation is Neumaier-compensated and strictly sequential per pixel, so the bits of an image
- * depend only on (scene, seed, spp), not on how samples were split into launches. */
+ * Accumulation (each pixel's sum and sum of squares, RGB) is Neumaier-compensated and strictly
+ * sequential per pixel, so the bits of an image and of its variance depend only on (scene, seed,
+ * spp), not on how samples were split into launches. */
 
 #define SN_RR_DEPTH 3u /* Russian roulette starts after this many scattering events */
 
@@ -174,6 +175,7 @@ inline void compensated_add(lreal *sum, lreal *comp, lreal x, lmask m)
 #pragma clang attribute pop /* real.cl: the helpers end here */
 
 __kernel void sn_render(__global real *accum, __global real *comp, /* RGBA sums and their compensations */
+                        __global real *accum_sq, __global real *comp_sq, /* sums of squares, likewise */
                         __global const real *geom, __global const uint *prim_mat,
                         __global const SnMaterial *mats, __global const real *cam,
                         const uint n_sphere, const uint n_plane, const uint n_cylinder,
@@ -200,10 +202,12 @@ __kernel void sn_render(__global real *accum, __global real *comp, /* RGBA sums 
 #endif
     vec3 background = v3s(R(0.0));
     background.x = (real)background_f.x; background.y = (real)background_f.y; background.z = (real)background_f.z;
-    __global real *acc = accum, *cmp = comp;
+    __global real *acc = accum, *cmp = comp, *acq = accum_sq, *cmq = comp_sq;
     luint at = 4u * pix;
     lreal sr = gather_real(acc, at), sg = gather_real(acc, at + 1u), sb = gather_real(acc, at + 2u);
     lreal cr = gather_real(cmp, at), cg = gather_real(cmp, at + 1u), cb = gather_real(cmp, at + 2u);
+    lreal qr = gather_real(acq, at), qg = gather_real(acq, at + 1u), qb = gather_real(acq, at + 2u);
+    lreal kr = gather_real(cmq, at), kg = gather_real(cmq, at + 1u), kb = gather_real(cmq, at + 2u);
     luint nonfinite = 0u, segments = 0u, shadow_rays = 0u;
     uint steps = 0;
     Path p;
@@ -229,11 +233,16 @@ __kernel void sn_render(__global real *accum, __global real *comp, /* RGBA sums 
         compensated_add(&sr, &cr, L.x, ended);
         compensated_add(&sg, &cg, L.y, ended);
         compensated_add(&sb, &cb, L.z, ended);
+        compensated_add(&qr, &kr, L.x * L.x, ended); /* the squares, for the pixel's variance */
+        compensated_add(&qg, &kg, L.y * L.y, ended);
+        compensated_add(&qb, &kb, L.z * L.z, ended);
         p.sample += LCOUNT(ended);
         lint done = M2I(ended) & (p.sample == sample_count); /* the pixel has its samples: on to the next */
         if (LANY(done)) {
             scatter_real(acc, at, sr, done); scatter_real(acc, at + 1u, sg, done); scatter_real(acc, at + 2u, sb, done);
             scatter_real(cmp, at, cr, done); scatter_real(cmp, at + 1u, cg, done); scatter_real(cmp, at + 2u, cb, done);
+            scatter_real(acq, at, qr, done); scatter_real(acq, at + 1u, qg, done); scatter_real(acq, at + 2u, qb, done);
+            scatter_real(cmq, at, kr, done); scatter_real(cmq, at + 1u, kg, done); scatter_real(cmq, at + 2u, kb, done);
             slot += USEL(0u, 1u, done);
             luint np = first + slot * SN_LANES;
             lint more = done & (slot < pixels_per_lane) & (np < npix);
@@ -247,6 +256,9 @@ __kernel void sn_render(__global real *accum, __global real *comp, /* RGBA sums 
             sr = LSEL(sr, gather_real(acc, at), I2M(more)); sg = LSEL(sg, gather_real(acc, at + 1u), I2M(more));
             sb = LSEL(sb, gather_real(acc, at + 2u), I2M(more)); cr = LSEL(cr, gather_real(cmp, at), I2M(more));
             cg = LSEL(cg, gather_real(cmp, at + 1u), I2M(more)); cb = LSEL(cb, gather_real(cmp, at + 2u), I2M(more));
+            qr = LSEL(qr, gather_real(acq, at), I2M(more)); qg = LSEL(qg, gather_real(acq, at + 1u), I2M(more));
+            qb = LSEL(qb, gather_real(acq, at + 2u), I2M(more)); kr = LSEL(kr, gather_real(cmq, at), I2M(more));
+            kg = LSEL(kg, gather_real(cmq, at + 1u), I2M(more)); kb = LSEL(kb, gather_real(cmq, at + 2u), I2M(more));
         }
         lmask next = ended & I2M(valid & (p.sample < sample_count));
         active = (active & !ended) | next;

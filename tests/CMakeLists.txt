@@ -148,3 +148,7 @@ add_test(NAME hostile_scenes COMMAND test_hostile $<TARGET_FILE:snell> $<BOOL:${
 add_executable(test_fp64 test_fp64.c)
 target_link_libraries(test_fp64 PRIVATE snell_core)
 add_test(NAME no_fp64_device COMMAND test_fp64)
+
+# Issue 14: the error an image estimates for itself against its true error (docs/validation.md).
+snell_test(test_estimate)
+add_test(NAME estimate_vs_truth COMMAND test_estimate "${CMAKE_SOURCE_DIR}/scenes" "${CMAKE_SOURCE_DIR}/scenes/bench")

@@ -87,6 +87,7 @@ int th_render_file(const char *path, const TestRender *opt, SnImage *img, uint64
         left -= n;
     }
     if (!rc) rc = sn_image_alloc(img, s.width, s.height);
+    if (!rc && opt->variance) rc = sn_image_alloc_var(img);
     if (!rc) rc = sn_renderer_read(&r, img, err, sizeof err);
     uint64_t nf = 0;
     if (!rc) rc = sn_renderer_nonfinite(&r, &nf, err, sizeof err);
@@ -95,6 +96,10 @@ int th_render_file(const char *path, const TestRender *opt, SnImage *img, uint64
     if (!rc && opt->sums) {
         *opt->sums = malloc(npix * 3 * sizeof **opt->sums);
         rc = *opt->sums ? sn_renderer_read_sums(&r, 0, npix, *opt->sums, err, sizeof err) : -1;
+    }
+    if (!rc && opt->squares) {
+        *opt->squares = malloc(npix * 3 * sizeof **opt->squares);
+        rc = *opt->squares ? sn_renderer_read_moments(&r, 0, npix, NULL, *opt->squares, err, sizeof err) : -1;
     }
     uint64_t segments = 0, shadow = 0, slots = 0;
     if (!rc && (opt->segments || opt->slots))

@@ -21,9 +21,11 @@ typedef struct {
     unsigned pixels_per_lane;    /* 0: the renderer's choice */
     double **sums;               /* when set: gets the raw per-pixel sums (3 a pixel; caller frees) */
     uint64_t *segments, *slots;  /* when set: path segments traced and lane slots used */
+    double **squares;            /* when set: the raw per-pixel sums of squares (likewise) */
+    int variance;                /* img gets its variance plane (img->var) */
 } TestRender;
 
-#define TEST_RENDER_DEFAULTS {0, 0, 0, 0, -1, 0, 0, NULL, 0, 0, 0, NULL, NULL, NULL}
+#define TEST_RENDER_DEFAULTS {0, 0, 0, 0, -1, 0, 0, NULL, 0, 0, 0, NULL, NULL, NULL, NULL, 0}
 
 /* Renders the scene JSON (or the scene file at path, with th_render_file). Returns 0 and fills img
  * (caller frees) and *nonfinite; on failure prints why and returns -1. */

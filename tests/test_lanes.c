@@ -1,5 +1,5 @@
 /* test_lanes.c — the packet kernel changes nothing but speed: for every bundled scene the image's
- * bits (the raw per-pixel sums) are the same whether a work-item traces 1, 4, 8 or 16 paths at
+ * bits (the raw per-pixel sums, and the sums of squares behind its variance) are the same whether a work-item traces 1, 4, 8 or 16 paths at
  * once, whatever the pixels each lane traces in turn and however the samples are split into
  * launches; in double precision for 1 and 8 lanes. Lane slots prove each width really ran: with one
  * lane every slot is a path segment, with more some slots idle and their count is a multiple of the
@@ -16,7 +16,8 @@ typedef struct {
     uint32_t samples_per_launch;
 } Variant;
 
-static int render(const char *path, const Variant *v, double **sums, uint64_t *segments, uint64_t *slots)
+static int render(const char *path, const Variant *v, double **sums, double **squares, uint64_t *segments,
+                  uint64_t *slots)
 {
     TestRender o = TEST_RENDER_DEFAULTS;
     o.width = 40; /* 1200 pixels: the last packet of 16 is partly past the image */
@@ -27,6 +28,7 @@ static int render(const char *path, const Variant *v, double **sums, uint64_t *s
     o.pixels_per_lane = v->pixels_per_lane;
     o.samples_per_launch = v->samples_per_launch;
     o.sums = sums;
+    o.squares = squares;
     o.segments = segments;
     o.slots = slots;
     SnImage img;
@@ -44,16 +46,17 @@ static void check_scene(const char *path, const char *name, int with_double)
         {1, 1, 0, 0}, {8, 1, 0, 0}, {8, 1, 5, 5},
     };
     size_t nv = sizeof variants / sizeof *variants;
-    double *ref[2] = {NULL, NULL};
+    double *ref[2] = {NULL, NULL}, *ref_sq[2] = {NULL, NULL};
     size_t n = 40 * 30 * 3;
     for (size_t i = 0; i < nv; ++i) {
         const Variant *v = &variants[i];
         if (v->use_double && !with_double) continue;
-        double *sums = NULL;
+        double *sums = NULL, *squares = NULL;
         uint64_t segments = 0, slots = 0;
-        if (render(path, v, &sums, &segments, &slots)) {
+        if (render(path, v, &sums, &squares, &segments, &slots)) {
             CHECK(0, "%s: render with %d lanes (%s) failed", name, v->lanes, v->use_double ? "double" : "float");
             free(sums);
+            free(squares);
             continue;
         }
         if (v->lanes == 1)
@@ -66,19 +69,30 @@ static void check_scene(const char *path, const char *name, int with_double)
         double **r = &ref[v->use_double];
         if (!*r) {
             *r = sums;
+            ref_sq[v->use_double] = squares;
+            size_t nonzero = 0; /* the squares are there: a scene's image is not all black */
+            for (size_t k = 0; k < n; ++k) nonzero += squares[k] > 0.0;
+            CHECK(nonzero > 0, "%s: no sum of squares is non-zero", name);
             continue;
         }
-        size_t diff = 0;
+        size_t diff = 0, diff_sq = 0;
         for (size_t k = 0; k < n; ++k) diff += memcmp(&sums[k], &(*r)[k], sizeof(double)) != 0;
+        for (size_t k = 0; k < n; ++k) diff_sq += memcmp(&squares[k], &ref_sq[v->use_double][k], sizeof(double)) != 0;
+        CHECK(diff_sq == 0, "%s: %s, %d lanes, %u pixels a lane, %u samples a launch: %zu of %zu sums of squares "
+              "differ from 1 lane", name, v->use_double ? "double" : "float", v->lanes, v->pixels_per_lane,
+              v->samples_per_launch, diff_sq, n);
         CHECK(diff == 0, "%s: %s, %d lanes, %u pixels a lane, %u samples a launch: %zu of %zu sums differ from 1 lane",
               name, v->use_double ? "double" : "float", v->lanes, v->pixels_per_lane, v->samples_per_launch, diff, n);
         printf("%-26s %-6s %2d lanes, %u pixels/lane, %u samples/launch: %s (occupancy %.1f%%)\n", name,
                v->use_double ? "double" : "float", v->lanes, v->pixels_per_lane, v->samples_per_launch,
-               diff ? "DIFFERENT" : "identical bits", 100.0 * (double)segments / (double)(slots ? slots : 1));
+               diff || diff_sq ? "DIFFERENT" : "identical bits", 100.0 * (double)segments / (double)(slots ? slots : 1));
         free(sums);
+        free(squares);
     }
-    free(ref[0]);
-    free(ref[1]);
+    for (int k = 0; k < 2; ++k) {
+        free(ref[k]);
+        free(ref_sq[k]);
+    }
 }
 
 static int scan(const char *dir, int with_double)

@@ -1,0 +1,132 @@
+/* test_estimate.c — the error an image states for itself (host/estimate.h) against its true error:
+ * for each bundled scene, a converged reference (many samples, another seed) and renders at 16,
+ * 64 and 256 spp; the estimated RMSE and relMSE over the true ones, which are sn_metrics_compute's
+ * (what `snell compare` prints) less the reference's own variance (its variance layer says how
+ * much of the measured error is the reference's), pooled over 2 seeds at 48x36. Prints the table of
+ * docs/validation.md. SNELL_EST_REF_SPP overrides the reference's 4096 spp. */
+#include <dirent.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "estimate.h"
+#include "harness.h"
+#include "metrics.h"
+
+#define W 48
+#define H 36
+#define SEEDS 2
+
+static int render(const char *path, uint64_t spp, long long seed, SnImage *img)
+{
+    TestRender o = TEST_RENDER_DEFAULTS;
+    o.width = W;
+    o.height = H;
+    o.spp = spp;
+    o.seed = seed;
+    o.variance = 1;
+    return th_render_file(path, &o, img, NULL);
+}
+
+/* mean(v) and mean(v / (b^2 + e^2)) of the reference's variance (b its own mean): what the
+ * reference adds to a measured MSE and relMSE. */
+static void ref_noise(const SnImage *ref, double *mse, double *rel)
+{
+    double s = 0, r = 0, e2 = SN_METRICS_REL_EPSILON * SN_METRICS_REL_EPSILON;
+    size_t n = (size_t)ref->width * ref->height * 3;
+    for (size_t i = 0; i < n; ++i) {
+        s += ref->var[i];
+        r += ref->var[i] / ((double)ref->rgb[i] * ref->rgb[i] + e2);
+    }
+    *mse = s / n;
+    *rel = r / n;
+}
+
+/* The naive relMSE estimate, mean(v / (m^2 + e^2)) over the pixel's own mean (for the table). */
+static double naive_rel(const SnImage *img)
+{
+    double r = 0, e2 = SN_METRICS_REL_EPSILON * SN_METRICS_REL_EPSILON;
+    size_t n = (size_t)img->width * img->height * 3;
+    for (size_t i = 0; i < n; ++i) r += img->var[i] / ((double)img->rgb[i] * img->rgb[i] + e2);
+    return r / n;
+}
+
+static const uint64_t k_spp[] = {16, 64, 256};
+
+static void check_scene(const char *path, const char *name, uint64_t ref_spp)
+{
+    SnImage ref;
+    if (render(path, ref_spp, 1000, &ref)) {
+        CHECK(0, "%s: reference render failed", name);
+        return;
+    }
+    double ref_mse, ref_rel;
+    ref_noise(&ref, &ref_mse, &ref_rel);
+    for (size_t k = 0; k < sizeof k_spp / sizeof *k_spp; ++k) {
+        double t_mse = 0, t_rel = 0, e_mse = 0, e_rel = 0, n_rel = 0;
+        int ok = 1;
+        for (int seed = 1; seed <= SEEDS && ok; ++seed) {
+            SnImage img;
+            if (render(path, k_spp[k], seed, &img)) {
+                ok = 0;
+                break;
+            }
+            SnMetrics m;
+            SnEstimate e;
+            char err[256];
+            ok = sn_metrics_compute(&img, &ref, &m, err, sizeof err) == 0 && sn_estimate(&img, &e) == 0;
+            t_mse += m.overall.rmse * m.overall.rmse - ref_mse;
+            t_rel += m.overall.relmse - ref_rel;
+            e_mse += e.rmse * e.rmse;
+            e_rel += e.relmse;
+            n_rel += naive_rel(&img);
+            sn_image_free(&img);
+        }
+        CHECK(ok, "%s: %llu spp: render or estimate failed", name, (unsigned long long)k_spp[k]);
+        if (!ok) continue;
+        double r_rmse = sqrt(e_mse / t_mse), r_rel = e_rel / t_rel;
+        printf("| %-24s | %4llu | %.3g | %.3g | %.2f | %.3g | %.3g | %.2f | %.2f |\n", name,
+               (unsigned long long)k_spp[k], sqrt(t_mse / SEEDS), sqrt(e_mse / SEEDS), r_rmse, t_rel / SEEDS,
+               e_rel / SEEDS, r_rel, n_rel / t_rel);
+        fflush(stdout);
+        /* RMSE everywhere; relMSE from 64 spp on, and at 16 spp not low (it overestimates there:
+         * dark pixels beside bright ones, whose neighbours' mean is their denominator) */
+        CHECK(r_rmse >= 0.8 && r_rmse <= 1.25, "%s: %llu spp: estimated RMSE / true RMSE = %.3f, not in [0.8, 1.25]",
+              name, (unsigned long long)k_spp[k], r_rmse);
+        if (k_spp[k] >= 64)
+            CHECK(r_rel >= 0.75 && r_rel <= 1.3, "%s: %llu spp: estimated relMSE / true = %.3f, not in [0.75, 1.3]",
+                  name, (unsigned long long)k_spp[k], r_rel);
+        else
+            CHECK(r_rel >= 0.75 && r_rel <= 2.5, "%s: %llu spp: estimated relMSE / true = %.3f, not in [0.75, 2.5]",
+                  name, (unsigned long long)k_spp[k], r_rel);
+    }
+    sn_image_free(&ref);
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        fprintf(stderr, "usage: test_estimate SCENES_DIR [BENCH_SCENES_DIR]\n");
+        return 2;
+    }
+    uint64_t ref_spp = getenv("SNELL_EST_REF_SPP") ? strtoull(getenv("SNELL_EST_REF_SPP"), NULL, 10) : 4096;
+    printf("| scene | spp | true RMSE | est. RMSE | est/true | true relMSE | est. relMSE | est/true | naive/true |\n");
+    printf("|---|---|---|---|---|---|---|---|---|\n");
+    DIR *d;
+    struct dirent *e;
+    int count = 0;
+    for (int dir = 1; dir < argc && dir < 3; ++dir) {
+    d = opendir(argv[dir]);
+    while (d && (e = readdir(d))) {
+        size_t len = strlen(e->d_name);
+        if (len < 6 || strcmp(e->d_name + len - 5, ".json") != 0) continue;
+        char path[1024];
+        snprintf(path, sizeof path, "%s/%s", argv[dir], e->d_name);
+        check_scene(path, e->d_name, ref_spp);
+        ++count;
+    }
+    if (d) closedir(d);
+    }
+    CHECK(count >= 7, "found only %d scenes", count);
+    return th_failures ? 1 : 0;
+}
