@@ -8,6 +8,7 @@
 
 #include "cmd_util.h"
 #include "commands.h"
+#include "estimate.h"
 #include "merge.h"
 #include "util.h"
 
@@ -24,6 +25,10 @@ static void merge_usage(FILE *f)
             "rendered with `snell render --sample-offset K --spp N` for disjoint K..K+N-1 merge into\n"
             "the image one render of all their samples gives, up to float rounding. The output\n"
             "records the union of the ranges and the total spp, so merged images merge again.\n"
+            "The variance layers combine too: each input's sum of squares is rebuilt from its mean,\n"
+            "variance of the mean and spp, so the merged variance and estimated error are those of\n"
+            "one render of all the samples; if any input has no variance layer (an older file, or 1\n"
+            "spp), the output has none and no estimate.\n"
             "\n"
             "options:\n"
             "  -o, --output PATH     the merged EXR (required; not one of the inputs)\n"
@@ -216,13 +221,14 @@ int sn_cmd_merge(int argc, char **argv)
         sn_meta_set_ranges(out, out->ranges, out->n_ranges);
         out->seconds = seconds;
         snprintf(out->version, sizeof out->version, "%s", SNELL_VERSION);
-        if (sn_image_alloc(&img, width, height)) {
+        if (sn_image_alloc(&img, width, height) || (sums.has_sq && sn_image_alloc_var(&img))) {
             fprintf(stderr, "snell merge: out of memory for a %dx%d image\n", width, height);
             status = SN_EXIT_SYSTEM;
         }
     }
     if (status == SN_EXIT_OK) {
-        sn_sums_mean(&sums, &img);
+        sn_sums_mean(&sums, &img); /* and the variance of the mean when every part has its squares */
+        sn_estimate_into_meta(&img, out);
         if (sn_exr_write(a.output, &img, out, err, sizeof err) ||
             (a.png && sn_png_write(a.png, &img, a.exposure, err, sizeof err))) {
             fprintf(stderr, "snell merge: %s\n", err);
@@ -233,8 +239,10 @@ int sn_cmd_merge(int argc, char **argv)
         char r0[64], more[64] = "";
         sn_range_text(out->ranges[0], r0, sizeof r0);
         if (out->n_ranges > 1) snprintf(more, sizeof more, " and %d more disjoint ranges", out->n_ranges - 1);
-        fprintf(stderr, "merged %d image%s: %llu spp at %dx%d, samples %s%s -> %s\n", n, n == 1 ? "" : "s",
-                (unsigned long long)out->spp, width, height, r0, more, a.output);
+        char est[128] = " (no estimate: an input has no variance layer)";
+        if (out->has_est) snprintf(est, sizeof est, " (est. RMSE %.4g relMSE %.4g)", out->est_rmse, out->est_relmse);
+        fprintf(stderr, "merged %d image%s: %llu spp at %dx%d, samples %s%s -> %s%s\n", n, n == 1 ? "" : "s",
+                (unsigned long long)out->spp, width, height, r0, more, a.output, est);
     }
 done:
     sn_image_free(&img);

@@ -126,8 +126,7 @@ typedef struct {
 static int write_reference(RefCtx *x, SnRenderer *r, double seconds, char *err, size_t errlen)
 {
     SnSums *sums = x->sums;
-    memset(sums->sum, 0, (size_t)sums->width * (size_t)sums->height * 3 * sizeof *sums->sum);
-    sums->spp = 0;
+    sn_sums_clear(sums);
     SnImageMeta meta;
     sn_image_meta_for(r, x->s, x->f, seconds, &meta);
     int rc = sn_renderer_add_to_sums(r, sums, err, errlen);
@@ -144,8 +143,9 @@ static int write_reference(RefCtx *x, SnRenderer *r, double seconds, char *err, 
         meta.seconds = x->prev_meta->seconds + seconds;
     }
     if (!rc) sn_sums_mean(sums, x->img);
-    if (!rc) rc = sn_exr_write(x->out, x->img, &meta, err, errlen);
-    if (!rc && x->a->png) rc = sn_png_write(x->a->png, x->img, x->a->exposure, err, errlen);
+    SnImage img = *x->img; /* the variance layer and the estimate only when every part has squares */
+    if (!sums->has_sq) img.var = NULL;
+    if (!rc) rc = sn_write_image_files(&img, &meta, x->a, x->out, err, errlen);
     return rc ? -1 : 0;
 }
 
@@ -254,7 +254,7 @@ int sn_cmd_reference(int argc, char **argv)
     }
     if (sn_sums_init(&sums, s.width, s.height)) {
         fprintf(stderr, "snell reference: out of memory: the %dx%d image's sums need %.1f MiB of host memory\n",
-                s.width, s.height, (double)s.width * s.height * 3 * sizeof(double) / 1048576.0);
+                s.width, s.height, (double)s.width * s.height * 6 * sizeof(double) / 1048576.0);
         status = SN_EXIT_SYSTEM;
         goto done_scene;
     }

@@ -139,6 +139,15 @@ void sn_sums_free(SnSums *s)
     s->sum = s->sq = NULL;
 }
 
+void sn_sums_clear(SnSums *s)
+{
+    size_t count = (size_t)s->width * (size_t)s->height * 3;
+    memset(s->sum, 0, count * sizeof *s->sum);
+    memset(s->sq, 0, count * sizeof *s->sq);
+    s->spp = 0;
+    s->has_sq = 1;
+}
+
 void sn_sums_add_mean(SnSums *s, const SnImage *mean, uint64_t spp)
 {
     size_t count = (size_t)s->width * (size_t)s->height * 3;

@@ -51,6 +51,7 @@ typedef struct {
 
 int sn_sums_init(SnSums *s, int width, int height); /* zeros; 0 ok, -1 out of memory */
 void sn_sums_free(SnSums *s);
+void sn_sums_clear(SnSums *s); /* back to no samples (zeros, has_sq 1) */
 /* Adds an image of means over spp samples (same size): sum += mean * spp, and with the image's
  * variance of the mean v (mean->var) the squares it implies, sq += spp (spp - 1) v + spp mean^2
  * (the sample variance's definition solved for the sum of squares). An image without mean->var
