@@ -37,6 +37,7 @@
 
 #include "cmd_util.h"
 #include "commands.h"
+#include "estimate.h"
 #include "merge.h"
 #include "progress.h"
 #include "render.h"
@@ -221,7 +222,7 @@ typedef struct {
     uint64_t kernel_us;    /* rank 0: the ranks' time in launches, microseconds */
 } Combine;
 
-/* Adds every rank's sums into c->sums on rank 0 and gathers the ranks' sample ranges; every rank
+/* Adds every rank's sums and sums of squares into c->sums on rank 0 and gathers the ranks' sample ranges; every rank
  * calls it. Returns the agreed status (0: rank 0 has the whole job's samples). */
 static int combine(Combine *c)
 {
@@ -232,13 +233,17 @@ static int combine(Combine *c)
     size_t npix = (size_t)r->width * (size_t)r->height;
     for (size_t first = 0; first < npix; first += STRIP_PIXELS) {
         size_t n = npix - first < STRIP_PIXELS ? npix - first : STRIP_PIXELS;
-        if (!code && sn_renderer_read_sums(r, first, n, c->strip, msg, sizeof msg)) code = SN_EXIT_SYSTEM;
-        if (code) memset(c->strip, 0, n * 3 * sizeof *c->strip);
-        MPI_Request req;
-        if (MPI_Ireduce(c->strip, job->rank == 0 ? c->sums.sum + 3 * first : NULL, (int)(3 * n), MPI_DOUBLE, MPI_SUM,
-                        0, MPI_COMM_WORLD, &req) != MPI_SUCCESS)
-            abandon(job, "adding up the ranks' images");
-        wait_for(job, &req, "adding up the ranks' images");
+        for (int squares = 0; squares < 2; ++squares) { /* the sums, then the sums of squares */
+            if (!code && sn_renderer_read_moments(r, first, n, squares ? NULL : c->strip, squares ? c->strip : NULL, msg,
+                                                  sizeof msg))
+                code = SN_EXIT_SYSTEM;
+            if (code) memset(c->strip, 0, n * 3 * sizeof *c->strip);
+            double *to = job->rank == 0 ? (squares ? c->sums.sq : c->sums.sum) + 3 * first : NULL;
+            MPI_Request req;
+            if (MPI_Ireduce(c->strip, to, (int)(3 * n), MPI_DOUBLE, MPI_SUM, 0, MPI_COMM_WORLD, &req) != MPI_SUCCESS)
+                abandon(job, "adding up the ranks' images");
+            wait_for(job, &req, "adding up the ranks' images");
+        }
     }
     uint64_t nonfinite = 0;
     if (!code && sn_renderer_nonfinite(r, &nonfinite, msg, sizeof msg)) code = SN_EXIT_SYSTEM;
@@ -462,10 +467,14 @@ int sn_render_mpi(int argc, char **argv)
             uint64_t spp = c.sums.spp;
             if (!a.quiet) {
                 double ms = (double)r.width * r.height * (double)spp / (seconds > 0 ? seconds : 1e-9) / 1e6;
-                fprintf(stderr, "%s %llu spp at %dx%d on %d rank%s in %.2f s (%.2f Msamples/s, kernel build %.2f s) "
+                SnEstimate e;
+                char est[128] = "";
+                if (spp >= 2 && sn_estimate(&c.img, &e) == 0)
+                    snprintf(est, sizeof est, ", est. RMSE %.4g relMSE %.4g", e.rmse, e.relmse);
+                fprintf(stderr, "%s %llu spp at %dx%d on %d rank%s in %.2f s (%.2f Msamples/s, kernel build %.2f s%s) "
                                 "-> %s%s%s\n",
                         interrupted ? "interrupted after" : "rendered", (unsigned long long)spp, r.width, r.height,
-                        job.size, job.size == 1 ? "" : "s", seconds, ms, r.build_seconds, out, a.png ? ", " : "",
+                        job.size, job.size == 1 ? "" : "s", seconds, ms, r.build_seconds, est, out, a.png ? ", " : "",
                         a.png ? a.png : "");
                 if (c.n_ranges > 1)
                     fprintf(stderr, "sample ranges: %d disjoint ranges (snell:sampleRanges in the header)\n",

@@ -39,6 +39,11 @@ opts=(-q --width 24 --height 18)
 mpi 2 "$snell" render "$scene" "${opts[@]}" --spp 16 -o two16.exr; rc=$?
 [ $rc -eq 0 ] && [ "$(field two16.exr spp)" = 16 ] && pass || fail "np 2: exit $rc, $("$probe" two16.exr 2>&1)"
 within two16.exr one16.exr 1e-5
+# issue 14: the ranks reduce their sums of squares too: the job's estimate is one process's
+e1=$(field one16.exr est_relmse) e2=$(field two16.exr est_relmse)
+echo "est. relMSE: one process $e1, 2 ranks $e2"
+awk -v a="${e1:-0}" -v b="${e2:-1}" 'BEGIN { exit !(a > 0 && (a - b) / a < 1e-5 && (b - a) / a < 1e-5) }' && pass ||
+    fail "2 ranks' estimate ${e2:-none} is not one process's ${e1:-none}"
 if [ -z "$quick" ]; then
 # an uneven split (7 = 3 + 2 + 2) on 3 ranks
 "$snell" render "$scene" "${opts[@]}" --spp 7 -o one7.exr
