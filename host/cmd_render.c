@@ -33,7 +33,7 @@ static void render_usage(FILE *f)
             "      --spp N               samples per pixel\n"
             "      --seconds T           render until T seconds are spent (with --spp: whichever first)\n"
             "      --target-error E      render until the estimated relMSE is <= E (checked from %d spp on,\n"
-            "                            each check at 1.125x the last one's spp); with --spp or\n"
+            "                            each check at 1.0625x the last one's spp); with --spp or\n"
             "                            --seconds: whichever first (alone, the scene's spp is no limit)\n"
             "      --width W, --height H image size (1..%d)\n"
             "      --seed S              random seed (0..4294967295)\n"

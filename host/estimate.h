@@ -32,8 +32,8 @@ void sn_estimate_into_meta(const SnImage *img, SnImageMeta *m);
  * the checks fall at the same spp whatever the launches, so the stop is deterministic, and
  * overshoot at most this factor in samples. */
 #define SN_TARGET_MIN_SPP 16
-#define SN_TARGET_CHECK_GROWTH 1.125
-/* The first spp of the check sequence SN_TARGET_MIN_SPP, x1.125 rounded up, ... above spp. */
+#define SN_TARGET_CHECK_GROWTH 1.0625
+/* The first spp of the check sequence SN_TARGET_MIN_SPP, x1.0625 rounded up, ... above spp. */
 uint64_t sn_target_next_check(uint64_t spp);
 
 #endif

@@ -152,3 +152,5 @@ add_test(NAME no_fp64_device COMMAND test_fp64)
 # Issue 14: the error an image estimates for itself against its true error (docs/validation.md).
 snell_test(test_estimate)
 add_test(NAME estimate_vs_truth COMMAND test_estimate "${CMAKE_SOURCE_DIR}/scenes" "${CMAKE_SOURCE_DIR}/scenes/bench")
+add_test(NAME target_error COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_target.sh" $<TARGET_FILE:snell>
+         $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes")
