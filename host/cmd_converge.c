@@ -1,6 +1,7 @@
 /* cmd_converge.c — `snell converge`: error against run time. Renders progressively and, at
  * logarithmically spaced checkpoints (of rendering time, or of spp), reads the image back and
- * measures it against a reference; the read-back and metrics are kept off the clock, so the
+ * measures it against a reference and states its own estimated error (host/estimate.h; without
+ * a reference, the estimate alone); the read-back and metrics are kept off the clock, so the
  * seconds are pure rendering. Writes a CSV, prints a table and the log-log slope of RMSE (ideal
  * -1/2 for Monte Carlo), and plots it with gnuplot. */
 #include <errno.h>
@@ -13,6 +14,7 @@
 
 #include "cmd_util.h"
 #include "commands.h"
+#include "estimate.h"
 #include "merge.h"
 #include "fit.h"
 #include "metrics.h"
@@ -25,7 +27,8 @@
 typedef struct {
     double seconds; /* rendering time so far (launches only) */
     uint64_t spp;
-    double rmse, relmse;
+    double rmse, relmse;  /* against the reference (NaN without one) */
+    double est_rmse, est_relmse; /* the image's own estimate (NaN below 2 spp) */
     double samples_per_s; /* pixel samples per second of rendering, cumulative */
 } Point;
 
@@ -52,10 +55,12 @@ typedef struct {
 static void converge_usage(FILE *f)
 {
     fprintf(f,
-            "usage: snell converge SCENE.json --reference REF.exr (--seconds T | --spp N) [options]\n"
+            "usage: snell converge SCENE.json [--reference REF.exr] (--seconds T | --spp N) [options]\n"
             "\n"
             "Renders SCENE.json progressively and, at logarithmically spaced checkpoints, measures the\n"
-            "error of the image so far against the reference REF.exr (make one with `snell reference`).\n"
+            "error of the image so far against the reference REF.exr (make one with `snell reference`)\n"
+            "and its estimated error (from the variance of each pixel's mean, as `snell render` states\n"
+            "it); without --reference the estimate alone, and the fit is of the estimated RMSE.\n"
             "With --seconds the checkpoints are spaced in rendering time and the fit is of RMSE against\n"
             "seconds; with --spp they are spaced in samples per pixel (deterministic for a seed) and the\n"
             "fit is against spp. Seconds count rendering only: reading the image back and computing the\n"
@@ -66,14 +71,16 @@ static void converge_usage(FILE *f)
             "reference's, so the two stay independent.\n"
             "\n"
             "options:\n"
-            "      --reference PATH      the reference EXR (same size as the render)\n"
+            "      --reference PATH      the reference EXR (same size as the render; optional)\n"
             "      --seconds T           render for T seconds of rendering time\n"
             "      --spp N               render N samples per pixel\n"
-            "      --csv PATH            write the checkpoints as CSV: seconds,spp,rmse,relmse,samples_per_s\n"
-            "                            (samples_per_s: pixel samples per second so far); with\n"
+            "      --csv PATH            write the checkpoints as CSV: seconds,spp,rmse,relmse,samples_per_s,\n"
+            "                            est_rmse,est_relmse (samples_per_s: pixel samples per second so\n"
+            "                            far; rmse, relmse empty without a reference); with\n"
             "                            --compare-precision, PATH-float.csv and PATH-double.csv\n"
-            "      --plot PATH           write a log-log PNG of RMSE against seconds (or spp) with the ideal\n"
-            "                            slope -1/2 through the first checkpoint (needs gnuplot)\n"
+            "      --plot PATH           write a log-log PNG of RMSE against seconds (or spp), true and\n"
+            "                            estimated, with the ideal slope -1/2 through the first checkpoint\n"
+            "                            (needs gnuplot)\n"
             "      --precision P         float (default) or double\n"
             "      --compare-precision   run float, then double, with the same seed: two tables, two\n"
             "                            fits, one plot with both curves\n"
@@ -95,25 +102,6 @@ static void converge_usage(FILE *f)
             "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130/143/129 stopped by\n"
             "SIGINT/SIGTERM/SIGHUP\n",
             SN_MAX_IMAGE_SIDE);
-}
-
-/* Suggests the reference command for these settings (when --reference is missing). */
-static void suggest_reference(const Args *a)
-{
-    const char *base = strrchr(a->r.scene, '/');
-    base = base ? base + 1 : a->r.scene;
-    const char *dot = strrchr(base, '.');
-    int len = dot && dot != base ? (int)(dot - base) : (int)strlen(base);
-    char extra[256] = "";
-    size_t n = 0;
-    if (a->r.width) n += (size_t)snprintf(extra + n, sizeof extra - n, " --width %d", a->r.width);
-    if (a->r.height && n < sizeof extra) n += (size_t)snprintf(extra + n, sizeof extra - n, " --height %d", a->r.height);
-    if (a->r.max_depth && n < sizeof extra)
-        n += (size_t)snprintf(extra + n, sizeof extra - n, " --max-depth %d", a->r.max_depth);
-    fprintf(stderr,
-            "snell converge: no --reference given; make one first, e.g. `snell reference %s --spp 4096%s -o "
-            "%.*s-ref.exr` (it needs many more spp than the run will reach), then pass --reference %.*s-ref.exr\n",
-            a->r.scene, extra, len, base, len, base);
 }
 
 static int parse(int argc, char **argv, Args *a)
@@ -182,10 +170,6 @@ static int parse(int argc, char **argv, Args *a)
                         "spp)\n");
         return SN_EXIT_USAGE;
     }
-    if (!a->reference) {
-        suggest_reference(a);
-        return SN_EXIT_USAGE;
-    }
     return 0;
 }
 
@@ -193,7 +177,7 @@ static int parse(int argc, char **argv, Args *a)
 
 typedef struct {
     SnRenderer *r;
-    const SnImage *ref;
+    const SnImage *ref; /* NULL: none, the estimate alone */
     SnImage img;
     Run *run;
     double clock; /* rendering seconds so far */
@@ -205,8 +189,11 @@ static int add_point(Ctx *x, char *err, size_t errlen)
 {
     double t0 = sn_now();
     SnMetrics m;
-    if (sn_renderer_read(x->r, &x->img, err, errlen) || sn_metrics_compute(&x->img, x->ref, &m, err, errlen))
+    m.overall.rmse = m.overall.relmse = NAN;
+    if (sn_renderer_read(x->r, &x->img, err, errlen) || (x->ref && sn_metrics_compute(&x->img, x->ref, &m, err, errlen)))
         return -1;
+    SnEstimate e;
+    if (x->r->spp_done < 2 || sn_estimate(&x->img, &e)) e.rmse = e.relmse = NAN;
     Run *run = x->run;
     if (run->n == MAX_CHECKPOINTS) return 0;
     Point *p = &run->p[run->n++];
@@ -214,11 +201,13 @@ static int add_point(Ctx *x, char *err, size_t errlen)
     p->spp = x->r->spp_done;
     p->rmse = m.overall.rmse;
     p->relmse = m.overall.relmse;
+    p->est_rmse = e.rmse;
+    p->est_relmse = e.relmse;
     p->samples_per_s = x->clock > 0 ? (double)p->spp * x->r->width * x->r->height / x->clock : 0;
     run->overhead_seconds += sn_now() - t0;
     if (!x->quiet) {
-        printf("%10.4f %10llu %12.6g %12.6g %11.3f\n", p->seconds, (unsigned long long)p->spp, p->rmse, p->relmse,
-               p->samples_per_s / 1e6);
+        printf("%10.4f %10llu %12.6g %12.6g %12.6g %12.6g %11.3f\n", p->seconds, (unsigned long long)p->spp, p->rmse,
+               p->relmse, p->est_rmse, p->est_relmse, p->samples_per_s / 1e6);
         fflush(stdout);
     }
     return 0;
@@ -305,13 +294,13 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *f, const Args *
     run->build_seconds = r.build_seconds;
     r.sample_offset = sample_offset;
     Ctx x = {&r, ref, {0, 0, NULL, NULL}, run, 0, 0, a->r.quiet};
-    int rc = sn_image_alloc(&x.img, r.width, r.height);
+    int rc = sn_image_alloc(&x.img, r.width, r.height) || sn_image_alloc_var(&x.img);
     if (rc) snprintf(err, errlen, "out of memory for a %dx%d image", r.width, r.height);
     /* An empty launch first, off the clock: PoCL finishes compiling the kernel at its first launch. */
     if (!rc) rc = sn_renderer_pass(&r, 0, err, errlen);
     if (!rc && !a->r.quiet) {
-        printf("\n%s precision:\n%10s %10s %12s %12s %11s\n", use_double ? "double" : "float", "seconds", "spp",
-               "rmse", "relmse", "Msamples/s");
+        printf("\n%s precision:\n%10s %10s %12s %12s %12s %12s %11s\n", use_double ? "double" : "float", "seconds",
+               "spp", "rmse", "relmse", "est.rmse", "est.relmse", "Msamples/s");
         fflush(stdout);
     }
     if (!rc) rc = a->spp ? run_spp(&x, a->spp, a->per_decade, err, errlen)
@@ -325,11 +314,14 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *f, const Args *
     sn_renderer_free(&r);
     if (rc) return -1;
     double xs[MAX_CHECKPOINTS], ys[MAX_CHECKPOINTS];
+    size_t nf = 0; /* without a reference, the estimate's points (from 2 spp on) */
     for (size_t i = 0; i < run->n; ++i) {
-        xs[i] = a->spp ? (double)run->p[i].spp : run->p[i].seconds;
-        ys[i] = run->p[i].rmse;
+        double y = ref ? run->p[i].rmse : run->p[i].est_rmse;
+        if (!isfinite(y)) continue;
+        xs[nf] = a->spp ? (double)run->p[i].spp : run->p[i].seconds;
+        ys[nf++] = y;
     }
-    run->fit_ok = sn_fit_loglog(xs, ys, run->n, &run->fit) == 0;
+    run->fit_ok = sn_fit_loglog(xs, ys, nf, &run->fit) == 0;
     return 0;
 }
 
@@ -358,10 +350,17 @@ static int write_csv(const char *path, const Run *run, char *err, size_t errlen)
         sn_temp_end();
         return -1;
     }
-    fprintf(f, "seconds,spp,rmse,relmse,samples_per_s\n");
-    for (size_t i = 0; i < run->n; ++i)
-        fprintf(f, "%.6f,%llu,%.9g,%.9g,%.6g\n", run->p[i].seconds, (unsigned long long)run->p[i].spp,
-                run->p[i].rmse, run->p[i].relmse, run->p[i].samples_per_s);
+    fprintf(f, "seconds,spp,rmse,relmse,samples_per_s,est_rmse,est_relmse\n");
+    for (size_t i = 0; i < run->n; ++i) {
+        const Point *p = &run->p[i];
+        char t[2][32] = {"", ""}, e[2][32] = {"", ""}; /* empty: not known (no reference; under 2 spp) */
+        if (isfinite(p->rmse)) snprintf(t[0], sizeof t[0], "%.9g", p->rmse);
+        if (isfinite(p->relmse)) snprintf(t[1], sizeof t[1], "%.9g", p->relmse);
+        if (isfinite(p->est_rmse)) snprintf(e[0], sizeof e[0], "%.9g", p->est_rmse);
+        if (isfinite(p->est_relmse)) snprintf(e[1], sizeof e[1], "%.9g", p->est_relmse);
+        fprintf(f, "%.6f,%llu,%s,%s,%.6g,%s,%s\n", p->seconds, (unsigned long long)p->spp, t[0], t[1],
+                p->samples_per_s, e[0], e[1]);
+    }
     int bad = ferror(f);
     if (fclose(f) || bad || rename(tmp, path)) {
         snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
@@ -384,8 +383,8 @@ static void gp_string(FILE *f, const char *s)
     fputc('\'', f);
 }
 
-static int write_plot(const char *path, const Args *a, const char *integrator, const Run *runs, int nruns, char *err,
-                      size_t errlen)
+static int write_plot(const char *path, const Args *a, const char *integrator, const Run *runs, int nruns,
+                      int have_ref, char *err, size_t errlen)
 {
     char tmp[4200];
     if (sn_temp_begin(path, ".png", tmp, sizeof tmp)) {
@@ -404,17 +403,22 @@ static int write_plot(const char *path, const Args *a, const char *integrator, c
     gp_string(gp, tmp);
     fprintf(gp, "\nset logscale xy\nset format x '10^{%%L}'\nset format y '10^{%%L}'\n"
                 "set grid xtics ytics mxtics mytics lc rgb '#dddddd'\nset key top right box opaque\n"
-                "set xlabel '%s'\nset ylabel 'RMSE against the reference'\nset title ", xname);
+                "set xlabel '%s'\nset ylabel '%s'\nset title ", xname,
+            have_ref ? "RMSE: against the reference (solid), estimated (dotted)" : "estimated RMSE");
     char title[4300];
     const char *base = strrchr(a->r.scene, '/');
     snprintf(title, sizeof title, "%s (%dx%d, %s): error against %s", base ? base + 1 : a->r.scene,
              runs[0].width, runs[0].height, integrator, a->spp ? "samples" : "time");
     gp_string(gp, title);
     fprintf(gp, " noenhanced\n");
-    for (int k = 0; k < nruns; ++k) {
+    for (int k = 0; k < nruns; ++k) { /* x, true rmse, estimated rmse ('?' where not known: gnuplot skips it) */
         fprintf(gp, "$d%d << EOD\n", k);
-        for (size_t i = 0; i < runs[k].n; ++i)
-            fprintf(gp, "%.9g %.9g\n", a->spp ? (double)runs[k].p[i].spp : runs[k].p[i].seconds, runs[k].p[i].rmse);
+        for (size_t i = 0; i < runs[k].n; ++i) {
+            const Point *p = &runs[k].p[i];
+            fprintf(gp, "%.9g", a->spp ? (double)p->spp : p->seconds);
+            if (isfinite(p->rmse)) fprintf(gp, " %.9g", p->rmse); else fprintf(gp, " ?");
+            if (isfinite(p->est_rmse)) fprintf(gp, " %.9g\n", p->est_rmse); else fprintf(gp, " ?\n");
+        }
         fprintf(gp, "EOD\n");
     }
     fprintf(gp, "plot ");
@@ -426,10 +430,17 @@ static int write_plot(const char *path, const Args *a, const char *integrator, c
                      run->fit.slope, run->fit.r2);
         else
             snprintf(label, sizeof label, "%s", run->use_double ? "double" : "float");
-        fprintf(gp, "%s$d%d using 1:2 with linespoints lw 2 pt 7 ps 0.7 lc rgb '%s' title '%s' noenhanced", k ? ", " : "",
-                k, colours[k], label);
-        if (run->n > 0) {
-            double x0 = a->spp ? (double)run->p[0].spp : run->p[0].seconds, y0 = run->p[0].rmse;
+        if (have_ref)
+            fprintf(gp, "%s$d%d using 1:2 with linespoints lw 2 pt 7 ps 0.7 lc rgb '%s' title '%s' noenhanced",
+                    k ? ", " : "", k, colours[k], label);
+        fprintf(gp, "%s$d%d using 1:3 with linespoints dt 3 lw 2 pt 6 ps 0.7 lc rgb '%s' title '%s%s' noenhanced",
+                have_ref || k ? ", " : "", k, colours[k], have_ref ? "estimated, " : "", have_ref ? (run->use_double ?
+                "double" : "float") : label);
+        size_t i0 = 0; /* the first checkpoint of the fitted curve */
+        while (i0 < run->n && !isfinite(have_ref ? run->p[i0].rmse : run->p[i0].est_rmse)) ++i0;
+        if (i0 < run->n) {
+            double x0 = a->spp ? (double)run->p[i0].spp : run->p[i0].seconds,
+                   y0 = have_ref ? run->p[i0].rmse : run->p[i0].est_rmse;
             if (x0 > 0 && y0 > 0 && isfinite(y0))
                 fprintf(gp, ", %.9g*(x/%.9g)**-0.5 with lines dt 2 lw 1.5 lc rgb '%s' title '%s' noenhanced", y0, x0,
                         colours[k], nruns > 1 ? (run->use_double ? "ideal slope -1/2 (double)" : "ideal slope -1/2 (float)")
@@ -457,8 +468,9 @@ static void print_summary(const Args *a, const Run *run, FILE *f)
 {
     const char *prec = run->use_double ? "double" : "float";
     if (run->fit_ok)
-        fprintf(f, "fit (%s): log10 rmse = %.4f %+.4f log10 %s, r^2 %.4f over %d checkpoints (ideal slope -0.5)\n", prec,
-                run->fit.intercept, run->fit.slope, a->spp ? "spp" : "seconds", run->fit.r2, run->fit.n);
+        fprintf(f, "fit (%s): log10 %s = %.4f %+.4f log10 %s, r^2 %.4f over %d checkpoints (ideal slope -0.5)\n", prec,
+                a->reference ? "rmse" : "est.rmse", run->fit.intercept, run->fit.slope, a->spp ? "spp" : "seconds",
+                run->fit.r2, run->fit.n);
     else
         fprintf(f, "fit (%s): not enough checkpoints to fit a slope (%d)\n", prec, run->fit.n);
 }
@@ -494,15 +506,16 @@ int sn_cmd_converge(int argc, char **argv)
     int status = SN_EXIT_OK;
     SnImage ref = {0, 0, NULL, NULL};
     SnImageMeta rm;
+    memset(&rm, 0, sizeof rm);
     Run runs[2];
     int nruns = 0;
     memset(runs, 0, sizeof runs);
-    if (sn_exr_read(a.reference, &ref, &rm, err, sizeof err)) {
+    if (a.reference && sn_exr_read(a.reference, &ref, &rm, err, sizeof err)) {
         fprintf(stderr, "snell converge: %s\n", err);
         status = SN_EXIT_INPUT;
         goto done;
     }
-    if (ref.width != s.width || ref.height != s.height) {
+    if (a.reference && (ref.width != s.width || ref.height != s.height)) {
         fprintf(stderr, "snell converge: %s is %dx%d but the render is %dx%d (pass --width %d --height %d, or make "
                         "a reference at this size)\n", a.reference, ref.width, ref.height, s.width, s.height,
                 ref.width, ref.height);
@@ -556,8 +569,11 @@ int sn_cmd_converge(int argc, char **argv)
     const char *integrator = mine.integrator;
     if (!a.r.quiet) {
         printf("converge: %s at %dx%d, integrator %s, seed %u, samples from %llu on; reference %s", a.r.scene,
-               s.width, s.height, integrator, s.seed, (unsigned long long)offset, a.reference);
-        if (rm.has_snell)
+               s.width, s.height, integrator, s.seed, (unsigned long long)offset,
+               a.reference ? a.reference : "none (the estimated error alone)");
+        if (!a.reference)
+            printf("\n");
+        else if (rm.has_snell)
             printf(" (%llu spp, %s, seed %u)\n", (unsigned long long)rm.spp, rm.precision, rm.seed);
         else
             printf(" (no snell header: cannot check it shows this scene)\n");
@@ -574,7 +590,7 @@ int sn_cmd_converge(int argc, char **argv)
                      "again stops at once)");
     for (int k = 0; k < nprec && !sn_interrupted; ++k) {
         int use_double = a.compare_precision ? k : a.r.use_double;
-        if (run_one(&cl, &s, &f, &a, use_double, offset, &ref, &runs[k], err, sizeof err)) {
+        if (run_one(&cl, &s, &f, &a, use_double, offset, a.reference ? &ref : NULL, &runs[k], err, sizeof err)) {
             fprintf(stderr, "snell: %s\n", err);
             status = SN_EXIT_SYSTEM;
             nruns = k + 1;
@@ -611,7 +627,7 @@ int sn_cmd_converge(int argc, char **argv)
         }
     }
     if (a.plot && nruns > 0) {
-        if (write_plot(a.plot, &a, integrator, runs, nruns, err, sizeof err)) {
+        if (write_plot(a.plot, &a, integrator, runs, nruns, a.reference != NULL, err, sizeof err)) {
             fprintf(stderr, "snell converge: %s\n", err);
             status = SN_EXIT_SYSTEM;
         } else if (!a.r.quiet) {

@@ -46,7 +46,11 @@ done
 "$snell" --help | grep -q "converge SCENE.json" && pass || fail "snell --help does not list converge"
 check "reference without spp" 2 "--spp" "$snell" reference tiny.json -q
 check "reference bad precision" 2 "precision" "$snell" reference tiny.json --spp 4 --precision half
-check "converge without reference" 2 "snell reference tiny.json" "$snell" converge tiny.json --spp 8
+# issue 14: without a reference the curve is the estimated error (its CSV's rmse, relmse empty)
+check "converge without reference" 0 "fit (float): log10 est.rmse" "$snell" converge tiny.json --spp 64 --csv noref.csv
+[ "$(head -1 noref.csv)" = "seconds,spp,rmse,relmse,samples_per_s,est_rmse,est_relmse" ] && pass || fail "no-reference CSV: $(head -2 noref.csv)"
+awk -F, 'NR == 3 { f = $6 } NR > 1 && ($3 != "" || $4 != "") { bad = 1 } END { exit bad || !($6 > 0 && $6 < f / 3) }' noref.csv \
+    && pass || fail "no-reference CSV: the estimate does not fall, or rmse is filled: $(tail -2 noref.csv)"
 check "converge without mode" 2 "--seconds" "$snell" converge tiny.json --reference x.exr
 check "converge both modes" 2 "--seconds" "$snell" converge tiny.json --reference x.exr --spp 8 --seconds 1
 check "converge missing reference" 1 "x.exr" "$snell" converge tiny.json --reference x.exr --spp 8
@@ -148,7 +152,10 @@ check "converge plot without gnuplot" 3 "gnuplot-nox" env PATH=/nonexistent "$sn
 check "converge --spp" 0 "fit (float)" "$snell" converge tiny.json --reference ref.exr --spp 256 --csv c.csv --plot c.png
 cp out.txt converge.txt
 grep -q "samples from 4096 on" converge.txt && pass || fail "same seed as the reference: samples should start after its 4096"
-[ "$(head -1 c.csv)" = "seconds,spp,rmse,relmse,samples_per_s" ] && pass || fail "CSV header: $(head -1 c.csv)"
+[ "$(head -1 c.csv)" = "seconds,spp,rmse,relmse,samples_per_s,est_rmse,est_relmse" ] && pass || fail "CSV header: $(head -1 c.csv)"
+# with a reference both curves: the estimate beside the true error, within 1.5x of it at the end (a
+# tiny image, one seed)
+awk -F, 'END { r = $6 / $3; exit !(r > 1 / 1.5 && r < 1.5) }' c.csv && pass || fail "estimated vs true RMSE at the end: $(tail -1 c.csv)"
 rows=$(($(wc -l < c.csv) - 1))
 [ "$rows" -ge 12 ] && pass || fail "CSV has $rows checkpoints"
 # spp increasing, ending at 256; the error falls: last below first / 8 (ideal: / 16)
