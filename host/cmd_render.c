@@ -342,8 +342,10 @@ static int loop_estimate(SnRenderer *r, SnImage *img, SnEstimate *e, int *failed
     return sn_estimate(img, e);
 }
 
-/* The estimate is shown at most this often: each read-back costs a copy of the sums. */
+/* The estimate is shown at most every 0.5 s, and at most 2% of the time: each costs a read-back
+ * of the sums and a pass over the image (~30 ms at 640x480 on 2 cores). */
 #define SN_ESTIMATE_EVERY 0.5
+#define SN_ESTIMATE_SHARE 0.02
 
 int sn_render_loop(SnRenderer *r, const SnScene *s, const SnFeatures *f, const SnRenderArgs *a, const char *out,
                    SnImage *img, double *seconds, SnPassHook hook, void *user, SnLoopEnd *end, char *err,
@@ -358,7 +360,7 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnFeatures *f, const S
     uint64_t next_check = a->target_error > 0 && estimating ? sn_target_next_check(r->spp_done) : 0;
     SnProgress prog;
     sn_progress_start(&prog, !a->quiet, target, a->seconds, (double)r->width * r->height);
-    double t0 = sn_now(), last_snap = t0, last_est = t0, per_sample = 0;
+    double t0 = sn_now(), last_snap = t0, last_est = t0, est_cost = 0, per_sample = 0;
     int status = 0;
     for (;;) {
         if (sn_interrupted) {
@@ -389,8 +391,11 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnFeatures *f, const S
         if (next_check && r->spp_done == next_check) { /* the target's check, at a fixed spp */
             have = loop_estimate(r, img, &e, &failed, err, errlen) == 0;
             next_check = sn_target_next_check(r->spp_done);
-        } else if (estimating && (!a->quiet || a->stats) && sn_now() - last_est >= SN_ESTIMATE_EVERY) {
+        } else if (estimating && (!a->quiet || a->stats) && sn_now() - last_est >= SN_ESTIMATE_EVERY &&
+                   sn_now() - last_est >= est_cost / SN_ESTIMATE_SHARE) {
+            double e0 = sn_now();
             have = loop_estimate(r, img, &e, &failed, err, errlen) == 0;
+            est_cost = sn_now() - e0;
         }
         if (failed) {
             status = -1;

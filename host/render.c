@@ -10,8 +10,8 @@
 
 size_t sn_renderer_bytes_per_pixel(int use_double)
 {
-    /* sum and sum of squares, each with its compensation, RGBA (A unused: aligned gathers) */
-    return 4 * 4 * (use_double ? sizeof(double) : sizeof(float));
+    /* sum and sum of squares, each with its compensation, RGB and a pad (kernels/layout.h) */
+    return SN_ACC_STRIDE * (use_double ? sizeof(double) : sizeof(float));
 }
 
 static cl_mem make_buffer(SnRenderer *r, cl_mem_flags flags, size_t size, const void *data, const char *what,
@@ -96,21 +96,17 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     double cam[SN_CAM_SIZE];
     size_t cam_bytes = sn_pack_camera_bytes(&p, cam);
     size_t npix = (size_t)r->width * (size_t)r->height;
-    size_t acc_bytes = npix * sn_renderer_bytes_per_pixel(use_double) / 4; /* one of the four buffers */
+    size_t acc_bytes = npix * sn_renderer_bytes_per_pixel(use_double);
     cl_uint stats[SN_STAT_COUNT] = {0};
     /* ask before allocating: a failed allocation surfaces only at first use, or aborts inside PoCL */
     unsigned long long scene_bytes = (unsigned long long)p.geom_reals * p.real_size + p.n_prims * sizeof(sn_uint) +
                                      (unsigned long long)p.n_materials * sizeof(SnMaterial) + cam_bytes + sizeof stats;
-    if (sn_cl_check_memory(cl, 4ull * acc_bytes + scene_bytes, acc_bytes, err, errlen)) {
+    if (sn_cl_check_memory(cl, acc_bytes + scene_bytes, acc_bytes, err, errlen)) {
         sn_pack_free(&p);
         sn_renderer_free(r);
         return -1;
     }
     int bad = !(r->accum = make_buffer(r, CL_MEM_READ_WRITE, acc_bytes, NULL, "accumulation", err, errlen))
-              || !(r->comp = make_buffer(r, CL_MEM_READ_WRITE, acc_bytes, NULL, "compensation", err, errlen))
-              || !(r->accum_sq = make_buffer(r, CL_MEM_READ_WRITE, acc_bytes, NULL, "sum of squares", err, errlen))
-              || !(r->comp_sq = make_buffer(r, CL_MEM_READ_WRITE, acc_bytes, NULL, "squares' compensation", err,
-                                            errlen))
               || !(r->geom = make_buffer(r, CL_MEM_READ_ONLY, p.geom_reals * p.real_size, p.geom, "geometry", err, errlen))
               || !(r->prim_mat = make_buffer(r, CL_MEM_READ_ONLY, p.n_prims * sizeof(sn_uint), p.prim_mat, "material index",
                                              err, errlen))
@@ -137,9 +133,6 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
         /* Zero the accumulators on the device: no host-side staging of a full-size buffer. */
         const cl_uint zero = 0;
         bad = clEnqueueFillBuffer(cl->queue, r->accum, &zero, sizeof zero, 0, acc_bytes, 0, NULL, NULL) != CL_SUCCESS
-              || clEnqueueFillBuffer(cl->queue, r->comp, &zero, sizeof zero, 0, acc_bytes, 0, NULL, NULL) != CL_SUCCESS
-              || clEnqueueFillBuffer(cl->queue, r->accum_sq, &zero, sizeof zero, 0, acc_bytes, 0, NULL, NULL) != CL_SUCCESS
-              || clEnqueueFillBuffer(cl->queue, r->comp_sq, &zero, sizeof zero, 0, acc_bytes, 0, NULL, NULL) != CL_SUCCESS
               || clFinish(cl->queue) != CL_SUCCESS;
         if (bad) snprintf(err, errlen, "cannot clear the accumulation buffers on %s", cl->name);
     }
@@ -153,9 +146,6 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     cl_float4 bg = {{(float)s->background[0], (float)s->background[1], (float)s->background[2], 0.0f}};
     cl_uint a = 0;
     rc = clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->accum);
-    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->comp);
-    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->accum_sq);
-    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->comp_sq);
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->geom);
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->prim_mat);
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->materials);
@@ -182,9 +172,9 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     return 0;
 }
 
-#define ARG_SAMPLE_BEGIN 15
-#define ARG_SAMPLE_COUNT 16
-#define ARG_PIXELS_PER_LANE 24
+#define ARG_SAMPLE_BEGIN 12
+#define ARG_SAMPLE_COUNT 13
+#define ARG_PIXELS_PER_LANE 21
 
 /* Pixels each lane traces in turn: on a CPU device as many as leave 16 work-groups a compute unit
  * (up to 64), so that the idle tail of a packet, whose lanes finish their paths at different steps,
@@ -234,34 +224,39 @@ int sn_renderer_pass(SnRenderer *r, uint32_t samples, char *err, size_t errlen)
  * otherwise stage 4 GiB). */
 #define SN_READ_STRIP ((size_t)1 << 20)
 
-/* One pair of buffers (a sum and its compensation) into out, 3 doubles a pixel. */
-static cl_int read_pair(SnRenderer *r, cl_mem sum_buf, cl_mem comp_buf, size_t first, size_t count, double *out)
+/* Per pixel of [first, first + count) the sums and, when asked, the sums of squares (each the
+ * device's value plus its compensation), 3 doubles a pixel each. */
+static cl_int read_acc(SnRenderer *r, size_t first, size_t count, double *sums, double *squares)
 {
     size_t rs = r->use_double ? sizeof(double) : sizeof(float);
     size_t strip = count < SN_READ_STRIP ? count : SN_READ_STRIP;
-    unsigned char *sum = malloc(strip * 4 * rs + 1), *comp = malloc(strip * 4 * rs + 1);
-    cl_int rc = sum && comp ? CL_SUCCESS : CL_OUT_OF_HOST_MEMORY;
+    unsigned char *buf = malloc(strip * SN_ACC_STRIDE * rs + 1);
+    cl_int rc = buf ? CL_SUCCESS : CL_OUT_OF_HOST_MEMORY;
     for (size_t done = 0; done < count && rc == CL_SUCCESS; done += strip) {
-        size_t n = count - done < strip ? count - done : strip, bytes = n * 4 * rs, at = (first + done) * 4 * rs;
-        rc = clEnqueueReadBuffer(r->cl->queue, sum_buf, CL_TRUE, at, bytes, sum, 0, NULL, NULL);
-        if (rc == CL_SUCCESS) rc = clEnqueueReadBuffer(r->cl->queue, comp_buf, CL_TRUE, at, bytes, comp, 0, NULL, NULL);
+        size_t n = count - done < strip ? count - done : strip;
+        rc = clEnqueueReadBuffer(r->cl->queue, r->accum, CL_TRUE, (first + done) * SN_ACC_STRIDE * rs,
+                                 n * SN_ACC_STRIDE * rs, buf, 0, NULL, NULL);
         for (size_t i = 0; rc == CL_SUCCESS && i < n; ++i)
             for (int c = 0; c < 3; ++c) {
-                size_t k = 4 * i + (size_t)c;
-                out[3 * (done + i) + (size_t)c] = r->use_double ? ((double *)sum)[k] + ((double *)comp)[k]
-                                                                : (double)((float *)sum)[k] + (double)((float *)comp)[k];
+                size_t k = SN_ACC_STRIDE * i + (size_t)c, o = 3 * (done + i) + (size_t)c;
+                const double *d = (const double *)buf;
+                const float *f = (const float *)buf;
+                if (sums)
+                    sums[o] = r->use_double ? d[k + SN_ACC_SUM] + d[k + SN_ACC_COMP]
+                                            : (double)f[k + SN_ACC_SUM] + (double)f[k + SN_ACC_COMP];
+                if (squares)
+                    squares[o] = r->use_double ? d[k + SN_ACC_SQ] + d[k + SN_ACC_SQ_COMP]
+                                               : (double)f[k + SN_ACC_SQ] + (double)f[k + SN_ACC_SQ_COMP];
             }
     }
-    free(sum);
-    free(comp);
+    free(buf);
     return rc;
 }
 
 int sn_renderer_read_moments(SnRenderer *r, size_t first, size_t count, double *sums, double *squares, char *err,
                              size_t errlen)
 {
-    cl_int rc = sums ? read_pair(r, r->accum, r->comp, first, count, sums) : CL_SUCCESS;
-    if (rc == CL_SUCCESS && squares) rc = read_pair(r, r->accum_sq, r->comp_sq, first, count, squares);
+    cl_int rc = read_acc(r, first, count, sums, squares);
     if (rc != CL_SUCCESS) {
         snprintf(err, errlen, "cannot read the image back from %s: %s", r->cl->name, sn_cl_error_name(rc));
         return -1;
@@ -377,7 +372,7 @@ int sn_renderer_lane_slots(SnRenderer *r, uint64_t *slots, char *err, size_t err
 
 void sn_renderer_free(SnRenderer *r)
 {
-    cl_mem *bufs[] = {&r->accum, &r->comp, &r->accum_sq, &r->comp_sq, &r->geom, &r->prim_mat, &r->materials, &r->camera, &r->stats,
+    cl_mem *bufs[] = {&r->accum, &r->geom, &r->prim_mat, &r->materials, &r->camera, &r->stats,
                       &r->lights, &r->sphere_light};
     for (size_t i = 0; i < sizeof bufs / sizeof *bufs; ++i)
         if (*bufs[i]) clReleaseMemObject(*bufs[i]);

@@ -18,7 +18,7 @@ typedef struct {
     SnCl *cl;
     cl_program program;
     cl_kernel kernel;
-    cl_mem accum, comp, accum_sq, comp_sq, geom, prim_mat, materials, camera, stats;
+    cl_mem accum, geom, prim_mat, materials, camera, stats;
     cl_mem lights, sphere_light; /* next-event estimation (NULL without it) */
     int n_lights;
     float bg_prob;

@@ -39,6 +39,15 @@ typedef cl_uint sn_uint;
 #define SN_CAM_TY 13
 #define SN_CAM_SIZE 16
 
+/* The accumulation buffer (reals): per pixel the sum of its samples, that sum's compensation
+ * (Neumaier), the sum of the samples' squares and its compensation, each R, G, B and a pad: one
+ * 64-byte cache line a pixel in float. */
+#define SN_ACC_SUM 0
+#define SN_ACC_COMP 4
+#define SN_ACC_SQ 8
+#define SN_ACC_SQ_COMP 12
+#define SN_ACC_STRIDE 16
+
 /* Material types (SnMaterial.type). */
 #define SN_MAT_DIFFUSE 0u
 #define SN_MAT_MIRROR 1u

@@ -174,8 +174,8 @@ inline void compensated_add(lreal *sum, lreal *comp, lreal x, lmask m)
 
 #pragma clang attribute pop /* real.cl: the helpers end here */
 
-__kernel void sn_render(__global real *accum, __global real *comp, /* RGBA sums and their compensations */
-                        __global real *accum_sq, __global real *comp_sq, /* sums of squares, likewise */
+__kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: sum, its compensation, sum
+                                                 of squares, its compensation, each RGB at SN_ACC_* */
                         __global const real *geom, __global const uint *prim_mat,
                         __global const SnMaterial *mats, __global const real *cam,
                         const uint n_sphere, const uint n_plane, const uint n_cylinder,
@@ -202,8 +202,11 @@ __kernel void sn_render(__global real *accum, __global real *comp, /* RGBA sums 
 #endif
     vec3 background = v3s(R(0.0));
     background.x = (real)background_f.x; background.y = (real)background_f.y; background.z = (real)background_f.z;
-    __global real *acc = accum, *cmp = comp, *acq = accum_sq, *cmq = comp_sq;
-    luint at = 4u * pix;
+    /* one pixel's accumulators share a cache line (float; two in double): a launch reads and writes
+     * each pixel's once, which with four separate buffers cost 20% at one sample a launch */
+    __global real *acc = accum + SN_ACC_SUM, *cmp = accum + SN_ACC_COMP, *acq = accum + SN_ACC_SQ,
+                  *cmq = accum + SN_ACC_SQ_COMP;
+    luint at = SN_ACC_STRIDE * pix;
     lreal sr = gather_real(acc, at), sg = gather_real(acc, at + 1u), sb = gather_real(acc, at + 2u);
     lreal cr = gather_real(cmp, at), cg = gather_real(cmp, at + 1u), cb = gather_real(cmp, at + 2u);
     lreal qr = gather_real(acq, at), qg = gather_real(acq, at + 1u), qb = gather_real(acq, at + 2u);
@@ -251,7 +254,7 @@ __kernel void sn_render(__global real *accum, __global real *comp, /* RGBA sums 
             px = pix % width;
             py = pix / width;
             key.pixel = pix;
-            at = 4u * pix;
+            at = SN_ACC_STRIDE * pix;
             p.sample = ISEL(p.sample, 0u, done);
             sr = LSEL(sr, gather_real(acc, at), I2M(more)); sg = LSEL(sg, gather_real(acc, at + 1u), I2M(more));
             sb = LSEL(sb, gather_real(acc, at + 2u), I2M(more)); cr = LSEL(cr, gather_real(cmp, at), I2M(more));
