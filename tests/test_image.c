@@ -226,6 +226,44 @@ static void test_meta(void)
     sn_image_free(&img);
 }
 
+/* Issue 14: the variance layer (variance.R/G/B) and snell:estRMSE/estRelMSE round-trip exactly; an
+ * image without the layer reads back without it (and without estimates). */
+static void test_variance_layer(void)
+{
+    char path[600], err[512] = "";
+    path_in_dir(path, sizeof path, "var.exr");
+    SnImage img, back;
+    CHECK(sn_image_alloc(&img, 5, 3) == 0 && sn_image_alloc_var(&img) == 0, "alloc");
+    for (int i = 0; i < 5 * 3 * 3; ++i) {
+        img.rgb[i] = 0.25f * (float)i;
+        img.var[i] = 1e-3f * (float)(i * i) + 1e-9f;
+    }
+    SnImageMeta m, r;
+    memset(&m, 0, sizeof m);
+    m.spp = 16;
+    m.has_est = 1;
+    m.est_rmse = 0.0123456789;
+    m.est_relmse = 4.5e-5;
+    CHECK(sn_exr_write(path, &img, &m, err, sizeof err) == 0, "write: %s", err);
+    CHECK(sn_exr_read(path, &back, &r, err, sizeof err) == 0, "read: %s", err);
+    CHECK(back.var != NULL, "no variance layer read back");
+    if (back.var && back.rgb) {
+        CHECK(memcmp(back.rgb, img.rgb, 5 * 3 * 3 * sizeof(float)) == 0, "RGB changed");
+        CHECK(memcmp(back.var, img.var, 5 * 3 * 3 * sizeof(float)) == 0, "variance changed");
+    }
+    CHECK(r.has_est && r.est_rmse == m.est_rmse && r.est_relmse == m.est_relmse, "estimates %d %g %g", r.has_est,
+          r.est_rmse, r.est_relmse);
+    sn_image_free(&back);
+    free(img.var);
+    img.var = NULL;
+    m.has_est = 0;
+    CHECK(sn_exr_write(path, &img, &m, err, sizeof err) == 0, "write without the layer: %s", err);
+    CHECK(sn_exr_read(path, &back, &r, err, sizeof err) == 0, "read: %s", err);
+    CHECK(back.var == NULL && !r.has_est, "a layer or estimates appeared");
+    sn_image_free(&back);
+    sn_image_free(&img);
+}
+
 static void test_overwrite(void)
 {
     char path[600], err[512] = "";
@@ -707,6 +745,7 @@ int main(int argc, char **argv)
     test_alloc();
     test_roundtrips();
     test_meta();
+    test_variance_layer();
     test_overwrite();
     test_half_fixture(0, EXR_COMPRESSION_NONE, -3, 5);
     test_half_fixture(0, EXR_COMPRESSION_PIZ, 0, 0);
