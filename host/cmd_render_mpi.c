@@ -188,6 +188,10 @@ static int parse_args(const Job *job, int argc, char **argv, SnRenderArgs *a)
         if (null >= 0) close(null);
     }
     int rc = sn_parse_render_args(argc, argv, a, "render");
+    if (rc == 0 && a->target_error > 0) { /* the ranks would each need the job's estimate after each check */
+        fprintf(stderr, "snell render: --target-error is not supported under mpirun (yet): give --spp or --seconds\n");
+        rc = SN_EXIT_USAGE;
+    }
     if (rc == 0) {
         char out[4096];
         sn_render_output_path(a, out, sizeof out);

@@ -61,6 +61,11 @@ mpi 2 "$snell" render "$scene" "${opts[@]}" --spp 8 --sample-offset 8 -o upper.e
 "$snell" merge lower.exr upper.exr -o merged16.exr -q && pass || fail "merge of an MPI piece: exit $?"
 within merged16.exr one16.exr 1e-5
 
+# --target-error needs the job's estimate on every rank: refused under mpirun, once, exit 2
+mpi 2 "$snell" render "$scene" "${opts[@]}" --target-error 0.1 -o t.exr 2> err.txt; rc=$?
+[ $rc -eq 2 ] && [ "$(grep -c 'not supported under mpirun' err.txt)" = 1 ] && [ ! -e t.exr ] && pass ||
+    fail "--target-error under mpirun: exit $rc: $(cat err.txt)"
+
 # progress and the summary on rank 0 only; PoCL threads per rank: the node's cores shared
 # between its ranks
 cores=$(nproc); want=$((cores / 2)); [ $want -ge 1 ] || want=1
