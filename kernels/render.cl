@@ -202,8 +202,8 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
 #endif
     vec3 background = v3s(R(0.0));
     background.x = (real)background_f.x; background.y = (real)background_f.y; background.z = (real)background_f.z;
-    /* one pixel's accumulators share a cache line (float; two in double): a launch reads and writes
-     * each pixel's once, which with four separate buffers cost 20% at one sample a launch */
+    /* one pixel's accumulators share a cache line (float; two in double), read when a lane moves to
+     * the pixel and written when it leaves: a launch touches one line a pixel, not four */
     __global real *acc = accum + SN_ACC_SUM, *cmp = accum + SN_ACC_COMP, *acq = accum + SN_ACC_SQ,
                   *cmq = accum + SN_ACC_SQ_COMP;
     luint at = SN_ACC_STRIDE * pix;
