@@ -174,6 +174,19 @@ inline void compensated_add(lreal *sum, lreal *comp, lreal x, lmask m)
 
 #pragma clang attribute pop /* real.cl: the helpers end here */
 
+/* X once a lane with the lane's component selector (.s0, .s1, ...; nothing with one lane). */
+#if SN_LANES == 1
+#define SN_FOR_LANES(X) X()
+#elif SN_LANES == 4
+#define SN_FOR_LANES(X) X(.s0) X(.s1) X(.s2) X(.s3)
+#elif SN_LANES == 8
+#define SN_FOR_LANES(X) X(.s0) X(.s1) X(.s2) X(.s3) X(.s4) X(.s5) X(.s6) X(.s7)
+#elif SN_LANES == 16
+#define SN_FOR_LANES(X)                                                                                  \
+    X(.s0) X(.s1) X(.s2) X(.s3) X(.s4) X(.s5) X(.s6) X(.s7) X(.s8) X(.s9) X(.sa) X(.sb) X(.sc) X(.sd)     \
+    X(.se) X(.sf)
+#endif
+
 __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: sum, its compensation, sum
                                                  of squares, its compensation, each RGB at SN_ACC_* */
                         __global const real *geom, __global const uint *prim_mat,
@@ -242,10 +255,18 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
         p.sample += LCOUNT(ended);
         lint done = M2I(ended) & (p.sample == sample_count); /* the pixel has its samples: on to the next */
         if (LANY(done)) {
-            scatter_real(acc, at, sr, done); scatter_real(acc, at + 1u, sg, done); scatter_real(acc, at + 2u, sb, done);
-            scatter_real(cmp, at, cr, done); scatter_real(cmp, at + 1u, cg, done); scatter_real(cmp, at + 2u, cb, done);
-            scatter_real(acq, at, qr, done); scatter_real(acq, at + 1u, qg, done); scatter_real(acq, at + 2u, qb, done);
-            scatter_real(cmq, at, kr, done); scatter_real(cmq, at + 1u, kg, done); scatter_real(cmq, at + 2u, kb, done);
+            /* each finished lane's 12 accumulators under one branch: a branch a lane and value (the
+             * lanes that finish are random) mispredicted often enough to cost ~20% at 1 spp a launch */
+#define SN_STORE_LANE(S)                                                                                 \
+    if ((done)S) {                                                                                       \
+        __global real *q_ = accum + (at)S;                                                               \
+        q_[SN_ACC_SUM] = (sr)S; q_[SN_ACC_SUM + 1] = (sg)S; q_[SN_ACC_SUM + 2] = (sb)S;                  \
+        q_[SN_ACC_COMP] = (cr)S; q_[SN_ACC_COMP + 1] = (cg)S; q_[SN_ACC_COMP + 2] = (cb)S;               \
+        q_[SN_ACC_SQ] = (qr)S; q_[SN_ACC_SQ + 1] = (qg)S; q_[SN_ACC_SQ + 2] = (qb)S;                     \
+        q_[SN_ACC_SQ_COMP] = (kr)S; q_[SN_ACC_SQ_COMP + 1] = (kg)S; q_[SN_ACC_SQ_COMP + 2] = (kb)S;      \
+    }
+            SN_FOR_LANES(SN_STORE_LANE)
+#undef SN_STORE_LANE
             slot += USEL(0u, 1u, done);
             luint np = first + slot * SN_LANES;
             lint more = done & (slot < pixels_per_lane) & (np < npix);
