@@ -126,8 +126,7 @@ typedef struct {
 static int write_reference(RefCtx *x, SnRenderer *r, double seconds, char *err, size_t errlen)
 {
     SnSums *sums = x->sums;
-    memset(sums->sum, 0, (size_t)sums->width * (size_t)sums->height * 3 * sizeof *sums->sum);
-    sums->spp = 0;
+    sn_sums_clear(sums);
     SnImageMeta meta;
     sn_image_meta_for(r, x->s, x->f, seconds, &meta);
     int rc = sn_renderer_add_to_sums(r, sums, err, errlen);
@@ -144,8 +143,9 @@ static int write_reference(RefCtx *x, SnRenderer *r, double seconds, char *err, 
         meta.seconds = x->prev_meta->seconds + seconds;
     }
     if (!rc) sn_sums_mean(sums, x->img);
-    if (!rc) rc = sn_exr_write(x->out, x->img, &meta, err, errlen);
-    if (!rc && x->a->png) rc = sn_png_write(x->a->png, x->img, x->a->exposure, err, errlen);
+    SnImage img = *x->img; /* the variance layer and the estimate only when every part has squares */
+    if (!sums->has_sq) img.var = NULL;
+    if (!rc) rc = sn_write_image_files(&img, &meta, x->a, x->out, err, errlen);
     return rc ? -1 : 0;
 }
 
@@ -222,8 +222,8 @@ int sn_cmd_reference(int argc, char **argv)
     memset(&want, 0, sizeof want);
     sn_image_identity(&s, &f, a.use_double, &want);
     memset(&prev_meta, 0, sizeof prev_meta);
-    SnImage prev = {0, 0, NULL}, img = {0, 0, NULL};
-    SnSums sums = {0, 0, NULL, 0};
+    SnImage prev = {0, 0, NULL, NULL}, img = {0, 0, NULL, NULL};
+    SnSums sums = {0, 0, NULL, NULL, 0, 0};
     int have_prev = 0, status = SN_EXIT_OK;
     if (access(out, F_OK) == 0) {
         if (sn_exr_read(out, &prev, &prev_meta, err, sizeof err)) {
@@ -254,7 +254,7 @@ int sn_cmd_reference(int argc, char **argv)
     }
     if (sn_sums_init(&sums, s.width, s.height)) {
         fprintf(stderr, "snell reference: out of memory: the %dx%d image's sums need %.1f MiB of host memory\n",
-                s.width, s.height, (double)s.width * s.height * 3 * sizeof(double) / 1048576.0);
+                s.width, s.height, (double)s.width * s.height * 6 * sizeof(double) / 1048576.0);
         status = SN_EXIT_SYSTEM;
         goto done_scene;
     }
@@ -284,7 +284,7 @@ int sn_cmd_reference(int argc, char **argv)
     sn_catch_signals(note);
     double seconds = 0;
     /* a failed launch leaves the accumulators unknown, a failed snapshot was reported: no more writes */
-    if (sn_render_loop(&r, &s, &f, &a, NULL, NULL, &seconds, on_pass, &x, err, sizeof err)) {
+    if (sn_render_loop(&r, &s, &f, &a, NULL, NULL, &seconds, on_pass, &x, NULL, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         status = SN_EXIT_SYSTEM;
     } else if (x.write_failed) {

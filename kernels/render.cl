@@ -8,8 +8,9 @@
  * depend only on (seed, pixel, sample), so the sums are those of the scalar kernel whatever the
  * lane count and pixels per lane.
  *
- * Accumulation is Neumaier-compensated and strictly sequential per pixel, so the bits of an image
- * depend only on (scene, seed, spp), not on how samples were split into launches. */
+ * Accumulation (each pixel's sum and sum of squares, RGB) is Neumaier-compensated and strictly
+ * sequential per pixel, so the bits of an image and of its variance depend only on (scene, seed,
+ * spp), not on how samples were split into launches. */
 
 #define SN_RR_DEPTH 3u /* Russian roulette starts after this many scattering events */
 
@@ -173,7 +174,21 @@ inline void compensated_add(lreal *sum, lreal *comp, lreal x, lmask m)
 
 #pragma clang attribute pop /* real.cl: the helpers end here */
 
-__kernel void sn_render(__global real *accum, __global real *comp, /* RGBA sums and their compensations */
+/* X once a lane with the lane's component selector (.s0, .s1, ...; nothing with one lane). */
+#if SN_LANES == 1
+#define SN_FOR_LANES(X) X()
+#elif SN_LANES == 4
+#define SN_FOR_LANES(X) X(.s0) X(.s1) X(.s2) X(.s3)
+#elif SN_LANES == 8
+#define SN_FOR_LANES(X) X(.s0) X(.s1) X(.s2) X(.s3) X(.s4) X(.s5) X(.s6) X(.s7)
+#elif SN_LANES == 16
+#define SN_FOR_LANES(X)                                                                                  \
+    X(.s0) X(.s1) X(.s2) X(.s3) X(.s4) X(.s5) X(.s6) X(.s7) X(.s8) X(.s9) X(.sa) X(.sb) X(.sc) X(.sd)     \
+    X(.se) X(.sf)
+#endif
+
+__kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: sum, its compensation, sum
+                                                 of squares, its compensation, each RGB at SN_ACC_* */
                         __global const real *geom, __global const uint *prim_mat,
                         __global const SnMaterial *mats, __global const real *cam,
                         const uint n_sphere, const uint n_plane, const uint n_cylinder,
@@ -200,10 +215,15 @@ __kernel void sn_render(__global real *accum, __global real *comp, /* RGBA sums 
 #endif
     vec3 background = v3s(R(0.0));
     background.x = (real)background_f.x; background.y = (real)background_f.y; background.z = (real)background_f.z;
-    __global real *acc = accum, *cmp = comp;
-    luint at = 4u * pix;
+    /* one pixel's accumulators share a cache line (float; two in double), read when a lane moves to
+     * the pixel and written when it leaves: a launch touches one line a pixel, not four */
+    __global real *acc = accum + SN_ACC_SUM, *cmp = accum + SN_ACC_COMP, *acq = accum + SN_ACC_SQ,
+                  *cmq = accum + SN_ACC_SQ_COMP;
+    luint at = SN_ACC_STRIDE * pix;
     lreal sr = gather_real(acc, at), sg = gather_real(acc, at + 1u), sb = gather_real(acc, at + 2u);
     lreal cr = gather_real(cmp, at), cg = gather_real(cmp, at + 1u), cb = gather_real(cmp, at + 2u);
+    lreal qr = gather_real(acq, at), qg = gather_real(acq, at + 1u), qb = gather_real(acq, at + 2u);
+    lreal kr = gather_real(cmq, at), kg = gather_real(cmq, at + 1u), kb = gather_real(cmq, at + 2u);
     luint nonfinite = 0u, segments = 0u, shadow_rays = 0u;
     uint steps = 0;
     Path p;
@@ -229,11 +249,24 @@ __kernel void sn_render(__global real *accum, __global real *comp, /* RGBA sums 
         compensated_add(&sr, &cr, L.x, ended);
         compensated_add(&sg, &cg, L.y, ended);
         compensated_add(&sb, &cb, L.z, ended);
+        compensated_add(&qr, &kr, L.x * L.x, ended); /* the squares, for the pixel's variance */
+        compensated_add(&qg, &kg, L.y * L.y, ended);
+        compensated_add(&qb, &kb, L.z * L.z, ended);
         p.sample += LCOUNT(ended);
         lint done = M2I(ended) & (p.sample == sample_count); /* the pixel has its samples: on to the next */
         if (LANY(done)) {
-            scatter_real(acc, at, sr, done); scatter_real(acc, at + 1u, sg, done); scatter_real(acc, at + 2u, sb, done);
-            scatter_real(cmp, at, cr, done); scatter_real(cmp, at + 1u, cg, done); scatter_real(cmp, at + 2u, cb, done);
+            /* each finished lane's 12 accumulators under one branch: a branch a lane and value (the
+             * lanes that finish are random) mispredicted often enough to cost ~20% at 1 spp a launch */
+#define SN_STORE_LANE(S)                                                                                 \
+    if ((done)S) {                                                                                       \
+        __global real *q_ = accum + (at)S;                                                               \
+        q_[SN_ACC_SUM] = (sr)S; q_[SN_ACC_SUM + 1] = (sg)S; q_[SN_ACC_SUM + 2] = (sb)S;                  \
+        q_[SN_ACC_COMP] = (cr)S; q_[SN_ACC_COMP + 1] = (cg)S; q_[SN_ACC_COMP + 2] = (cb)S;               \
+        q_[SN_ACC_SQ] = (qr)S; q_[SN_ACC_SQ + 1] = (qg)S; q_[SN_ACC_SQ + 2] = (qb)S;                     \
+        q_[SN_ACC_SQ_COMP] = (kr)S; q_[SN_ACC_SQ_COMP + 1] = (kg)S; q_[SN_ACC_SQ_COMP + 2] = (kb)S;      \
+    }
+            SN_FOR_LANES(SN_STORE_LANE)
+#undef SN_STORE_LANE
             slot += USEL(0u, 1u, done);
             luint np = first + slot * SN_LANES;
             lint more = done & (slot < pixels_per_lane) & (np < npix);
@@ -242,11 +275,14 @@ __kernel void sn_render(__global real *accum, __global real *comp, /* RGBA sums 
             px = pix % width;
             py = pix / width;
             key.pixel = pix;
-            at = 4u * pix;
+            at = SN_ACC_STRIDE * pix;
             p.sample = ISEL(p.sample, 0u, done);
             sr = LSEL(sr, gather_real(acc, at), I2M(more)); sg = LSEL(sg, gather_real(acc, at + 1u), I2M(more));
             sb = LSEL(sb, gather_real(acc, at + 2u), I2M(more)); cr = LSEL(cr, gather_real(cmp, at), I2M(more));
             cg = LSEL(cg, gather_real(cmp, at + 1u), I2M(more)); cb = LSEL(cb, gather_real(cmp, at + 2u), I2M(more));
+            qr = LSEL(qr, gather_real(acq, at), I2M(more)); qg = LSEL(qg, gather_real(acq, at + 1u), I2M(more));
+            qb = LSEL(qb, gather_real(acq, at + 2u), I2M(more)); kr = LSEL(kr, gather_real(cmq, at), I2M(more));
+            kg = LSEL(kg, gather_real(cmq, at + 1u), I2M(more)); kb = LSEL(kb, gather_real(cmq, at + 2u), I2M(more));
         }
         lmask next = ended & I2M(valid & (p.sample < sample_count));
         active = (active & !ended) | next;

@@ -150,6 +150,12 @@ add_executable(test_fp64 test_fp64.c)
 target_link_libraries(test_fp64 PRIVATE snell_core)
 add_test(NAME no_fp64_device COMMAND test_fp64)
 
+# Issue 14: the error an image estimates for itself against its true error (docs/validation.md).
+snell_test(test_estimate)
+add_test(NAME estimate_vs_truth COMMAND test_estimate "${CMAKE_SOURCE_DIR}/scenes" "${CMAKE_SOURCE_DIR}/scenes/bench")
+add_test(NAME target_error COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_target.sh" $<TARGET_FILE:snell>
+         $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes")
+
 # Labels: `ctest -L unit` is the fast tier for the edit-compile-test loop (host code only, no
 # OpenCL device, a few seconds); `device` renders through PoCL; `slow` runs a minute or so; `mpi`
 # needs mpirun; `fuzz` is the fuzzer. The whole suite stays the CI gate. A test added without a
@@ -158,7 +164,7 @@ set_property(TEST test_image test_metrics test_reference cmd_helpers test_merge 
              APPEND PROPERTY LABELS unit)
 foreach(t render_properties cli merge_cli fresnel_snell materials specialized_equals_all_features
           lanes_equal_scalar float_vs_double analysis_cli intersect_vs_reference nee_unbiased stability_suite
-          stability_self_check hostile_scenes no_fp64_device)
+          stability_self_check hostile_scenes no_fp64_device estimate_vs_truth target_error)
   if(TEST ${t})
     set_property(TEST ${t} APPEND PROPERTY LABELS device)
   endif()
