@@ -44,14 +44,14 @@ void sn_features_of_scene(const SnScene *s, SnFeatures *f)
         if (m->emission[0] > 0 || m->emission[1] > 0 || m->emission[2] > 0) f->on[SN_FEAT_EMISSION] = 1;
     }
     if (s->background[0] > 0 || s->background[1] > 0 || s->background[2] > 0) f->on[SN_FEAT_BACKGROUND] = 1;
-    /* light sampling pays where a diffuse surface can see a sampleable light: an emissive sphere
-     * or the background (host/lights.c) */
-    int sphere_light = 0;
+    /* light sampling pays where a diffuse surface can see a sampleable light: an emissive sphere,
+     * cylinder or frustum, or the background (host/lights.c; planes are not sampled) */
+    int prim_light = 0;
     for (int i = 0; i < s->n_objects; ++i) {
         const double *e = s->materials[s->objects[i].material].emission;
-        if (s->objects[i].type == SN_SCENE_SPHERE && (e[0] > 0 || e[1] > 0 || e[2] > 0)) sphere_light = 1;
+        if (s->objects[i].type != SN_SCENE_PLANE && (e[0] > 0 || e[1] > 0 || e[2] > 0)) prim_light = 1;
     }
-    f->on[SN_FEAT_NEE] = f->on[SN_FEAT_DIFFUSE] && (sphere_light || f->on[SN_FEAT_BACKGROUND]);
+    f->on[SN_FEAT_NEE] = f->on[SN_FEAT_DIFFUSE] && (prim_light || f->on[SN_FEAT_BACKGROUND]);
     for (int t = 0; t < SN_SCENE_OBJ_TYPES; ++t)
         if (f->count[t] > SN_FIXED_COUNT_MAX) f->count[t] = -1;
 }

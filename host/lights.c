@@ -1,11 +1,16 @@
-/* lights.c — light selection probabilities for next-event estimation.
- * A sphere emitting radiance Le (Lambertian) has power pi * Le * 4 pi r^2; the uniform background
- * is given the power it delivers into the scene's bounding sphere, pi * Lb * 4 pi R^2. Choosing by
+/* lights.c — the lights of next-event estimation and their selection probabilities.
+ * An emitter of radiance Le (the same from either side, Lambertian) and surface area A is given the
+ * power pi * Le * A, Le its luminance: a sphere 4 pi r^2, a capped primitive its trunk (cylinder
+ * 2 pi r len, frustum pi (r0 + r1) slant) plus its caps pi r0^2 and pi r1^2 (a closed surface is
+ * seen from outside on one side only, so its inside is not counted). The uniform background is
+ * given the power it delivers into the scene's bounding sphere, pi * Lb * 4 pi R^2. Choosing by
  * luminance-weighted power is only a proposal: any positive probabilities keep the estimate
- * unbiased (the MIS weights use the same numbers). */
+ * unbiased (the MIS weights use the same numbers). A capped light's caps and trunk are chosen by
+ * area, so that its points are uniform in area (kernels/nee.cl). */
 #include "lights.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -34,42 +39,74 @@ static double scene_radius(const SnScene *s)
     return 0.5 * sqrt(d2);
 }
 
+/* The kernel reads SnLight by 32-bit words (kernels/nee.cl); the word numbers are layout.h's. */
+_Static_assert(sizeof(SnLight) == SN_LIGHT_WORDS * 4, "SnLight is SN_LIGHT_WORDS words");
+_Static_assert(offsetof(SnLight, kind) == 4 * SN_LIGHT_KIND && offsetof(SnLight, index) == 4 * SN_LIGHT_INDEX
+                   && offsetof(SnLight, prob) == 4 * SN_LIGHT_PROB && offsetof(SnLight, cdf) == 4 * SN_LIGHT_CDF
+                   && offsetof(SnLight, area) == 4 * SN_LIGHT_AREA && offsetof(SnLight, p_from) == 4 * SN_LIGHT_P_FROM
+                   && offsetof(SnLight, p_to) == 4 * SN_LIGHT_P_TO,
+               "SnLight's word numbers");
+
+void sn_object_areas(const SnSceneObject *o, double *trunk, double *cap_from, double *cap_to)
+{
+    *trunk = *cap_from = *cap_to = 0;
+    if (o->type == SN_SCENE_SPHERE) *trunk = 4 * M_PI * o->r0 * o->r0;
+    if (o->type != SN_SCENE_CYLINDER && o->type != SN_SCENE_FRUSTUM) return;
+    double r1 = o->type == SN_SCENE_CYLINDER ? o->r0 : o->r1, len2 = 0;
+    for (int k = 0; k < 3; ++k) len2 += (o->b[k] - o->a[k]) * (o->b[k] - o->a[k]);
+    *trunk = M_PI * (o->r0 + r1) * sqrt(len2 + (r1 - o->r0) * (r1 - o->r0));
+    *cap_from = M_PI * o->r0 * o->r0;
+    *cap_to = M_PI * r1 * r1;
+}
+
+static const sn_uint prim_kind[SN_SCENE_OBJ_TYPES] = {
+    [SN_SCENE_SPHERE] = SN_PRIM_SPHERE,
+    [SN_SCENE_PLANE] = SN_PRIM_PLANE,
+    [SN_SCENE_CYLINDER] = SN_PRIM_CYLINDER,
+    [SN_SCENE_FRUSTUM] = SN_PRIM_FRUSTUM,
+};
+
 int sn_lights_build(const SnScene *s, SnLightSet *ls)
 {
     memset(ls, 0, sizeof *ls);
-    int n_sphere = 0, n_light = 0, diffuse = 0;
+    int n_light = 0, diffuse = 0, count[SN_SCENE_OBJ_TYPES] = {0};
     for (int i = 0; i < s->n_objects; ++i) {
         const SnSceneObject *o = &s->objects[i];
-        const SnSceneMaterial *m = &s->materials[o->material];
-        diffuse |= m->type == SN_SCENE_DIFFUSE;
-        if (o->type != SN_SCENE_SPHERE) continue;
-        ++n_sphere;
-        n_light += luminance(m->emission) > 0;
+        diffuse |= s->materials[o->material].type == SN_SCENE_DIFFUSE;
+        n_light += o->type != SN_SCENE_PLANE && luminance(s->materials[o->material].emission) > 0;
+        ++count[o->type];
     }
-    ls->n_sphere = n_sphere;
+    /* pack order (host/pack.c): grouped by type, each type in scene order */
+    int base[SN_SCENE_OBJ_TYPES], next[SN_SCENE_OBJ_TYPES] = {0};
+    for (int t = 0, b = 0; t < SN_SCENE_OBJ_TYPES; b += count[t], ++t) base[t] = b;
+    ls->n_prim = s->n_objects;
     ls->lights = calloc(n_light ? (size_t)n_light : 1, sizeof *ls->lights);
-    ls->sphere_light = calloc(n_sphere ? (size_t)n_sphere : 1, sizeof *ls->sphere_light);
+    ls->prim_light = calloc(s->n_objects ? (size_t)s->n_objects : 1, sizeof *ls->prim_light);
     double *power = calloc(n_light ? (size_t)n_light : 1, sizeof *power);
-    if (!ls->lights || !ls->sphere_light || !power) {
+    if (!ls->lights || !ls->prim_light || !power) {
         free(power);
         sn_lights_free(ls);
         return -1;
     }
     double total = 0;
-    int k = 0, si = 0;
+    int k = 0;
     for (int i = 0; i < s->n_objects; ++i) {
         const SnSceneObject *o = &s->objects[i];
-        if (o->type != SN_SCENE_SPHERE) continue;
-        double lum = luminance(s->materials[o->material].emission);
-        ls->sphere_light[si] = SN_NO_LIGHT;
-        if (lum > 0 && diffuse) {
-            power[k] = M_PI * lum * 4 * M_PI * o->r0 * o->r0;
-            total += power[k];
-            ls->lights[k].sphere = (sn_uint)si;
-            ls->sphere_light[si] = (sn_uint)k;
-            ++k;
-        }
-        ++si;
+        int in_type = next[o->type]++, prim = base[o->type] + in_type;
+        double lum = luminance(s->materials[o->material].emission), trunk, cap_from, cap_to;
+        ls->prim_light[prim] = SN_NO_LIGHT;
+        if (!(lum > 0 && diffuse && o->type != SN_SCENE_PLANE)) continue;
+        sn_object_areas(o, &trunk, &cap_from, &cap_to);
+        double area = trunk + cap_from + cap_to;
+        power[k] = M_PI * lum * area;
+        total += power[k];
+        ls->lights[k].kind = prim_kind[o->type];
+        ls->lights[k].index = (sn_uint)in_type;
+        ls->lights[k].area = (float)area;
+        ls->lights[k].p_from = (float)(cap_from / area);
+        ls->lights[k].p_to = (float)(cap_to / area);
+        ls->prim_light[prim] = (sn_uint)k;
+        ++k;
     }
     double bg = 0;
     if (diffuse && luminance(s->background) > 0) {
@@ -96,6 +133,6 @@ int sn_lights_build(const SnScene *s, SnLightSet *ls)
 void sn_lights_free(SnLightSet *ls)
 {
     free(ls->lights);
-    free(ls->sphere_light);
+    free(ls->prim_light);
     memset(ls, 0, sizeof *ls);
 }

@@ -123,8 +123,8 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
             r->bg_prob = ls.bg_prob;
             bad = !(r->lights = make_buffer(r, CL_MEM_READ_ONLY, (size_t)ls.n * sizeof(SnLight), ls.lights, "light", err,
                                             errlen))
-                  || !(r->sphere_light = make_buffer(r, CL_MEM_READ_ONLY, (size_t)ls.n_sphere * sizeof(sn_uint),
-                                                     ls.sphere_light, "sphere light", err, errlen));
+                  || !(r->prim_light = make_buffer(r, CL_MEM_READ_ONLY, (size_t)ls.n_prim * sizeof(sn_uint),
+                                                   ls.prim_light, "primitive light", err, errlen));
             sn_lights_free(&ls);
         }
     }
@@ -162,7 +162,7 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->lights);
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_uint), &n_lights);
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_float), &r->bg_prob);
-    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->sphere_light);
+    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->prim_light);
     a++; /* pixels_per_lane: per launch */
     rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_uint), &n_materials);
     if (rc != CL_SUCCESS) {
@@ -343,7 +343,7 @@ int sn_renderer_lane_slots(SnRenderer *r, uint64_t *slots, char *err, size_t err
 void sn_renderer_free(SnRenderer *r)
 {
     cl_mem *bufs[] = {&r->accum, &r->comp, &r->geom, &r->prim_mat, &r->materials, &r->camera, &r->stats,
-                      &r->lights, &r->sphere_light};
+                      &r->lights, &r->prim_light};
     for (size_t i = 0; i < sizeof bufs / sizeof *bufs; ++i)
         if (*bufs[i]) clReleaseMemObject(*bufs[i]);
     if (r->kernel) clReleaseKernel(r->kernel);

@@ -19,7 +19,7 @@ typedef struct {
     cl_program program;
     cl_kernel kernel;
     cl_mem accum, comp, geom, prim_mat, materials, camera, stats;
-    cl_mem lights, sphere_light; /* next-event estimation (NULL without it) */
+    cl_mem lights, prim_light; /* next-event estimation (NULL without it) */
     int n_lights;
     float bg_prob;
     int width, height;

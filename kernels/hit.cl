@@ -3,12 +3,6 @@
  * lane tests the same primitive, whose fields are the same in every lane); the winner's surface
  * (point, normal, error bound) is computed once afterwards from each lane's own primitive. */
 
-#define SN_PRIM_NONE 0u
-#define SN_PRIM_SPHERE 1u
-#define SN_PRIM_PLANE 2u
-#define SN_PRIM_CYLINDER 3u
-#define SN_PRIM_FRUSTUM 4u
-
 typedef struct {
     lreal t;     /* nearest hit so far */
     luint kind;  /* SN_PRIM_* */

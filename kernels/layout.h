@@ -53,15 +53,38 @@ typedef struct {
     sn_uint pad0, pad1;
 } SnMaterial;           /* 48 bytes */
 
-/* A light that next-event estimation samples: an emissive sphere, chosen with probability `prob`
- * (by power; the background, when it is sampled, has the rest). Lights are listed in the order of
- * their cumulative probability `cdf` (inclusive). */
+/* Primitive kinds (Nearest.kind in hit.cl, SnLight.kind). */
+#define SN_PRIM_NONE 0u
+#define SN_PRIM_SPHERE 1u
+#define SN_PRIM_PLANE 2u
+#define SN_PRIM_CYLINDER 3u
+#define SN_PRIM_FRUSTUM 4u
+
+/* A light that next-event estimation samples: an emissive sphere, cylinder or frustum (cones
+ * included), chosen with probability `prob` (by power: pi x emission luminance x area; the
+ * background, when it is sampled, has the rest). Lights are listed in the order of their
+ * cumulative probability `cdf` (inclusive). A sphere is sampled by the solid angle of its cone; a
+ * capped primitive uniformly by area over its trunk and caps, so `area` is its whole surface and
+ * the caps are chosen with probabilities `p_from` and `p_to` (their share of it). Every field is a
+ * 32-bit word: the kernel reads field F of light i as word i * SN_LIGHT_WORDS + SN_LIGHT_F. */
 typedef struct {
-    sn_uint sphere; /* index among the spheres */
+    sn_uint kind;    /* SN_PRIM_SPHERE, SN_PRIM_CYLINDER or SN_PRIM_FRUSTUM */
+    sn_uint index;   /* index among the primitives of its kind */
     sn_float prob;
     sn_float cdf;
+    sn_float area;   /* capped: trunk + caps */
+    sn_float p_from; /* capped: probability of the cap at 'from' (area share), likewise 'to' */
+    sn_float p_to;
     sn_uint pad;
-} SnLight;          /* 16 bytes */
+} SnLight;           /* 32 bytes */
+#define SN_LIGHT_WORDS 8u
+#define SN_LIGHT_KIND 0u
+#define SN_LIGHT_INDEX 1u
+#define SN_LIGHT_PROB 2u
+#define SN_LIGHT_CDF 3u
+#define SN_LIGHT_AREA 4u
+#define SN_LIGHT_P_FROM 5u
+#define SN_LIGHT_P_TO 6u
 #define SN_NO_LIGHT 0xffffffffu
 
 /* Counters the kernel increments (atomically) in the stats buffer. */

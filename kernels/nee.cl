@@ -1,27 +1,28 @@
 /* nee.cl — next-event estimation: at each diffuse vertex, sample one light (an emissive sphere, by
- * the solid angle of its visible cap, or the uniform background, cosine-weighted), cast a shadow
- * ray, and weight by the power heuristic against BSDF sampling (Veach 1997; pbrt-v4's PathIntegrator),
- * so that large lights and the background stay as good as with BSDF sampling alone.
- * Emitters of other shapes are found by BSDF sampling only (their MIS weight is then 1). */
+ * the solid angle of its visible cap; an emissive cylinder or frustum, uniformly by area over its
+ * trunk and caps; or the uniform background, cosine-weighted), cast a shadow ray, and weight by the
+ * power heuristic against BSDF sampling (Veach 1997; pbrt-v4's PathIntegrator), so that large
+ * lights and the background stay as good as with BSDF sampling alone. Emission is two-sided
+ * (docs/scene-format.md), so a light point counts from either side of its surface. Emissive planes
+ * are found by BSDF sampling only (their MIS weight is then 1). */
 #ifdef SN_HAS_NEE
 
 typedef struct {
     __global const SnLight *lights;
-    __global const uint *sphere_light; /* per sphere: its light index, or SN_NO_LIGHT */
+    __global const uint *prim_light; /* per primitive (scene_prim_index): its light, or SN_NO_LIGHT */
     uint n;
     real bg_prob;
 } Lights;
 
-/* Fields of each lane's light li (layout.h: SnLight is four 32-bit words). */
-#define SN_LIGHT_WORDS 4u
-inline luint light_sphere(Lights lt, luint li)
+/* Fields of each lane's light li (layout.h's word numbers). */
+inline luint light_uint(Lights lt, luint li, uint field)
 {
-    return table_uint((__global const uint *)lt.lights, SN_LIGHT_WORDS, lt.n, li);
+    return table_uint((__global const uint *)lt.lights + field, SN_LIGHT_WORDS, lt.n, li);
 }
 inline lreal light_prob(Lights lt, luint li)
 {
     lreal p;
-    table_float((__global const float *)lt.lights + 1, SN_LIGHT_WORDS, lt.n, li, &p, 1);
+    table_float((__global const float *)lt.lights + SN_LIGHT_PROB, SN_LIGHT_WORDS, lt.n, li, &p, 1);
     return p;
 }
 /* Centre and radius of each lane's sphere sp. */
@@ -50,23 +51,135 @@ inline lreal sphere_cone(vec3 p, vec3 c, lreal r)
     return LSEL(R(0.0), sin2 / (R(1.0) + sqrt(fmax(R(1.0) - sin2, R(0.0)))), d2 > r2);
 }
 
-/* Solid-angle pdf of sampling each lane's sphere light li from p (0 when p is inside it). */
-inline lreal sphere_light_pdf(Lights lt, Scene sc, luint li, vec3 p)
+#if defined(SN_HAS_CYLINDER) || defined(SN_HAS_FRUSTUM)
+inline Capped capped_sel(Capped a, Capped b, lmask m)
 {
-    lreal r;
-    vec3 c = sphere_at(sc, light_sphere(lt, li), &r);
-    lreal omc = sphere_cone(p, c, r);
-    return LSEL(R(0.0), light_prob(lt, li) / (SN_TWO_PI * omc), omc > R(0.0));
+    Capped c;
+    c.m = vsel(a.m, b.m, m);
+    c.w = vsel(a.w, b.w, m);
+    c.hh = LSEL(a.hh, b.hh, m);
+    c.rm = LSEL(a.rm, b.rm, m);
+    c.k = LSEL(a.k, b.k, m);
+    c.ra = LSEL(a.ra, b.ra, m);
+    c.rb = LSEL(a.rb, b.rb, m);
+    c.bound = LSEL(a.bound, b.bound, m);
+    return c;
+}
+
+/* Each lane's capped primitive `index` of its kind (SN_PRIM_CYLINDER or SN_PRIM_FRUSTUM); lanes of
+ * `want` only need be right. */
+inline Capped capped_at(Scene sc, luint kind, luint index, lmask want)
+{
+    Capped c = {v3s(R(0.0)), v3s(R(0.0)), R(0.0), R(0.0), R(0.0), R(0.0), R(0.0), R(0.0)};
+#ifdef SN_HAS_CYLINDER
+    lint cy = M2I(want) & (kind == SN_PRIM_CYLINDER);
+    if (LANY(cy)) {
+        lreal f[SN_CYLINDER_STRIDE];
+        table_real(sc.geom + scene_base(sc, SN_PRIM_CYLINDER), SN_CYLINDER_STRIDE, sc.n_cylinder, ISEL(0u, index, cy), f,
+                   SN_CYLINDER_STRIDE);
+        c = capped_sel(c, cylinder_from(f), I2M(cy));
+    }
+#endif
+#ifdef SN_HAS_FRUSTUM
+    lint fr = M2I(want) & (kind == SN_PRIM_FRUSTUM);
+    if (LANY(fr)) {
+        lreal f[SN_FRUSTUM_STRIDE];
+        table_real(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM), SN_FRUSTUM_STRIDE, sc.n_frustum, ISEL(0u, index, fr), f,
+                   SN_FRUSTUM_STRIDE);
+        c = capped_sel(c, frustum_from(f), I2M(fr));
+    }
+#endif
+    return c;
+}
+
+/* A point uniform in area on each lane's capped primitive c and its outward normal: the cap at
+ * 'from' when u0 < p_from, the cap at 'to' when u0 < p_from + p_to (their area shares), else the
+ * trunk; (u1, u2) place it. On a disc of radius R the radius is R sqrt(u1). On the trunk the area
+ * element is r(z) dz times the (constant) slant factor, so with the radius r = ra + (rb - ra) t
+ * linear in t = (z + hh) / 2hh, the cdf of t inverts to r^2 = ra^2 + u1 (rb^2 - ra^2), and
+ * t = (r - ra) / (rb - ra) is written u1 (ra + rb) / (ra + r): no 0/0 for a cylinder (ra = rb). */
+inline vec3 capped_sample(Capped c, lreal p_from, lreal p_to, lreal u0, lreal u1, lreal u2, vec3 *n)
+{
+    lmask from = u0 < p_from, to = !from & (u0 < p_from + p_to), cap = from | to;
+    lreal rt = sqrt(fmax(c.ra * c.ra + u1 * (c.rb - c.ra) * (c.rb + c.ra), R(0.0)));
+    lreal den = c.ra + rt;
+    lreal t = LSEL(R(0.0), u1 * (c.ra + c.rb) / den, den > R(0.0)); /* den 0: a cone's apex */
+    lreal z = LSEL(c.hh * (R(2.0) * t - R(1.0)), LSEL(c.hh, -c.hh, from), cap);
+    lreal rad = LSEL(rt, LSEL(c.rb, c.ra, from) * sqrt(u1), cap);
+    lreal sphi, cphi;
+    sincos_turn(u2, &sphi, &cphi);
+    vec3 tu, tv;
+    onb(c.w, &tu, &tv);
+    vec3 radial = vadd(vscale(cphi, tu), vscale(sphi, tv));
+    *n = vsel(vnormalize(vsub(radial, vscale(c.k, c.w))), vsel(c.w, vneg(c.w), from), cap);
+    return vadd(c.m, vadd(vscale(z, c.w), vscale(rad, radial)));
+}
+
+/* A light point q (on an area-sampled light) counts when the shadow ray's nearest hit is its
+ * primitive no nearer than q less this share of the primitive's bounding radius (plus rounding of
+ * the distance): a point on the far side of a trunk, or a trunk point behind a cap, is hidden by
+ * the primitive itself, as a BSDF path would find it, while the computed hit at q itself
+ * (float-rounded, from an offset origin) must pass. Only chords shorter than this (rays within
+ * ~1e-7 of the primitive's projected area, at its silhouette) are judged differently. */
+#define SN_LIGHT_REACH_TOL R(1e-3)
+#endif
+
+/* Solid-angle pdf of sampling each lane's light li from p for a point q (normal nq) where the ray
+ * from p first meets it: a sphere by its cone (0 when p is inside it), a capped light by area:
+ * prob * |q - p|^2 / (area * |cos|), two-sided. */
+inline lreal light_pdf(Lights lt, Scene sc, luint li, vec3 p, vec3 q, vec3 nq)
+{
+    luint kind = light_uint(lt, li, SN_LIGHT_KIND), index = light_uint(lt, li, SN_LIGHT_INDEX);
+    lreal prob = light_prob(lt, li), pdf = R(0.0);
+    lint sph = kind == SN_PRIM_SPHERE;
+#ifdef SN_HAS_SPHERE
+    if (LANY(sph)) {
+        lreal r;
+        vec3 c = sphere_at(sc, ISEL(0u, index, sph), &r);
+        lreal omc = sphere_cone(p, c, r);
+        pdf = LSEL(pdf, prob / (SN_TWO_PI * omc), I2M(sph) & (omc > R(0.0)));
+    }
+#endif
+#if defined(SN_HAS_CYLINDER) || defined(SN_HAS_FRUSTUM)
+    if (LANY(!sph)) {
+        lreal area;
+        table_float((__global const float *)lt.lights + SN_LIGHT_AREA, SN_LIGHT_WORDS, lt.n, li, &area, 1);
+        vec3 dq = vsub(q, p);
+        lreal d2 = vdot(dq, dq), cosl = fabs(vdot(dq, nq)) / sqrt(d2);
+        pdf = LSEL(pdf, prob * d2 / (area * cosl), I2M(!sph) & (cosl > R(0.0)));
+    }
+#endif
+    (void)sc; (void)index; (void)sph; (void)p; (void)q; (void)nq;
+    return pdf;
 }
 
 /* Each lane's light: the one whose cdf interval holds x, that is the number of lights before the
  * last with cdf <= x (the cdf is nondecreasing). The cdf is the same for every lane, so this is a
- * loop of compares; with the sphere count built in its length is constant (lights are spheres). */
+ * loop of compares; with the counts of the sampleable kinds built in its length is constant. */
+#if (defined(SN_N_SPHERE) || !defined(SN_HAS_SPHERE)) && (defined(SN_N_CYLINDER) || !defined(SN_HAS_CYLINDER)) \
+    && (defined(SN_N_FRUSTUM) || !defined(SN_HAS_FRUSTUM))
+#ifndef SN_N_SPHERE
+#define SN_N_SPHERE_OR_0 0
+#else
+#define SN_N_SPHERE_OR_0 SN_N_SPHERE
+#endif
+#ifndef SN_N_CYLINDER
+#define SN_N_CYLINDER_OR_0 0
+#else
+#define SN_N_CYLINDER_OR_0 SN_N_CYLINDER
+#endif
+#ifndef SN_N_FRUSTUM
+#define SN_N_FRUSTUM_OR_0 0
+#else
+#define SN_N_FRUSTUM_OR_0 SN_N_FRUSTUM
+#endif
+#define SN_N_LIGHT_MAX (SN_N_SPHERE_OR_0 + SN_N_CYLINDER_OR_0 + SN_N_FRUSTUM_OR_0)
+#endif
 inline luint light_pick(Lights lt, lreal x)
 {
     luint li = 0u;
-#ifdef SN_N_SPHERE
-    for (uint k = 0; k + 1 < SN_N_SPHERE; ++k)
+#ifdef SN_N_LIGHT_MAX
+    for (uint k = 0; k + 1 < SN_N_LIGHT_MAX; ++k)
         if (k + 1 < lt.n) li += LCOUNT(x >= (real)lt.lights[k].cdf);
 #else
     for (uint k = 0; k + 1 < lt.n; ++k) li += LCOUNT(x >= (real)lt.lights[k].cdf);
@@ -84,7 +197,10 @@ inline vec3 nee_sample(Scene sc, Lights lt, Surf s, vec3 nf, vec3 background, Ra
     lmask ok = want & (bg | UMASK(lt.n != 0u));
     vec3 wl = v3s(R(0.0));
     lreal pdf_l = R(0.0);
-    luint target = SN_NO_LIGHT; /* the sphere the shadow ray must reach; SN_NO_LIGHT: nothing */
+    /* the primitive the shadow ray must reach (kind SN_PRIM_NONE: nothing), and for an
+     * area-sampled light the least distance its hit may have */
+    luint target_kind = SN_PRIM_NONE, target = 0u;
+    lreal reach = R(0.0);
     if (LANY(ok & bg)) {
         wl = diffuse_sample(nf, u.y, u.z);
         pdf_l = lt.bg_prob * fmax(vdot(wl, nf), R(0.0)) * SN_INV_PI;
@@ -92,21 +208,48 @@ inline vec3 nee_sample(Scene sc, Lights lt, Surf s, vec3 nf, vec3 background, Ra
     lmask lit = ok & !bg;
     if (LANY(lit)) {
         luint li = ISEL(0u, light_pick(lt, u.x), M2I(lit));
-        luint sp = light_sphere(lt, li);
-        lreal r;
-        vec3 c = sphere_at(sc, sp, &r);
-        lreal omc = sphere_cone(s.p, c, r);
-        lit = lit & (omc != R(0.0));
+        luint kind = light_uint(lt, li, SN_LIGHT_KIND), index = light_uint(lt, li, SN_LIGHT_INDEX);
+        lreal prob = light_prob(lt, li);
+        lmask sph = lit & I2M(kind == SN_PRIM_SPHERE);
+#ifdef SN_HAS_SPHERE
+        if (LANY(sph)) {
+            lreal r;
+            vec3 c = sphere_at(sc, ISEL(0u, index, M2I(sph)), &r);
+            lreal omc = sphere_cone(s.p, c, r);
+            sph = sph & (omc != R(0.0));
+            lreal omct = u.y * omc; /* 1 - cos(theta), sampled uniformly in the cone's solid angle */
+            lreal cos_t = R(1.0) - omct, sin_t = sqrt(fmax(omct * (R(2.0) - omct), R(0.0)));
+            lreal sphi, cphi;
+            sincos_turn(u.z, &sphi, &cphi);
+            vec3 wc = vnormalize(vsub(c, s.p)), t, b;
+            onb(wc, &t, &b);
+            wl = vsel(wl, vnormalize(vadd(vadd(vscale(sin_t * cphi, t), vscale(sin_t * sphi, b)), vscale(cos_t, wc))), sph);
+            pdf_l = LSEL(pdf_l, prob / (SN_TWO_PI * omc), sph);
+        }
+#endif
+#if defined(SN_HAS_CYLINDER) || defined(SN_HAS_FRUSTUM)
+        lmask cap = lit & I2M(kind != SN_PRIM_SPHERE);
+        if (LANY(cap)) {
+            lreal g[3]; /* area, p_from, p_to */
+            table_float((__global const float *)lt.lights + SN_LIGHT_AREA, SN_LIGHT_WORDS, lt.n, li, g, 3);
+            Capped c = capped_at(sc, kind, index, cap);
+            vec3 nq, q = capped_sample(c, g[1], g[2], u.w, u.y, u.z, &nq);
+            vec3 dq = vsub(q, s.p);
+            lreal d2 = vdot(dq, dq), dist = sqrt(d2);
+            vec3 w = vnormalize(dq);
+            lreal cosl = fabs(vdot(w, nq));
+            cap = cap & (cosl > R(0.0)) & (d2 > R(0.0));
+            wl = vsel(wl, w, cap);
+            pdf_l = LSEL(pdf_l, prob * d2 / (g[0] * cosl), cap);
+            reach = LSEL(reach, dist * (R(1.0) - R(64.0) * SN_EPS) - SN_LIGHT_REACH_TOL * c.bound, cap);
+        }
+        lit = sph | cap;
+#else
+        lit = sph;
+#endif
         ok = ok & (bg | lit);
-        lreal omct = u.y * omc; /* 1 - cos(theta), sampled uniformly in the cone's solid angle */
-        lreal cos_t = R(1.0) - omct, sin_t = sqrt(fmax(omct * (R(2.0) - omct), R(0.0)));
-        lreal sphi, cphi;
-        sincos_turn(u.z, &sphi, &cphi);
-        vec3 wc = vnormalize(vsub(c, s.p)), t, b;
-        onb(wc, &t, &b);
-        wl = vsel(wl, vnormalize(vadd(vadd(vscale(sin_t * cphi, t), vscale(sin_t * sphi, b)), vscale(cos_t, wc))), lit);
-        pdf_l = LSEL(pdf_l, light_prob(lt, li) / (SN_TWO_PI * omc), lit);
-        target = USEL(target, sp, lit);
+        target_kind = USEL(target_kind, kind, lit);
+        target = USEL(target, index, lit);
     }
     lreal cosv = vdot(wl, nf);
     ok = ok & (cosv > R(0.0)) & (pdf_l > R(0.0));
@@ -114,16 +257,17 @@ inline vec3 nee_sample(Scene sc, Lights lt, Surf s, vec3 nf, vec3 background, Ra
     *shadow_rays += LCOUNT(ok);
     /* The light is seen when it is the nearest hit. (An any-hit test against the light's t, with an
      * interval pre-test per sphere, measured 5% slower on the SmallptGPU scene with the scalar
-     * kernel, and per-packet culling 0.92x with this one: see docs/performance.md.) */
+     * kernel, and per-packet culling 0.92x with this one: see docs/performance.md.) An area sample
+     * must be that hit itself, not a nearer point of its own primitive (SN_LIGHT_REACH_TOL). */
     Nearest h = scene_nearest(sc, spawn_origin(s, wl), wl);
-    lint to_light = target != SN_NO_LIGHT;
-    lint seen = (to_light & (h.kind == SN_PRIM_SPHERE) & (h.index == target)) | (!to_light & (h.kind == SN_PRIM_NONE));
+    lint to_light = target_kind != SN_PRIM_NONE;
+    lint seen = (to_light & (h.kind == target_kind) & (h.index == target) & M2I(h.t >= reach))
+                | (!to_light & (h.kind == SN_PRIM_NONE));
     ok = ok & I2M(seen);
     if (!LANY(ok)) return v3s(R(0.0));
     vec3 le = background;
     lit = lit & ok;
-    if (LANY(lit))
-        le = vsel(le, material_load(sc, table_uint(sc.prim_mat, 1u, sc.n_sphere, ISEL(0u, target, M2I(lit)))).emission, lit);
+    if (LANY(lit)) le = vsel(le, material_load(sc, scene_material(sc, h)).emission, lit);
     lreal pdf_b = cosv * SN_INV_PI;
     return vsel(v3s(R(0.0)), vscale(pdf_b * power_heuristic(pdf_l, pdf_b) / pdf_l, le), ok);
 }

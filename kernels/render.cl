@@ -78,12 +78,12 @@ inline lmask path_step(Path *p, lmask alive, Scene sc, Lights lights, RngKey key
 #ifdef SN_HAS_EMISSION
     vec3 le = m.emission;
 #ifdef SN_HAS_NEE
-    lmask mis = alive & (p->pdf_bsdf > R(0.0)) & I2M(h.kind == SN_PRIM_SPHERE);
-    if (LANY(mis)) {
-        luint li = table_uint(lights.sphere_light, 1u, sc.n_sphere, nearest_index_of(h, SN_PRIM_SPHERE));
+    lmask mis = alive & (p->pdf_bsdf > R(0.0)) & (vmax(le) > R(0.0));
+    if (LANY(mis)) { /* an emitter found by BSDF sampling: weighed against sampling it as a light */
+        luint li = table_uint(lights.prim_light, 1u, scene_prim_count(sc), scene_prim_index(sc, h));
         mis = mis & I2M(li != SN_NO_LIGHT);
         if (LANY(mis)) { /* then light 0 exists: the index of lanes without a light */
-            lreal pdf_l = sphere_light_pdf(lights, sc, ISEL(0u, li, M2I(mis)), p->prev_p);
+            lreal pdf_l = light_pdf(lights, sc, ISEL(0u, li, M2I(mis)), p->prev_p, s.p, s.n);
             le = vsel(le, vscale(power_heuristic(p->pdf_bsdf, pdf_l), le), mis);
         }
     }
@@ -181,7 +181,7 @@ __kernel void sn_render(__global real *accum, __global real *comp, /* RGBA sums 
                         const uint seed, const uint sample_begin, const uint sample_count,
                         const uint max_depth, const float4 background_f,
                         __global uint *stats, __global const SnLight *light_list, const uint n_lights,
-                        const float bg_prob, __global const uint *sphere_light, const uint pixels_per_lane,
+                        const float bg_prob, __global const uint *prim_light, const uint pixels_per_lane,
                         const uint n_materials)
 {
     uint npix = width * height;
@@ -193,10 +193,10 @@ __kernel void sn_render(__global real *accum, __global real *comp, /* RGBA sums 
     luint px = pix % width, py = pix / width;
     Scene sc = scene_make(geom, prim_mat, mats, n_materials, n_sphere, n_plane, n_cylinder, n_frustum);
 #ifdef SN_HAS_NEE
-    Lights lights = {light_list, sphere_light, n_lights, (real)bg_prob};
+    Lights lights = {light_list, prim_light, n_lights, (real)bg_prob};
 #else
     Lights lights = 0;
-    (void)light_list; (void)n_lights; (void)bg_prob; (void)sphere_light;
+    (void)light_list; (void)n_lights; (void)bg_prob; (void)prim_light;
 #endif
     vec3 background = v3s(R(0.0));
     background.x = (real)background_f.x; background.y = (real)background_f.y; background.z = (real)background_f.z;

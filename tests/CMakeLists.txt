@@ -74,6 +74,10 @@ add_test(NAME intersect_vs_reference COMMAND test_intersect)
 
 snell_test(test_nee)
 add_test(NAME nee_unbiased COMMAND test_nee "${CMAKE_SOURCE_DIR}/scenes")
+add_test(NAME nee_shapes COMMAND test_nee "${CMAKE_CURRENT_SOURCE_DIR}/data/nee-shapes" --gain 2)
+add_test(NAME nee_inside COMMAND test_nee "${CMAKE_CURRENT_SOURCE_DIR}/data/nee-inside")
+snell_test(test_disk_light)
+add_test(NAME nee_disk_irradiance COMMAND test_disk_light)
 
 # Issue 7, bad input. The scene loader under libFuzzer (tests/fuzz): libFuzzer needs clang while
 # the main build may use gcc, so a custom command compiles the fuzzer with clang from the few host

@@ -2,9 +2,14 @@
  * sampling and with plain path tracing converge to the same image. The difference between a nee
  * render and a path render must be no larger than the noise between two path renders of
  * different seeds (both differences are Monte Carlo noise only when nee is unbiased), and the
- * image means must agree within their standard errors. */
+ * image means must agree within their standard errors.
+ * A second nee render of another seed measures nee's own noise, for the standard error of the
+ * difference of the means. With --gain G (tests/data/nee-shapes: scenes lit only by an emissive
+ * cylinder, frustum, cone or cap-heavy disc) nee's variance must also be at most 1/G of path
+ * tracing's, which it is only when those lights are sampled. */
 #include <dirent.h>
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "harness.h"
@@ -52,15 +57,19 @@ static double block_relmse(const SnImage *a, const SnImage *b)
 
 int main(int argc, char **argv)
 {
-    if (argc < 2) {
-        fprintf(stderr, "usage: test_nee SCENES_DIR\n");
+    double gain = 0;
+    if (argc == 4 && strcmp(argv[2], "--gain") == 0) gain = atof(argv[3]);
+    if (argc < 2 || (argc != 2 && !(gain > 0))) {
+        fprintf(stderr, "usage: test_nee SCENES_DIR [--gain G]\n");
         return 2;
     }
     DIR *d = opendir(argv[1]);
     if (!d) return 1;
     struct dirent *e;
-    printf("%-18s %12s %12s %12s %12s %10s\n", "scene (32x24)", "mean nee", "mean path", "rel|nee-path|",
+    printf("%-20s %12s %12s %12s %12s %10s", "scene (32x24)", "mean nee", "mean path", "rel|nee-path|",
            "nee-path/floor", "z of means");
+    printf(" %10s %10s %10s", "se nee", "se path", "var gain");
+    printf("\n");
     int count = 0;
     while ((e = readdir(d))) {
         size_t len = strlen(e->d_name);
@@ -71,8 +80,10 @@ int main(int argc, char **argv)
         o.width = 32;
         o.height = 24;
         o.spp = 1024;
-        SnImage nee, pt, pt2;
+        SnImage nee, nee2, pt, pt2;
         int ok = !th_render_file(path, &o, &nee, NULL);
+        o.seed = 303;
+        ok = ok && !th_render_file(path, &o, &nee2, NULL);
         o.path_only = 1;
         o.seed = 101;
         ok = ok && !th_render_file(path, &o, &pt, NULL);
@@ -84,16 +95,23 @@ int main(int argc, char **argv)
         }
         double mn = image_mean(&nee), mp = image_mean(&pt);
         double diff = block_relmse(&nee, &pt), floor = block_relmse(&pt2, &pt);
-        /* the nee mean's variance is at most the path mean's: 2x the path variance bounds both */
-        double z = fabs(mn - mp) / sqrt(2 * mean_variance(&pt, &pt2) + 1e-300);
-        printf("%-18s %12.6g %12.6g %12.3g %12.3f %10.2f\n", e->d_name, mn, mp, fabs(mn / mp - 1), diff / floor, z);
+        double var_path = mean_variance(&pt, &pt2);
+        double var_nee = mean_variance(&nee, &nee2);
+        double z = fabs(mn - mp) / sqrt(var_nee + var_path + 1e-300);
+        printf("%-20s %12.6g %12.6g %12.3g %12.3f %10.2f", e->d_name, mn, mp, fabs(mn / mp - 1), diff / floor, z);
+        printf(" %10.3g %10.3g %10.1f", sqrt(var_nee), sqrt(var_path), var_path / var_nee);
+        printf("\n");
         /* nee's own noise is at most the path tracer's, so an unbiased nee stays under the floor
          * of two independent path renders (with margin for the noise in that floor itself) */
         CHECK(diff < 1.5 * floor, "%s: nee differs from path by %.3g, the path noise floor is %.3g", e->d_name, diff,
               floor);
         CHECK(z < 4, "%s: image means differ by %.2f standard errors (nee %.6g, path %.6g)", e->d_name, z, mn,
               mp);
+        if (gain > 0)
+            CHECK(var_path >= gain * var_nee, "%s: nee's variance is 1/%.2f of path tracing's, not 1/%g or less",
+                  e->d_name, var_path / var_nee, gain);
         sn_image_free(&nee);
+        sn_image_free(&nee2);
         sn_image_free(&pt);
         sn_image_free(&pt2);
         ++count;

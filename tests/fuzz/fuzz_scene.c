@@ -133,10 +133,19 @@ static void check_lights(const SnScene *s)
     for (int i = 0; i < ls.n; ++i) {
         PROMISE(isfinite(ls.lights[i].prob) && ls.lights[i].prob >= 0 && ls.lights[i].prob <= 1, "light probability");
         PROMISE(isfinite(ls.lights[i].cdf) && ls.lights[i].cdf >= last && ls.lights[i].cdf <= 1, "light cdf");
-        PROMISE((int)ls.lights[i].sphere < ls.n_sphere, "light sphere");
-        last = ls.lights[i].cdf;
+        const SnLight *l = &ls.lights[i];
+        int of_kind = 0;
+        for (int o = 0; o < s->n_objects; ++o)
+            of_kind += (l->kind == SN_PRIM_SPHERE && s->objects[o].type == SN_SCENE_SPHERE)
+                       || (l->kind == SN_PRIM_CYLINDER && s->objects[o].type == SN_SCENE_CYLINDER)
+                       || (l->kind == SN_PRIM_FRUSTUM && s->objects[o].type == SN_SCENE_FRUSTUM);
+        PROMISE((int)l->index < of_kind, "light primitive");
+        PROMISE(isfinite(l->area) && l->area >= 0, "light area");
+        PROMISE(l->p_from >= 0 && l->p_to >= 0 && l->p_from + l->p_to <= 1.0f + 1e-6f, "light cap shares");
+        last = l->cdf;
     }
-    for (int i = 0; i < ls.n_sphere; ++i) PROMISE(ls.sphere_light[i] == SN_NO_LIGHT || (int)ls.sphere_light[i] < ls.n, "");
+    PROMISE(ls.n_prim == s->n_objects, "primitive light count");
+    for (int i = 0; i < ls.n_prim; ++i) PROMISE(ls.prim_light[i] == SN_NO_LIGHT || (int)ls.prim_light[i] < ls.n, "");
     sn_lights_free(&ls);
 }
 
