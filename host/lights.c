@@ -76,12 +76,13 @@ int sn_lights_build(const SnScene *s, SnLightSet *ls)
         n_light += o->type != SN_SCENE_PLANE && luminance(s->materials[o->material].emission) > 0;
         ++count[o->type];
     }
-    /* pack order (host/pack.c): grouped by type, each type in scene order */
+    /* pack order (host/pack.c): grouped by type, each type in scene order; planes, never sampled,
+     * are left out of the map (kernels/nee.cl: light_of_hit) */
     int base[SN_SCENE_OBJ_TYPES], next[SN_SCENE_OBJ_TYPES] = {0};
-    for (int t = 0, b = 0; t < SN_SCENE_OBJ_TYPES; b += count[t], ++t) base[t] = b;
-    ls->n_prim = s->n_objects;
+    for (int t = 0, b = 0; t < SN_SCENE_OBJ_TYPES; b += t == SN_SCENE_PLANE ? 0 : count[t], ++t) base[t] = b;
+    ls->n_prim = s->n_objects - count[SN_SCENE_PLANE];
     ls->lights = calloc(n_light ? (size_t)n_light : 1, sizeof *ls->lights);
-    ls->prim_light = calloc(s->n_objects ? (size_t)s->n_objects : 1, sizeof *ls->prim_light);
+    ls->prim_light = calloc(ls->n_prim ? (size_t)ls->n_prim : 1, sizeof *ls->prim_light);
     double *power = calloc(n_light ? (size_t)n_light : 1, sizeof *power);
     if (!ls->lights || !ls->prim_light || !power) {
         free(power);
@@ -93,9 +94,10 @@ int sn_lights_build(const SnScene *s, SnLightSet *ls)
     for (int i = 0; i < s->n_objects; ++i) {
         const SnSceneObject *o = &s->objects[i];
         int in_type = next[o->type]++, prim = base[o->type] + in_type;
+        if (o->type == SN_SCENE_PLANE) continue;
         double lum = luminance(s->materials[o->material].emission), trunk, cap_from, cap_to;
         ls->prim_light[prim] = SN_NO_LIGHT;
-        if (!(lum > 0 && diffuse && o->type != SN_SCENE_PLANE)) continue;
+        if (!(lum > 0 && diffuse)) continue;
         sn_object_areas(o, &trunk, &cap_from, &cap_to);
         double area = trunk + cap_from + cap_to;
         power[k] = M_PI * lum * area;

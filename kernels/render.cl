@@ -80,7 +80,7 @@ inline lmask path_step(Path *p, lmask alive, Scene sc, Lights lights, RngKey key
 #ifdef SN_HAS_NEE
     lmask mis = alive & (p->pdf_bsdf > R(0.0)) & (vmax(le) > R(0.0));
     if (LANY(mis)) { /* an emitter found by BSDF sampling: weighed against sampling it as a light */
-        luint li = table_uint(lights.prim_light, 1u, scene_prim_count(sc), scene_prim_index(sc, h));
+        luint li = light_of_hit(lights, sc, h);
         mis = mis & I2M(li != SN_NO_LIGHT);
         if (LANY(mis)) { /* then light 0 exists: the index of lanes without a light */
             lreal pdf_l = light_pdf(lights, sc, ISEL(0u, li, M2I(mis)), p->prev_p, s.p, s.n);

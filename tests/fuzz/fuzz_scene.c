@@ -144,7 +144,9 @@ static void check_lights(const SnScene *s)
         PROMISE(l->p_from >= 0 && l->p_to >= 0 && l->p_from + l->p_to <= 1.0f + 1e-6f, "light cap shares");
         last = l->cdf;
     }
-    PROMISE(ls.n_prim == s->n_objects, "primitive light count");
+    int n_plane = 0;
+    for (int o = 0; o < s->n_objects; ++o) n_plane += s->objects[o].type == SN_SCENE_PLANE;
+    PROMISE(ls.n_prim == s->n_objects - n_plane, "primitive light count");
     for (int i = 0; i < ls.n_prim; ++i) PROMISE(ls.prim_light[i] == SN_NO_LIGHT || (int)ls.prim_light[i] < ls.n, "");
     sn_lights_free(&ls);
 }
