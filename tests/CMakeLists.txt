@@ -168,7 +168,8 @@ set_property(TEST test_image test_metrics test_reference cmd_helpers test_merge 
              APPEND PROPERTY LABELS unit)
 foreach(t render_properties cli merge_cli fresnel_snell materials specialized_equals_all_features
           lanes_equal_scalar float_vs_double analysis_cli intersect_vs_reference nee_unbiased stability_suite
-          stability_self_check hostile_scenes no_fp64_device estimate_vs_truth target_error)
+          stability_self_check hostile_scenes no_fp64_device estimate_vs_truth target_error nee_shapes nee_inside
+          nee_disk_irradiance)
   if(TEST ${t})
     set_property(TEST ${t} APPEND PROPERTY LABELS device)
   endif()
