@@ -152,6 +152,22 @@ int th_images_identical(const SnImage *a, const SnImage *b)
     return memcmp(a->rgb, b->rgb, (size_t)a->width * (size_t)a->height * 3 * sizeof(float)) == 0;
 }
 
+double th_image_mean(const SnImage *a)
+{
+    double s = 0;
+    long n = (long)a->width * a->height * 3;
+    for (long i = 0; i < n; ++i) s += a->rgb[i];
+    return s / n;
+}
+
+double th_mean_variance(const SnImage *a, const SnImage *b)
+{
+    double s = 0;
+    long n = (long)a->width * a->height * 3;
+    for (long i = 0; i < n; ++i) s += 0.5 * (a->rgb[i] - b->rgb[i]) * (a->rgb[i] - b->rgb[i]);
+    return s / ((double)n * n);
+}
+
 long th_count_nonfinite(const SnImage *img)
 {
     long n = 0;

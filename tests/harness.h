@@ -44,6 +44,11 @@ int th_for_each_scene(const char *dir, void (*fn)(const char *path, const char *
 
 int th_images_identical(const SnImage *a, const SnImage *b);
 long th_count_nonfinite(const SnImage *img);
+/* The mean of every pixel value (R, G and B). */
+double th_image_mean(const SnImage *img);
+/* Variance of that mean from two independent renders: each pixel's variance estimated by half its
+ * squared difference between them. */
+double th_mean_variance(const SnImage *a, const SnImage *b);
 
 /* Assertion with a message; counts failures in th_failures. */
 extern int th_failures;

@@ -33,23 +33,6 @@ static double disc_irradiance(double rho)
     return M_PI * L_DISC / 2 * (1 - (a - r2) / sqrt((a + r2) * (a + r2) - 4 * rho * rho * r2));
 }
 
-static double mean(const SnImage *a)
-{
-    double s = 0;
-    long n = (long)a->width * a->height * 3;
-    for (long i = 0; i < n; ++i) s += a->rgb[i];
-    return s / n;
-}
-
-/* Variance of the image mean from two independent renders (half the squared pixel differences). */
-static double mean_variance(const SnImage *a, const SnImage *b)
-{
-    double s = 0;
-    long n = (long)a->width * a->height * 3;
-    for (long i = 0; i < n; ++i) s += 0.5 * (a->rgb[i] - b->rgb[i]) * (a->rgb[i] - b->rgb[i]);
-    return s / ((double)n * n);
-}
-
 int main(void)
 {
     /* the image sees the plane within 0.014 of the axis (fov 1 degree at distance 0.94, 58 degrees
@@ -67,8 +50,8 @@ int main(void)
     ok = ok && !th_render_json(scene, &o, &pt2, NULL);
     CHECK(ok, "render failed");
     if (!ok) return 1;
-    double mn = mean(&nee), mp = mean(&pt);
-    double se_n = sqrt(mean_variance(&nee, &nee2)), se_p = sqrt(mean_variance(&pt, &pt2));
+    double mn = th_image_mean(&nee), mp = th_image_mean(&pt);
+    double se_n = sqrt(th_mean_variance(&nee, &nee2)), se_p = sqrt(th_mean_variance(&pt, &pt2));
     printf("disc irradiance: closed form %.6f, nee %.6f (se %.2g, %.2f se, rel %.2g), path %.6f (se %.2g, %.2f se)\n",
            want, mn, se_n, (mn - want) / se_n, mn / want - 1, mp, se_p, (mp - want) / se_p);
     CHECK(fabs(mn - want) < 4 * se_n, "nee's mean %.6f is %.2f standard errors from the closed form %.6f", mn,

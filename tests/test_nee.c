@@ -14,24 +14,6 @@
 
 #include "harness.h"
 
-static double image_mean(const SnImage *a)
-{
-    double s = 0;
-    long n = (long)a->width * a->height * 3;
-    for (long i = 0; i < n; ++i) s += a->rgb[i];
-    return s / n;
-}
-
-/* Variance of a path render's image mean, from two independent renders: each pixel's variance
- * is estimated by half its squared difference between them. */
-static double mean_variance(const SnImage *a, const SnImage *b)
-{
-    double s = 0;
-    long n = (long)a->width * a->height * 3;
-    for (long i = 0; i < n; ++i) s += 0.5 * (a->rgb[i] - b->rgb[i]) * (a->rgb[i] - b->rgb[i]);
-    return s / ((double)n * n);
-}
-
 /* Mean squared difference of 4x4-block means, relative to the reference's block mean: blocks
  * average the noise down so that bias, if any, stands out. */
 static double block_relmse(const SnImage *a, const SnImage *b)
@@ -93,10 +75,10 @@ int main(int argc, char **argv)
             CHECK(0, "%s: render failed", e->d_name);
             continue;
         }
-        double mn = image_mean(&nee), mp = image_mean(&pt);
+        double mn = th_image_mean(&nee), mp = th_image_mean(&pt);
         double diff = block_relmse(&nee, &pt), floor = block_relmse(&pt2, &pt);
-        double var_path = mean_variance(&pt, &pt2);
-        double var_nee = mean_variance(&nee, &nee2);
+        double var_path = th_mean_variance(&pt, &pt2);
+        double var_nee = th_mean_variance(&nee, &nee2);
         double z = fabs(mn - mp) / sqrt(var_nee + var_path + 1e-300);
         printf("%-20s %12.6g %12.6g %12.3g %12.3f %10.2f", e->d_name, mn, mp, fabs(mn / mp - 1), diff / floor, z);
         printf(" %10.3g %10.3g %10.1f", sqrt(var_nee), sqrt(var_path), var_path / var_nee);
