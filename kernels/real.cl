@@ -114,34 +114,52 @@ inline int __attribute__((overloadable)) lany(lint m) { return SN_FOLD(m) < 0; }
 #endif
 #endif
 
-/* Loads that differ per lane (the winner's primitive, a lane's material): p[i] for each lane's i.
- * A lane that needs nothing must still hold a valid index. */
+/* X once a lane with the lane's component selector (.s0, .s1, ...; nothing with one lane), as
+ * statements (SN_FOR_LANES) or as a comma-separated list (SN_LANE_LIST). */
 #if SN_LANES == 1
-inline lreal gather_real(__global const real *p, luint i) { return p[i]; }
-inline lreal gather_float(__global const float *p, luint i) { return (real)p[i]; }
-inline luint gather_uint(__global const uint *p, luint i) { return p[i]; }
-inline uint lsum_u(luint v) { return v; }
-inline void scatter_real(__global real *p, luint i, lreal v, lint m) { if (m) p[i] = v; }
-#else
-/* Each lane's element built straight from scalar loads (a private array stored as vectors and
- * read back element by element stalled on store forwarding: 38% of the kernel's time). */
-#if SN_LANES == 4
-#define SN_GATHER(p, i) ((p)[(i).s0], (p)[(i).s1], (p)[(i).s2], (p)[(i).s3])
-#define SN_SCATTER(p, i, v, m) { if ((m).s0) (p)[(i).s0] = (v).s0; if ((m).s1) (p)[(i).s1] = (v).s1; if ((m).s2) (p)[(i).s2] = (v).s2; if ((m).s3) (p)[(i).s3] = (v).s3; }
+#define SN_FOR_LANES(X) X()
+#define SN_LANE_LIST(X) X()
+#elif SN_LANES == 4
+#define SN_FOR_LANES(X) X(.s0) X(.s1) X(.s2) X(.s3)
+#define SN_LANE_LIST(X) X(.s0), X(.s1), X(.s2), X(.s3)
 #elif SN_LANES == 8
-#define SN_GATHER(p, i) ((p)[(i).s0], (p)[(i).s1], (p)[(i).s2], (p)[(i).s3], (p)[(i).s4], (p)[(i).s5], (p)[(i).s6], (p)[(i).s7])
-#define SN_SCATTER(p, i, v, m) { if ((m).s0) (p)[(i).s0] = (v).s0; if ((m).s1) (p)[(i).s1] = (v).s1; if ((m).s2) (p)[(i).s2] = (v).s2; if ((m).s3) (p)[(i).s3] = (v).s3; if ((m).s4) (p)[(i).s4] = (v).s4; if ((m).s5) (p)[(i).s5] = (v).s5; if ((m).s6) (p)[(i).s6] = (v).s6; if ((m).s7) (p)[(i).s7] = (v).s7; }
-#elif SN_LANES == 16
-#define SN_GATHER(p, i) ((p)[(i).s0], (p)[(i).s1], (p)[(i).s2], (p)[(i).s3], (p)[(i).s4], (p)[(i).s5], (p)[(i).s6], (p)[(i).s7], (p)[(i).s8], (p)[(i).s9], (p)[(i).sa], (p)[(i).sb], (p)[(i).sc], (p)[(i).sd], (p)[(i).se], (p)[(i).sf])
-#define SN_SCATTER(p, i, v, m) { if ((m).s0) (p)[(i).s0] = (v).s0; if ((m).s1) (p)[(i).s1] = (v).s1; if ((m).s2) (p)[(i).s2] = (v).s2; if ((m).s3) (p)[(i).s3] = (v).s3; if ((m).s4) (p)[(i).s4] = (v).s4; if ((m).s5) (p)[(i).s5] = (v).s5; if ((m).s6) (p)[(i).s6] = (v).s6; if ((m).s7) (p)[(i).s7] = (v).s7; if ((m).s8) (p)[(i).s8] = (v).s8; if ((m).s9) (p)[(i).s9] = (v).s9; if ((m).sa) (p)[(i).sa] = (v).sa; if ((m).sb) (p)[(i).sb] = (v).sb; if ((m).sc) (p)[(i).sc] = (v).sc; if ((m).sd) (p)[(i).sd] = (v).sd; if ((m).se) (p)[(i).se] = (v).se; if ((m).sf) (p)[(i).sf] = (v).sf; }
+#define SN_FOR_LANES(X) X(.s0) X(.s1) X(.s2) X(.s3) X(.s4) X(.s5) X(.s6) X(.s7)
+#define SN_LANE_LIST(X) X(.s0), X(.s1), X(.s2), X(.s3), X(.s4), X(.s5), X(.s6), X(.s7)
+#else
+#define SN_FOR_LANES(X)                                                                                  \
+    X(.s0) X(.s1) X(.s2) X(.s3) X(.s4) X(.s5) X(.s6) X(.s7) X(.s8) X(.s9) X(.sa) X(.sb) X(.sc) X(.sd)     \
+    X(.se) X(.sf)
+#define SN_LANE_LIST(X)                                                                                  \
+    X(.s0), X(.s1), X(.s2), X(.s3), X(.s4), X(.s5), X(.s6), X(.s7), X(.s8), X(.s9), X(.sa), X(.sb),      \
+    X(.sc), X(.sd), X(.se), X(.sf)
 #endif
-inline lreal gather_real(__global const real *p, luint i) { return (lreal)SN_GATHER(p, i); }
-inline lreal gather_float(__global const float *p, luint i) { return TO_LREAL((SN_PASTE(float, SN_LANES))SN_GATHER(p, i)); }
-inline luint gather_uint(__global const uint *p, luint i) { return (luint)SN_GATHER(p, i); }
+
+/* Loads that differ per lane (the winner's primitive, a lane's material): p[i] for each lane's i,
+ * built straight from scalar loads (a private array stored as vectors and read back element by
+ * element stalled on store forwarding: 38% of the kernel's time). A lane that needs nothing must
+ * still hold a valid index. */
+#define SN_LOAD_LANE(S) p[i S]
+inline lreal gather_real(__global const real *p, luint i) { return (lreal)(SN_LANE_LIST(SN_LOAD_LANE)); }
+inline luint gather_uint(__global const uint *p, luint i) { return (luint)(SN_LANE_LIST(SN_LOAD_LANE)); }
+#if SN_LANES == 1
+inline lreal gather_float(__global const float *p, luint i) { return (real)p[i]; }
+#else
+inline lreal gather_float(__global const float *p, luint i)
+{
+    return TO_LREAL((SN_PASTE(float, SN_LANES))(SN_LANE_LIST(SN_LOAD_LANE)));
+}
+#endif
+#undef SN_LOAD_LANE
 /* p[i] = v in each lane of m (lanes write distinct i) */
-inline void scatter_real(__global real *p, luint i, lreal v, lint m) SN_SCATTER(p, i, v, m)
+#define SN_STORE_LANE(S) if (m S) p[i S] = v S;
+inline void scatter_real(__global real *p, luint i, lreal v, lint m) { SN_FOR_LANES(SN_STORE_LANE) }
+#undef SN_STORE_LANE
+/* The sum of a uint's lanes. */
 inline uint lsum_u(luint v)
 {
+#if SN_LANES == 1
+    return v;
+#else
 #if SN_LANES == 16
     uint8 a = v.lo + v.hi;
     uint4 b = a.lo + a.hi;
@@ -152,9 +170,9 @@ inline uint lsum_u(luint v)
 #endif
     uint2 c = b.lo + b.hi;
     return c.x + c.y;
+#endif
 }
 
-#endif
 /* Small tables the same for every lane (a scene's primitives, materials, lights) are read at each
  * lane's entry by compares and blends over the entries, with loads the same in every lane: up to
  * SN_TABLE_BLEND_MAX entries that costs less than a gather's scalar loads and inserts per lane.

@@ -174,19 +174,6 @@ inline void compensated_add(lreal *sum, lreal *comp, lreal x, lmask m)
 
 #pragma clang attribute pop /* real.cl: the helpers end here */
 
-/* X once a lane with the lane's component selector (.s0, .s1, ...; nothing with one lane). */
-#if SN_LANES == 1
-#define SN_FOR_LANES(X) X()
-#elif SN_LANES == 4
-#define SN_FOR_LANES(X) X(.s0) X(.s1) X(.s2) X(.s3)
-#elif SN_LANES == 8
-#define SN_FOR_LANES(X) X(.s0) X(.s1) X(.s2) X(.s3) X(.s4) X(.s5) X(.s6) X(.s7)
-#elif SN_LANES == 16
-#define SN_FOR_LANES(X)                                                                                  \
-    X(.s0) X(.s1) X(.s2) X(.s3) X(.s4) X(.s5) X(.s6) X(.s7) X(.s8) X(.s9) X(.sa) X(.sb) X(.sc) X(.sd)     \
-    X(.se) X(.sf)
-#endif
-
 __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: sum, its compensation, sum
                                                  of squares, its compensation, each RGB at SN_ACC_* */
                         __global const real *geom, __global const uint *prim_mat,
