@@ -22,6 +22,14 @@ static void *to_real(const double *v, size_t n, int use_double)
     return out;
 }
 
+/* n inputs, `lanes` a work-item, in work-groups of 64: an explicit size, as PoCL's own choice for a
+ * large n (thousands of work-items a group) overflowed its thread stack with the packets' arrays */
+static cl_int launch(SnCl *cl, cl_kernel k, size_t n, int lanes)
+{
+    size_t global = ((n + (size_t)lanes - 1) / (size_t)lanes + 63) / 64 * 64, local = 64;
+    return clEnqueueNDRangeKernel(cl->queue, k, 1, NULL, &global, &local, 0, NULL, NULL);
+}
+
 int sn_probe_run(SnCl *cl, const SnScene *s, int use_double, const double *rays, size_t n, double *out, char *err,
                  size_t errlen)
 {
@@ -79,10 +87,7 @@ int sn_probe_run_opts(SnCl *cl, const SnScene *s, int use_double, const char *ex
     e |= clSetKernelArg(k, a++, sizeof(cl_uint), &p.n_frustum);
     e |= clSetKernelArg(k, a++, sizeof(cl_uint), &nn);
     e |= clSetKernelArg(k, a++, sizeof mo, &mo);
-    /* an explicit work-group size: PoCL's own choice for a large n (thousands of work-items a group)
-     * overflowed its thread stack with the packets' private arrays */
-    size_t global = ((n + (size_t)lanes - 1) / (size_t)lanes + 63) / 64 * 64, local = 64;
-    if (e == CL_SUCCESS && n) e = clEnqueueNDRangeKernel(cl->queue, k, 1, NULL, &global, &local, 0, NULL, NULL);
+    if (e == CL_SUCCESS && n) e = launch(cl, k, n, lanes);
     if (e == CL_SUCCESS && n) e = clEnqueueReadBuffer(cl->queue, mo, CL_TRUE, 0, n * SN_PROBE_OUT * rs, ro, 0, NULL, NULL);
     if (e != CL_SUCCESS) {
         snprintf(err, errlen, "probe: launch failed: %s", sn_cl_error_name(e));
@@ -129,10 +134,7 @@ int sn_probe_dielectric(SnCl *cl, int use_double, const double *in, size_t n, do
     if (e == CL_SUCCESS) e = clSetKernelArg(k, 0, sizeof mi, &mi);
     if (e == CL_SUCCESS) e = clSetKernelArg(k, 1, sizeof nn, &nn);
     if (e == CL_SUCCESS) e = clSetKernelArg(k, 2, sizeof mo, &mo);
-    /* an explicit work-group size: PoCL's own choice for a large n (thousands of work-items a group)
-     * overflowed its thread stack with the packets' private arrays */
-    size_t global = ((n + (size_t)lanes - 1) / (size_t)lanes + 63) / 64 * 64, local = 64;
-    if (e == CL_SUCCESS && n) e = clEnqueueNDRangeKernel(cl->queue, k, 1, NULL, &global, &local, 0, NULL, NULL);
+    if (e == CL_SUCCESS && n) e = launch(cl, k, n, lanes);
     if (e == CL_SUCCESS && n) e = clEnqueueReadBuffer(cl->queue, mo, CL_TRUE, 0, n * SN_PROBE_DIELECTRIC_REALS * rs, ro, 0, NULL, NULL);
     if (e != CL_SUCCESS) {
         snprintf(err, errlen, "dielectric probe failed: %s", sn_cl_error_name(e));
