@@ -3,11 +3,18 @@
 #include "pack.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "util.h"
+
+/* The kernel reads materials by word number (kernels/layout.h). */
+_Static_assert(sizeof(SnMaterial) == SN_MAT_WORDS * 4, "SnMaterial is SN_MAT_WORDS words");
+_Static_assert(offsetof(SnMaterial, color) == 4 * SN_MAT_COLOR && offsetof(SnMaterial, emission) == 4 * SN_MAT_EMISSION
+                   && offsetof(SnMaterial, ior) == 4 * SN_MAT_IOR && offsetof(SnMaterial, type) == 4 * SN_MAT_TYPE,
+               "SnMaterial's fields are at their SN_MAT_* words");
 
 static void put(SnPacked *p, size_t i, double v)
 {

@@ -61,6 +61,13 @@ typedef struct {
     sn_uint type;       /* SN_MAT_* */
     sn_uint pad0, pad1;
 } SnMaterial;           /* 48 bytes */
+/* The kernel reads material i's field F as 32-bit word i * SN_MAT_WORDS + SN_MAT_F (host/pack.c
+ * checks these against the struct). */
+#define SN_MAT_WORDS 12u
+#define SN_MAT_COLOR 0u    /* three words */
+#define SN_MAT_EMISSION 4u /* three words */
+#define SN_MAT_IOR 8u
+#define SN_MAT_TYPE 9u
 
 /* Primitive kinds (Nearest.kind in hit.cl, SnLight.kind). */
 #define SN_PRIM_NONE 0u

@@ -117,16 +117,15 @@ typedef struct {
     luint type;
 } Mat;
 
-#define SN_MAT_FLOATS ((uint)(sizeof(SnMaterial) / sizeof(float)))
 inline Mat material_load(Scene sc, luint i)
 {
     __global const float *f = (__global const float *)sc.mats;
-    lreal v[9];
-    table_float(f, SN_MAT_FLOATS, sc.n_material, i, v, 9);
+    lreal v[SN_MAT_IOR + 1];
+    table_float(f, SN_MAT_WORDS, sc.n_material, i, v, SN_MAT_IOR + 1);
     Mat m;
-    m.color = v3(v[0], v[1], v[2]);
-    m.emission = v3(v[4], v[5], v[6]);
-    m.ior = v[8];
-    m.type = table_uint((__global const uint *)f + 9, SN_MAT_FLOATS, sc.n_material, i);
+    m.color = v3(v[SN_MAT_COLOR], v[SN_MAT_COLOR + 1], v[SN_MAT_COLOR + 2]);
+    m.emission = v3(v[SN_MAT_EMISSION], v[SN_MAT_EMISSION + 1], v[SN_MAT_EMISSION + 2]);
+    m.ior = v[SN_MAT_IOR];
+    m.type = table_uint((__global const uint *)f + SN_MAT_TYPE, SN_MAT_WORDS, sc.n_material, i);
     return m;
 }
