@@ -70,6 +70,7 @@ add_library(snell_core STATIC
   host/cl_device.c
   host/render.c
   host/merge.c
+  host/adaptive.c
   host/estimate.c
   host/image.c
   host/metrics.c

@@ -293,7 +293,7 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *f, const Args *
     if (sn_renderer_init(&r, cl, s, f, use_double, a->r.kernels, err, errlen)) return -1;
     run->build_seconds = r.build_seconds;
     r.sample_offset = sample_offset;
-    Ctx x = {&r, ref, {0, 0, NULL, NULL}, run, 0, 0, a->r.quiet};
+    Ctx x = {&r, ref, {0, 0, NULL, NULL, NULL}, run, 0, 0, a->r.quiet};
     int rc = sn_image_alloc(&x.img, r.width, r.height) || sn_image_alloc_var(&x.img);
     if (rc) snprintf(err, errlen, "out of memory for a %dx%d image", r.width, r.height);
     /* An empty launch first, off the clock: PoCL finishes compiling the kernel at its first launch. */
@@ -504,7 +504,7 @@ int sn_cmd_converge(int argc, char **argv)
         return SN_EXIT_INPUT;
     }
     int status = SN_EXIT_OK;
-    SnImage ref = {0, 0, NULL, NULL};
+    SnImage ref = {0};
     SnImageMeta rm;
     memset(&rm, 0, sizeof rm);
     Run runs[2];

@@ -128,8 +128,8 @@ int sn_cmd_merge(int argc, char **argv)
     /* Every input's header is kept, to name the earlier input an overlapping one clashes with. */
     SnImageMeta *metas = malloc((size_t)n * sizeof *metas), *out = malloc(sizeof *out);
     SnSampleRange *mine = malloc(SN_MAX_SAMPLE_RANGES * sizeof *mine);
-    SnSums sums = {0, 0, NULL, NULL, 0, 0};
-    SnImage img = {0, 0, NULL, NULL};
+    SnSums sums = {0};
+    SnImage img = {0};
     int status = SN_EXIT_OK, width = 0, height = 0;
     if (!metas || !out || !mine) {
         fprintf(stderr, "snell merge: out of memory\n");
@@ -213,7 +213,11 @@ int sn_cmd_merge(int argc, char **argv)
             }
         }
         if (status != SN_EXIT_OK) break;
-        sn_sums_add_mean(&sums, &img, m->spp);
+        if (sn_sums_add_mean(&sums, &img, m->spp)) {
+            fprintf(stderr, "snell merge: out of memory for a %dx%d image\n", width, height);
+            status = SN_EXIT_SYSTEM;
+            break;
+        }
         seconds += m->seconds;
         sn_image_free(&img);
     }
@@ -221,7 +225,8 @@ int sn_cmd_merge(int argc, char **argv)
         sn_meta_set_ranges(out, out->ranges, out->n_ranges);
         out->seconds = seconds;
         snprintf(out->version, sizeof out->version, "%s", SNELL_VERSION);
-        if (sn_image_alloc(&img, width, height) || (sums.has_sq && sn_image_alloc_var(&img))) {
+        if (sn_image_alloc(&img, width, height) || (sums.has_sq && sn_image_alloc_var(&img)) ||
+            (sums.n && sn_image_alloc_spp(&img))) {
             fprintf(stderr, "snell merge: out of memory for a %dx%d image\n", width, height);
             status = SN_EXIT_SYSTEM;
         }
@@ -241,8 +246,15 @@ int sn_cmd_merge(int argc, char **argv)
         if (out->n_ranges > 1) snprintf(more, sizeof more, " and %d more disjoint ranges", out->n_ranges - 1);
         char est[128] = " (no estimate: an input has no variance layer)";
         if (out->has_est) snprintf(est, sizeof est, " (est. RMSE %.4g relMSE %.4g)", out->est_rmse, out->est_relmse);
-        fprintf(stderr, "merged %d image%s: %llu spp at %dx%d, samples %s%s -> %s%s\n", n, n == 1 ? "" : "s",
-                (unsigned long long)out->spp, width, height, r0, more, a.output, est);
+        char spp[96];
+        snprintf(spp, sizeof spp, "%llu spp", (unsigned long long)out->spp);
+        if (sums.n) { /* per-pixel counts: their mean, and the header's spp is the largest */
+            double total = 0.0;
+            for (size_t p = 0; p < (size_t)width * (size_t)height; ++p) total += (double)sums.n[p];
+            snprintf(spp, sizeof spp, "%.1f spp a pixel on average (adaptive)", total / ((double)width * height));
+        }
+        fprintf(stderr, "merged %d image%s: %s at %dx%d, samples %s%s -> %s%s\n", n, n == 1 ? "" : "s", spp,
+                width, height, r0, more, a.output, est);
     }
 done:
     sn_image_free(&img);

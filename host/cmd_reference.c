@@ -131,7 +131,10 @@ static int write_reference(RefCtx *x, SnRenderer *r, double seconds, char *err, 
     sn_image_meta_for(r, x->s, x->f, seconds, &meta);
     int rc = sn_renderer_add_to_sums(r, sums, err, errlen);
     if (!rc && x->prev) {
-        sn_sums_add_mean(sums, x->prev, x->prev_meta->spp);
+        if (sn_sums_add_mean(sums, x->prev, x->prev_meta->spp)) {
+            snprintf(err, errlen, "out of memory adding %s's samples", x->out);
+            return -1;
+        }
         SnSampleRange mine = {r->sample_offset, r->sample_offset + r->spp_done};
         int n = sn_meta_ranges(x->prev_meta, meta.ranges);
         /* the new samples start after the file's last one: they cannot overlap */
@@ -194,6 +197,11 @@ static int check_resumable(const char *out, const SnImage *img, const SnImageMet
                         "choose another -o\n", out, what, was, now);
         return SN_EXIT_INPUT;
     }
+    if (img->spp) { /* a reference has every pixel's samples alike: its spp, and the next after them */
+        fprintf(stderr, "snell reference: cannot resume %s: it is an adaptive render (its pixels have their own "
+                        "sample counts); remove it or choose another -o\n", out);
+        return SN_EXIT_INPUT;
+    }
     return 0;
 }
 
@@ -222,8 +230,8 @@ int sn_cmd_reference(int argc, char **argv)
     memset(&want, 0, sizeof want);
     sn_image_identity(&s, &f, a.use_double, &want);
     memset(&prev_meta, 0, sizeof prev_meta);
-    SnImage prev = {0, 0, NULL, NULL}, img = {0, 0, NULL, NULL};
-    SnSums sums = {0, 0, NULL, NULL, 0, 0};
+    SnImage prev = {0}, img = {0};
+    SnSums sums = {0};
     int have_prev = 0, status = SN_EXIT_OK;
     if (access(out, F_OK) == 0) {
         if (sn_exr_read(out, &prev, &prev_meta, err, sizeof err)) {

@@ -12,6 +12,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "adaptive.h"
 #include "cmd_util.h"
 #include "estimate.h"
 #include "progress.h"
@@ -35,6 +36,10 @@ static void render_usage(FILE *f)
             "      --target-error E      render until the estimated relMSE is <= E (checked from %d spp on,\n"
             "                            each check at 1.0625x the last one's spp); with --spp or\n"
             "                            --seconds: whichever first (alone, the scene's spp is no limit)\n"
+            "      --adaptive            after a uniform start of %d spp, give pixels samples in proportion\n"
+            "                            to their estimated relative error, in rounds of 1.5x the mean spp\n"
+            "                            (--spp is then the mean; the EXR gets each pixel's count in its\n"
+            "                            channel spp); the same bits whatever the launches or lanes\n"
             "      --width W, --height H image size (1..%d)\n"
             "      --seed S              random seed (0..4294967295)\n"
             "      --sample-offset K     first sample index (default 0): renders samples K..K+spp-1 of the\n"
@@ -66,7 +71,7 @@ static void render_usage(FILE *f)
             "fails makes every rank exit non-zero, and no image is written (docs/clusters.md).\n"
             "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130/143/129 stopped by\n"
             "SIGINT/SIGTERM/SIGHUP\n",
-            SN_TARGET_MIN_SPP, SN_MAX_IMAGE_SIDE, SN_MAX_DEPTH);
+            SN_TARGET_MIN_SPP, SN_ADAPTIVE_START_SPP, SN_MAX_IMAGE_SIDE, SN_MAX_DEPTH);
 }
 
 void sn_render_output_path(const SnRenderArgs *a, char *out, size_t n)
@@ -164,6 +169,7 @@ int sn_render_option(const char *command, const char *name, const char *value, S
         a->integrator = k == 0 ? SN_INTEGRATOR_PATH : SN_INTEGRATOR_NEE;
     } else if (strcmp(name, "no-specialize") == 0) a->no_specialize = 1;
     else if (strcmp(name, "stats") == 0) a->stats = 1;
+    else if (strcmp(name, "adaptive") == 0) a->adaptive = 1;
     else if (strcmp(name, "quiet") == 0) a->quiet = 1;
     else return 1;
     return 0;
@@ -180,6 +186,7 @@ int sn_parse_render_args(int argc, char **argv, SnRenderArgs *a, const char *com
         {"samples-per-launch", required_argument, 0, 0}, {"kernels", required_argument, 0, 0},
         {"integrator", required_argument, 0, 0}, {"sample-offset", required_argument, 0, 0},
         {"lanes", required_argument, 0, 0}, {"target-error", required_argument, 0, 0},
+        {"adaptive", no_argument, 0, 0},
         {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
     memset(a, 0, sizeof *a);
     a->seed = -1;
@@ -220,6 +227,7 @@ void sn_features_for(const SnRenderArgs *a, const SnScene *s, SnFeatures *f)
         sn_features_of_scene(s, f);
     if (a->integrator == SN_INTEGRATOR_PATH) f->on[SN_FEAT_NEE] = 0;
     f->lanes = a->lanes;
+    f->per_pixel_counts = a->adaptive;
 }
 
 int sn_load_scene_for(const SnRenderArgs *a, SnScene *s, char *err, size_t errlen)
@@ -297,7 +305,7 @@ int sn_render_outputs_ready(const SnRenderArgs *a, const char *out, int width, i
 {
     if (sn_check_writable(out, err, errlen) || (a->png && sn_check_writable(a->png, err, errlen))) return SN_EXIT_INPUT;
     const char *paths[2] = {out, a->png};
-    const unsigned long long bytes[2] = {sn_exr_size_bound(width, height), sn_png_size_bound(width, height)};
+    const unsigned long long bytes[2] = {sn_exr_size_bound(width, height, a->adaptive), sn_png_size_bound(width, height)};
     if (sn_check_free_space(paths, bytes, 2, err, errlen)) return SN_EXIT_SYSTEM;
     if (img && sn_image_alloc(img, width, height)) {
         snprintf(err, errlen, "out of memory: the %dx%d image needs %.1f MiB of host memory", width, height,
@@ -318,13 +326,14 @@ int sn_render_outputs_ready(const SnRenderArgs *a, const char *out, int width, i
 uint32_t sn_next_samples(const SnRenderer *r, uint64_t target, double limit, double elapsed, double per_sample,
                              uint32_t fixed)
 {
+    uint64_t done = sn_renderer_spp(r);
     double n = fixed ? fixed : (per_sample > 0 ? 0.1 / per_sample : 1);
-    if (!fixed && n > 2.0 * (double)r->spp_done + 1) n = 2.0 * (double)r->spp_done + 1;
+    if (!fixed && n > 2.0 * (double)done + 1) n = 2.0 * (double)done + 1;
     if (limit > 0 && per_sample > 0 && !fixed) {
         double left = (limit - elapsed) / per_sample;
         if (n > left) n = left;
     }
-    if (target && n > (double)(target - r->spp_done)) n = (double)(target - r->spp_done);
+    if (target && done < target && n > (double)(target - done)) n = (double)(target - done);
     if (n < 1) n = 1;
     if (n > 65536) n = 65536;
     return (uint32_t)n;
@@ -357,7 +366,13 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnFeatures *f, const S
     if (!end) end = &mine;
     *end = mine;
     int estimating = img && img->var;
-    uint64_t next_check = a->target_error > 0 && estimating ? sn_target_next_check(r->spp_done) : 0;
+    SnAdaptive ad, *adaptive = NULL;
+    if (r->pixel_spp) { /* adaptive sampling: rounds of per-pixel counts */
+        if (sn_adaptive_init(&ad, r, target, err, errlen)) return -1;
+        adaptive = &ad;
+    }
+    /* the target's checks: at fixed spp, or at the end of each adaptive round */
+    uint64_t next_check = a->target_error > 0 && estimating && !adaptive ? sn_target_next_check(r->spp_done) : 0;
     SnProgress prog;
     sn_progress_start(&prog, !a->quiet, target, a->seconds, (double)r->width * r->height);
     double t0 = sn_now(), last_snap = t0, last_est = t0, est_cost = 0, per_sample = 0;
@@ -368,7 +383,7 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnFeatures *f, const S
             break;
         }
         double elapsed = sn_now() - t0;
-        if (target && r->spp_done >= target) {
+        if (target && (adaptive ? sn_adaptive_done(adaptive, r) : r->spp_done >= target)) {
             end->stop = SN_STOP_SPP;
             break;
         }
@@ -379,18 +394,23 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnFeatures *f, const S
         uint32_t n = sn_next_samples(r, target, a->seconds, elapsed, per_sample, a->samples_per_launch);
         if (next_check && n > next_check - r->spp_done) n = (uint32_t)(next_check - r->spp_done);
         double p0 = sn_now();
-        if (sn_renderer_pass(r, n, err, errlen)) {
+        uint64_t before = r->samples_done;
+        int round_ended = 0;
+        if (adaptive ? sn_adaptive_pass(adaptive, r, n, &round_ended, err, errlen)
+                     : sn_renderer_pass(r, n, err, errlen)) {
             status = -1;
             end->stop = SN_STOP_FAILED;
             break;
         }
         double dt = sn_now() - p0;
-        per_sample = dt / n;
+        double traced = (double)(r->samples_done - before) / ((double)r->width * r->height);
+        per_sample = traced > 0 ? dt / traced : per_sample;
         SnEstimate e;
         int failed = 0, have = 0;
-        if (next_check && r->spp_done == next_check) { /* the target's check, at a fixed spp */
+        if ((next_check && r->spp_done == next_check) || (adaptive && round_ended && a->target_error > 0 && estimating)) {
+            /* the target's check, at a fixed spp */
             have = loop_estimate(r, img, &e, &failed, err, errlen) == 0;
-            next_check = sn_target_next_check(r->spp_done);
+            if (next_check) next_check = sn_target_next_check(r->spp_done);
         } else if (estimating && (!a->quiet || a->stats) && sn_now() - last_est >= SN_ESTIMATE_EVERY &&
                    sn_now() - last_est >= est_cost / SN_ESTIMATE_SHARE) {
             double e0 = sn_now();
@@ -410,8 +430,8 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnFeatures *f, const S
             sn_progress_estimate(&prog, e.rmse, e.relmse);
         }
         elapsed = sn_now() - t0;
-        if (!sn_interrupted) sn_progress_update(&prog, r->spp_done, elapsed); /* the summary has the rest */
-        if (have && a->target_error > 0 && r->spp_done >= SN_TARGET_MIN_SPP && e.relmse <= a->target_error) {
+        if (!sn_interrupted) sn_progress_update(&prog, sn_renderer_spp(r), elapsed); /* the summary has the rest */
+        if (have && a->target_error > 0 && sn_renderer_spp(r) >= SN_TARGET_MIN_SPP && e.relmse <= a->target_error) {
             end->stop = SN_STOP_TARGET;
             break;
         }
@@ -430,6 +450,7 @@ int sn_render_loop(SnRenderer *r, const SnScene *s, const SnFeatures *f, const S
     }
     sn_progress_end(&prog);
     *seconds = sn_now() - t0;
+    if (adaptive) sn_adaptive_free(adaptive);
     return status;
 }
 
@@ -513,7 +534,7 @@ int sn_cmd_render(int argc, char **argv)
         return SN_EXIT_INPUT;
     }
     int status = SN_EXIT_OK, have_cl = 0, have_r = 0;
-    SnImage img = {0, 0, NULL, NULL};
+    SnImage img = {0};
     SnFeatures f;
     SnCl cl;
     SnRenderer r;
@@ -526,6 +547,11 @@ int sn_cmd_render(int argc, char **argv)
      * image to write them from is allocated */
     if ((status = sn_render_outputs_ready(&a, out, s.width, s.height, &img, err, sizeof err))) {
         fprintf(stderr, "snell: %s\n", err);
+        goto done;
+    }
+    if (a.adaptive && sn_image_alloc_spp(&img)) {
+        fprintf(stderr, "snell: out of memory: the %dx%d image's sample counts\n", s.width, s.height);
+        status = SN_EXIT_SYSTEM;
         goto done;
     }
     sn_features_for(&a, &s, &f);
@@ -559,13 +585,18 @@ int sn_cmd_render(int argc, char **argv)
     uint64_t nonfinite = 0;
     if (sn_renderer_nonfinite(&r, &nonfinite, err, sizeof err)) nonfinite = 0;
     if (status == SN_EXIT_OK && !a.quiet && r.spp_done > 0) {
-        double ms = (double)r.width * r.height * (double)r.spp_done / (seconds > 0 ? seconds : 1e-9) / 1e6;
+        double ms = (double)r.samples_done / (seconds > 0 ? seconds : 1e-9) / 1e6;
+        char spp[96];
+        snprintf(spp, sizeof spp, "%llu spp", (unsigned long long)r.spp_done);
+        if (r.pixel_spp)
+            snprintf(spp, sizeof spp, "%.1f spp a pixel on average (adaptive, at most %llu)",
+                     (double)r.samples_done / ((double)r.width * r.height), (unsigned long long)r.spp_done);
         static const char *const why[] = {"spp", "time", "target error", "signal", "", ""};
         char est[160] = "";
         if (end.has_est)
             snprintf(est, sizeof est, ", est. RMSE %.4g relMSE %.4g", end.est_rmse, end.est_relmse);
-        fprintf(stderr, "%s %llu spp at %dx%d in %.2f s (%.2f Msamples/s, kernel build %.2f s%s; stopped by %s) -> "
-                "%s%s%s\n", sn_interrupted ? "interrupted after" : "rendered", (unsigned long long)r.spp_done, r.width,
+        fprintf(stderr, "%s %s at %dx%d in %.2f s (%.2f Msamples/s, kernel build %.2f s%s; stopped by %s) -> "
+                "%s%s%s\n", sn_interrupted ? "interrupted after" : "rendered", spp, r.width,
                 r.height, seconds, ms, r.build_seconds, est, why[end.stop], out, a.png ? ", " : "", a.png ? a.png : "");
     }
     if (a.stats) {

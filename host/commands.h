@@ -22,6 +22,7 @@ typedef struct {
     uint64_t sample_offset;      /* --sample-offset: the first sample index (default 0) */
     int lanes;                   /* --lanes: SN_LANES (0: by device) */
     double target_error;         /* --target-error: stop at this estimated relMSE (0: none) */
+    int adaptive;                /* --adaptive: per-pixel sample counts by estimated error */
 } SnRenderArgs;
 
 /* Why a render loop stopped. */

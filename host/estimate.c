@@ -48,6 +48,15 @@ static double neighbour_mean(const SnImage *img, int x, int y, int c)
     return n ? s / n : NAN;
 }
 
+double sn_estimate_limit(const SnImage *img, int x, int y, int c)
+{
+    size_t i = ((size_t)y * (size_t)img->width + (size_t)x) * 3 + (size_t)c;
+    double v = img->var[i], m = img->rgb[i];
+    if (v < SN_EST_TRUST * SN_EST_TRUST * m * m) return m;
+    double b = neighbour_mean(img, x, y, c); /* not trusted: the neighbours' */
+    return isfinite(b) ? b : m;               /* (a 1x1 image has none) */
+}
+
 int sn_estimate(const SnImage *img, SnEstimate *e)
 {
     e->rmse = e->relmse = NAN;
@@ -62,11 +71,7 @@ int sn_estimate(const SnImage *img, SnEstimate *e)
                 size_t i = ((size_t)y * (size_t)img->width + (size_t)x) * 3 + (size_t)c;
                 double v = img->var[i], m = img->rgb[i];
                 if (!isfinite(v) || !isfinite(m)) continue;
-                double b = m;
-                if (v >= SN_EST_TRUST * SN_EST_TRUST * m * m) { /* not trusted: the neighbours' */
-                    b = neighbour_mean(img, x, y, c);
-                    if (!isfinite(b)) b = m; /* a 1x1 image */
-                }
+                double b = sn_estimate_limit(img, x, y, c);
                 row_sq += v;
                 row_rel += v / (b * b + eps2);
                 ++n;

@@ -19,6 +19,11 @@ typedef struct {
     double relmse; /* mean(v / (b^2 + SN_METRICS_REL_EPSILON^2)), b a robust estimate of the limit */
 } SnEstimate;
 
+/* The robust estimate b of the limit of pixel (x, y)'s channel c that the relMSE estimate divides
+ * by (img with its variance plane): the pixel's own mean where it is trusted, else its
+ * neighbours' (estimate.c). */
+double sn_estimate_limit(const SnImage *img, int x, int y, int c);
+
 /* The estimate of an image with its variance plane (img->var): 0, or -1 when it has none or no
  * finite value. See estimate.c for the relMSE's denominator. */
 int sn_estimate(const SnImage *img, SnEstimate *e);

@@ -32,6 +32,8 @@ typedef struct {
     unsigned char on[SN_FEAT_COUNT];
     int count[SN_SCENE_OBJ_TYPES]; /* objects of each type baked in, or -1: a kernel argument */
     int lanes; /* paths a work-item traces at once (SN_LANES: 1, 4, 8, 16); 0: chosen by the device */
+    int per_pixel_counts; /* adaptive sampling: each pixel takes its own count of samples a launch
+                             (SN_PER_PIXEL_COUNTS); else every pixel the same */
 } SnFeatures;
 
 /* Every feature the scene format has is in the kernel: a scene the loader accepts renders, so

@@ -46,6 +46,7 @@ int sn_image_alloc(SnImage *img, int width, int height)
     if (!img) return -1;
     img->width = img->height = 0;
     img->rgb = img->var = NULL;
+    img->spp = NULL;
     if (width <= 0 || height <= 0) return -1;
     size_t pixels = (size_t)width;
     if (pixels > SIZE_MAX / (size_t)height) return -1;
@@ -64,7 +65,9 @@ void sn_image_free(SnImage *img)
     if (!img) return;
     free(img->rgb);
     free(img->var);
+    free(img->spp);
     img->rgb = img->var = NULL;
+    img->spp = NULL;
     img->width = img->height = 0;
 }
 
@@ -73,6 +76,13 @@ int sn_image_alloc_var(SnImage *img)
     if (!img || !img->rgb) return -1;
     if (!img->var) img->var = calloc((size_t)img->width * (size_t)img->height * 3, sizeof(float));
     return img->var ? 0 : -1;
+}
+
+int sn_image_alloc_spp(SnImage *img)
+{
+    if (!img || !img->rgb) return -1;
+    if (!img->spp) img->spp = calloc((size_t)img->width * (size_t)img->height, sizeof(uint32_t));
+    return img->spp ? 0 : -1;
 }
 
 /* Both codecs address a row as width*12 bytes in an int32, so that bounds the width. */
@@ -228,9 +238,12 @@ static const char *exr_reason(const ExrIo *io, exr_result_t rv)
 }
 
 /* Interleaved SnImage offset of an EXR channel, -1 for one we do not carry: 0..2 for R, G, B in
- * img->rgb, 3..5 for variance.R, variance.G, variance.B in img->var. */
+ * img->rgb, 3..5 for variance.R, variance.G, variance.B in img->var, SN_SPP_CHANNEL for spp in
+ * img->spp. */
+#define SN_SPP_CHANNEL 6
 static int rgb_index(const char *name)
 {
+    if (name && strcmp(name, "spp") == 0) return SN_SPP_CHANNEL;
     if (name && strncmp(name, "variance.", 9) == 0) {
         int k = name[9] && !name[10] ? (name[9] == 'R' ? 0 : name[9] == 'G' ? 1 : name[9] == 'B' ? 2 : -1) : -1;
         return k < 0 ? -1 : 3 + k;
@@ -246,12 +259,12 @@ static int rgb_index(const char *name)
 
 /* ---- EXR write --------------------------------------------------------------------------- */
 
-unsigned long long sn_exr_size_bound(int width, int height)
+unsigned long long sn_exr_size_bound(int width, int height, int with_spp)
 {
     /* pixels (RGB and the variance layer) as 32-bit floats, with zlib's worst-case growth (0.1% and a few bytes per chunk of 16
      * lines), plus the offset table and chunk headers; the header with every attribute (up to
      * 1024 sample ranges of 44 characters) within 64 KiB */
-    unsigned long long raw = (unsigned long long)width * (unsigned long long)height * 24; /* RGB and variance */
+    unsigned long long raw = (unsigned long long)width * (unsigned long long)height * (with_spp ? 28 : 24); /* RGB, variance(, spp) */
     unsigned long long chunks = ((unsigned long long)height + 15) / 16;
     return raw + raw / 1000 + chunks * 64 + 65536;
 }
@@ -352,9 +365,17 @@ static exr_result_t encode_scanlines(exr_context_t ctx, int part, const SnImage 
         for (int c = 0; c < enc.channel_count; ++c) {
             exr_coding_channel_info_t *ch = &enc.channels[c];
             int k = rgb_index(ch->channel_name);
-            if (k < 0 || (k >= 3 && !img->var)) { /* cannot happen: we declared R,G,B (and variance) */
-                rv = EXR_ERR_INVALID_ARGUMENT;
+            if (k < 0 || (k == SN_SPP_CHANNEL && !img->spp) || (k >= 3 && k < SN_SPP_CHANNEL && !img->var)) {
+                rv = EXR_ERR_INVALID_ARGUMENT; /* cannot happen: we declared R,G,B (variance, spp) */
                 break;
+            }
+            if (k == SN_SPP_CHANNEL) {
+                ch->encode_from_ptr = (const uint8_t *)(img->spp + (size_t)ci.start_y * (size_t)img->width);
+                ch->user_pixel_stride = (int32_t)sizeof(uint32_t);
+                ch->user_line_stride = img->width * (int32_t)sizeof(uint32_t);
+                ch->user_data_type = EXR_PIXEL_UINT;
+                ch->user_bytes_per_element = (int16_t)sizeof(uint32_t);
+                continue;
             }
             const float *plane = k < 3 ? img->rgb : img->var;
             ch->encode_from_ptr =
@@ -399,6 +420,8 @@ static exr_result_t exr_write_stream(ExrIo *io, const char *name, const SnImage 
     static const char *const var_names[3] = {"variance.R", "variance.G", "variance.B"};
     for (int c = 0; c < 3 && rv == EXR_ERR_SUCCESS && img->var; ++c)
         rv = exr_add_channel(ctx, part, var_names[c], EXR_PIXEL_FLOAT, EXR_PERCEPTUALLY_LINEAR, 1, 1);
+    if (rv == EXR_ERR_SUCCESS && img->spp)
+        rv = exr_add_channel(ctx, part, "spp", EXR_PIXEL_UINT, EXR_PERCEPTUALLY_LINEAR, 1, 1);
     if (rv == EXR_ERR_SUCCESS && meta) rv = set_meta_attrs(ctx, part, meta);
     if (rv == EXR_ERR_SUCCESS) rv = exr_write_header(ctx);
     if (rv == EXR_ERR_SUCCESS) rv = encode_scanlines(ctx, part, img);
@@ -453,7 +476,15 @@ static exr_result_t decode_chunk(exr_const_context_t ctx, const exr_chunk_info_t
     for (int c = 0; c < dec.channel_count; ++c) {
         exr_coding_channel_info_t *ch = &dec.channels[c];
         int k = rgb_index(ch->channel_name);
-        if (k >= 3 && !img->var) k = -1;
+        if ((k >= 3 && k < SN_SPP_CHANNEL && !img->var) || (k == SN_SPP_CHANNEL && !img->spp)) k = -1;
+        if (k == SN_SPP_CHANNEL && ch->height != 0) {
+            ch->decode_to_ptr = (uint8_t *)(img->spp + (size_t)y0 * (size_t)img->width + (size_t)x0);
+            ch->user_pixel_stride = (int32_t)sizeof(uint32_t);
+            ch->user_line_stride = img->width * (int32_t)sizeof(uint32_t);
+            ch->user_data_type = EXR_PIXEL_UINT;
+            ch->user_bytes_per_element = (int16_t)sizeof(uint32_t);
+            continue;
+        }
         if (k < 0 || ch->height == 0) { /* NULL: the library skips this channel */
             ch->decode_to_ptr = NULL;
             ch->user_pixel_stride = 0;
@@ -664,10 +695,22 @@ static int exr_read_context(exr_context_t ctx, const ExrIo *io, SnImage *img, Sn
         snprintf(why, whylen, "out of memory for %lld x %lld pixels", (long long)w, (long long)h);
         return -1;
     }
-    int var_found = 0; /* the variance layer: all three channels, unsubsampled */
+    int var_found = 0, spp_found = 0; /* the variance layer: all three channels, unsubsampled */
     for (int i = 0; i < chl->num_channels; ++i) {
         const exr_attr_chlist_entry_t *e = &chl->entries[i];
-        var_found += rgb_index(e->name.str) >= 3 && e->x_sampling == 1 && e->y_sampling == 1;
+        int k = rgb_index(e->name.str);
+        var_found += k >= 3 && k < SN_SPP_CHANNEL && e->x_sampling == 1 && e->y_sampling == 1;
+        spp_found |= k == SN_SPP_CHANNEL;
+        if (k == SN_SPP_CHANNEL && (e->pixel_type != EXR_PIXEL_UINT || e->x_sampling != 1 || e->y_sampling != 1)) {
+            snprintf(why, whylen, "channel spp (samples per pixel) is not an unsubsampled 32-bit uint channel");
+            sn_image_free(img);
+            return -1;
+        }
+    }
+    if (spp_found && sn_image_alloc_spp(img) != 0) {
+        snprintf(why, whylen, "out of memory for %lld x %lld pixels", (long long)w, (long long)h);
+        sn_image_free(img);
+        return -1;
     }
     if (var_found == 3 && sn_image_alloc_var(img) != 0) {
         snprintf(why, whylen, "out of memory for %lld x %lld pixels", (long long)w, (long long)h);
@@ -689,6 +732,7 @@ int sn_exr_read(const char *path, SnImage *img, SnImageMeta *meta, char *err, si
     if (img) {
         img->width = img->height = 0;
         img->rgb = img->var = NULL;
+        img->spp = NULL;
     }
     if (meta) memset(meta, 0, sizeof *meta);
     if (!path || !path[0] || !img) {

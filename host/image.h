@@ -12,6 +12,9 @@ typedef struct {
     float *rgb; /* width*height*3 floats, row 0 at the top, linear radiance */
     float *var; /* NULL, or width*height*3 floats likewise: the estimated variance of each pixel's
                    mean (the EXR's variance.R, variance.G, variance.B) */
+    uint32_t *spp; /* NULL (every pixel has the header's snell:spp samples), or width*height counts:
+                      each pixel's own samples, from adaptive sampling (the EXR's 32-bit uint
+                      channel `spp`) */
 } SnImage;
 
 /* A run of sample indices [begin, end) of the counter-based random streams. */
@@ -51,15 +54,17 @@ typedef struct {
 int sn_image_alloc(SnImage *img, int width, int height); /* 0 ok, -1 out of memory */
 void sn_image_free(SnImage *img); /* and its variance plane, if any */
 int sn_image_alloc_var(SnImage *img); /* the (zeroed) variance plane of an allocated image; 0 ok */
+int sn_image_alloc_spp(SnImage *img); /* the (zeroed) sample-count plane of an allocated image; 0 ok */
 
 /* Upper bounds of the files the writers below make for a width x height image, header and
  * compression's worst case included: what an output needs on disk. */
-unsigned long long sn_exr_size_bound(int width, int height);
+unsigned long long sn_exr_size_bound(int width, int height, int with_spp); /* with_spp: the spp channel too */
 unsigned long long sn_png_size_bound(int width, int height);
 
 /* All return 0 on success; on failure -1 with a one-line message (naming the path) in err.
- * sn_exr_write writes the variance layer when img->var is set and the estimates when finite;
- * sn_exr_read fills img->var when the file has the three variance channels (else NULL). */
+ * sn_exr_write writes the variance layer when img->var is set, the spp channel when img->spp is,
+ * and the estimates when finite; sn_exr_read fills img->var when the file has the three variance
+ * channels and img->spp when it has a uint channel spp (else NULL). */
 int sn_exr_write(const char *path, const SnImage *img, const SnImageMeta *meta, char *err, size_t errlen);
 int sn_exr_read(const char *path, SnImage *img, SnImageMeta *meta, char *err, size_t errlen);
 /* sRGB-encoded 8-bit PNG, radiance scaled by 2^exposure_ev and clamped to [0,1]. */

@@ -123,6 +123,7 @@ int sn_sums_init(SnSums *s, int width, int height)
     s->height = height;
     s->spp = 0;
     s->sum = s->sq = NULL;
+    s->n = NULL;
     s->has_sq = 1;
     if (width <= 0 || height <= 0) return -1;
     s->sum = calloc((size_t)width * (size_t)height * 3, sizeof *s->sum);
@@ -136,7 +137,9 @@ void sn_sums_free(SnSums *s)
 {
     free(s->sum);
     free(s->sq);
+    free(s->n);
     s->sum = s->sq = NULL;
+    s->n = NULL;
 }
 
 void sn_sums_clear(SnSums *s)
@@ -144,28 +147,47 @@ void sn_sums_clear(SnSums *s)
     size_t count = (size_t)s->width * (size_t)s->height * 3;
     memset(s->sum, 0, count * sizeof *s->sum);
     memset(s->sq, 0, count * sizeof *s->sq);
+    free(s->n);
+    s->n = NULL;
     s->spp = 0;
     s->has_sq = 1;
 }
 
-void sn_sums_add_mean(SnSums *s, const SnImage *mean, uint64_t spp)
+uint64_t sn_sums_count(const SnSums *s, size_t pixel) { return s->n ? s->n[pixel] : s->spp; }
+
+int sn_sums_add_mean(SnSums *s, const SnImage *mean, uint64_t spp)
 {
-    size_t count = (size_t)s->width * (size_t)s->height * 3;
-    double w = (double)spp;
-    for (size_t i = 0; i < count; ++i) s->sum[i] += (double)mean->rgb[i] * w;
+    size_t npix = (size_t)s->width * (size_t)s->height;
+    if (mean->spp && !s->n) { /* the first part with its own counts: every pixel had s->spp so far */
+        if (!(s->n = malloc(npix * sizeof *s->n + 1))) return -1;
+        for (size_t p = 0; p < npix; ++p) s->n[p] = s->spp;
+    }
     if (!mean->var || spp < 2) s->has_sq = 0;
-    for (size_t i = 0; s->has_sq && i < count; ++i) {
-        double m = mean->rgb[i], v = mean->var[i];
-        s->sq[i] += w * (w - 1.0) * v + w * m * m;
+    for (size_t p = 0; p < npix; ++p) {
+        uint64_t n = mean->spp ? mean->spp[p] : spp;
+        double w = (double)n;
+        for (size_t i = 3 * p; i < 3 * p + 3; ++i) {
+            s->sum[i] += (double)mean->rgb[i] * w;
+            /* a pixel of one sample has no variance: its square is its mean's */
+            double m = mean->rgb[i], v = n >= 2 && mean->var ? mean->var[i] : 0.0;
+            if (s->has_sq) s->sq[i] += w * (w - 1.0) * v + w * m * m;
+        }
+        if (s->n) s->n[p] += n;
     }
     s->spp += spp;
+    return 0;
 }
 
 void sn_sums_mean(const SnSums *s, SnImage *img)
 {
-    size_t count = (size_t)s->width * (size_t)s->height * 3;
-    double inv = s->spp ? 1.0 / (double)s->spp : 0.0;
-    for (size_t i = 0; i < count; ++i) img->rgb[i] = (float)(s->sum[i] * inv);
-    if (img->var && s->has_sq)
-        for (size_t i = 0; i < count; ++i) img->var[i] = (float)sn_var_of_mean(s->sum[i], s->sq[i], s->spp);
+    size_t npix = (size_t)s->width * (size_t)s->height;
+    for (size_t p = 0; p < npix; ++p) {
+        uint64_t n = sn_sums_count(s, p);
+        double inv = n ? 1.0 / (double)n : 0.0;
+        for (size_t i = 3 * p; i < 3 * p + 3; ++i) {
+            img->rgb[i] = (float)(s->sum[i] * inv);
+            if (img->var && s->has_sq) img->var[i] = (float)sn_var_of_mean(s->sum[i], s->sq[i], n);
+        }
+        if (img->spp) img->spp[p] = (uint32_t)n;
+    }
 }

@@ -46,7 +46,10 @@ typedef struct {
     double *sum;  /* width*height*3: per pixel and channel, the sum of every sample added */
     double *sq;   /* likewise, the sum of the samples' squares */
     int has_sq;   /* 0 once a part without its squares (no variance layer) was added */
-    uint64_t spp; /* samples per pixel added */
+    uint64_t spp; /* samples per pixel added: the header's (with per-pixel counts, the sum of the
+                     parts' snell:spp, each the largest count of its part) */
+    uint64_t *n;  /* NULL while every part had spp samples in each pixel; else width*height: each
+                     pixel's samples (a part with an spp channel, from adaptive sampling, was added) */
 } SnSums;
 
 int sn_sums_init(SnSums *s, int width, int height); /* zeros; 0 ok, -1 out of memory */
@@ -56,9 +59,13 @@ void sn_sums_clear(SnSums *s); /* back to no samples (zeros, has_sq 1) */
  * variance of the mean v (mean->var) the squares it implies, sq += spp (spp - 1) v + spp mean^2
  * (the sample variance's definition solved for the sum of squares). An image without mean->var
  * (an older file, or one of 1 spp, which has no variance) leaves has_sq 0: no estimate. */
-void sn_sums_add_mean(SnSums *s, const SnImage *mean, uint64_t spp);
+/* With mean->spp (per-pixel counts) each pixel's own count is its spp. 0 ok, -1 out of memory. */
+int sn_sums_add_mean(SnSums *s, const SnImage *mean, uint64_t spp);
+/* The samples pixel i holds. */
+uint64_t sn_sums_count(const SnSums *s, size_t pixel);
 /* The mean of the samples added (zeros when none): img must be allocated at the size; when
- * img->var is allocated and the squares are known, the variance of each pixel's mean. */
+ * img->var is allocated and the squares are known, the variance of each pixel's mean; when
+ * img->spp is allocated, each pixel's count (which must fit 32 bits: sample indices do). */
 void sn_sums_mean(const SnSums *s, SnImage *img);
 
 #endif

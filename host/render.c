@@ -40,9 +40,20 @@ int sn_render_lanes(const SnFeatures *f, int is_cpu, int use_double)
 
 void sn_render_build_options(const SnFeatures *f, int use_double, int lanes, char *buf, size_t n)
 {
-    snprintf(buf, n, "-cl-std=CL1.2%s -DSN_LANES=%d", use_double ? " -DSN_DOUBLE" : "", lanes);
+    snprintf(buf, n, "-cl-std=CL1.2%s -DSN_LANES=%d%s", use_double ? " -DSN_DOUBLE" : "", lanes,
+             f->per_pixel_counts ? " -DSN_PER_PIXEL_COUNTS" : "");
     sn_features_options(f, buf, n);
 }
+
+/* sn_render's arguments (kernels/render.cl), in order. */
+enum {
+    ARG_ACCUM, ARG_GEOM, ARG_PRIM_MAT, ARG_MATERIALS, ARG_CAMERA,
+    ARG_N_SPHERE, ARG_N_PLANE, ARG_N_CYLINDER, ARG_N_FRUSTUM, ARG_WIDTH, ARG_HEIGHT,
+    ARG_SEED, ARG_SAMPLE_BEGIN, ARG_SAMPLE_COUNT, ARG_MAX_DEPTH, ARG_BACKGROUND,
+    ARG_STATS, ARG_LIGHTS, ARG_N_LIGHTS, ARG_BG_PROB, ARG_PRIM_LIGHT, ARG_PIXELS_PER_LANE,
+    ARG_N_MATERIALS, ARG_PIXEL_LIST, ARG_N_LISTED, ARG_PIXEL_BEGIN, ARG_PIXEL_COUNT,
+    ARG_COUNT
+};
 
 /* Work-items a work-group, within the kernel's limit, and smaller for small images so that every
  * thread gets groups: on a CPU device, where a work-item is a packet of paths, 4 (measured against
@@ -129,6 +140,20 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
             sn_lights_free(&ls);
         }
     }
+    if (!bad) { /* per-pixel counts: written before each launch (else unread, the smallest buffers) */
+        size_t count_bytes = f->per_pixel_counts ? npix * sizeof(cl_uint) : 0;
+        bad = !(r->pixel_list = make_buffer(r, CL_MEM_READ_ONLY, count_bytes, NULL, "pixel list", err, errlen))
+              || !(r->pixel_begin = make_buffer(r, CL_MEM_READ_ONLY, count_bytes, NULL, "per-pixel sample", err, errlen))
+              || !(r->pixel_count = make_buffer(r, CL_MEM_READ_ONLY, count_bytes, NULL, "per-pixel count", err, errlen));
+        if (!bad && f->per_pixel_counts) {
+            r->pixel_spp = calloc(npix, sizeof *r->pixel_spp);
+            r->staging = malloc(3 * npix * sizeof *r->staging);
+            if (!r->pixel_spp || !r->staging) {
+                snprintf(err, errlen, "out of memory for the per-pixel sample counts");
+                bad = 1;
+            }
+        }
+    }
     if (!bad) {
         /* Zero the accumulators on the device: no host-side staging of a full-size buffer. */
         const cl_uint zero = 0;
@@ -144,26 +169,34 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
         return -1;
     }
     cl_float4 bg = {{(float)s->background[0], (float)s->background[1], (float)s->background[2], 0.0f}};
-    cl_uint a = 0;
-    rc = clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->accum);
-    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->geom);
-    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->prim_mat);
-    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->materials);
-    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->camera);
-    for (size_t i = 0; i < sizeof args / sizeof *args; ++i) rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_uint), &args[i]);
+    rc = clSetKernelArg(r->kernel, ARG_ACCUM, sizeof(cl_mem), &r->accum);
+    rc |= clSetKernelArg(r->kernel, ARG_GEOM, sizeof(cl_mem), &r->geom);
+    rc |= clSetKernelArg(r->kernel, ARG_PRIM_MAT, sizeof(cl_mem), &r->prim_mat);
+    rc |= clSetKernelArg(r->kernel, ARG_MATERIALS, sizeof(cl_mem), &r->materials);
+    rc |= clSetKernelArg(r->kernel, ARG_CAMERA, sizeof(cl_mem), &r->camera);
+    for (cl_uint i = 0; i < sizeof args / sizeof *args; ++i)
+        rc |= clSetKernelArg(r->kernel, ARG_N_SPHERE + i, sizeof(cl_uint), &args[i]);
     cl_uint seed = r->seed;
-    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_uint), &seed);
-    a += 2; /* sample_begin, sample_count: per launch */
-    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_uint), &r->max_depth);
-    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_float4), &bg);
-    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->stats);
+    rc |= clSetKernelArg(r->kernel, ARG_SEED, sizeof(cl_uint), &seed);
+    cl_uint none = 0; /* per launch (unread with per-pixel counts) */
+    rc |= clSetKernelArg(r->kernel, ARG_SAMPLE_BEGIN, sizeof(cl_uint), &none);
+    rc |= clSetKernelArg(r->kernel, ARG_SAMPLE_COUNT, sizeof(cl_uint), &none);
+    rc |= clSetKernelArg(r->kernel, ARG_MAX_DEPTH, sizeof(cl_uint), &r->max_depth);
+    rc |= clSetKernelArg(r->kernel, ARG_BACKGROUND, sizeof(cl_float4), &bg);
+    rc |= clSetKernelArg(r->kernel, ARG_STATS, sizeof(cl_mem), &r->stats);
     cl_uint n_lights = (cl_uint)r->n_lights;
-    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->lights);
-    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_uint), &n_lights);
-    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_float), &r->bg_prob);
-    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_mem), &r->prim_light);
-    a++; /* pixels_per_lane: per launch */
-    rc |= clSetKernelArg(r->kernel, a++, sizeof(cl_uint), &n_materials);
+    rc |= clSetKernelArg(r->kernel, ARG_LIGHTS, sizeof(cl_mem), &r->lights);
+    rc |= clSetKernelArg(r->kernel, ARG_N_LIGHTS, sizeof(cl_uint), &n_lights);
+    rc |= clSetKernelArg(r->kernel, ARG_BG_PROB, sizeof(cl_float), &r->bg_prob);
+    rc |= clSetKernelArg(r->kernel, ARG_PRIM_LIGHT, sizeof(cl_mem), &r->prim_light);
+    rc |= clSetKernelArg(r->kernel, ARG_N_MATERIALS, sizeof(cl_uint), &n_materials);
+    rc |= clSetKernelArg(r->kernel, ARG_PIXEL_LIST, sizeof(cl_mem), &r->pixel_list);
+    rc |= clSetKernelArg(r->kernel, ARG_N_LISTED, sizeof(cl_uint), &none);
+    rc |= clSetKernelArg(r->kernel, ARG_PIXEL_BEGIN, sizeof(cl_mem), &r->pixel_begin);
+    rc |= clSetKernelArg(r->kernel, ARG_PIXEL_COUNT, sizeof(cl_mem), &r->pixel_count);
+    cl_uint n_args = 0; /* the enum above against the kernel's own list */
+    if (clGetKernelInfo(r->kernel, CL_KERNEL_NUM_ARGS, sizeof n_args, &n_args, NULL) != CL_SUCCESS || n_args != ARG_COUNT)
+        rc |= CL_INVALID_KERNEL_ARGS;
     if (rc != CL_SUCCESS) {
         snprintf(err, errlen, "cannot set the kernel's arguments");
         sn_renderer_free(r);
@@ -171,10 +204,6 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     }
     return 0;
 }
-
-#define ARG_SAMPLE_BEGIN 12
-#define ARG_SAMPLE_COUNT 13
-#define ARG_PIXELS_PER_LANE 21
 
 /* Pixels each lane traces in turn: on a CPU device as many as leave 16 work-groups a compute unit
  * (up to 64), so that the idle tail of a packet, whose lanes finish their paths at different steps,
@@ -190,17 +219,11 @@ static cl_uint pixels_per_lane(const SnRenderer *r, size_t npix)
     return p < 1 ? 1 : p > SN_PIXELS_PER_LANE_MAX ? SN_PIXELS_PER_LANE_MAX : (cl_uint)p;
 }
 
-int sn_renderer_pass(SnRenderer *r, uint32_t samples, char *err, size_t errlen)
+/* One launch over `items` pixels (or list entries) with the sample arguments set (uniform, or the
+ * per-pixel buffers written). */
+static int launch(SnRenderer *r, cl_int rc, size_t items, char *err, size_t errlen)
 {
-    uint64_t begin = r->sample_offset + r->spp_done;
-    if (begin + samples > 0xffffffffull) {
-        snprintf(err, errlen, "sample index would pass 2^32 - 1");
-        return -1;
-    }
-    cl_uint b = (cl_uint)begin, n = samples;
-    cl_int rc = clSetKernelArg(r->kernel, ARG_SAMPLE_BEGIN, sizeof b, &b);
-    rc |= clSetKernelArg(r->kernel, ARG_SAMPLE_COUNT, sizeof n, &n);
-    size_t npix = (size_t)r->width * (size_t)r->height;
+    size_t npix = items;
     cl_uint ppl = pixels_per_lane(r, npix);
     size_t per_item = (size_t)r->lanes * ppl;
     size_t packets = (npix + per_item - 1) / per_item, local = local_size_for(r, packets);
@@ -215,8 +238,73 @@ int sn_renderer_pass(SnRenderer *r, uint32_t samples, char *err, size_t errlen)
         snprintf(err, errlen, "render launch failed on %s: %s", r->cl->name, sn_cl_error_name(rc));
         return -1;
     }
-    r->spp_done += samples;
     return 0;
+}
+
+/* A launch with per-pixel counts: add[i] samples to pixel i, or `uniform` to every pixel when add
+ * is NULL; the pixels in the order of `list` (n entries; NULL: every pixel in row-major order).
+ * The device gets, per entry, the pixel, its first sample index and its count. */
+static int pass_per_pixel(SnRenderer *r, const uint32_t *add, uint32_t uniform, const uint32_t *list, size_t n,
+                          char *err, size_t errlen)
+{
+    size_t npix = (size_t)r->width * (size_t)r->height;
+    uint64_t most = 0, total = 0;
+    uint32_t *pixels = r->staging, *begins = r->staging + npix, *counts = r->staging + 2 * npix;
+    if (!list) n = npix;
+    for (size_t e = 0; e < n; ++e) {
+        uint32_t p = list ? list[e] : (uint32_t)e, k = add ? add[p] : uniform;
+        uint64_t end = (uint64_t)r->pixel_spp[p] + k;
+        most = end > most ? end : most;
+        total += k;
+        pixels[e] = p;
+        begins[e] = (uint32_t)(r->sample_offset + r->pixel_spp[p]);
+        counts[e] = k;
+    }
+    for (size_t p = 0; list && p < npix; ++p) /* pixels not listed keep their counts */
+        most = r->pixel_spp[p] > most ? r->pixel_spp[p] : most;
+    if (r->sample_offset + most > 0xffffffffull) {
+        snprintf(err, errlen, "sample index would pass 2^32 - 1");
+        return -1;
+    }
+    if (total == 0) return 0; /* nothing to trace (and OpenCL has no empty launch) */
+    size_t bytes = n * sizeof(cl_uint);
+    cl_uint listed = (cl_uint)n;
+    cl_int rc = clEnqueueWriteBuffer(r->cl->queue, r->pixel_list, CL_FALSE, 0, bytes, pixels, 0, NULL, NULL);
+    rc |= clEnqueueWriteBuffer(r->cl->queue, r->pixel_begin, CL_FALSE, 0, bytes, begins, 0, NULL, NULL);
+    rc |= clEnqueueWriteBuffer(r->cl->queue, r->pixel_count, CL_FALSE, 0, bytes, counts, 0, NULL, NULL);
+    rc |= clSetKernelArg(r->kernel, ARG_N_LISTED, sizeof listed, &listed);
+    if (launch(r, rc, n, err, errlen)) return -1; /* its clFinish also ends the writes */
+    for (size_t e = 0; e < n; ++e) r->pixel_spp[pixels[e]] += counts[e];
+    r->spp_done = most;
+    r->samples_done += total;
+    return 0;
+}
+
+int sn_renderer_pass(SnRenderer *r, uint32_t samples, char *err, size_t errlen)
+{
+    if (r->pixel_spp) return pass_per_pixel(r, NULL, samples, NULL, 0, err, errlen);
+    uint64_t begin = r->sample_offset + r->spp_done;
+    if (begin + samples > 0xffffffffull) {
+        snprintf(err, errlen, "sample index would pass 2^32 - 1");
+        return -1;
+    }
+    cl_uint b = (cl_uint)begin, n = samples;
+    cl_int rc = clSetKernelArg(r->kernel, ARG_SAMPLE_BEGIN, sizeof b, &b);
+    rc |= clSetKernelArg(r->kernel, ARG_SAMPLE_COUNT, sizeof n, &n);
+    if (launch(r, rc, (size_t)r->width * (size_t)r->height, err, errlen)) return -1;
+    r->spp_done += samples;
+    r->samples_done += (uint64_t)samples * (uint64_t)r->width * (uint64_t)r->height;
+    return 0;
+}
+
+int sn_renderer_pass_counts(SnRenderer *r, const uint32_t *add, const uint32_t *list, size_t n, char *err,
+                            size_t errlen)
+{
+    if (!r->pixel_spp) {
+        snprintf(err, errlen, "per-pixel sample counts need a renderer built for them");
+        return -1;
+    }
+    return pass_per_pixel(r, add, 0, list, n, err, errlen);
 }
 
 /* Reads the accumulators back in strips of at most SN_READ_STRIP pixels, so host memory for an
@@ -297,21 +385,28 @@ static int for_each_strip(SnRenderer *r, int squares,
 
 typedef struct {
     float *rgb, *var;
-    uint64_t spp;
+    uint32_t *spp_out;        /* the image's counts (NULL: not wanted) */
+    uint64_t spp;             /* every pixel's count, or: */
+    const uint32_t *pixel_spp; /* each pixel's (NULL: uniform) */
 } MeanOut;
 
 static void strip_to_mean(void *user, size_t first, size_t n, const double *sums, const double *sq)
 {
     MeanOut *m = user;
-    double inv = m->spp ? 1.0 / (double)m->spp : 0.0;
-    for (size_t k = 0; k < 3 * n; ++k) m->rgb[3 * first + k] = (float)(sums[k] * inv);
-    if (m->var)
-        for (size_t k = 0; k < 3 * n; ++k) m->var[3 * first + k] = (float)sn_var_of_mean(sums[k], sq[k], m->spp);
+    for (size_t i = 0; i < n; ++i) {
+        uint64_t spp = m->pixel_spp ? m->pixel_spp[first + i] : m->spp;
+        double inv = spp ? 1.0 / (double)spp : 0.0;
+        for (size_t k = 3 * i; k < 3 * i + 3; ++k) {
+            m->rgb[3 * first + k] = (float)(sums[k] * inv);
+            if (m->var) m->var[3 * first + k] = (float)sn_var_of_mean(sums[k], sq[k], spp);
+        }
+        if (m->spp_out) m->spp_out[first + i] = (uint32_t)spp;
+    }
 }
 
 int sn_renderer_read(SnRenderer *r, SnImage *img, char *err, size_t errlen)
 {
-    MeanOut m = {img->rgb, img->var, r->spp_done};
+    MeanOut m = {img->rgb, img->var, img->spp, r->spp_done, r->pixel_spp};
     return for_each_strip(r, img->var != NULL, strip_to_mean, &m, err, errlen);
 }
 
@@ -327,7 +422,17 @@ static void strip_to_sums(void *user, size_t first, size_t n, const double *sums
 
 int sn_renderer_add_to_sums(SnRenderer *r, SnSums *s, char *err, size_t errlen)
 {
+    size_t npix = (size_t)r->width * (size_t)r->height;
+    if (r->pixel_spp && !s->n) { /* the first part with its own counts: every pixel had s->spp so far */
+        if (!(s->n = malloc(npix * sizeof *s->n))) {
+            snprintf(err, errlen, "out of memory for the per-pixel sample counts");
+            return -1;
+        }
+        for (size_t p = 0; p < npix; ++p) s->n[p] = s->spp;
+    }
     if (for_each_strip(r, 1, strip_to_sums, s, err, errlen)) return -1;
+    if (s->n)
+        for (size_t p = 0; p < npix; ++p) s->n[p] += r->pixel_spp ? r->pixel_spp[p] : r->spp_done;
     s->spp += r->spp_done;
     return 0;
 }
@@ -373,7 +478,9 @@ int sn_renderer_lane_slots(SnRenderer *r, uint64_t *slots, char *err, size_t err
 void sn_renderer_free(SnRenderer *r)
 {
     cl_mem *bufs[] = {&r->accum, &r->geom, &r->prim_mat, &r->materials, &r->camera, &r->stats,
-                      &r->lights, &r->prim_light};
+                      &r->lights, &r->prim_light, &r->pixel_list, &r->pixel_begin, &r->pixel_count};
+    free(r->pixel_spp);
+    free(r->staging);
     for (size_t i = 0; i < sizeof bufs / sizeof *bufs; ++i)
         if (*bufs[i]) clReleaseMemObject(*bufs[i]);
     if (r->kernel) clReleaseKernel(r->kernel);

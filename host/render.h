@@ -31,7 +31,13 @@ typedef struct {
     uint32_t seed;
     uint32_t max_depth;
     uint64_t sample_offset; /* first sample index of this render */
-    uint64_t spp_done;      /* samples per pixel accumulated so far */
+    uint64_t spp_done;      /* samples per pixel accumulated so far (per-pixel counts: the largest) */
+    /* Per-pixel counts (features->per_pixel_counts): each pixel's samples so far, on the host;
+     * the buffers of the launch's per-pixel first sample index and count. NULL otherwise. */
+    uint32_t *pixel_spp;
+    uint32_t *staging;      /* a launch's list: pixels, first sample indices, counts */
+    cl_mem pixel_list, pixel_begin, pixel_count;
+    uint64_t samples_done;  /* samples accumulated so far, all pixels together */
     double kernel_seconds;  /* wall time spent in launches */
     double build_seconds;
     size_t device_bytes;    /* every buffer this renderer allocated on the device */
@@ -52,8 +58,15 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *scene, const SnFeat
                      const char *kernel_dir, char *err, size_t errlen);
 /* Adds `samples` samples per pixel (one launch, waited for). */
 int sn_renderer_pass(SnRenderer *r, uint32_t samples, char *err, size_t errlen);
+/* With per-pixel counts: adds add[i] samples to pixel i (row-major; one launch, waited for), each
+ * pixel's next ones in its own sequence, so a pixel's sums depend only on its total count. The
+ * pixels are traced in the order of list (n entries; NULL: all, row-major), pixels not in it get
+ * none: pixels of alike counts next to each other keep the lanes of a packet equally busy. */
+int sn_renderer_pass_counts(SnRenderer *r, const uint32_t *add, const uint32_t *list, size_t n, char *err,
+                            size_t errlen);
 /* The mean of the samples so far (zeros before any). img must be allocated at the render size;
- * when img->var is allocated too, it gets each pixel's variance of the mean (sn_var_of_mean). */
+ * when img->var is allocated too, it gets each pixel's variance of the mean (sn_var_of_mean);
+ * when img->spp is, each pixel's count. */
 int sn_renderer_read(SnRenderer *r, SnImage *img, char *err, size_t errlen);
 /* The raw sums of the samples so far (not the mean) for pixels [first, first + count) in
  * row-major order: out gets 3*count doubles, R, G, B, each the device's sum plus its
@@ -63,9 +76,14 @@ int sn_renderer_read_sums(SnRenderer *r, size_t first, size_t count, double *out
  * doubles, likewise); either output may be NULL. */
 int sn_renderer_read_moments(SnRenderer *r, size_t first, size_t count, double *sums, double *squares, char *err,
                              size_t errlen);
-/* Adds the sums and sums of squares of every pixel to s (of the render's size) and spp_done to
- * s->spp. */
+/* Adds the sums and sums of squares of every pixel to s (of the render's size), spp_done to
+ * s->spp, and with per-pixel counts each pixel's to s->n. */
 int sn_renderer_add_to_sums(SnRenderer *r, SnSums *s, char *err, size_t errlen);
+/* Samples per pixel so far: every pixel's, or with per-pixel counts their mean, rounded down. */
+static inline uint64_t sn_renderer_spp(const SnRenderer *r)
+{
+    return r->pixel_spp ? r->samples_done / ((uint64_t)r->width * (uint64_t)r->height) : r->spp_done;
+}
 /* Non-finite samples the kernel counted (and dropped) so far. */
 int sn_renderer_nonfinite(SnRenderer *r, uint64_t *count, char *err, size_t errlen);
 /* Rays the kernel traced so far: path segments (camera rays and rays leaving scattering events)

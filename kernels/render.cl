@@ -184,14 +184,51 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
                         const uint max_depth, const float4 background_f,
                         __global uint *stats, __global const SnLight *light_list, const uint n_lights,
                         const float bg_prob, __global const uint *prim_light, const uint pixels_per_lane,
-                        const uint n_materials)
+                        const uint n_materials, __global const uint *pixel_list, const uint n_listed,
+                        __global const uint *pixel_begin, __global const uint *pixel_count)
 {
-    uint npix = width * height;
+    /* A lane's items: its pixels, or with per-pixel counts the entries of the host's list (each a
+     * pixel, its first sample index and its count this launch), ordered by count so that the lanes
+     * of a packet get alike amounts of work. */
+#ifdef SN_PER_PIXEL_COUNTS
+    uint n_items = n_listed;
+    (void)sample_begin; (void)sample_count;
+#else
+    uint n_items = width * height;
+    (void)pixel_list; (void)n_listed; (void)pixel_begin; (void)pixel_count;
+#endif
     luint first = (luint)(get_global_id(0) * SN_LANES * pixels_per_lane) + LANE_ID;
-    luint slot = 0u; /* which of the lane's pixels: first + slot * SN_LANES */
-    lint valid = first < npix; /* lanes past the image's end idle along */
+    luint slot = 0u; /* which of the lane's items: first + slot * SN_LANES */
+    luint item = first;
+    lint valid = first < n_items; /* lanes past the last item idle along */
     if (!LANY(valid)) return;
-    luint pix = ISEL(0u, first, valid);
+#ifdef SN_PER_PIXEL_COUNTS
+    /* item's pixel, first sample and count into the lanes of m */
+#define SN_LOAD_ITEM(m)                                                                                  \
+    do {                                                                                                 \
+        luint i_ = ISEL(0u, item, m);                                                                    \
+        pix = ISEL(pix, gather_uint(pixel_list, i_), m);                                                 \
+        begin = ISEL(begin, gather_uint(pixel_begin, i_), m);                                            \
+        count = ISEL(count, gather_uint(pixel_count, i_), m);                                            \
+    } while (0)
+    /* the lanes of m whose item has no samples this launch move on to their next (a round's last
+     * launches leave some pixels done); those without one leave m and `valid` */
+#define SN_SKIP_EMPTY(m)                                                                                 \
+    for (lint s_ = (m) & (count == 0u); LANY(s_); s_ = (m) & (count == 0u)) {                            \
+        slot += USEL(0u, 1u, s_);                                                                        \
+        item = first + slot * SN_LANES;                                                                  \
+        lint ok_ = s_ & (slot < pixels_per_lane) & (item < n_items);                                     \
+        valid = (valid & !s_) | ok_;                                                                     \
+        (m) = ((m) & !s_) | ok_;                                                                         \
+        SN_LOAD_ITEM(ok_);                                                                               \
+    }
+    luint pix = 0u, begin = 0u, count = 0u;
+    SN_LOAD_ITEM(valid);
+    SN_SKIP_EMPTY(valid);
+    if (!LANY(valid)) return;
+#else
+    luint pix = ISEL(0u, first, valid), begin = sample_begin, count = sample_count;
+#endif
     luint px = pix % width, py = pix / width;
     Scene sc = scene_make(geom, prim_mat, mats, n_materials, n_sphere, n_plane, n_cylinder, n_frustum);
 #ifdef SN_HAS_NEE
@@ -220,8 +257,8 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
     p.prev_p = p.o;
 #endif
     p.depth = p.sample = 0u;
-    RngKey key = {pix, (luint)sample_begin, seed};
-    lmask active = I2M(valid) & UMASK(sample_count > 0u);
+    RngKey key = {pix, begin, seed};
+    lmask active = I2M(valid & (count > 0u));
     path_start(&p, active, cam, px, py, key, width, height);
     while (LANY(active)) {
         ++steps;
@@ -240,7 +277,7 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
         compensated_add(&qg, &kg, L.y * L.y, ended);
         compensated_add(&qb, &kb, L.z * L.z, ended);
         p.sample += LCOUNT(ended);
-        lint done = M2I(ended) & (p.sample == sample_count); /* the pixel has its samples: on to the next */
+        lint done = M2I(ended) & (p.sample == count); /* the pixel has its samples: on to the next */
         if (LANY(done)) {
             /* each finished lane's 12 accumulators under one branch: a branch a lane and value (the
              * lanes that finish are random) mispredicted often enough to cost ~20% at 1 spp a launch */
@@ -255,10 +292,15 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
             SN_FOR_LANES(SN_STORE_LANE)
 #undef SN_STORE_LANE
             slot += USEL(0u, 1u, done);
-            luint np = first + slot * SN_LANES;
-            lint more = done & (slot < pixels_per_lane) & (np < npix);
+            item = first + slot * SN_LANES;
+            lint more = done & (slot < pixels_per_lane) & (item < n_items);
             valid = (valid & !done) | more;
-            pix = ISEL(pix, np, more);
+#ifdef SN_PER_PIXEL_COUNTS
+            SN_LOAD_ITEM(more);
+            SN_SKIP_EMPTY(more);
+#else
+            pix = ISEL(pix, item, more);
+#endif
             px = pix % width;
             py = pix / width;
             key.pixel = pix;
@@ -271,9 +313,9 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
             qb = LSEL(qb, gather_real(acq, at + 2u), I2M(more)); kr = LSEL(kr, gather_real(cmq, at), I2M(more));
             kg = LSEL(kg, gather_real(cmq, at + 1u), I2M(more)); kb = LSEL(kb, gather_real(cmq, at + 2u), I2M(more));
         }
-        lmask next = ended & I2M(valid & (p.sample < sample_count));
+        lmask next = ended & I2M(valid & (p.sample < count));
         active = (active & !ended) | next;
-        key.sample = sample_begin + p.sample;
+        key.sample = begin + p.sample;
         if (LANY(next)) path_start(&p, next, cam, px, py, key, width, height);
     }
     uint nf = lsum_u(nonfinite);

@@ -160,16 +160,22 @@ add_test(NAME estimate_vs_truth COMMAND test_estimate "${CMAKE_SOURCE_DIR}/scene
 add_test(NAME target_error COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_target.sh" $<TARGET_FILE:snell>
          $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes")
 
+# Issue 14: adaptive sampling's plan (no device) and the renders it drives.
+snell_test(test_adaptive_plan)
+add_test(NAME adaptive_plan COMMAND test_adaptive_plan)
+add_test(NAME adaptive_render COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_adaptive.sh" $<TARGET_FILE:snell>
+         $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes")
+
 # Labels: `ctest -L unit` is the fast tier for the edit-compile-test loop (host code only, no
 # OpenCL device, a few seconds); `device` renders through PoCL; `slow` runs a minute or so; `mpi`
 # needs mpirun; `fuzz` is the fuzzer. The whole suite stays the CI gate. A test added without a
 # label here is still run by `ctest`.
 set_property(TEST test_image test_metrics test_reference cmd_helpers test_merge compare fit fuzz_regressions
-             APPEND PROPERTY LABELS unit)
+             adaptive_plan APPEND PROPERTY LABELS unit)
 foreach(t render_properties cli merge_cli fresnel_snell materials specialized_equals_all_features
           lanes_equal_scalar float_vs_double analysis_cli intersect_vs_reference nee_unbiased stability_suite
           stability_self_check hostile_scenes no_fp64_device estimate_vs_truth target_error nee_shapes nee_inside
-          nee_disk_irradiance)
+          nee_disk_irradiance adaptive_render)
   if(TEST ${t})
     set_property(TEST ${t} APPEND PROPERTY LABELS device)
   endif()

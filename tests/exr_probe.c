@@ -1,8 +1,13 @@
 /* exr_probe.c — prints an EXR's size, snell header and pixel statistics, for shell tests; a second
- * line the variance layer's mean and the estimated error (snell:estRMSE, snell:estRelMSE). */
+ * line the variance layer's mean and the estimated error (snell:estRMSE, snell:estRelMSE); a third
+ * the spp channel's mean, least and largest count ("none" without one) and a hash of every pixel
+ * value's bits (R, G, B, the variance layer, the counts), for tests of bit equality; with a variance
+ * layer, a fourth: the ideal relMSE gain of adaptive sampling on the image (adaptive.h). */
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 
+#include "adaptive.h"
 #include "image.h"
 
 int main(int argc, char **argv)
@@ -41,6 +46,26 @@ int main(int argc, char **argv)
         printf(" est_rmse=%.6g est_relmse=%.6g\n", m.est_rmse, m.est_relmse);
     else
         printf(" est=none\n");
+    size_t npix = (size_t)img.width * (size_t)img.height;
+    uint64_t h = 14695981039346656037ull; /* FNV-1a over the bytes of every plane */
+    const unsigned char *planes[3] = {(const unsigned char *)img.rgb, (const unsigned char *)img.var,
+                                      (const unsigned char *)img.spp};
+    size_t bytes[3] = {npix * 3 * sizeof(float), npix * 3 * sizeof(float), npix * sizeof(uint32_t)};
+    for (int k = 0; k < 3; ++k)
+        for (size_t i = 0; planes[k] && i < bytes[k]; ++i) h = (h ^ planes[k][i]) * 1099511628211ull;
+    if (img.spp) {
+        double total = 0;
+        uint32_t lo = UINT32_MAX, hi = 0;
+        for (size_t i = 0; i < npix; ++i) {
+            total += img.spp[i];
+            lo = img.spp[i] < lo ? img.spp[i] : lo;
+            hi = img.spp[i] > hi ? img.spp[i] : hi;
+        }
+        printf("spp_mean=%.6f spp_min=%u spp_max=%u", total / (double)npix, lo, hi);
+    } else
+        printf("spp_channel=none");
+    printf(" hash=%016llx\n", (unsigned long long)h);
+    if (img.var) printf("ideal_gain=%.4f\n", sn_adaptive_ideal_gain(&img, m.spp));
     sn_image_free(&img);
     return 0;
 }

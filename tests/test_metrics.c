@@ -163,7 +163,7 @@ static void test_size_mismatch(void)
     CHECK(sn_metrics_diff_png(&a, &b, "/nonexistent/never.png", err, sizeof err) == -1,
           "mismatched diff written");
     CHECK(strstr(err, "2x1") && strstr(err, "1x2"), "diff message: %s", err);
-    SnImage empty = {0, 0, NULL, NULL};
+    SnImage empty = {0};
     CHECK(sn_metrics_compute(&a, &empty, &m, err, sizeof err) == -1, "empty image compared");
     sn_image_free(&a);
     sn_image_free(&b);

@@ -1,0 +1,242 @@
+/* adaptive.c — adaptive sampling's plan (see adaptive.h).
+ *
+ * The image's relMSE is mean_i(q_i / n_i) with q_i pixel i's per-sample relative variance (its
+ * channels' sample variance over b^2 + 0.01^2, b the limit, averaged over R, G, B: `snell
+ * compare`'s relmse) and n_i its samples; for a fixed total, n_i proportional to sqrt(q_i)
+ * minimises it (Lagrange), a gain of mean(q)/mean(sqrt q)^2 over uniform sampling.
+ *
+ * Unbiased: pixel i's weight is estimated from its 8 neighbours' samples, never its own. A count
+ * chosen from a pixel's own samples biases its mean: a pixel that met a firefly early gets many
+ * more samples, which dilute it, one that has not met it yet gets few — measured on the refraction
+ * scene's caustic at 64 spp, the image's mean fell 1.6% (24 standard errors) below the reference
+ * when the weight included the pixel itself, and the relMSE "gain" (3.9x at equal spp) was mostly
+ * that bias. Since each pixel's random numbers are its own streams, a count that depends only on
+ * other pixels' samples is independent of the pixel's samples, and its mean stays unbiased (only
+ * the plan's image-wide sums and the rounding's carry, +-1 sample, see the pixel at all). The
+ * neighbours' q use their own means in the denominator (estimate.c's robust limit would look at
+ * pixel i again); caustics, glass and penumbrae are larger than a pixel, so the neighbourhood
+ * tells the pixel's noise well (1.6x at equal spp on that caustic, unbiased).
+ *
+ * Then, because a few samples make a poor estimate of a variance, the weight sqrt(q) is kept
+ * within [SN_ADAPTIVE_FLOOR, SN_ADAPTIVE_CEIL] times its mean, so no region starves (its estimate
+ * would never be corrected) and none takes the whole round. Each pixel's target is its share of
+ * all samples after the round; the round gives each pixel its shortfall, scaled to the round's
+ * budget (pixels already past their share get none), and rounds the shares by carrying the
+ * remainder along the row-major order, so they add up to the budget exactly. Everything is
+ * sequential double arithmetic: the same sums give the same plan. */
+#include "adaptive.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "estimate.h"
+#include "metrics.h"
+
+#define SN_ADAPTIVE_FLOOR 0.1
+#define SN_ADAPTIVE_CEIL 8.0
+
+/* Pixel (x, y)'s per-sample relative variance, averaged over its channels, over b^2 + 0.01^2:
+ * b its own mean (own: the plan), or estimate.c's robust limit (the ideal gain's figure). */
+static double rel_variance(const SnImage *img, int x, int y, uint64_t n, int own)
+{
+    const double eps2 = SN_METRICS_REL_EPSILON * SN_METRICS_REL_EPSILON;
+    size_t p = (size_t)y * (size_t)img->width + (size_t)x;
+    double q = 0.0;
+    for (int c = 0; c < 3; ++c) {
+        double v = img->var[3 * p + (size_t)c], b = own ? img->rgb[3 * p + (size_t)c] : sn_estimate_limit(img, x, y, c);
+        if (isfinite(v) && isfinite(b)) q += v * (double)n / (b * b + eps2);
+    }
+    return q / 3.0;
+}
+
+int sn_adaptive_plan(const SnImage *img, uint64_t budget, uint32_t *add)
+{
+    int w = img->width, h = img->height;
+    size_t npix = (size_t)w * (size_t)h;
+    double *q = malloc(npix * sizeof *q), *wt = malloc(npix * sizeof *wt);
+    if (!q || !wt) {
+        free(q);
+        free(wt);
+        return -1;
+    }
+    uint64_t have = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            size_t p = (size_t)y * (size_t)w + (size_t)x;
+            q[p] = rel_variance(img, x, y, img->spp[p], 1);
+            have += img->spp[p];
+        }
+    double sum_w = 0.0;
+    for (int y = 0; y < h; ++y) {
+        double row = 0.0;
+        for (int x = 0; x < w; ++x) {
+            double s = 0.0;
+            int k = 0;
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) {
+                    int u = x + dx, v = y + dy;
+                    if ((dx == 0 && dy == 0) || u < 0 || v < 0 || u >= w || v >= h) continue; /* not its own */
+                    s += q[(size_t)v * (size_t)w + (size_t)u];
+                    ++k;
+                }
+            double r = k ? sqrt(s / k) : 0.0; /* a 1x1 image has no neighbours: uniform */
+            wt[(size_t)y * (size_t)w + (size_t)x] = r;
+            row += r;
+        }
+        sum_w += row;
+    }
+    double mean_w = sum_w / (double)npix;
+    double lo = SN_ADAPTIVE_FLOOR * mean_w, hi = SN_ADAPTIVE_CEIL * mean_w;
+    sum_w = 0.0;
+    for (size_t p = 0; p < npix; ++p) {
+        /* no noise measured anywhere (a black image): every pixel alike */
+        wt[p] = mean_w > 0.0 ? fmin(fmax(wt[p], lo), hi) : 1.0;
+        sum_w += wt[p];
+    }
+    double after = (double)(have + budget), need_total = 0.0;
+    for (size_t p = 0; p < npix; ++p) { /* q now holds each pixel's shortfall */
+        double need = after * wt[p] / sum_w - (double)img->spp[p];
+        q[p] = need > 0.0 ? need : 0.0;
+        need_total += q[p];
+    }
+    /* the shortfalls add up to at least the budget (the targets add up to have + budget) */
+    double scale = need_total > 0.0 ? (double)budget / need_total : 0.0, carried = 0.0;
+    uint64_t given = 0;
+    for (size_t p = 0; p < npix; ++p) {
+        carried += q[p] * scale;
+        uint64_t upto = p + 1 == npix ? budget : (uint64_t)llround(carried);
+        if (upto > budget) upto = budget;
+        if (upto < given) upto = given;
+        uint64_t a = upto - given;
+        add[p] = a > UINT32_MAX ? UINT32_MAX : (uint32_t)a;
+        given += add[p];
+    }
+    free(q);
+    free(wt);
+    return 0;
+}
+
+double sn_adaptive_ideal_gain(const SnImage *img, uint64_t spp)
+{
+    double sq = 0.0, s = 0.0;
+    size_t npix = (size_t)img->width * (size_t)img->height;
+    for (int y = 0; y < img->height; ++y)
+        for (int x = 0; x < img->width; ++x) {
+            size_t p = (size_t)y * (size_t)img->width + (size_t)x;
+            double q = rel_variance(img, x, y, img->spp ? img->spp[p] : spp, 0);
+            sq += q;
+            s += sqrt(q);
+        }
+    double mean_r = s / (double)npix;
+    return mean_r > 0.0 ? (sq / (double)npix) / (mean_r * mean_r) : 1.0;
+}
+
+int sn_adaptive_init(SnAdaptive *ad, const SnRenderer *r, uint64_t spp_target, char *err, size_t errlen)
+{
+    memset(ad, 0, sizeof *ad);
+    ad->npix = (size_t)r->width * (size_t)r->height;
+    ad->target = spp_target * ad->npix;
+    ad->plan = malloc(ad->npix * sizeof *ad->plan);
+    ad->left = calloc(ad->npix, sizeof *ad->left);
+    ad->add = malloc(ad->npix * sizeof *ad->add);
+    ad->list = malloc(ad->npix * sizeof *ad->list);
+    int bad = !ad->plan || !ad->left || !ad->add || !ad->list || sn_image_alloc(&ad->est, r->width, r->height) ||
+              sn_image_alloc_var(&ad->est) || sn_image_alloc_spp(&ad->est);
+    if (bad) {
+        sn_adaptive_free(ad);
+        snprintf(err, errlen, "out of memory for adaptive sampling's plan (%dx%d)", r->width, r->height);
+        return -1;
+    }
+    /* the uniform start: SN_ADAPTIVE_START_SPP a pixel, or the whole target when it is less */
+    uint64_t start = SN_ADAPTIVE_START_SPP;
+    if (spp_target && spp_target < start) start = spp_target;
+    ad->round_end = start * ad->npix;
+    return 0;
+}
+
+void sn_adaptive_free(SnAdaptive *ad)
+{
+    free(ad->plan);
+    free(ad->left);
+    free(ad->add);
+    free(ad->list);
+    sn_image_free(&ad->est);
+    memset(ad, 0, sizeof *ad);
+}
+
+int sn_adaptive_done(const SnAdaptive *ad, const SnRenderer *r)
+{
+    return ad->target && r->samples_done >= ad->target;
+}
+
+/* The bucket of a count in the list's order: 0 for none, then 1/8 octave each (monotonic). */
+static size_t count_bucket(uint32_t n) { return n ? 1 + (size_t)(8.0 * log2((double)n)) : 0; }
+
+/* Plans the round after the one that just ended: read the image, and give the next round's
+ * samples by the plan. 0 ok (nothing planned at the target), -1 with err. */
+static int plan_round(SnAdaptive *ad, SnRenderer *r, char *err, size_t errlen)
+{
+    uint64_t mean_spp = ad->round_end / ad->npix;
+    uint64_t next = (uint64_t)ceil((double)mean_spp * SN_ADAPTIVE_GROWTH) * ad->npix;
+    if (ad->target && next > ad->target) next = ad->target;
+    if (next <= r->samples_done) return 0;
+    if (sn_renderer_read(r, &ad->est, err, errlen)) return -1;
+    ad->round_size = next - r->samples_done;
+    if (sn_adaptive_plan(&ad->est, ad->round_size, ad->plan)) {
+        snprintf(err, errlen, "out of memory planning adaptive sampling");
+        return -1;
+    }
+    memcpy(ad->left, ad->plan, ad->npix * sizeof *ad->left);
+    /* the round's pixels by count, largest first, in buckets of 1/8 octave (a counting sort,
+     * stable): neighbours in the list share a packet, so its lanes get alike work (with the
+     * pixels in row-major order, lane occupancy fell from 95% to 78% on the refraction scene), the
+     * heaviest packets start first, and within a bucket the pixels keep their row-major order, so
+     * a packet's rays stay coherent */
+    uint32_t most = 0;
+    for (size_t i = 0; i < ad->npix; ++i) most = ad->plan[i] > most ? ad->plan[i] : most;
+    size_t top = count_bucket(most);
+    size_t *start = calloc(top + 2, sizeof *start);
+    if (!start) {
+        snprintf(err, errlen, "out of memory planning adaptive sampling");
+        return -1;
+    }
+    for (size_t i = 0; i < ad->npix; ++i) start[top - count_bucket(ad->plan[i]) + 1]++;
+    for (size_t k = 1; k <= top + 1; ++k) start[k] += start[k - 1];
+    for (size_t i = 0; i < ad->npix; ++i) ad->list[start[top - count_bucket(ad->plan[i])]++] = (uint32_t)i;
+    free(start);
+    ad->listed = ad->npix;
+    while (ad->listed > 0 && ad->plan[ad->list[ad->listed - 1]] == 0) ad->listed--;
+    ad->round_end = next;
+    ad->rounds++;
+    return 0;
+}
+
+int sn_adaptive_pass(SnAdaptive *ad, SnRenderer *r, uint32_t mean_spp, int *round_ended, char *err, size_t errlen)
+{
+    if (round_ended) *round_ended = 0;
+    if (mean_spp == 0 || sn_adaptive_done(ad, r)) return sn_renderer_pass(r, 0, err, errlen);
+    if (ad->rounds == 0) { /* the uniform start */
+        uint64_t left = ad->round_end / ad->npix - r->spp_done;
+        uint32_t n = left < mean_spp ? (uint32_t)left : mean_spp;
+        if (n && sn_renderer_pass(r, n, err, errlen)) return -1;
+        if (r->samples_done >= ad->round_end) {
+            ad->rounds = 1; /* the next pass plans the first adaptive round */
+            if (round_ended) *round_ended = 1;
+        }
+        return 0;
+    }
+    if (r->samples_done >= ad->round_end && plan_round(ad, r, err, errlen)) return -1;
+    if (r->samples_done >= ad->round_end) return sn_renderer_pass(r, 0, err, errlen); /* at the target */
+    /* a slice of every pixel's plan: mean_spp out of the round's mean, at least one sample */
+    double frac = (double)mean_spp * (double)ad->npix / (double)ad->round_size;
+    for (size_t i = 0; i < ad->npix; ++i) {
+        double want = ceil((double)ad->plan[i] * frac);
+        ad->add[i] = want >= (double)ad->left[i] ? ad->left[i] : (uint32_t)want;
+    }
+    if (sn_renderer_pass_counts(r, ad->add, ad->list, ad->listed, err, errlen)) return -1;
+    for (size_t i = 0; i < ad->npix; ++i) ad->left[i] -= ad->add[i];
+    if (r->samples_done >= ad->round_end && round_ended) *round_ended = 1;
+    return 0;
+}
