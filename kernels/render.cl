@@ -161,15 +161,18 @@ inline void stat_add64(__global uint *c, uint n)
     if (old + n < old) atomic_inc(&c[1]);
 }
 
-/* Neumaier's compensated sum of one component in the lanes of m: (sum, comp) += x. */
-inline void compensated_add(lreal *sum, lreal *comp, lreal x, lmask m)
+/* Neumaier's compensated sum of one component: (sum, comp) += x, for x >= 0 and sum >= 0 (radiance:
+ * the loader admits no negative colour or emission, and non-finite samples are zeroed), so the
+ * larger of the two needs no fabs. A lane that adds nothing adds x = +0, which leaves both exactly
+ * as they are (sum is never -0): no masks. */
+inline void compensated_add(lreal *sum, lreal *comp, lreal x)
 {
     lreal s = *sum;
     lreal t = s + x;
-    lmask sum_big = fabs(s) >= fabs(x);
+    lmask sum_big = s >= x;
     lreal big = LSEL(x, s, sum_big), small = LSEL(s, x, sum_big);
-    *comp = LSEL(*comp, *comp + ((big - t) + small), m);
-    *sum = LSEL(s, t, m);
+    *comp += (big - t) + small;
+    *sum = t;
 }
 
 #pragma clang attribute pop /* real.cl: the helpers end here */
@@ -269,13 +272,13 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
         vec3 L = p.L;
         lmask bad = ended & !(isfinite(L.x) & isfinite(L.y) & isfinite(L.z));
         nonfinite += LCOUNT(bad);
-        L = vsel(L, v3s(R(0.0)), bad);
-        compensated_add(&sr, &cr, L.x, ended);
-        compensated_add(&sg, &cg, L.y, ended);
-        compensated_add(&sb, &cb, L.z, ended);
-        compensated_add(&qr, &kr, L.x * L.x, ended); /* the squares, for the pixel's variance */
-        compensated_add(&qg, &kg, L.y * L.y, ended);
-        compensated_add(&qb, &kb, L.z * L.z, ended);
+        L = vsel(v3s(R(0.0)), L, ended & !bad); /* what each lane adds: +0 unless its path ended */
+        compensated_add(&sr, &cr, L.x);
+        compensated_add(&sg, &cg, L.y);
+        compensated_add(&sb, &cb, L.z);
+        compensated_add(&qr, &kr, L.x * L.x); /* the squares, for the pixel's variance */
+        compensated_add(&qg, &kg, L.y * L.y);
+        compensated_add(&qb, &kb, L.z * L.z);
         p.sample += LCOUNT(ended);
         lint done = M2I(ended) & (p.sample == count); /* the pixel has its samples: on to the next */
         if (LANY(done)) {
