@@ -76,12 +76,15 @@ add_library(snell_core STATIC
   host/progress.c
   host/util.c
   host/tempfiles.c
-  host/cmd_render.c
+  host/launcher.c
+  host/session.c
   host/cmd_util.c
+  host/cmd_render.c
   host/cmd_compare.c
   host/cmd_reference.c
   host/cmd_converge.c
   host/cmd_merge.c
+  host/cmd_devices.c
   host/fit.c
   host/cmd_info.c
   host/probe.c

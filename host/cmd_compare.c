@@ -1,17 +1,16 @@
 /* cmd_compare.c — `snell compare A.exr B.exr`: the error of image A against reference B, per
  * channel and overall, as a table or JSON, with an optional false-colour difference PNG and a
  * threshold for CI. The numbers come from metrics.h. */
-#include <getopt.h>
 #include <jansson.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "cmd_util.h"
 #include "commands.h"
 #include "image.h"
 #include "metrics.h"
+#include "session.h"
 #include "util.h"
 
 static const char *const k_metrics[] = {"rmse", "mae", "relmse", "max_abs", NULL};
@@ -137,52 +136,62 @@ static void threshold_verdict(const char *metric, double value, double threshold
         snprintf(out, n, "%s %s <= %s", metric, v, t);
 }
 
+/* compare's own options (of the table's, only --help) */
+enum { O_JSON, O_DIFF, O_THRESHOLD, O_METRIC, O_COUNT };
+static const SnOwnOption k_own[O_COUNT] = {[O_JSON] = {"json", 0}, [O_DIFF] = {"diff", 1},
+                                           [O_THRESHOLD] = {"threshold", 1},
+                                           [O_METRIC] = {"metric", 1}};
+
+typedef struct {
+    int as_json, metric, metric_set, have_threshold;
+    double threshold;
+    const char *diff;
+} CompareArgs;
+
+static int own_option(void *user, int which, const char *value)
+{
+    CompareArgs *c = user;
+    switch (which) {
+    case O_JSON: c->as_json = 1; break;
+    case O_DIFF:
+        if (sn_opt_path("compare", "--diff", value)) return -1;
+        c->diff = value;
+        break;
+    case O_THRESHOLD:
+        if (sn_opt_number("compare", "threshold", value, 0, INFINITY, 0, &c->threshold)) return -1;
+        c->have_threshold = 1;
+        break;
+    case O_METRIC:
+        c->metric_set = 1;
+        for (c->metric = 0; k_metrics[c->metric] && strcmp(k_metrics[c->metric], value); ++c->metric) {}
+        if (!k_metrics[c->metric]) {
+            fprintf(stderr, "snell compare: --metric: expected rmse, mae, relmse or max_abs, got '%s'\n", value);
+            return -1;
+        }
+        break;
+    }
+    return 0;
+}
+
 int sn_cmd_compare(int argc, char **argv)
 {
-    enum { O_JSON = 256, O_DIFF, O_THRESHOLD, O_METRIC };
-    static const struct option opts[] = {{"json", no_argument, 0, O_JSON},
-                                         {"diff", required_argument, 0, O_DIFF},
-                                         {"threshold", required_argument, 0, O_THRESHOLD},
-                                         {"metric", required_argument, 0, O_METRIC},
-                                         {"help", no_argument, 0, 'h'},
-                                         {0, 0, 0, 0}};
-    int as_json = 0, metric = 0, metric_set = 0, have_threshold = 0;
-    double threshold = 0;
-    const char *diff = NULL;
-    optind = 1;
-    opterr = 0;
-    int c;
-    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
-        switch (c) {
-        case O_JSON: as_json = 1; break;
-        case O_DIFF:
-            if (sn_opt_path("compare", "--diff", optarg)) return SN_EXIT_USAGE;
-            diff = optarg;
-            break;
-        case O_THRESHOLD:
-            if (sn_opt_number("compare", "threshold", optarg, 0, INFINITY, 0, &threshold)) return SN_EXIT_USAGE;
-            have_threshold = 1;
-            break;
-        case O_METRIC:
-            metric_set = 1;
-            for (metric = 0; k_metrics[metric] && strcmp(k_metrics[metric], optarg); ++metric) {}
-            if (!k_metrics[metric]) {
-                fprintf(stderr, "snell compare: --metric: expected rmse, mae, relmse or max_abs, got '%s'\n", optarg);
-                return SN_EXIT_USAGE;
-            }
-            break;
-        case 'h': compare_usage(stdout); return SN_EXIT_OK;
-        default:
-            fprintf(stderr, "snell compare: unknown or incomplete option '%s' (see snell compare --help)\n",
-                    argv[optind - 1]);
-            return SN_EXIT_USAGE;
-        }
+    CompareArgs c = {0, 0, 0, 0, 0, NULL};
+    SnRenderArgs ra;
+    int first = 0;
+    if (sn_parse_command_line(argc, argv, "compare", SN_CMD_COMPARE, k_own, O_COUNT, own_option, &c, &ra, &first))
+        return SN_EXIT_USAGE;
+    if (ra.help) {
+        compare_usage(stdout);
+        return SN_EXIT_OK;
     }
-    if (optind != argc - 2) {
+    if (first != argc - 2) {
         fprintf(stderr, "snell compare: expected two images, A.exr and the reference B.exr (see snell compare --help)\n");
         return SN_EXIT_USAGE;
     }
-    const char *pa = argv[optind], *pb = argv[optind + 1];
+    int as_json = c.as_json, metric = c.metric, metric_set = c.metric_set, have_threshold = c.have_threshold;
+    double threshold = c.threshold;
+    const char *diff = c.diff;
+    const char *pa = argv[first], *pb = argv[first + 1];
     char err[8400];
     const SnNamedPath in[] = {{"image A", pa}, {"the reference B", pb}}, out[] = {{"--diff", diff}};
     if (sn_check_distinct_files(in, 2, out, 1, err, sizeof err)) {

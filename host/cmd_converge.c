@@ -5,20 +5,18 @@
  * seconds are pure rendering. Writes a CSV, prints a table and the log-log slope of RMSE (ideal
  * -1/2 for Monte Carlo), and plots it with gnuplot. */
 #include <errno.h>
-#include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
-#include "cmd_util.h"
 #include "commands.h"
 #include "estimate.h"
-#include "merge.h"
 #include "fit.h"
+#include "merge.h"
 #include "metrics.h"
-#include "render.h"
+#include "session.h"
 #include "tempfiles.h"
 #include "util.h"
 
@@ -104,62 +102,48 @@ static void converge_usage(FILE *f)
             SN_MAX_IMAGE_SIDE);
 }
 
+/* converge's own options, beside render's it shares (--spp and --seconds set the checkpoints) */
+enum { O_REF, O_CSV, O_PLOT, O_CMP, O_PER_DECADE, O_COUNT };
+static const SnOwnOption k_own[O_COUNT] = {
+    [O_REF] = {"reference", 1}, [O_CSV] = {"csv", 1},
+    [O_PLOT] = {"plot", 1}, [O_CMP] = {"compare-precision", 0},
+    [O_PER_DECADE] = {"per-decade", 1}};
+
+static int own_option(void *user, int which, const char *value)
+{
+    Args *a = user;
+    const char *cmd = "converge";
+    double v;
+    switch (which) {
+    case O_REF:
+        if (sn_opt_path(cmd, "--reference", value)) return -1;
+        a->reference = value;
+        break;
+    case O_CSV:
+        if (sn_opt_path(cmd, "--csv", value)) return -1;
+        a->csv = value;
+        break;
+    case O_PLOT:
+        if (sn_opt_path(cmd, "--plot", value) || sn_check_image_ext(cmd, "--plot", value, "png", "a PNG plot")) return -1;
+        a->plot = value;
+        break;
+    case O_CMP: a->compare_precision = 1; break;
+    case O_PER_DECADE:
+        if (sn_opt_number(cmd, "per-decade", value, 1, 50, 1, &v)) return -1;
+        a->per_decade = (int)v;
+        break;
+    }
+    return 0;
+}
+
+/* 0 ok (a->r.help: --help), -1 after a usage message. */
 static int parse(int argc, char **argv, Args *a)
 {
-    enum { O_REF = 256, O_CSV, O_PLOT, O_CMP, O_PER_DECADE };
-    static const struct option opts[] = {
-        {"reference", required_argument, 0, O_REF}, {"csv", required_argument, 0, O_CSV},
-        {"plot", required_argument, 0, O_PLOT}, {"compare-precision", no_argument, 0, O_CMP},
-        {"per-decade", required_argument, 0, O_PER_DECADE},
-        /* shared with render (sn_render_option); --spp and --seconds set the checkpoints */
-        {"seconds", required_argument, 0, 0}, {"spp", required_argument, 0, 0},
-        {"precision", required_argument, 0, 0}, {"width", required_argument, 0, 0},
-        {"height", required_argument, 0, 0}, {"seed", required_argument, 0, 0}, {"max-depth", required_argument, 0, 0},
-        {"device", required_argument, 0, 0}, {"no-specialize", no_argument, 0, 0},
-        {"lanes", required_argument, 0, 0}, {"kernels", required_argument, 0, 0}, {"integrator", required_argument, 0, 0},
-        {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
-    const char *cmd = "converge";
     memset(a, 0, sizeof *a);
-    a->r.seed = -1;
     a->per_decade = 6;
-    optind = 1;
-    opterr = 0;
-    int c, li = -1;
-    double v;
-    while ((c = getopt_long(argc, argv, "qh", opts, &li)) != -1) {
-        int rc;
-        switch (c) {
-        case 0:
-            if ((rc = sn_render_option(cmd, opts[li].name, optarg, &a->r))) return rc == 1 ? SN_EXIT_USAGE : rc;
-            break;
-        case O_REF:
-            if (sn_opt_path(cmd, "--reference", optarg)) return SN_EXIT_USAGE;
-            a->reference = optarg;
-            break;
-        case O_CSV:
-            if (sn_opt_path(cmd, "--csv", optarg)) return SN_EXIT_USAGE;
-            a->csv = optarg;
-            break;
-        case O_PLOT:
-            if (sn_opt_path(cmd, "--plot", optarg) || sn_check_image_ext(cmd, "--plot", optarg, "png", "a PNG plot"))
-                return SN_EXIT_USAGE;
-            a->plot = optarg;
-            break;
-        case O_CMP: a->compare_precision = 1; break;
-        case O_PER_DECADE: if (sn_opt_number(cmd, "per-decade", optarg, 1, 50, 1, &v)) return SN_EXIT_USAGE; a->per_decade = (int)v; break;
-        case 'q': a->r.quiet = 1; break;
-        case 'h': converge_usage(stdout); return -1;
-        default:
-            fprintf(stderr, "snell converge: unknown or incomplete option '%s' (see snell converge --help)\n",
-                    argv[optind - 1]);
-            return SN_EXIT_USAGE;
-        }
-    }
-    if (optind != argc - 1) {
-        fprintf(stderr, "snell converge: expected one scene file (see snell converge --help)\n");
-        return SN_EXIT_USAGE;
-    }
-    a->r.scene = argv[optind];
+    if (sn_parse_command_line(argc, argv, "converge", SN_CMD_CONVERGE, k_own, O_COUNT, own_option, a, &a->r, NULL))
+        return -1;
+    if (a->r.help) return 0;
     /* the checkpoints' schedule, not scene overrides: the render loop is driven per checkpoint */
     a->spp = a->r.spp;
     a->seconds = a->r.seconds;
@@ -168,7 +152,7 @@ static int parse(int argc, char **argv, Args *a)
     if ((a->seconds > 0) == (a->spp > 0)) {
         fprintf(stderr, "snell converge: give one of --seconds T (checkpoints in time) or --spp N (checkpoints in "
                         "spp)\n");
-        return SN_EXIT_USAGE;
+        return -1;
     }
     return 0;
 }
@@ -224,15 +208,6 @@ static int pass(Ctx *x, uint32_t n, char *err, size_t errlen)
     return 0;
 }
 
-/* Samples for the next launch, as `snell render` tunes them (~0.1 s, at most doubling the spp). */
-static double tuned_samples(const Ctx *x)
-{
-    double n = x->per_sample > 0 ? 0.1 / x->per_sample : 1;
-    if (n > 2.0 * (double)x->r->spp_done + 1) n = 2.0 * (double)x->r->spp_done + 1;
-    if (n > 65536) n = 65536;
-    return n < 1 ? 1 : n;
-}
-
 static int run_spp(Ctx *x, uint64_t total, int per_decade, char *err, size_t errlen)
 {
     uint64_t *steps = malloc(MAX_CHECKPOINTS * sizeof *steps);
@@ -244,7 +219,8 @@ static int run_spp(Ctx *x, uint64_t total, int per_decade, char *err, size_t err
     int rc = 0;
     for (size_t k = 0; k < n && !rc && !sn_interrupted; ++k) {
         while (!rc && x->r->spp_done < steps[k] && !sn_interrupted) {
-            double want = tuned_samples(x), left = (double)(steps[k] - x->r->spp_done);
+            /* as `snell render` tunes them (~0.1 s, at most doubling the spp), cut at the checkpoint */
+            double want = sn_next_samples(x->r, 0, 0, 0, x->per_sample, 0), left = (double)(steps[k] - x->r->spp_done);
             rc = pass(x, (uint32_t)(want < left ? want : left), err, errlen);
         }
         if (!rc) rc = add_point(x, err, errlen);
@@ -267,7 +243,7 @@ static int run_time(Ctx *x, double limit, int per_decade, char *err, size_t errl
         if (x->clock >= times[k]) continue; /* a long launch went past this checkpoint */
         while (!rc && x->clock < times[k] && !sn_interrupted) {
             /* land on the checkpoint: no launch longer than the time left to it */
-            double want = tuned_samples(x), left = ceil((times[k] - x->clock) / x->per_sample);
+            double want = sn_next_samples(x->r, 0, 0, 0, x->per_sample, 0), left = ceil((times[k] - x->clock) / x->per_sample);
             rc = pass(x, (uint32_t)(want < left ? want : left < 1 ? 1 : left), err, errlen);
         }
         if (!rc) rc = add_point(x, err, errlen);
@@ -406,8 +382,7 @@ static int write_plot(const char *path, const Args *a, const char *integrator, c
                 "set xlabel '%s'\nset ylabel '%s'\nset title ", xname,
             have_ref ? "RMSE: against the reference (solid), estimated (dotted)" : "estimated RMSE");
     char title[4300];
-    const char *base = strrchr(a->r.scene, '/');
-    snprintf(title, sizeof title, "%s (%dx%d, %s): error against %s", base ? base + 1 : a->r.scene,
+    snprintf(title, sizeof title, "%s (%dx%d, %s): error against %s", sn_file_name(a->r.scene),
              runs[0].width, runs[0].height, integrator, a->spp ? "samples" : "time");
     gp_string(gp, title);
     fprintf(gp, " noenhanced\n");
@@ -480,8 +455,11 @@ static void print_summary(const Args *a, const Run *run, FILE *f)
 int sn_cmd_converge(int argc, char **argv)
 {
     Args a;
-    int rc = parse(argc, argv, &a);
-    if (rc) return rc < 0 ? SN_EXIT_OK : rc;
+    if (parse(argc, argv, &a)) return SN_EXIT_USAGE;
+    if (a.r.help) {
+        converge_usage(stdout);
+        return SN_EXIT_OK;
+    }
     char err[8400];
     char csv_paths[2][4200] = {"", ""};
     int nprec = a.compare_precision ? 2 : 1;
@@ -498,11 +476,12 @@ int sn_cmd_converge(int argc, char **argv)
         fprintf(stderr, "snell converge: %s\n", err);
         return SN_EXIT_USAGE;
     }
-    SnScene s;
-    if (sn_load_scene_for(&a.r, &s, err, sizeof err)) {
+    SnSettings set; /* the reference must match its identity */
+    if (sn_settings_load(&a.r, &set, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         return SN_EXIT_INPUT;
     }
+    const SnScene *s = &set.scene;
     int status = SN_EXIT_OK;
     SnImage ref = {0, 0, NULL, NULL};
     SnImageMeta rm;
@@ -515,22 +494,17 @@ int sn_cmd_converge(int argc, char **argv)
         status = SN_EXIT_INPUT;
         goto done;
     }
-    if (a.reference && (ref.width != s.width || ref.height != s.height)) {
+    if (a.reference && (ref.width != s->width || ref.height != s->height)) {
         fprintf(stderr, "snell converge: %s is %dx%d but the render is %dx%d (pass --width %d --height %d, or make "
-                        "a reference at this size)\n", a.reference, ref.width, ref.height, s.width, s.height,
+                        "a reference at this size)\n", a.reference, ref.width, ref.height, s->width, s->height,
                 ref.width, ref.height);
         status = SN_EXIT_INPUT;
         goto done;
     }
     /* the reference must show the image this render converges to: its integrator, seed and
      * precision may differ, its scene, size and depth may not */
-    SnFeatures f;
-    sn_features_for(&a.r, &s, &f);
-    SnImageMeta mine;
-    memset(&mine, 0, sizeof mine);
-    sn_image_identity(&s, &f, a.r.use_double, &mine);
     char was[128], now[128];
-    const char *what = rm.has_snell ? sn_meta_mismatch(ref.width, ref.height, &rm, s.width, s.height, &mine, 1, was,
+    const char *what = rm.has_snell ? sn_meta_mismatch(ref.width, ref.height, &rm, s->width, s->height, &set.id, 1, was,
                                                        now, sizeof was)
                                     : NULL;
     if (what) {
@@ -559,17 +533,17 @@ int sn_cmd_converge(int argc, char **argv)
     }
     /* The same seed as the reference: start after its samples, so the two are independent. */
     uint64_t offset = 0;
-    if (rm.has_snell && rm.seed == s.seed) offset = sn_meta_sample_end(&rm);
+    if (rm.has_snell && rm.seed == s->seed) offset = sn_meta_sample_end(&rm);
     if (offset + (a.spp ? a.spp : 0) > 0xffffffffull) {
         fprintf(stderr, "snell converge: %s: the sample indices after the reference's would pass 2^32 - 1 (use "
                         "another --seed)\n", a.reference);
         status = SN_EXIT_INPUT;
         goto done;
     }
-    const char *integrator = mine.integrator;
+    const char *integrator = set.id.integrator;
     if (!a.r.quiet) {
         printf("converge: %s at %dx%d, integrator %s, seed %u, samples from %llu on; reference %s", a.r.scene,
-               s.width, s.height, integrator, s.seed, (unsigned long long)offset,
+               s->width, s->height, integrator, s->seed, (unsigned long long)offset,
                a.reference ? a.reference : "none (the estimated error alone)");
         if (!a.reference)
             printf("\n");
@@ -590,7 +564,7 @@ int sn_cmd_converge(int argc, char **argv)
                      "again stops at once)");
     for (int k = 0; k < nprec && !sn_interrupted; ++k) {
         int use_double = a.compare_precision ? k : a.r.use_double;
-        if (run_one(&cl, &s, &f, &a, use_double, offset, a.reference ? &ref : NULL, &runs[k], err, sizeof err)) {
+        if (run_one(&cl, s, &set.features, &a, use_double, offset, a.reference ? &ref : NULL, &runs[k], err, sizeof err)) {
             fprintf(stderr, "snell: %s\n", err);
             status = SN_EXIT_SYSTEM;
             nruns = k + 1;
@@ -638,6 +612,6 @@ int sn_cmd_converge(int argc, char **argv)
 done:
     for (int k = 0; k < 2; ++k) free(runs[k].p);
     sn_image_free(&ref);
-    sn_scene_free(&s);
+    sn_settings_free(&set);
     return status;
 }

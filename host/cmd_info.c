@@ -4,7 +4,7 @@
 #include <string.h>
 
 #include "commands.h"
-#include "feature_set.h"
+#include "session.h"
 #include "util.h"
 
 static void info_usage(FILE *f)
@@ -24,42 +24,41 @@ int sn_cmd_info(int argc, char **argv)
             return SN_EXIT_OK;
         }
     SnRenderArgs a;
-    int rc = sn_parse_render_args(argc, argv, &a, "info");
-    if (rc) return rc < 0 ? SN_EXIT_OK : rc;
-    SnScene s;
+    if (sn_parse_command_line(argc, argv, "info", SN_CMD_INFO, NULL, 0, NULL, NULL, &a, NULL)) return SN_EXIT_USAGE;
+    SnSettings set;
     char err[1024];
-    if (sn_load_scene_for(&a, &s, err, sizeof err)) {
+    if (sn_settings_load(&a, &set, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         return SN_EXIT_INPUT;
     }
+    const SnScene *s = &set.scene;
+    const SnFeatures *f = &set.features;
     int objs[SN_SCENE_OBJ_TYPES] = {0}, mats[SN_SCENE_MAT_TYPES] = {0};
-    for (int i = 0; i < s.n_objects; ++i) ++objs[s.objects[i].type];
-    for (int i = 0; i < s.n_materials; ++i) ++mats[s.materials[i].type];
+    for (int i = 0; i < s->n_objects; ++i) ++objs[s->objects[i].type];
+    for (int i = 0; i < s->n_materials; ++i) ++mats[s->materials[i].type];
     printf("scene: %s\n", a.scene);
-    printf("image: %dx%d, %llu spp, max_depth %d, seed %u, background [%g, %g, %g]\n", s.width, s.height,
-           (unsigned long long)s.spp, s.max_depth, s.seed, s.background[0], s.background[1], s.background[2]);
-    printf("objects: %d (", s.n_objects);
+    printf("image: %dx%d, %llu spp, max_depth %d, seed %u, background [%g, %g, %g]\n", s->width, s->height,
+           (unsigned long long)s->spp, s->max_depth, s->seed, s->background[0], s->background[1], s->background[2]);
+    printf("objects: %d (", s->n_objects);
     for (int t = 0; t < SN_SCENE_OBJ_TYPES; ++t) printf("%s%d %s", t ? ", " : "", objs[t], sn_scene_object_names[t]);
-    printf(")\nmaterials: %d (", s.n_materials);
+    printf(")\nmaterials: %d (", s->n_materials);
     for (int t = 0; t < SN_SCENE_MAT_TYPES; ++t) printf("%s%d %s", t ? ", " : "", mats[t], sn_scene_material_names[t]);
     printf(")\n");
-    SnFeatures f;
-    sn_features_for(&a, &s, &f);
     printf("features:");
     for (int i = 0; i < SN_FEAT_COUNT; ++i)
-        if (f.on[i]) printf(" %s", sn_feature_info[i].name);
+        if (f->on[i]) printf(" %s", sn_feature_info[i].name);
     char options[1024];
     /* as built for a CPU device (PoCL); a GPU gets -DSN_LANES=1 unless --lanes says */
-    sn_render_build_options(&f, a.use_double, sn_render_lanes(&f, 1, a.use_double), options, sizeof options);
-    printf("\nbuild options: %s%s\n", options, f.lanes ? "" : " (on a CPU device; other devices: -DSN_LANES=1)");
+    sn_render_build_options(f, a.use_double, sn_render_lanes(f, 1, a.use_double), options, sizeof options);
+    printf("\nbuild options: %s%s\n", options, f->lanes ? "" : " (on a CPU device; other devices: -DSN_LANES=1)");
     printf("left out:");
     int none = 1;
     for (int i = 0; i < SN_FEAT_COUNT; ++i)
-        if (!f.on[i]) {
+        if (!f->on[i]) {
             printf(" %s", sn_feature_info[i].name);
             none = 0;
         }
     printf("%s\n", none ? " nothing (all-features kernel)" : "");
-    sn_scene_free(&s);
+    sn_settings_free(&set);
     return SN_EXIT_OK;
 }

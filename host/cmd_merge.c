@@ -1,15 +1,14 @@
 /* cmd_merge.c — `snell merge A.exr B.exr ... -o OUT.exr`: partial renders of one scene (pieces a
  * batch scheduler handed out with --sample-offset, resumed references, MPI jobs) combined into
  * one image weighted by their spp, refusing inputs that are not parts of the same render. */
-#include <getopt.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "cmd_util.h"
 #include "commands.h"
 #include "estimate.h"
 #include "merge.h"
+#include "session.h"
 #include "util.h"
 
 static void merge_usage(FILE *f)
@@ -42,46 +41,15 @@ static void merge_usage(FILE *f)
             "integrator, seed or precision, overlapping samples), 2 usage, 3 system failure\n");
 }
 
-typedef struct {
-    const char *output, *png;
-    double exposure;
-    int quiet;
-} MergeArgs;
-
-static int parse(int argc, char **argv, MergeArgs *a, int *first_input)
+/* The command line: render's -o, --png, --exposure and -q; then the inputs, which no output may
+ * be (they are read before the output is written, but an input replaced is work lost). 0 ok
+ * (a->help: --help), else the exit status after the message. */
+static int parse(int argc, char **argv, SnRenderArgs *a, int *first_input)
 {
-    enum { O_PNG = 256, O_EXPOSURE };
-    static const struct option opts[] = {{"output", required_argument, 0, 'o'}, {"png", required_argument, 0, O_PNG},
-                                         {"exposure", required_argument, 0, O_EXPOSURE},
-                                         {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'},
-                                         {0, 0, 0, 0}};
-    memset(a, 0, sizeof *a);
-    optind = 1;
-    opterr = 0;
-    int c, exposure_set = 0;
-    while ((c = getopt_long(argc, argv, "o:qh", opts, NULL)) != -1) {
-        switch (c) {
-        case 'o':
-            if (sn_opt_path("merge", "-o", optarg)) return SN_EXIT_USAGE;
-            a->output = optarg;
-            break;
-        case O_PNG:
-            if (sn_opt_path("merge", "--png", optarg)) return SN_EXIT_USAGE;
-            a->png = optarg;
-            break;
-        case O_EXPOSURE:
-            if (sn_opt_number("merge", "exposure", optarg, -64, 64, 0, &a->exposure)) return SN_EXIT_USAGE;
-            exposure_set = 1;
-            break;
-        case 'q': a->quiet = 1; break;
-        case 'h': merge_usage(stdout); return -1;
-        default:
-            fprintf(stderr, "snell merge: unknown or incomplete option '%s' (see snell merge --help)\n",
-                    argv[optind - 1]);
-            return SN_EXIT_USAGE;
-        }
-    }
-    if (optind >= argc) {
+    if (sn_parse_command_line(argc, argv, "merge", SN_CMD_MERGE, NULL, 0, NULL, NULL, a, first_input))
+        return SN_EXIT_USAGE;
+    if (a->help) return 0;
+    if (*first_input >= argc) {
         fprintf(stderr, "snell merge: expected the images to merge (see snell merge --help)\n");
         return SN_EXIT_USAGE;
     }
@@ -89,36 +57,28 @@ static int parse(int argc, char **argv, MergeArgs *a, int *first_input)
         fprintf(stderr, "snell merge: give the output with -o OUT.exr (see snell merge --help)\n");
         return SN_EXIT_USAGE;
     }
-    /* the inputs are read before the output is written, but an input replaced is work lost */
-    int n = argc - optind;
+    int n = argc - *first_input;
     SnNamedPath *in = malloc((size_t)n * sizeof *in);
     if (!in) {
         fprintf(stderr, "snell merge: out of memory\n");
         return SN_EXIT_SYSTEM;
     }
-    for (int i = 0; i < n; ++i) in[i] = (SnNamedPath){"the input", argv[optind + i]};
-    const SnNamedPath outs[] = {{"-o", a->output}, {"--png", a->png}};
-    char err[8400];
-    int bad = sn_check_distinct_files(in, n, outs, 2, err, sizeof err);
+    for (int i = 0; i < n; ++i) in[i] = (SnNamedPath){"the input", argv[*first_input + i]};
+    int bad = sn_check_image_outputs("merge", in, n, a, a->output);
     free(in);
-    if (bad) {
-        fprintf(stderr, "snell merge: %s\n", err);
-        return SN_EXIT_USAGE;
-    }
-    if (sn_check_image_ext("merge", "-o", a->output, "exr", "an OpenEXR image (a PNG preview is --png)")
-        || (a->png && sn_check_image_ext("merge", "--png", a->png, "png", "a PNG preview")))
-        return SN_EXIT_USAGE;
-    if (exposure_set && !a->png) fprintf(stderr, "snell merge: warning: --exposure has no effect without --png\n");
-    *first_input = optind;
-    return 0;
+    return bad ? SN_EXIT_USAGE : 0;
 }
 
 int sn_cmd_merge(int argc, char **argv)
 {
-    MergeArgs a;
+    SnRenderArgs a;
     int first = 0;
     int rc = parse(argc, argv, &a, &first);
-    if (rc) return rc < 0 ? SN_EXIT_OK : rc;
+    if (rc) return rc;
+    if (a.help) {
+        merge_usage(stdout);
+        return SN_EXIT_OK;
+    }
     char err[1024];
     if (sn_check_writable(a.output, err, sizeof err) || (a.png && sn_check_writable(a.png, err, sizeof err))) {
         fprintf(stderr, "snell merge: %s\n", err);

@@ -2,17 +2,14 @@
  * measure other renders against. Progressive and resumable: when the output already holds a
  * snell render of the same scene, size, depth, seed and precision, the new samples continue its
  * sample range (SnRenderer.sample_offset) and are averaged in with the weights of the two counts. */
-#include <errno.h>
-#include <getopt.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
-#include "cmd_util.h"
 #include "commands.h"
 #include "merge.h"
-#include "render.h"
+#include "session.h"
 #include "util.h"
 
 static void reference_usage(FILE *f)
@@ -57,59 +54,21 @@ static void reference_usage(FILE *f)
             SN_MAX_IMAGE_SIDE);
 }
 
-static int parse(int argc, char **argv, SnRenderArgs *a, uint64_t *spp)
+/* render's options less --stats, --sample-offset and --target-error (a reference chooses its own
+ * samples); --spp is the total with the file's own. 0 ok, -1 after a usage message. */
+static int parse(int argc, char **argv, SnRenderArgs *a)
 {
-    /* render's options less --stats and --sample-offset (a reference chooses its own samples) */
-    static const struct option opts[] = {
-        {"output", required_argument, 0, 'o'}, {"png", required_argument, 0, 0}, {"exposure", required_argument, 0, 0},
-        {"spp", required_argument, 0, 0}, {"seconds", required_argument, 0, 0}, {"width", required_argument, 0, 0},
-        {"height", required_argument, 0, 0}, {"seed", required_argument, 0, 0}, {"max-depth", required_argument, 0, 0},
-        {"device", required_argument, 0, 0}, {"snapshot-every", required_argument, 0, 0},
-        {"precision", required_argument, 0, 0}, {"no-specialize", no_argument, 0, 0},
-        {"lanes", required_argument, 0, 0}, {"samples-per-launch", required_argument, 0, 0}, {"kernels", required_argument, 0, 0},
-        {"integrator", required_argument, 0, 0}, {"quiet", no_argument, 0, 'q'}, {"help", no_argument, 0, 'h'},
-        {0, 0, 0, 0}};
-    memset(a, 0, sizeof *a);
-    a->seed = -1;
-    a->use_double = 1;
-    optind = 1;
-    opterr = 0;
-    int c, li = -1;
-    while ((c = getopt_long(argc, argv, "o:qh", opts, &li)) != -1) {
-        int rc;
-        switch (c) {
-        case 0:
-            if ((rc = sn_render_option("reference", opts[li].name, optarg, a))) return rc == 1 ? SN_EXIT_USAGE : rc;
-            break;
-        case 'o':
-            if ((rc = sn_render_option("reference", "output", optarg, a))) return rc;
-            break;
-        case 'q': a->quiet = 1; break;
-        case 'h': reference_usage(stdout); return -1;
-        default:
-            fprintf(stderr, "snell reference: unknown or incomplete option '%s' (see snell reference --help)\n",
-                    argv[optind - 1]);
-            return SN_EXIT_USAGE;
-        }
-    }
-    if (optind != argc - 1) {
-        fprintf(stderr, "snell reference: expected one scene file (see snell reference --help)\n");
-        return SN_EXIT_USAGE;
-    }
-    *spp = a->spp;
-    a->spp = 0;
-    if (!*spp && !(a->seconds > 0)) {
+    if (sn_parse_command_line(argc, argv, "reference", SN_CMD_REFERENCE, NULL, 0, NULL, NULL, a, NULL)) return -1;
+    if (!a->help && !a->spp && !(a->seconds > 0)) {
         fprintf(stderr, "snell reference: give the reference's total samples per pixel with --spp N (or a time "
                         "with --seconds T)\n");
-        return SN_EXIT_USAGE;
+        return -1;
     }
-    a->scene = argv[optind];
     return 0;
 }
 
 typedef struct {
-    const SnScene *s;
-    const SnFeatures *f;
+    const SnSettings *set;
     const SnRenderArgs *a;
     const char *out;
     const SnImage *prev; /* NULL: a fresh reference */
@@ -128,7 +87,7 @@ static int write_reference(RefCtx *x, SnRenderer *r, double seconds, char *err, 
     SnSums *sums = x->sums;
     sn_sums_clear(sums);
     SnImageMeta meta;
-    sn_image_meta_for(r, x->s, x->f, seconds, &meta);
+    sn_image_meta_for(r, x->set, seconds, &meta);
     int rc = sn_renderer_add_to_sums(r, sums, err, errlen);
     if (!rc && x->prev) {
         sn_sums_add_mean(sums, x->prev, x->prev_meta->spp);
@@ -149,27 +108,20 @@ static int write_reference(RefCtx *x, SnRenderer *r, double seconds, char *err, 
     return rc ? -1 : 0;
 }
 
-static int on_pass(void *user, SnRenderer *r, double elapsed)
+/* The loop's hook: snapshots merged with the file's samples (the loop's own would lose them). */
+static int on_pass(void *user, SnRenderer *r, double elapsed, int stop, uint64_t *shown)
 {
     RefCtx *x = user;
-    if (sn_interrupted) return 1;
+    (void)shown;
+    if (stop != SN_GO_ON) return stop;
     if (x->a->snapshot_every > 0 && sn_now() - x->last_snap >= x->a->snapshot_every) {
         if (write_reference(x, r, elapsed, x->err, sizeof x->err)) {
             x->write_failed = 1;
-            return 1;
+            return SN_STOP_HOOK;
         }
         x->last_snap = sn_now();
     }
-    return 0;
-}
-
-static void default_output(const char *scene, char *out, size_t n)
-{
-    const char *base = strrchr(scene, '/');
-    base = base ? base + 1 : scene;
-    const char *dot = strrchr(base, '.');
-    size_t len = dot && dot != base ? (size_t)(dot - base) : strlen(base);
-    snprintf(out, n, "%.*s-ref.exr", (int)len, base);
+    return SN_GO_ON;
 }
 
 /* Checks an existing output can be resumed; prints why not. 0 ok, else an exit code. */
@@ -200,27 +152,23 @@ static int check_resumable(const char *out, const SnImage *img, const SnImageMet
 int sn_cmd_reference(int argc, char **argv)
 {
     SnRenderArgs a;
-    uint64_t target = 0;
-    int rc = parse(argc, argv, &a, &target);
-    if (rc) return rc < 0 ? SN_EXIT_OK : rc;
-    char err[1024], outbuf[4096];
-    const char *out = a.output;
-    if (!out) {
-        default_output(a.scene, outbuf, sizeof outbuf);
-        out = outbuf;
+    if (parse(argc, argv, &a)) return SN_EXIT_USAGE;
+    if (a.help) {
+        reference_usage(stdout);
+        return SN_EXIT_OK;
     }
-    if ((rc = sn_check_render_outputs(&a, "reference", out))) return rc;
-    SnScene s;
-    if (sn_load_scene_for(&a, &s, err, sizeof err)) {
+    uint64_t target = a.spp; /* the total, with the file's own samples */
+    char err[1024], out[4096];
+    sn_output_path(&a, "-ref.exr", out, sizeof out);
+    const SnNamedPath scene[] = {{"the scene", a.scene}};
+    if (sn_check_image_outputs("reference", scene, 1, &a, out)) return SN_EXIT_USAGE;
+    SnSettings set; /* and the identity this render's header will have, to match an existing file against */
+    if (sn_settings_load(&a, &set, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         return SN_EXIT_INPUT;
     }
-    /* What this render's header will say, to match an existing file against before any OpenCL. */
-    SnFeatures f;
-    sn_features_for(&a, &s, &f);
-    SnImageMeta want, prev_meta;
-    memset(&want, 0, sizeof want);
-    sn_image_identity(&s, &f, a.use_double, &want);
+    const SnScene *s = &set.scene;
+    SnImageMeta prev_meta;
     memset(&prev_meta, 0, sizeof prev_meta);
     SnImage prev = {0, 0, NULL, NULL}, img = {0, 0, NULL, NULL};
     SnSums sums = {0, 0, NULL, NULL, 0, 0};
@@ -228,10 +176,10 @@ int sn_cmd_reference(int argc, char **argv)
     if (access(out, F_OK) == 0) {
         if (sn_exr_read(out, &prev, &prev_meta, err, sizeof err)) {
             fprintf(stderr, "snell reference: %s (remove it to start over)\n", err);
-            sn_scene_free(&s);
+            sn_settings_free(&set);
             return SN_EXIT_INPUT;
         }
-        if ((status = check_resumable(out, &prev, &prev_meta, &want, &s))) goto done_scene;
+        if ((status = check_resumable(out, &prev, &prev_meta, &set.id, s))) goto done_scene;
         have_prev = 1;
         if (target && prev_meta.spp >= target) {
             if (!a.quiet)
@@ -248,63 +196,58 @@ int sn_cmd_reference(int argc, char **argv)
     }
     /* what can be known before the render: the outputs can be written and have room, and the host
      * memory to write them from is allocated */
-    if ((status = sn_render_outputs_ready(&a, out, s.width, s.height, &img, err, sizeof err))) {
+    if (sn_outputs_ready(&a, out, s->width, s->height, &img, &status, err, sizeof err)) {
         fprintf(stderr, "snell reference: %s\n", err);
         goto done_scene;
     }
-    if (sn_sums_init(&sums, s.width, s.height)) {
+    if (sn_sums_init(&sums, s->width, s->height)) {
         fprintf(stderr, "snell reference: out of memory: the %dx%d image's sums need %.1f MiB of host memory\n",
-                s.width, s.height, (double)s.width * s.height * 6 * sizeof(double) / 1048576.0);
+                s->width, s->height, (double)s->width * s->height * 6 * sizeof(double) / 1048576.0);
         status = SN_EXIT_SYSTEM;
         goto done_scene;
     }
     SnCl cl;
     SnRenderer r;
-    if (sn_cl_open(a.device, &cl, err, sizeof err)) {
+    if (sn_open_renderer(&a, &set, &cl, &r, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
-        status = SN_EXIT_SYSTEM;
-        goto done_scene;
-    }
-    if (sn_renderer_init(&r, &cl, &s, &f, a.use_double, a.kernels, err, sizeof err)) {
-        fprintf(stderr, "snell: %s\n", err);
-        sn_cl_close(&cl);
         status = SN_EXIT_SYSTEM;
         goto done_scene;
     }
     r.sample_offset = first;
-    /* the loop renders the samples still missing (s.spp), or for the time alone */
-    uint64_t missing = target ? target - (have_prev ? prev_meta.spp : 0) : 0;
-    s.spp = missing ? missing : 1;
-    a.spp = missing;
-    RefCtx x = {&s, &f, &a, out, have_prev ? &prev : NULL, &prev_meta, sn_now(), 0, "", &img, &sums};
+    RefCtx x = {&set, &a, out, have_prev ? &prev : NULL, &prev_meta, sn_now(), 0, "", &img, &sums};
     sn_interrupted = 0;
     char note[4400];
     snprintf(note, sizeof note, "finishing the pass in flight, then writing %s, still resumable (the same signal again "
              "stops at once)", out);
     sn_catch_signals(note);
-    double seconds = 0;
+    /* the loop renders the samples still missing, or for the time alone; snapshots by the hook */
+    SnLoop loop = sn_loop_for(&r, &set, &a);
+    loop.open_ended = !target;
+    loop.target = loop.progress_target = target ? target - (have_prev ? prev_meta.spp : 0) : 0;
+    loop.hook = on_pass;
+    loop.user = &x;
+    SnLoopEnd end;
     /* a failed launch leaves the accumulators unknown, a failed snapshot was reported: no more writes */
-    if (sn_render_loop(&r, &s, &f, &a, NULL, NULL, &seconds, on_pass, &x, NULL, err, sizeof err)) {
+    if (sn_render_loop(&loop, &end, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         status = SN_EXIT_SYSTEM;
     } else if (x.write_failed) {
         fprintf(stderr, "snell reference: %s\n", x.err);
         status = SN_EXIT_SYSTEM;
-    } else if (r.spp_done > 0 && write_reference(&x, &r, seconds, err, sizeof err)) {
+    } else if (r.spp_done > 0 && write_reference(&x, &r, end.seconds, err, sizeof err)) {
         fprintf(stderr, "snell reference: %s\n", err);
         status = SN_EXIT_SYSTEM;
     }
     if (status == SN_EXIT_OK && !a.quiet && r.spp_done > 0) {
         uint64_t total = r.spp_done + (have_prev ? prev_meta.spp : 0);
-        double ms = (double)r.width * r.height * (double)r.spp_done / (seconds > 0 ? seconds : 1e-9) / 1e6;
+        double seconds = end.seconds, ms = (double)r.width * r.height * (double)r.spp_done / (seconds > 0 ? seconds : 1e-9) / 1e6;
         char added[96] = "";
         if (have_prev)
             snprintf(added, sizeof added, " (added %llu to %llu)", (unsigned long long)r.spp_done,
                      (unsigned long long)prev_meta.spp);
         fprintf(stderr, "%s %llu spp%s at %dx%d, %s, %s, seed %u, in %.2f s (%.2f Msamples/s) -> %s\n",
                 sn_interrupted ? "reference interrupted at" : "reference", (unsigned long long)total, added,
-                r.width, r.height, a.use_double ? "double" : "float", want.integrator, r.seed,
-                seconds, ms, out);
+                r.width, r.height, set.id.precision, set.id.integrator, r.seed, seconds, ms, out);
     }
     uint64_t nonfinite = 0;
     if (!sn_renderer_nonfinite(&r, &nonfinite, err, sizeof err) && nonfinite && !a.quiet)
@@ -316,6 +259,6 @@ done_scene:
     sn_sums_free(&sums);
     sn_image_free(&img);
     sn_image_free(&prev);
-    sn_scene_free(&s);
+    sn_settings_free(&set);
     return status;
 }

@@ -35,12 +35,10 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "cmd_util.h"
 #include "commands.h"
 #include "estimate.h"
 #include "merge.h"
-#include "progress.h"
-#include "render.h"
+#include "session.h"
 #include "util.h"
 
 typedef struct {
@@ -173,7 +171,7 @@ static long limit_opencl_threads(void)
 }
 
 /* Parses and checks the command line; ranks other than 0 stay silent (the same line gives the same
- * message). */
+ * message). 0 ok (a->help: print nothing more), else the exit status. */
 static int parse_args(const Job *job, int argc, char **argv, SnRenderArgs *a)
 {
     int saved[2] = {-1, -1};
@@ -187,15 +185,18 @@ static int parse_args(const Job *job, int argc, char **argv, SnRenderArgs *a)
         }
         if (null >= 0) close(null);
     }
-    int rc = sn_parse_render_args(argc, argv, a, "render");
-    if (rc == 0 && a->target_error > 0) { /* the ranks would each need the job's estimate after each check */
+    int rc = sn_parse_command_line(argc, argv, "render", SN_CMD_RENDER, NULL, 0, NULL, NULL, a, NULL) ? SN_EXIT_USAGE
+                                                                                                     : 0;
+    if (rc == 0 && a->help) sn_render_usage(stdout);
+    if (rc == 0 && !a->help && a->target_error > 0) { /* the ranks would each need the job's estimate after each check */
         fprintf(stderr, "snell render: --target-error is not supported under mpirun (yet): give --spp or --seconds\n");
         rc = SN_EXIT_USAGE;
     }
-    if (rc == 0) {
+    if (rc == 0 && !a->help) {
         char out[4096];
-        sn_render_output_path(a, out, sizeof out);
-        rc = sn_check_render_outputs(a, "render", out);
+        sn_output_path(a, ".exr", out, sizeof out);
+        const SnNamedPath scene[] = {{"the scene", a->scene}};
+        if (sn_check_image_outputs("render", scene, 1, a, out)) rc = SN_EXIT_USAGE;
     }
     if (job->rank != 0) {
         fflush(stdout);
@@ -213,21 +214,24 @@ static int parse_args(const Job *job, int argc, char **argv, SnRenderArgs *a)
 
 #define STRIP_PIXELS ((size_t)1 << 18)
 
+/* What each rank sends rank 0 besides its sums: its samples and its --stats figures. */
+enum { G_FIRST, G_SPP, G_NONFINITE, G_KERNEL_US, G_SEGMENTS, G_SHADOW, G_SLOTS, G_RSS, G_COUNT };
+
 typedef struct {
     const Job *job;
     SnRenderer *r;
     double *strip;         /* 3 * STRIP_PIXELS doubles: this rank's sums of one strip */
     SnSums sums;           /* rank 0: the job's sums */
     SnImage img;           /* rank 0: their mean, written (allocated at set-up) */
-    uint64_t *all;         /* rank 0: (first sample, spp, non-finite, kernel µs) of every rank */
+    uint64_t *all;         /* rank 0: G_COUNT figures of every rank */
     SnSampleRange *ranges; /* rank 0: their union */
     int n_ranges;
-    uint64_t nonfinite;    /* rank 0: the job's non-finite samples */
-    uint64_t kernel_us;    /* rank 0: the ranks' time in launches, microseconds */
+    SnStats stats;         /* rank 0: the job's figures, counts summed over the ranks */
 } Combine;
 
-/* Adds every rank's sums and sums of squares into c->sums on rank 0 and gathers the ranks' sample ranges; every rank
- * calls it. Returns the agreed status (0: rank 0 has the whole job's samples). */
+/* Adds every rank's sums and sums of squares into c->sums on rank 0 and gathers the ranks' sample
+ * ranges and figures; every rank calls it. Returns the agreed status (0: rank 0 has the whole
+ * job's samples). */
 static int combine(Combine *c)
 {
     const Job *job = c->job;
@@ -249,38 +253,50 @@ static int combine(Combine *c)
             wait_for(job, &req, "adding up the ranks' images");
         }
     }
-    uint64_t nonfinite = 0;
+    uint64_t nonfinite = 0, segments = 0, shadow = 0, slots = 0;
     if (!code && sn_renderer_nonfinite(r, &nonfinite, msg, sizeof msg)) code = SN_EXIT_SYSTEM;
-    uint64_t mine[4] = {r->sample_offset, r->spp_done, nonfinite, (uint64_t)(r->kernel_seconds * 1e6)};
+    char ignored[256]; /* the statistics' counters: 0 when unread, as in a one-process render */
+    if (sn_renderer_rays(r, &segments, &shadow, ignored, sizeof ignored)) segments = shadow = 0;
+    if (sn_renderer_lane_slots(r, &slots, ignored, sizeof ignored)) slots = 0;
+    uint64_t mine[G_COUNT] = {r->sample_offset, r->spp_done, nonfinite, (uint64_t)(r->kernel_seconds * 1e6), segments,
+                              shadow, slots, (uint64_t)sn_peak_rss_bytes()};
     MPI_Request req;
-    if (MPI_Igather(mine, 4, MPI_UINT64_T, c->all, 4, MPI_UINT64_T, 0, MPI_COMM_WORLD, &req) != MPI_SUCCESS)
+    if (MPI_Igather(mine, G_COUNT, MPI_UINT64_T, c->all, G_COUNT, MPI_UINT64_T, 0, MPI_COMM_WORLD, &req) != MPI_SUCCESS)
         abandon(job, "collecting the ranks' sample ranges");
     wait_for(job, &req, "collecting the ranks' sample ranges");
     if (job->rank == 0) {
+        SnStats *st = &c->stats;
         c->n_ranges = 0;
         c->sums.spp = 0;
-        c->nonfinite = 0;
-        c->kernel_us = 0;
+        st->nonfinite = st->segments = st->shadow = st->lane_slots = 0;
+        st->peak_rss_bytes = 0;
+        uint64_t kernel_us = 0;
         for (int i = 0; i < job->size && !code; ++i) {
-            const uint64_t *ri = c->all + 4 * i;
-            SnSampleRange add = {ri[0], ri[0] + ri[1]};
+            const uint64_t *ri = c->all + G_COUNT * i;
+            SnSampleRange add = {ri[G_FIRST], ri[G_FIRST] + ri[G_SPP]};
             if (sn_ranges_add(c->ranges, &c->n_ranges, add, NULL)) { /* disjoint by construction */
                 char text[64];
                 sn_range_text(add, text, sizeof text);
                 snprintf(msg, sizeof msg, "the ranks' sample ranges overlap (rank %d: samples %s)", i, text);
                 code = SN_EXIT_SYSTEM;
             }
-            c->sums.spp += ri[1];
-            c->nonfinite += ri[2];
-            c->kernel_us += ri[3];
+            c->sums.spp += ri[G_SPP];
+            st->nonfinite += ri[G_NONFINITE];
+            kernel_us += ri[G_KERNEL_US];
+            st->segments += ri[G_SEGMENTS];
+            st->shadow += ri[G_SHADOW];
+            st->lane_slots += ri[G_SLOTS];
+            if ((double)ri[G_RSS] > st->peak_rss_bytes) st->peak_rss_bytes = (double)ri[G_RSS];
         }
+        st->spp = c->sums.spp;
+        st->kernel_seconds = (double)kernel_us * 1e-6;
     }
     return agree(job, code, msg, 0);
 }
 
 /* Rank 0: the combined image to the EXR (and PNG). */
-static int write_combined(Combine *c, const SnScene *s, const SnFeatures *f, const SnRenderArgs *a, const char *out,
-                          double seconds, char *msg, size_t msglen)
+static int write_combined(Combine *c, const SnSettings *set, const SnRenderArgs *a, const char *out, double seconds,
+                          char *msg, size_t msglen)
 {
     SnImage *img = &c->img;
     sn_sums_mean(&c->sums, img);
@@ -289,7 +305,7 @@ static int write_combined(Combine *c, const SnScene *s, const SnFeatures *f, con
     if (!meta)
         snprintf(msg, msglen, "out of memory");
     else {
-        sn_image_meta_for(c->r, s, f, seconds, meta);
+        sn_image_meta_for(c->r, set, seconds, meta);
         sn_meta_set_ranges(meta, c->ranges, c->n_ranges);
         rc = sn_write_image_files(img, meta, a, out, msg, msglen) ? SN_EXIT_SYSTEM : SN_EXIT_OK;
     }
@@ -299,7 +315,58 @@ static int write_combined(Combine *c, const SnScene *s, const SnFeatures *f, con
 
 /* ---- the rank's render ------------------------------------------------------------------- */
 
-int sn_render_mpi(int argc, char **argv)
+/* The render loop's hook on every rank: after each of its passes (or, once its own samples are
+ * done, in their stead) the ranks add up how many failed, were interrupted, ran out of time or
+ * still have samples to do, and their spp; all stop after the same pass. Snapshots are rank 0's
+ * clock, combined by all. */
+typedef struct {
+    const Job *job;
+    Combine *c;
+    const SnSettings *set;
+    const SnRenderArgs *a;
+    const char *out;
+    uint64_t mine;     /* this rank's samples */
+    double last_snap;
+    int write_failed;  /* rank 0: a snapshot could not be written (msg) */
+    int status;        /* a snapshot's combination failed: the agreed status */
+    int interrupted;   /* the signal most ranks got */
+    uint64_t job_spp;  /* the job's pixel samples per pixel, summed */
+    char *msg;
+    size_t msglen;
+} RankLoop;
+
+static int rank_pass(void *user, SnRenderer *r, double elapsed, int stop, uint64_t *shown)
+{
+    RankLoop *x = user;
+    const Job *job = x->job;
+    const SnRenderArgs *a = x->a;
+    int snap = job->rank == 0 && a->snapshot_every > 0 && sn_now() - x->last_snap >= a->snapshot_every;
+    /* failed, SIGINT, SIGTERM, SIGHUP, out of time, samples left, spp, snapshot due */
+    uint64_t v[8] = {(uint64_t)(stop == SN_STOP_FAILED || x->write_failed), (uint64_t)(sn_interrupted == SIGINT),
+                     (uint64_t)(sn_interrupted == SIGTERM), (uint64_t)(sn_interrupted == SIGHUP),
+                     (uint64_t)(a->seconds > 0 && elapsed >= a->seconds), (uint64_t)(r->spp_done < x->mine),
+                     r->spp_done, (uint64_t)snap};
+    sum_u64(job, v, 8, "exchanging the ranks' progress");
+    *shown = x->job_spp = v[6];
+    if (v[0] || v[1] || v[2] || v[3] || v[4] || v[5] == 0) {
+        /* every rank exits with the signal most ranks got (ties: SIGINT, SIGTERM, SIGHUP) */
+        if (v[0]) return SN_STOP_FAILED;
+        if (v[1] || v[2] || v[3]) {
+            x->interrupted = v[1] >= v[2] && v[1] >= v[3] ? SIGINT : v[2] >= v[3] ? SIGTERM : SIGHUP;
+            return SN_STOP_SIGNAL;
+        }
+        return v[4] ? SN_STOP_TIME : SN_STOP_SPP;
+    }
+    if (v[7]) { /* a snapshot: the image so far, combined; a failed write stops the job */
+        if ((x->status = combine(x->c))) return SN_STOP_FAILED;
+        if (job->rank == 0 && v[6] && write_combined(x->c, x->set, a, x->out, elapsed, x->msg, x->msglen))
+            x->write_failed = 1;
+        x->last_snap = sn_now();
+    }
+    return SN_GO_ON;
+}
+
+int sn_cmd_render_mpi(int argc, char **argv)
 {
     if (MPI_Init(&argc, &argv) != MPI_SUCCESS) {
         fprintf(stderr, "snell: cannot initialise MPI\n");
@@ -316,9 +383,9 @@ int sn_render_mpi(int argc, char **argv)
     /* The command line: --help on any rank ends the job (rank 0 printed it); a usage error too. */
     SnRenderArgs a;
     int rc = parse_args(&job, argc, argv, &a);
-    uint64_t help = rc < 0;
+    uint64_t help = rc == 0 && a.help;
     sum_u64(&job, &help, 1, "parsing the command line");
-    int status = agree(&job, rc > 0 ? rc : 0, "its command line is not valid (see snell render --help)", rc > 0);
+    int status = agree(&job, rc, "its command line is not valid (see snell render --help)", rc > 0);
     if (status || help) {
         MPI_Finalize();
         return status;
@@ -326,41 +393,32 @@ int sn_render_mpi(int argc, char **argv)
 
     /* Set-up: scene, ranges, output, device; every rank takes part in every step. */
     char msg[700] = "", out[4096];
-    int code = 0, have_scene = 0, have_cl = 0, have_r = 0;
-    sn_render_output_path(&a, out, sizeof out);
-    SnScene s;
+    int code = 0, have_scene = 0, have_r = 0;
+    sn_output_path(&a, ".exr", out, sizeof out);
+    SnSettings set;
     SnCl cl;
     SnRenderer r;
-    SnFeatures f;
     Combine c;
     memset(&c, 0, sizeof c);
     memset(&r, 0, sizeof r);
     c.job = &job;
     c.r = &r;
-    if (sn_load_scene_for(&a, &s, msg, sizeof msg))
+    if (sn_settings_load(&a, &set, msg, sizeof msg))
         code = SN_EXIT_INPUT;
     else
         have_scene = 1;
-    if (!code && sn_check_sample_range(&a, &s, msg, sizeof msg)) code = SN_EXIT_USAGE;
+    const SnScene *s = &set.scene;
+    if (!code && sn_check_sample_range(&a, s, msg, sizeof msg)) code = SN_EXIT_USAGE;
     if (!code && job.size > SN_MAX_SAMPLE_RANGES) {
         snprintf(msg, sizeof msg, "at most %d ranks can render one image (an image records at most that many "
                                   "sample ranges), got %d", SN_MAX_SAMPLE_RANGES, job.size);
         code = SN_EXIT_USAGE;
     }
     /* rank 0 writes: its outputs can be created and have room, its host image is allocated */
-    if (!code && job.rank == 0) code = sn_render_outputs_ready(&a, out, s.width, s.height, &c.img, msg, sizeof msg);
+    if (!code && job.rank == 0) sn_outputs_ready(&a, out, s->width, s->height, &c.img, &code, msg, sizeof msg);
     /* Every rank must render the same scene: rank 0's identity against each rank's own. */
     char id[192] = "", id0[192];
-    if (!code) {
-        sn_features_for(&a, &s, &f);
-        SnImageMeta *m = calloc(1, sizeof *m);
-        if (m) {
-            sn_image_identity(&s, &f, a.use_double, m);
-            snprintf(id, sizeof id, "scene %s, integrator %s, seed %u, %s", m->scene, m->integrator, m->seed,
-                     m->precision);
-            free(m);
-        }
-    }
+    if (!code) sn_identity_text(&set.id, id, sizeof id);
     memcpy(id0, id, sizeof id);
     MPI_Request req;
     if (MPI_Ibcast(id0, (int)sizeof id0, MPI_CHAR, 0, MPI_COMM_WORLD, &req) != MPI_SUCCESS)
@@ -372,45 +430,40 @@ int sn_render_mpi(int argc, char **argv)
         code = SN_EXIT_INPUT;
     }
     if (!code) {
-        if (sn_cl_open(a.device, &cl, msg, sizeof msg))
+        if (sn_open_renderer(&a, &set, &cl, &r, msg, sizeof msg))
             code = SN_EXIT_SYSTEM;
         else
-            have_cl = 1;
-        if (have_cl && sn_renderer_init(&r, &cl, &s, &f, a.use_double, a.kernels, msg, sizeof msg))
-            code = SN_EXIT_SYSTEM;
-        else if (have_cl)
             have_r = 1;
     }
     if (!code) {
-        size_t npix = (size_t)s.width * (size_t)s.height;
+        size_t npix = (size_t)s->width * (size_t)s->height;
         c.strip = malloc((npix < STRIP_PIXELS ? npix : STRIP_PIXELS) * 3 * sizeof *c.strip);
         int ok = c.strip != NULL;
         if (job.rank == 0) {
-            c.all = malloc((size_t)job.size * 4 * sizeof *c.all);
+            c.all = malloc((size_t)job.size * G_COUNT * sizeof *c.all);
             c.ranges = malloc(SN_MAX_SAMPLE_RANGES * sizeof *c.ranges);
-            ok = ok && c.all && c.ranges && !sn_sums_init(&c.sums, s.width, s.height);
+            ok = ok && c.all && c.ranges && !sn_sums_init(&c.sums, s->width, s->height);
         }
         if (!ok) {
-            snprintf(msg, sizeof msg, "out of memory for a %dx%d image", s.width, s.height);
+            snprintf(msg, sizeof msg, "out of memory for a %dx%d image", s->width, s->height);
             code = SN_EXIT_SYSTEM;
         }
     }
     status = agree(&job, code, msg, 0);
 
-    /* This rank's samples. */
-    uint64_t total = 0, mine = 0, pixels_spp = 0;
-    int interrupted = 0;
-    double seconds = 0;
+    /* This rank's samples, by the render loop with the ranks' agreement as its hook. */
+    RankLoop x = {&job, &c, &set, &a, out, 0, 0, 0, 0, 0, 0, msg, sizeof msg};
+    SnLoopEnd end = {SN_STOP_FAILED, 0, 0, 0, 0};
     if (!status) {
-        total = a.seconds > 0 && !a.spp ? 0 : s.spp;
+        uint64_t total = a.seconds > 0 && !a.spp ? 0 : s->spp;
         uint64_t n = (uint64_t)job.size, rank = (uint64_t)job.rank;
         if (total) {
             uint64_t q = total / n, rem = total % n;
-            mine = q + (rank < rem);
+            x.mine = q + (rank < rem);
             r.sample_offset = a.sample_offset + rank * q + (rank < rem ? rank : rem);
         } else {
             uint64_t block = (0xffffffffull - a.sample_offset) / n;
-            mine = block;
+            x.mine = block;
             r.sample_offset = a.sample_offset + rank * block;
         }
 
@@ -418,92 +471,74 @@ int sn_render_mpi(int argc, char **argv)
         snprintf(note, sizeof note, "finishing the pass in flight on every rank, then writing %s%s%s (the same signal "
                  "again stops at once)", out, a.png ? " and " : "", a.png ? a.png : "");
         sn_catch_signals(job.rank == 0 ? note : NULL);
-        SnProgress prog;
-        sn_progress_start(&prog, job.rank == 0 && !a.quiet, total, a.seconds, (double)r.width * r.height);
-        double t0 = sn_now(), last_snap = t0, per_sample = 0;
-        int failed = 0;
-        for (;;) {
-            double elapsed = sn_now() - t0;
-            if (!failed && !sn_interrupted && r.spp_done < mine && !(a.seconds > 0 && elapsed >= a.seconds)) {
-                uint32_t k = sn_next_samples(&r, mine, a.seconds, elapsed, per_sample, a.samples_per_launch);
-                double p0 = sn_now();
-                if (sn_renderer_pass(&r, k, msg, sizeof msg))
-                    failed = 1;
-                else
-                    per_sample = (sn_now() - p0) / k;
-            }
-            elapsed = sn_now() - t0;
-            int snap = job.rank == 0 && a.snapshot_every > 0 && sn_now() - last_snap >= a.snapshot_every;
-            /* failed, SIGINT, SIGTERM, SIGHUP, out of time, samples left, spp, snapshot due */
-            uint64_t v[8] = {(uint64_t)failed, (uint64_t)(sn_interrupted == SIGINT), (uint64_t)(sn_interrupted == SIGTERM),
-                             (uint64_t)(sn_interrupted == SIGHUP), (uint64_t)(a.seconds > 0 && elapsed >= a.seconds),
-                             (uint64_t)(r.spp_done < mine), r.spp_done, (uint64_t)snap};
-            sum_u64(&job, v, 8, "exchanging the ranks' progress");
-            if (!sn_interrupted) sn_progress_update(&prog, v[6], elapsed);
-            pixels_spp = v[6];
-            if (v[0] || v[1] || v[2] || v[3] || v[4] || v[5] == 0) {
-                /* every rank exits with the signal most ranks got (ties: SIGINT, SIGTERM, SIGHUP) */
-                if (v[0] == 0 && (v[1] || v[2] || v[3]))
-                    interrupted = v[1] >= v[2] && v[1] >= v[3] ? SIGINT : v[2] >= v[3] ? SIGTERM : SIGHUP;
-                break;
-            }
-            if (v[7]) { /* a snapshot: the image so far, combined; a failed write stops the job */
-                if ((status = combine(&c))) break;
-                if (job.rank == 0 && pixels_spp && write_combined(&c, &s, &f, &a, out, elapsed, msg, sizeof msg))
-                    failed = 1;
-                last_snap = sn_now();
-            }
-        }
-        sn_progress_end(&prog);
-        seconds = sn_now() - t0;
+        SnLoop loop = sn_loop_for(&r, &set, &a);
+        loop.open_ended = 0; /* with --seconds alone every rank's block of sample indices is its target */
+        loop.target = x.mine;
+        loop.progress = job.rank == 0 && !a.quiet;
+        loop.progress_target = total;
+        loop.hook = rank_pass;
+        loop.user = &x;
+        x.last_snap = sn_now();
+        int failed = sn_render_loop(&loop, &end, msg, sizeof msg) != 0 || x.write_failed;
+        status = x.status;
         if (!status) status = agree(&job, failed ? SN_EXIT_SYSTEM : 0, msg, 0);
     }
 
     /* The image: every rank's sums to rank 0, which writes it. The other ranks do not wait for the
      * write (after Ctrl-C, mpirun's kill timeout runs): a failed write is rank 0's exit status,
      * which mpirun reports as the job's. */
-    if (!status && pixels_spp > 0) {
+    if (!status && x.job_spp > 0) {
         status = combine(&c);
-        if (!status && job.rank == 0 && (status = write_combined(&c, &s, &f, &a, out, seconds, msg, sizeof msg)))
+        if (!status && job.rank == 0 && (status = write_combined(&c, &set, &a, out, end.seconds, msg, sizeof msg)))
             fprintf(stderr, "snell: %s\n", msg);
-        double kernel = (double)c.kernel_us * 1e-6;
         if (!status && job.rank == 0) {
-            uint64_t spp = c.sums.spp;
+            SnStats *st = &c.stats;
+            SnEstimate e;
+            st->has_est = c.sums.spp >= 2 && sn_estimate(&c.img, &e) == 0;
+            st->est_rmse = st->has_est ? e.rmse : 0;
+            st->est_relmse = st->has_est ? e.relmse : 0;
+            st->width = r.width;
+            st->height = r.height;
+            st->lanes = r.lanes;
+            st->seconds = end.seconds;
+            st->build_seconds = r.build_seconds;
+            st->device = cl.name;
+            st->options = r.options;
+            st->stop = sn_stop_name(end.stop);
+            st->device_bytes = r.device_bytes;
+            st->bytes_per_pixel = sn_renderer_bytes_per_pixel(r.use_double);
+            st->ranks = job.size;
+            st->threads_per_rank = threads;
             if (!a.quiet) {
-                double ms = (double)r.width * r.height * (double)spp / (seconds > 0 ? seconds : 1e-9) / 1e6;
-                SnEstimate e;
+                double ms = (double)r.width * r.height * (double)st->spp / (end.seconds > 0 ? end.seconds : 1e-9) / 1e6;
                 char est[128] = "";
-                if (spp >= 2 && sn_estimate(&c.img, &e) == 0)
-                    snprintf(est, sizeof est, ", est. RMSE %.4g relMSE %.4g", e.rmse, e.relmse);
+                if (st->has_est) snprintf(est, sizeof est, ", est. RMSE %.4g relMSE %.4g", e.rmse, e.relmse);
                 fprintf(stderr, "%s %llu spp at %dx%d on %d rank%s in %.2f s (%.2f Msamples/s, kernel build %.2f s%s) "
                                 "-> %s%s%s\n",
-                        interrupted ? "interrupted after" : "rendered", (unsigned long long)spp, r.width, r.height,
-                        job.size, job.size == 1 ? "" : "s", seconds, ms, r.build_seconds, est, out, a.png ? ", " : "",
-                        a.png ? a.png : "");
+                        x.interrupted ? "interrupted after" : "rendered", (unsigned long long)st->spp, r.width, r.height,
+                        job.size, job.size == 1 ? "" : "s", end.seconds, ms, r.build_seconds, est, out,
+                        a.png ? ", " : "", a.png ? a.png : "");
                 if (c.n_ranges > 1)
                     fprintf(stderr, "sample ranges: %d disjoint ranges (snell:sampleRanges in the header)\n",
                             c.n_ranges);
             }
-            if (a.stats)
-                fprintf(stderr,
-                        "stats: %d rank%s, spp %llu, non-finite samples %llu, kernel %.3f s (all ranks) of %.3f s, "
-                        "build %.3f s, device %s, %ld OpenCL threads per rank, options:%s\n",
-                        job.size, job.size == 1 ? "" : "s", (unsigned long long)spp, (unsigned long long)c.nonfinite,
-                        kernel, seconds, r.build_seconds, cl.name, threads, r.options);
-            if (c.nonfinite && !a.quiet)
+            if (a.stats) sn_stats_print(st, a.stats);
+            if (st->nonfinite && !a.quiet)
                 fprintf(stderr, "snell: warning: %llu non-finite samples were dropped\n",
-                        (unsigned long long)c.nonfinite);
+                        (unsigned long long)st->nonfinite);
         }
     }
-    if (have_r) sn_renderer_free(&r);
-    if (have_cl) sn_cl_close(&cl);
-    if (have_scene) sn_scene_free(&s);
+    if (have_r) {
+        sn_renderer_free(&r);
+        sn_cl_close(&cl);
+    }
+    if (have_scene) sn_settings_free(&set);
     free(c.strip);
     free(c.all);
     free(c.ranges);
     sn_sums_free(&c.sums);
     sn_image_free(&c.img);
     MPI_Finalize();
-    if (status == SN_EXIT_OK && interrupted) status = SN_EXIT_SIGNAL(interrupted);
+    if (status == SN_EXIT_OK && x.interrupted) status = SN_EXIT_SIGNAL(x.interrupted);
     return status;
 }

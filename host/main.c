@@ -1,9 +1,10 @@
-/* main.c — the snell command line: subcommand dispatch, --help and --version. */
+/* main.c — the snell command line: subcommand dispatch (render as an MPI rank when a launcher
+ * started the process), --help and --version. */
 #include <stdio.h>
 #include <string.h>
 
-#include "cl_device.h"
 #include "commands.h"
+#include "launcher.h"
 #include "util.h"
 
 static void usage(FILE *f)
@@ -31,24 +32,6 @@ static void usage(FILE *f)
             SNELL_VERSION);
 }
 
-int sn_cmd_devices(int argc, char **argv)
-{
-    if (argc > 1 && (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0)) {
-        printf("usage: snell devices\n\nLists OpenCL platforms and devices; the index is what --device takes.\n");
-        return SN_EXIT_OK;
-    }
-    if (argc > 1) {
-        fprintf(stderr, "snell devices: unexpected argument '%s'\n", argv[1]);
-        return SN_EXIT_USAGE;
-    }
-    char err[512];
-    if (sn_cl_list(stdout, err, sizeof err)) {
-        fprintf(stderr, "snell: %s\n", err);
-        return SN_EXIT_SYSTEM;
-    }
-    return SN_EXIT_OK;
-}
-
 int main(int argc, char **argv)
 {
     static const struct {
@@ -69,6 +52,11 @@ int main(int argc, char **argv)
         printf("snell %s\n", SNELL_VERSION);
         return SN_EXIT_OK;
     }
+#ifdef SNELL_WITH_MPI
+    int job_size, job_rank;
+    if (strcmp(argv[1], "render") == 0 && sn_mpi_launched(&job_size, &job_rank))
+        return sn_cmd_render_mpi(argc - 1, argv + 1);
+#endif
     for (size_t i = 0; i < sizeof commands / sizeof *commands; ++i)
         if (strcmp(argv[1], commands[i].name) == 0) return commands[i].run(argc - 1, argv + 1);
     fprintf(stderr, "snell: unknown command '%s' (see snell --help)\n", argv[1]);

@@ -27,6 +27,10 @@ add_test(NAME test_image COMMAND test_image "${CMAKE_CURRENT_SOURCE_DIR}/data/ex
 add_test(NAME test_metrics COMMAND test_metrics)
 add_test(NAME test_reference COMMAND test_reference)
 add_test(NAME cmd_helpers COMMAND test_cmd)
+# Issue 16: the host modules' includes and calls form no cycle, and no command file uses another.
+add_test(NAME host_layering COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_layering.sh" "${CMAKE_SOURCE_DIR}/host"
+         $<TARGET_FILE:snell_core>)
+set_property(TEST host_layering APPEND PROPERTY LABELS unit)
 
 # Issue 10: partial renders merged (no device: test_merge; end to end: merge_cli) and, when MPI
 # was found, mpirun -np N against one process, failed and killed ranks, Ctrl-C (mpi_render).

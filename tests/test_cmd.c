@@ -9,7 +9,7 @@
 
 #include "cmd_util.h"
 #include "harness.h"
-#include "commands.h"
+#include "launcher.h"
 #include "util.h"
 
 
@@ -111,7 +111,8 @@ static void test_launcher(void)
         for (size_t v = 0; v < sizeof vars / sizeof *vars; ++v) unsetenv(vars[v]);
         for (int k = 0; k < 3 && cases[i].set[k][0]; ++k) setenv(cases[i].set[k][0], cases[i].set[k][1], 1);
         char err[512] = "";
-        int rc = sn_mpi_alone(err, sizeof err);
+        int speak = -1, rc = sn_mpi_alone(&speak, err, sizeof err);
+        rc = rc == 0 ? 0 : speak ? -1 : -2; /* -1: this rank says why, -2: another does */
         CHECK(rc == cases[i].want && (!cases[i].says || strstr(err, cases[i].says)), "launcher case %zu: %d (%s)", i, rc,
               err);
     }
