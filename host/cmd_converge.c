@@ -9,7 +9,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 #include "commands.h"
 #include "estimate.h"
@@ -313,22 +312,23 @@ static void tagged_path(const char *path, const char *tag, char *out, size_t n)
         snprintf(out, n, "%s-%s", path, tag);
 }
 
-static int write_csv(const char *path, const Run *run, char *err, size_t errlen)
+typedef struct {
+    const char *path;
+    const Run *run;
+} CsvOut;
+
+/* The checkpoints as CSV into tmp (sn_atomic_write's fill). */
+static int fill_csv(void *user, const char *tmp, char *err, size_t errlen)
 {
-    char tmp[4200];
-    if (sn_temp_begin(path, "", tmp, sizeof tmp)) {
-        snprintf(err, errlen, "cannot write %s: the path is too long", path);
-        return -1;
-    }
+    const CsvOut *o = user;
     FILE *f = fopen(tmp, "w");
     if (!f) {
-        snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
-        sn_temp_end();
+        snprintf(err, errlen, "cannot write %s: %s", o->path, strerror(errno));
         return -1;
     }
     fprintf(f, "seconds,spp,rmse,relmse,samples_per_s,est_rmse,est_relmse\n");
-    for (size_t i = 0; i < run->n; ++i) {
-        const Point *p = &run->p[i];
+    for (size_t i = 0; i < o->run->n; ++i) {
+        const Point *p = &o->run->p[i];
         char t[2][32] = {"", ""}, e[2][32] = {"", ""}; /* empty: not known (no reference; under 2 spp) */
         if (isfinite(p->rmse)) snprintf(t[0], sizeof t[0], "%.9g", p->rmse);
         if (isfinite(p->relmse)) snprintf(t[1], sizeof t[1], "%.9g", p->relmse);
@@ -338,14 +338,17 @@ static int write_csv(const char *path, const Run *run, char *err, size_t errlen)
                 p->samples_per_s, e[0], e[1]);
     }
     int bad = ferror(f);
-    if (fclose(f) || bad || rename(tmp, path)) {
-        snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
-        unlink(tmp);
-        sn_temp_end();
+    if (fclose(f) || bad) {
+        snprintf(err, errlen, "cannot write %s: %s", o->path, strerror(errno));
         return -1;
     }
-    sn_temp_end();
     return 0;
+}
+
+static int write_csv(const char *path, const Run *run, char *err, size_t errlen)
+{
+    CsvOut o = {path, run};
+    return sn_atomic_write(path, "", fill_csv, &o, err, errlen);
 }
 
 /* A string as a single-quoted gnuplot literal (quotes doubled). */
@@ -359,18 +362,25 @@ static void gp_string(FILE *f, const char *s)
     fputc('\'', f);
 }
 
-static int write_plot(const char *path, const Args *a, const char *integrator, const Run *runs, int nruns,
-                      int have_ref, char *err, size_t errlen)
+typedef struct {
+    const char *path;
+    const Args *a;
+    const char *integrator;
+    const Run *runs;
+    int nruns, have_ref;
+} PlotOut;
+
+/* The plot, by gnuplot, into tmp (sn_atomic_write's fill). */
+static int fill_plot(void *user, const char *tmp, char *err, size_t errlen)
 {
-    char tmp[4200];
-    if (sn_temp_begin(path, ".png", tmp, sizeof tmp)) {
-        snprintf(err, errlen, "cannot write %s: the path is too long", path);
-        return -1;
-    }
+    const PlotOut *o = user;
+    const char *path = o->path, *integrator = o->integrator;
+    const Args *a = o->a;
+    const Run *runs = o->runs;
+    int nruns = o->nruns, have_ref = o->have_ref;
     FILE *gp = popen("gnuplot", "w");
     if (!gp) {
         snprintf(err, errlen, "cannot write %s: cannot run gnuplot: %s", path, strerror(errno));
-        sn_temp_end();
         return -1;
     }
     static const char *const colours[2] = {"#1f77b4", "#d62728"};
@@ -425,18 +435,17 @@ static int write_plot(const char *path, const Args *a, const char *integrator, c
     fprintf(gp, "\nset output\n");
     int st = pclose(gp);
     if (st != 0) {
-        unlink(tmp);
-        sn_temp_end();
         snprintf(err, errlen, "cannot write %s: gnuplot failed (status %d)", path, st);
         return -1;
     }
-    int rc = rename(tmp, path);
-    if (rc) {
-        snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
-        unlink(tmp);
-    }
-    sn_temp_end();
-    return rc ? -1 : 0;
+    return 0;
+}
+
+static int write_plot(const char *path, const Args *a, const char *integrator, const Run *runs, int nruns,
+                      int have_ref, char *err, size_t errlen)
+{
+    PlotOut o = {path, a, integrator, runs, nruns, have_ref};
+    return sn_atomic_write(path, ".png", fill_plot, &o, err, errlen);
 }
 
 static void print_summary(const Args *a, const Run *run, FILE *f)

@@ -3,6 +3,7 @@
 
 #include <dirent.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -36,6 +37,33 @@ void sn_temp_end(void)
 void sn_temp_remove_in_flight(void)
 {
     if (have_in_flight) unlink(in_flight);
+}
+
+int sn_atomic_write(const char *path, const char *suffix, int (*fill)(void *user, const char *tmp, char *err,
+                    size_t errlen), void *user, char *err, size_t errlen)
+{
+    char tmp[4200];
+    if (sn_temp_begin(path, suffix, tmp, sizeof tmp)) {
+        snprintf(err, errlen, "cannot write %s: the path is too long", path);
+        return -1;
+    }
+    int e = 0;
+    if (fill(user, tmp, err, errlen) == 0) {
+        /* fsync before rename: else a crash soon after can leave the new name on a file whose data
+         * never reached the disk */
+        int fd = open(tmp, O_RDONLY | O_CLOEXEC);
+        if (fd < 0 || fsync(fd) != 0) e = errno;
+        if (fd >= 0) close(fd);
+        if (e == 0 && rename(tmp, path) != 0) e = errno;
+        if (e == 0) {
+            sn_temp_end();
+            return 0;
+        }
+        snprintf(err, errlen, "cannot write %s: %s", path, strerror(e));
+    }
+    unlink(tmp);
+    sn_temp_end();
+    return -1;
 }
 
 /* Whether name is BASE.tmp.DIGITS with one of snell's suffixes; the digits' value in *pid. */
