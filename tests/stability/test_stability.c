@@ -3,6 +3,7 @@
  * in other tests (intersections against the double reference, Fresnel extremes) are listed there
  * too.
  * Every render here also counts non-finite samples in the kernel; the count must be 0. */
+#include <jansson.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -668,21 +669,28 @@ static void case_sizes(const char *snell, int side)
     } else {
         failed_row("12. a 1x1 image at 1 spp (white furnace)", "the pixel is 1 within 1e-5");
     }
-    /* side x side (8192) through the binary, for its own --stats memory report */
+    /* side x side (8192) through the binary, for its own memory figures (--stats=json: one object
+     * on a line of its stderr) */
     if (snell) {
         const char *scene = th_temp_file(furnace_scene_for_size(), ".json");
         char cmd[2048];
-        snprintf(cmd, sizeof cmd, "%s render %s -q --stats --width %d --height %d --spp 1 -o /tmp/snell-stab-8k-%d.exr"
-                 " 2>&1", snell, scene, side, side, (int)getpid());
+        snprintf(cmd, sizeof cmd, "%s render %s -q --stats=json --width %d --height %d --spp 1 "
+                 "-o /tmp/snell-stab-8k-%d.exr 2>&1", snell, scene, side, side, (int)getpid());
         FILE *p = popen(cmd, "r");
-        char line[1024], mem[256] = "no memory line in its --stats";
+        char line[8192], mem[256] = "no memory figures in its --stats=json";
         double dev_mib = 0, rss_mib = 0;
         int have_mem = 0; /* no figure, no pass: the bounds below hold for any figure left unset */
-        while (p && fgets(line, sizeof line, p))
-            if (sscanf(line, "memory: device %lf MiB (%*[^)]), peak host RSS %lf MiB", &dev_mib, &rss_mib) == 2) {
+        while (p && fgets(line, sizeof line, p)) {
+            json_t *st = line[0] == '{' ? json_loads(line, 0, NULL) : NULL;
+            json_t *dev = json_object_get(st, "device_bytes"), *rss = json_object_get(st, "peak_host_rss_bytes");
+            if (json_is_integer(dev) && json_is_integer(rss)) {
+                dev_mib = (double)json_integer_value(dev) / 1048576.0;
+                rss_mib = (double)json_integer_value(rss) / 1048576.0;
                 snprintf(mem, sizeof mem, "device %.0f MiB, peak host RSS %.0f MiB", dev_mib, rss_mib);
                 have_mem = 1;
             }
+            json_decref(st);
+        }
         int rc = p ? pclose(p) : -1;
         char out[256];
         snprintf(out, sizeof out, "/tmp/snell-stab-8k-%d.exr", (int)getpid());
@@ -724,7 +732,7 @@ static void total_row(void)
         g_nonfinite == 0 && renders_failed == 0);
 }
 
-/* --self-check: every render fails (th_fail_renders) and the binary's --stats lose their memory line
+/* --self-check: every render fails (th_fail_renders) and the binary's --stats=json is lost
  * (SNELL is a wrapper that drops stderr); each case that depends on them must then fail its row,
  * none may leave the table. The rows: 3 scale, 1 smallpt, 24 furnaces, 4 cameras, 2 extremes,
  * 2 sizes and the total. */
