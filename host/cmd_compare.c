@@ -205,23 +205,23 @@ int sn_cmd_compare(int argc, char **argv)
     SnImage a, b;
     SnImageMeta ma, mb;
     if (sn_exr_read(pa, &a, &ma, err, sizeof err)) {
-        fprintf(stderr, "snell compare: %s\n", err);
+        fprintf(stderr, "snell: %s\n", err);
         return SN_EXIT_INPUT;
     }
     if (sn_exr_read(pb, &b, &mb, err, sizeof err)) {
-        fprintf(stderr, "snell compare: %s\n", err);
+        fprintf(stderr, "snell: %s\n", err);
         sn_image_free(&a);
         return SN_EXIT_INPUT;
     }
     SnMetrics mt;
     int status = SN_EXIT_OK;
     if (sn_metrics_compute(&a, &b, &mt, err, sizeof err)) {
-        fprintf(stderr, "snell compare: %s vs %s: %s\n", pa, pb, err);
+        fprintf(stderr, "snell: %s vs %s: %s\n", pa, pb, err);
         status = SN_EXIT_INPUT;
         goto done;
     }
     if (diff && sn_metrics_diff_png(&a, &b, diff, err, sizeof err)) {
-        fprintf(stderr, "snell compare: %s\n", err);
+        fprintf(stderr, "snell: %s\n", err);
         status = SN_EXIT_INPUT;
         goto done;
     }
@@ -250,7 +250,7 @@ int sn_cmd_compare(int argc, char **argv)
         char *text = json_dumps(o, JSON_INDENT(2) | JSON_PRESERVE_ORDER);
         json_decref(o);
         if (!text) {
-            fprintf(stderr, "snell compare: out of memory\n");
+            fprintf(stderr, "snell: out of memory\n");
             status = SN_EXIT_SYSTEM;
             goto done;
         }
@@ -271,7 +271,7 @@ int sn_cmd_compare(int argc, char **argv)
     if (exceeded) {
         char verdict[256];
         threshold_verdict(k_metrics[metric], value, threshold, mt.overall.nonfinite_a, verdict, sizeof verdict);
-        fprintf(stderr, "snell compare: %s: %s\n", pa, verdict);
+        fprintf(stderr, "snell: %s: %s\n", pa, verdict);
         status = SN_EXIT_INPUT;
     }
 done:

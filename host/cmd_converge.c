@@ -499,12 +499,12 @@ int sn_cmd_converge(int argc, char **argv)
     int nruns = 0;
     memset(runs, 0, sizeof runs);
     if (a.reference && sn_exr_read(a.reference, &ref, &rm, err, sizeof err)) {
-        fprintf(stderr, "snell converge: %s\n", err);
+        fprintf(stderr, "snell: %s\n", err);
         status = SN_EXIT_INPUT;
         goto done;
     }
     if (a.reference && (ref.width != s->width || ref.height != s->height)) {
-        fprintf(stderr, "snell converge: %s is %dx%d but the render is %dx%d (pass --width %d --height %d, or make "
+        fprintf(stderr, "snell: %s is %dx%d but the render is %dx%d (pass --width %d --height %d, or make "
                         "a reference at this size)\n", a.reference, ref.width, ref.height, s->width, s->height,
                 ref.width, ref.height);
         status = SN_EXIT_INPUT;
@@ -517,25 +517,25 @@ int sn_cmd_converge(int argc, char **argv)
                                                        now, sizeof was)
                                     : NULL;
     if (what) {
-        fprintf(stderr, "snell converge: %s shows another image: its %s is %s, this render's is %s\n", a.reference,
+        fprintf(stderr, "snell: %s shows another image: its %s is %s, this render's is %s\n", a.reference,
                 what, was, now);
         status = SN_EXIT_INPUT;
         goto done;
     }
     for (int k = 0; k < nprec && a.csv; ++k) {
         if (sn_check_writable(csv_paths[k], err, sizeof err)) {
-            fprintf(stderr, "snell converge: %s\n", err);
+            fprintf(stderr, "snell: %s\n", err);
             status = SN_EXIT_INPUT;
             goto done;
         }
     }
     if (a.plot && sn_check_writable(a.plot, err, sizeof err)) {
-        fprintf(stderr, "snell converge: %s\n", err);
+        fprintf(stderr, "snell: %s\n", err);
         status = SN_EXIT_INPUT;
         goto done;
     }
     if (a.plot && !sn_have_program("gnuplot")) {
-        fprintf(stderr, "snell converge: --plot needs gnuplot, which is not on PATH (Debian/Ubuntu: apt-get install "
+        fprintf(stderr, "snell: --plot needs gnuplot, which is not on PATH (Debian/Ubuntu: apt-get install "
                         "gnuplot-nox)\n");
         status = SN_EXIT_SYSTEM;
         goto done;
@@ -544,7 +544,7 @@ int sn_cmd_converge(int argc, char **argv)
     uint64_t offset = 0;
     if (rm.has_snell && rm.seed == s->seed) offset = sn_meta_sample_end(&rm);
     if (offset + (a.spp ? a.spp : 0) > 0xffffffffull) {
-        fprintf(stderr, "snell converge: %s: the sample indices after the reference's would pass 2^32 - 1 (use "
+        fprintf(stderr, "snell: %s: the sample indices after the reference's would pass 2^32 - 1 (use "
                         "another --seed)\n", a.reference);
         status = SN_EXIT_INPUT;
         goto done;
@@ -603,7 +603,7 @@ int sn_cmd_converge(int argc, char **argv)
     for (int k = 0; k < nruns && a.csv; ++k) {
         if (runs[k].n == 0) continue;
         if (write_csv(csv_paths[k], &runs[k], err, sizeof err)) {
-            fprintf(stderr, "snell converge: %s\n", err);
+            fprintf(stderr, "snell: %s\n", err);
             status = SN_EXIT_SYSTEM;
         } else if (!a.r.quiet) {
             printf("csv: %s\n", csv_paths[k]);
@@ -611,7 +611,7 @@ int sn_cmd_converge(int argc, char **argv)
     }
     if (a.plot && nruns > 0) {
         if (write_plot(a.plot, &a, integrator, runs, nruns, a.reference != NULL, err, sizeof err)) {
-            fprintf(stderr, "snell converge: %s\n", err);
+            fprintf(stderr, "snell: %s\n", err);
             status = SN_EXIT_SYSTEM;
         } else if (!a.r.quiet) {
             printf("plot: %s\n", a.plot);

@@ -41,50 +41,49 @@ static void merge_usage(FILE *f)
             "integrator, seed or precision, overlapping samples), 2 usage, 3 system failure\n");
 }
 
-/* The command line: render's -o, --png, --exposure and -q; then the inputs, which no output may
- * be (they are read before the output is written, but an input replaced is work lost). 0 ok
- * (a->help: --help), else the exit status after the message. */
+/* The command line: render's -o, --png, --exposure and -q, then the inputs. 0 ok (a->help:
+ * --help), -1 after a usage message. */
 static int parse(int argc, char **argv, SnRenderArgs *a, int *first_input)
 {
-    if (sn_parse_command_line(argc, argv, "merge", SN_CMD_MERGE, NULL, 0, NULL, NULL, a, first_input))
-        return SN_EXIT_USAGE;
+    if (sn_parse_command_line(argc, argv, "merge", SN_CMD_MERGE, NULL, 0, NULL, NULL, a, first_input)) return -1;
     if (a->help) return 0;
     if (*first_input >= argc) {
         fprintf(stderr, "snell merge: expected the images to merge (see snell merge --help)\n");
-        return SN_EXIT_USAGE;
+        return -1;
     }
     if (!a->output) {
         fprintf(stderr, "snell merge: give the output with -o OUT.exr (see snell merge --help)\n");
-        return SN_EXIT_USAGE;
+        return -1;
     }
-    int n = argc - *first_input;
-    SnNamedPath *in = malloc((size_t)n * sizeof *in);
-    if (!in) {
-        fprintf(stderr, "snell merge: out of memory\n");
-        return SN_EXIT_SYSTEM;
-    }
-    for (int i = 0; i < n; ++i) in[i] = (SnNamedPath){"the input", argv[*first_input + i]};
-    int bad = sn_check_image_outputs("merge", in, n, a, a->output);
-    free(in);
-    return bad ? SN_EXIT_USAGE : 0;
+    return 0;
 }
 
 int sn_cmd_merge(int argc, char **argv)
 {
     SnRenderArgs a;
     int first = 0;
-    int rc = parse(argc, argv, &a, &first);
-    if (rc) return rc;
+    if (parse(argc, argv, &a, &first)) return SN_EXIT_USAGE;
     if (a.help) {
         merge_usage(stdout);
         return SN_EXIT_OK;
     }
+    int n = argc - first;
+    /* no output may be an input: they are read before the output is written, but an input replaced
+     * is work lost */
+    SnNamedPath *in = malloc((size_t)n * sizeof *in);
+    if (!in) {
+        fprintf(stderr, "snell: out of memory\n");
+        return SN_EXIT_SYSTEM;
+    }
+    for (int i = 0; i < n; ++i) in[i] = (SnNamedPath){"the input", argv[first + i]};
+    int bad = sn_check_image_outputs("merge", in, n, &a, a.output);
+    free(in);
+    if (bad) return SN_EXIT_USAGE;
     char err[1024];
     if (sn_check_writable(a.output, err, sizeof err) || (a.png && sn_check_writable(a.png, err, sizeof err))) {
-        fprintf(stderr, "snell merge: %s\n", err);
+        fprintf(stderr, "snell: %s\n", err);
         return SN_EXIT_INPUT;
     }
-    int n = argc - first;
     /* Every input's header is kept, to name the earlier input an overlapping one clashes with. */
     SnImageMeta *metas = malloc((size_t)n * sizeof *metas), *out = malloc(sizeof *out);
     SnSampleRange *mine = malloc(SN_MAX_SAMPLE_RANGES * sizeof *mine);
@@ -92,7 +91,7 @@ int sn_cmd_merge(int argc, char **argv)
     SnImage img = {0, 0, NULL, NULL};
     int status = SN_EXIT_OK, width = 0, height = 0;
     if (!metas || !out || !mine) {
-        fprintf(stderr, "snell merge: out of memory\n");
+        fprintf(stderr, "snell: out of memory\n");
         status = SN_EXIT_SYSTEM;
         goto done;
     }
@@ -102,7 +101,7 @@ int sn_cmd_merge(int argc, char **argv)
         const char *path = argv[first + i];
         SnImageMeta *m = &metas[i];
         if (sn_exr_read(path, &img, m, err, sizeof err)) {
-            fprintf(stderr, "snell merge: %s\n", err);
+            fprintf(stderr, "snell: %s\n", err);
             status = SN_EXIT_INPUT;
             break;
         }
@@ -110,18 +109,18 @@ int sn_cmd_merge(int argc, char **argv)
         char va[128], vb[128];
         const char *what = NULL;
         if (!m->has_snell) {
-            fprintf(stderr, "snell merge: %s: not a snell render (no snell:spp in its header)\n", path);
+            fprintf(stderr, "snell: %s: not a snell render (no snell:spp in its header)\n", path);
             status = SN_EXIT_INPUT;
         } else if (m->spp == 0) {
-            fprintf(stderr, "snell merge: %s: holds no samples (snell:spp is 0)\n", path);
+            fprintf(stderr, "snell: %s: holds no samples (snell:spp is 0)\n", path);
             status = SN_EXIT_INPUT;
         } else if (nr < 0) {
-            fprintf(stderr, "snell merge: %s: malformed snell:sampleRanges (the ranges must be ascending, "
+            fprintf(stderr, "snell: %s: malformed snell:sampleRanges (the ranges must be ascending, "
                             "disjoint and add up to snell:spp)\n", path);
             status = SN_EXIT_INPUT;
         } else if (i > 0 && (what = sn_meta_mismatch(img.width, img.height, m, width, height, &metas[0], 0, va, vb,
                                                       sizeof va))) {
-            fprintf(stderr, "snell merge: %s: its %s is %s, %s's is %s; only parts of one render merge\n", path,
+            fprintf(stderr, "snell: %s: its %s is %s, %s's is %s; only parts of one render merge\n", path,
                     what, va, argv[first], vb);
             status = SN_EXIT_INPUT;
         }
@@ -132,7 +131,7 @@ int sn_cmd_merge(int argc, char **argv)
             *out = *m;
             out->n_ranges = 0;
             if (sn_sums_init(&sums, width, height)) {
-                fprintf(stderr, "snell merge: out of memory for a %dx%d image\n", width, height);
+                fprintf(stderr, "snell: out of memory for a %dx%d image\n", width, height);
                 status = SN_EXIT_SYSTEM;
                 break;
             }
@@ -141,7 +140,7 @@ int sn_cmd_merge(int argc, char **argv)
             SnSampleRange clash;
             int added = sn_ranges_add(out->ranges, &out->n_ranges, mine[k], &clash);
             if (added == -2) {
-                fprintf(stderr, "snell merge: %s: the merged samples would need more than %d disjoint ranges\n",
+                fprintf(stderr, "snell: %s: the merged samples would need more than %d disjoint ranges\n",
                         path, SN_MAX_SAMPLE_RANGES);
                 status = SN_EXIT_INPUT;
             } else if (added == -1) {
@@ -167,7 +166,7 @@ int sn_cmd_merge(int argc, char **argv)
                 char ta[64], tb[64];
                 sn_range_text(mine[k], ta, sizeof ta);
                 sn_range_text(theirs, tb, sizeof tb);
-                fprintf(stderr, "snell merge: %s: its samples %s overlap %s's samples %s (same seed); merged "
+                fprintf(stderr, "snell: %s: its samples %s overlap %s's samples %s (same seed); merged "
                                 "parts must hold disjoint samples\n", path, ta, other, tb);
                 status = SN_EXIT_INPUT;
             }
@@ -182,7 +181,7 @@ int sn_cmd_merge(int argc, char **argv)
         out->seconds = seconds;
         snprintf(out->version, sizeof out->version, "%s", SNELL_VERSION);
         if (sn_image_alloc(&img, width, height) || (sums.has_sq && sn_image_alloc_var(&img))) {
-            fprintf(stderr, "snell merge: out of memory for a %dx%d image\n", width, height);
+            fprintf(stderr, "snell: out of memory for a %dx%d image\n", width, height);
             status = SN_EXIT_SYSTEM;
         }
     }
@@ -191,7 +190,7 @@ int sn_cmd_merge(int argc, char **argv)
         sn_estimate_into_meta(&img, out);
         if (sn_exr_write(a.output, &img, out, err, sizeof err) ||
             (a.png && sn_png_write(a.png, &img, a.exposure, err, sizeof err))) {
-            fprintf(stderr, "snell merge: %s\n", err);
+            fprintf(stderr, "snell: %s\n", err);
             status = SN_EXIT_SYSTEM;
         }
     }

@@ -124,27 +124,27 @@ static int on_pass(void *user, SnRenderer *r, double elapsed, int stop, uint64_t
     return SN_GO_ON;
 }
 
-/* Checks an existing output can be resumed; prints why not. 0 ok, else an exit code. */
+/* Checks an existing output can be resumed: 0, or -1 after saying why not. */
 static int check_resumable(const char *out, const SnImage *img, const SnImageMeta *have, const SnImageMeta *want,
                            const SnScene *s)
 {
     if (!have->has_snell) {
-        fprintf(stderr, "snell reference: %s exists but is not a snell render (no snell:spp in its header); "
+        fprintf(stderr, "snell: %s exists but is not a snell render (no snell:spp in its header); "
                         "remove it or choose another -o\n", out);
-        return SN_EXIT_INPUT;
+        return -1;
     }
     char was[128], now[128];
     const char *what = sn_meta_mismatch(img->width, img->height, have, s->width, s->height, want, 0, was, now,
                                         sizeof was);
     if (!what && have->n_ranges < 0) {
-        fprintf(stderr, "snell reference: %s has a malformed snell:sampleRanges header; remove it or choose "
+        fprintf(stderr, "snell: %s has a malformed snell:sampleRanges header; remove it or choose "
                         "another -o\n", out);
-        return SN_EXIT_INPUT;
+        return -1;
     }
     if (what) {
-        fprintf(stderr, "snell reference: cannot resume %s: its %s is %s, this render's is %s; remove it or "
+        fprintf(stderr, "snell: cannot resume %s: its %s is %s, this render's is %s; remove it or "
                         "choose another -o\n", out, what, was, now);
-        return SN_EXIT_INPUT;
+        return -1;
     }
     return 0;
 }
@@ -175,33 +175,36 @@ int sn_cmd_reference(int argc, char **argv)
     int have_prev = 0, status = SN_EXIT_OK;
     if (access(out, F_OK) == 0) {
         if (sn_exr_read(out, &prev, &prev_meta, err, sizeof err)) {
-            fprintf(stderr, "snell reference: %s (remove it to start over)\n", err);
+            fprintf(stderr, "snell: %s (remove it to start over)\n", err);
             sn_settings_free(&set);
             return SN_EXIT_INPUT;
         }
-        if ((status = check_resumable(out, &prev, &prev_meta, &set.id, s))) goto done_scene;
+        if (check_resumable(out, &prev, &prev_meta, &set.id, s)) {
+            status = SN_EXIT_INPUT;
+            goto done_scene;
+        }
         have_prev = 1;
         if (target && prev_meta.spp >= target) {
             if (!a.quiet)
-                fprintf(stderr, "snell reference: %s already has %llu spp (--spp %llu); nothing to do\n", out,
+                fprintf(stderr, "snell: %s already has %llu spp (--spp %llu); nothing to do\n", out,
                         (unsigned long long)prev_meta.spp, (unsigned long long)target);
             goto done_scene;
         }
     }
     uint64_t first = have_prev ? sn_meta_sample_end(&prev_meta) : 0;
     if (first + (target ? target - (have_prev ? prev_meta.spp : 0) : 1) > 0xffffffffull) {
-        fprintf(stderr, "snell reference: %s: the sample indices would pass 2^32 - 1\n", out);
+        fprintf(stderr, "snell: %s: the sample indices would pass 2^32 - 1\n", out);
         status = SN_EXIT_INPUT;
         goto done_scene;
     }
     /* what can be known before the render: the outputs can be written and have room, and the host
      * memory to write them from is allocated */
     if (sn_outputs_ready(&a, out, s->width, s->height, &img, &status, err, sizeof err)) {
-        fprintf(stderr, "snell reference: %s\n", err);
+        fprintf(stderr, "snell: %s\n", err);
         goto done_scene;
     }
     if (sn_sums_init(&sums, s->width, s->height)) {
-        fprintf(stderr, "snell reference: out of memory: the %dx%d image's sums need %.1f MiB of host memory\n",
+        fprintf(stderr, "snell: out of memory: the %dx%d image's sums need %.1f MiB of host memory\n",
                 s->width, s->height, (double)s->width * s->height * 6 * sizeof(double) / 1048576.0);
         status = SN_EXIT_SYSTEM;
         goto done_scene;
@@ -232,10 +235,10 @@ int sn_cmd_reference(int argc, char **argv)
         fprintf(stderr, "snell: %s\n", err);
         status = SN_EXIT_SYSTEM;
     } else if (x.write_failed) {
-        fprintf(stderr, "snell reference: %s\n", x.err);
+        fprintf(stderr, "snell: %s\n", x.err);
         status = SN_EXIT_SYSTEM;
     } else if (r.spp_done > 0 && write_reference(&x, &r, end.seconds, err, sizeof err)) {
-        fprintf(stderr, "snell reference: %s\n", err);
+        fprintf(stderr, "snell: %s\n", err);
         status = SN_EXIT_SYSTEM;
     }
     if (status == SN_EXIT_OK && !a.quiet && r.spp_done > 0) {

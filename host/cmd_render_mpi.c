@@ -294,20 +294,20 @@ static int combine(Combine *c)
     return agree(job, code, msg, 0);
 }
 
-/* Rank 0: the combined image to the EXR (and PNG). */
+/* Rank 0: the combined image to the EXR (and PNG): 0, or -1 with msg. */
 static int write_combined(Combine *c, const SnSettings *set, const SnRenderArgs *a, const char *out, double seconds,
                           char *msg, size_t msglen)
 {
     SnImage *img = &c->img;
     sn_sums_mean(&c->sums, img);
     SnImageMeta *meta = malloc(sizeof *meta);
-    int rc = SN_EXIT_SYSTEM;
+    int rc = -1;
     if (!meta)
         snprintf(msg, msglen, "out of memory");
     else {
         sn_image_meta_for(c->r, set, seconds, meta);
         sn_meta_set_ranges(meta, c->ranges, c->n_ranges);
-        rc = sn_write_image_files(img, meta, a, out, msg, msglen) ? SN_EXIT_SYSTEM : SN_EXIT_OK;
+        rc = sn_write_image_files(img, meta, a, out, msg, msglen);
     }
     free(meta);
     return rc;
@@ -489,8 +489,10 @@ int sn_cmd_render_mpi(int argc, char **argv)
      * which mpirun reports as the job's. */
     if (!status && x.job_spp > 0) {
         status = combine(&c);
-        if (!status && job.rank == 0 && (status = write_combined(&c, &set, &a, out, end.seconds, msg, sizeof msg)))
+        if (!status && job.rank == 0 && write_combined(&c, &set, &a, out, end.seconds, msg, sizeof msg)) {
             fprintf(stderr, "snell: %s\n", msg);
+            status = SN_EXIT_SYSTEM;
+        }
         if (!status && job.rank == 0) {
             SnStats *st = &c.stats;
             SnEstimate e;
