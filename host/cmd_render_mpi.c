@@ -12,10 +12,11 @@
  *            time; any count fits in its block, and the header's snell:sampleRanges lists the
  *            N ranges (not one contiguous range; `snell merge` takes that).
  *
- * Agreement: after each pass the ranks add up (a non-blocking allreduce, waited for with short
- * sleeps so a waiting rank leaves its core to the OpenCL threads) how many failed, were
- * interrupted, ran out of time or still have samples to do, and their spp; all ranks stop after
- * the same pass. Set-up and the final combination end in a status check: rank 0 reports the
+ * Agreement: every rank runs the render loop of session.h, and after each pass its hook adds up
+ * over the ranks (a non-blocking allreduce, waited for with short sleeps so a waiting rank leaves
+ * its core to the OpenCL threads) how many failed, were interrupted, ran out of time or still have
+ * samples to do, and their spp; all ranks stop after the same pass (a rank done early waits in
+ * the loop). Set-up and the final combination end in a status check: rank 0 reports the
  * first failed rank's message and every rank exits with the same non-zero status, no image.
  *
  * Signals: on Ctrl-C, Open MPI's mpirun sends every rank SIGCONT, SIGTERM after its
@@ -330,7 +331,7 @@ typedef struct {
     int write_failed;  /* rank 0: a snapshot could not be written (msg) */
     int status;        /* a snapshot's combination failed: the agreed status */
     int interrupted;   /* the signal most ranks got */
-    uint64_t job_spp;  /* the job's pixel samples per pixel, summed */
+    uint64_t job_spp;  /* the ranks' spp, summed */
     char *msg;
     size_t msglen;
 } RankLoop;

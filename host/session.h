@@ -127,7 +127,8 @@ int sn_open_renderer(const SnRenderArgs *a, const SnSettings *set, SnCl *cl, SnR
 
 /* ---- the render loop -------------------------------------------------------------------- */
 
-/* Why a render loop stopped; SN_GO_ON: it has not. */
+/* Why a render loop stopped (SN_STOP_HOOK: for a reason of the hook's own, a reference's failed
+ * snapshot); SN_GO_ON: it has not. */
 enum { SN_GO_ON = -1, SN_STOP_SPP, SN_STOP_TIME, SN_STOP_TARGET, SN_STOP_SIGNAL, SN_STOP_HOOK, SN_STOP_FAILED };
 
 /* Called after each pass, and after each check that found this process done (stop: why it
@@ -164,7 +165,7 @@ typedef struct {
 SnLoop sn_loop_for(SnRenderer *r, const SnSettings *set, const SnRenderArgs *a);
 /* Samples for the next launch: ~0.1 s from the measured time per sample (1 before any), growing
  * at most 2x a launch, never past the spp target (0: none) or the time limit (0: none); `fixed`
- * (--samples-per-launch, 0: tuned) instead when given. At most 65536. */
+ * (--samples-per-launch, 0: tuned) replaces the tuning, the target still caps it. At most 65536. */
 uint32_t sn_next_samples(const SnRenderer *r, uint64_t target, double limit, double elapsed, double per_sample,
                          uint32_t fixed);
 /* Runs passes until the spp target, the time limit, the target error, a signal or the hook says
