@@ -39,14 +39,6 @@ static double scene_radius(const SnScene *s)
     return 0.5 * sqrt(d2);
 }
 
-/* The kernel reads SnLight by 32-bit words (kernels/nee.cl); the word numbers are layout.h's. */
-_Static_assert(sizeof(SnLight) == SN_LIGHT_WORDS * 4, "SnLight is SN_LIGHT_WORDS words");
-_Static_assert(offsetof(SnLight, kind) == 4 * SN_LIGHT_KIND && offsetof(SnLight, index) == 4 * SN_LIGHT_INDEX
-                   && offsetof(SnLight, prob) == 4 * SN_LIGHT_PROB && offsetof(SnLight, cdf) == 4 * SN_LIGHT_CDF
-                   && offsetof(SnLight, area) == 4 * SN_LIGHT_AREA && offsetof(SnLight, p_from) == 4 * SN_LIGHT_P_FROM
-                   && offsetof(SnLight, p_to) == 4 * SN_LIGHT_P_TO,
-               "SnLight's word numbers");
-
 void sn_object_areas(const SnSceneObject *o, double *trunk, double *cap_from, double *cap_to)
 {
     *trunk = *cap_from = *cap_to = 0;

@@ -10,12 +10,6 @@
 
 #include "util.h"
 
-/* The kernel reads materials by word number (kernels/layout.h). */
-_Static_assert(sizeof(SnMaterial) == SN_MAT_WORDS * 4, "SnMaterial is SN_MAT_WORDS words");
-_Static_assert(offsetof(SnMaterial, color) == 4 * SN_MAT_COLOR && offsetof(SnMaterial, emission) == 4 * SN_MAT_EMISSION
-                   && offsetof(SnMaterial, ior) == 4 * SN_MAT_IOR && offsetof(SnMaterial, type) == 4 * SN_MAT_TYPE,
-               "SnMaterial's fields are at their SN_MAT_* words");
-
 static void put(SnPacked *p, size_t i, double v)
 {
     if (p->use_double)
@@ -96,13 +90,13 @@ int sn_pack(const SnScene *s, int use_double, SnPacked *p, char *err, size_t err
         double n[3];
         switch (o->type) {
         case SN_SCENE_SPHERE:
-            for (int j = 0; j < 3; ++j) put(p, g + j, o->a[j]);
-            put(p, g + 3, o->r0);
+            for (int j = 0; j < 3; ++j) put(p, g + SN_SPHERE_CENTER + j, o->a[j]);
+            put(p, g + SN_SPHERE_RADIUS, o->r0);
             break;
         case SN_SCENE_PLANE:
             normalize3(o->b, n);
-            for (int j = 0; j < 3; ++j) put(p, g + j, n[j]);
-            put(p, g + 3, n[0] * o->a[0] + n[1] * o->a[1] + n[2] * o->a[2]);
+            for (int j = 0; j < 3; ++j) put(p, g + SN_PLANE_NORMAL + j, n[j]);
+            put(p, g + SN_PLANE_OFFSET, n[0] * o->a[0] + n[1] * o->a[1] + n[2] * o->a[2]);
             break;
         default: { /* cylinder, frustum: the axis frame, derived in double (layout.h) */
             double axis[3], len = 0;
@@ -112,19 +106,19 @@ int sn_pack(const SnScene *s, int use_double, SnPacked *p, char *err, size_t err
             }
             len = sqrt(len);
             for (int j = 0; j < 3; ++j) {
-                put(p, g + j, 0.5 * (o->a[j] + o->b[j]));
-                put(p, g + 4 + j, axis[j] / len);
+                put(p, g + SN_CAPPED_CENTER + j, 0.5 * (o->a[j] + o->b[j]));
+                put(p, g + SN_CAPPED_AXIS + j, axis[j] / len);
             }
-            put(p, g + 3, 0.5 * len);
+            put(p, g + SN_CAPPED_HALF_HEIGHT, 0.5 * len);
             if (o->type == SN_SCENE_CYLINDER) {
-                put(p, g + 7, o->r0);
+                put(p, g + SN_CYLINDER_RADIUS, o->r0);
             } else {
                 double rmax = o->r0 > o->r1 ? o->r0 : o->r1;
-                put(p, g + 7, 0.5 * (o->r0 + o->r1));
-                put(p, g + 8, (o->r1 - o->r0) / len);
-                put(p, g + 9, o->r0);
-                put(p, g + 10, o->r1);
-                put(p, g + 11, sqrt(0.25 * len * len + rmax * rmax) * 1.001);
+                put(p, g + SN_FRUSTUM_MID_RADIUS, 0.5 * (o->r0 + o->r1));
+                put(p, g + SN_FRUSTUM_SLOPE, (o->r1 - o->r0) / len);
+                put(p, g + SN_FRUSTUM_R_FROM, o->r0);
+                put(p, g + SN_FRUSTUM_R_TO, o->r1);
+                put(p, g + SN_FRUSTUM_BOUND, sqrt(0.25 * len * len + rmax * rmax) * 1.001);
             }
             break;
         }

@@ -1,4 +1,5 @@
-/* probe.c — host side of the intersection probe kernel. */
+/* probe.c — host side of the probe kernels (kernels/probe.cl), for the tests only: the snell binary
+ * does not link it (tests/CMakeLists.txt). */
 #include "probe.h"
 
 #include <stdio.h>
@@ -22,12 +23,72 @@ static void *to_real(const double *v, size_t n, int use_double)
     return out;
 }
 
-/* n inputs, `lanes` a work-item, in work-groups of 64: an explicit size, as PoCL's own choice for a
- * large n (thousands of work-items a group) overflowed its thread stack with the packets' arrays */
-static cl_int launch(SnCl *cl, cl_kernel k, size_t n, int lanes)
+/* A kernel parameter: a read-only buffer holding `bytes` of host data, or a value of that size. */
+typedef struct {
+    const void *host;
+    size_t bytes;
+    int buffer;
+} Arg;
+
+/* Runs kernel `name` of the program built with `options` over n items, `lanes` a work-item: its
+ * parameters are args[0 .. nargs - 2] in layout.h's order, then the output of out_reals reals, read
+ * back into out as doubles. */
+#define MAX_ARGS 16
+_Static_assert(SN_PROBE_ARG_OUT == SN_PROBE_ARGS - 1 && SN_PROBE_DIEL_ARG_OUT == SN_PROBE_DIEL_ARGS - 1
+                   && SN_PROBE_ARGS <= MAX_ARGS && SN_PROBE_DIEL_ARGS <= MAX_ARGS,
+               "each probe kernel's output is its last parameter");
+static int run(SnCl *cl, const char *options, const char *name, const Arg *args, cl_uint nargs, size_t n, int lanes,
+               int use_double, size_t out_reals, double *out, char *err, size_t errlen)
 {
+    size_t rs = use_double ? sizeof(double) : sizeof(float);
+    cl_program prog = NULL;
+    cl_kernel k = NULL;
+    cl_mem mem[MAX_ARGS] = {NULL};
+    cl_uint got = 0;
+    int rc = -1;
+    void *ro = malloc((out_reals ? out_reals : 1) * rs);
+    if (!ro) {
+        snprintf(err, errlen, "out of memory for %zu probe outputs", out_reals);
+        goto done;
+    }
+    if (sn_cl_build(cl, NULL, options, &prog, NULL, err, errlen)) goto done;
+    cl_int e;
+    k = clCreateKernel(prog, name, &e);
+    if (e == CL_SUCCESS) e = clGetKernelInfo(k, CL_KERNEL_NUM_ARGS, sizeof got, &got, NULL);
+    if (e == CL_SUCCESS && got != nargs) { /* a parameter added on one side only would shift the rest */
+        snprintf(err, errlen, "probe: kernel %s has %u parameters, layout.h numbers %u", name, got, nargs);
+        goto done;
+    }
+    for (cl_uint a = 0; a + 1 < nargs && e == CL_SUCCESS; ++a) {
+        if (args[a].buffer)
+            mem[a] = clCreateBuffer(cl->context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, args[a].bytes,
+                                    (void *)args[a].host, &e);
+        if (e == CL_SUCCESS)
+            e = args[a].buffer ? clSetKernelArg(k, a, sizeof mem[a], &mem[a])
+                               : clSetKernelArg(k, a, args[a].bytes, args[a].host);
+    }
+    if (e == CL_SUCCESS) mem[nargs - 1] = clCreateBuffer(cl->context, CL_MEM_WRITE_ONLY, (out_reals ? out_reals : 1) * rs,
+                                                         NULL, &e);
+    if (e == CL_SUCCESS) e = clSetKernelArg(k, nargs - 1, sizeof mem[nargs - 1], &mem[nargs - 1]);
+    /* work-groups of 64: PoCL's own choice for a large n (thousands of work-items a group)
+     * overflowed its thread stack with the packets' arrays */
     size_t global = ((n + (size_t)lanes - 1) / (size_t)lanes + 63) / 64 * 64, local = 64;
-    return clEnqueueNDRangeKernel(cl->queue, k, 1, NULL, &global, &local, 0, NULL, NULL);
+    if (e == CL_SUCCESS && n) e = clEnqueueNDRangeKernel(cl->queue, k, 1, NULL, &global, &local, 0, NULL, NULL);
+    if (e == CL_SUCCESS && n)
+        e = clEnqueueReadBuffer(cl->queue, mem[nargs - 1], CL_TRUE, 0, out_reals * rs, ro, 0, NULL, NULL);
+    if (e != CL_SUCCESS) {
+        snprintf(err, errlen, "probe: kernel %s failed: %s", name, sn_cl_error_name(e));
+        goto done;
+    }
+    for (size_t i = 0; i < out_reals; ++i) out[i] = use_double ? ((double *)ro)[i] : (double)((float *)ro)[i];
+    rc = 0;
+done:
+    for (int a = 0; a < MAX_ARGS; ++a)
+        if (mem[a]) clReleaseMemObject(mem[a]);
+    if (k) clReleaseKernel(k);
+    if (prog) clReleaseProgram(prog);
+    free(ro);
+    return rc;
 }
 
 int sn_probe_run(SnCl *cl, const SnScene *s, int use_double, const double *rays, size_t n, double *out, char *err,
@@ -47,64 +108,31 @@ int sn_probe_run_opts(SnCl *cl, const SnScene *s, int use_double, const char *ex
     snprintf(options, sizeof options, "-cl-std=CL1.2 -DSN_PROBE -DSN_LANES=%d%s %s", lanes, use_double ? " -DSN_DOUBLE" : "",
              extra);
     sn_features_options(&f, options, sizeof options);
-    cl_program prog = NULL;
-    cl_kernel k = NULL;
-    cl_mem mr = NULL, mg = NULL, mm = NULL, mo = NULL;
-    SnPacked p;
-    int packed = 0, rc = -1;
     size_t rs = use_double ? sizeof(double) : sizeof(float);
-    void *rr = to_real(rays, n * SN_PROBE_IN, use_double), *ro = malloc((n ? n : 1) * SN_PROBE_OUT * rs);
-    if (!rr || !ro) {
+    void *rr = to_real(rays, n * SN_PROBE_IN, use_double);
+    if (!rr) {
         snprintf(err, errlen, "out of memory for %zu probe rays", n);
-        goto done;
+        return -1;
     }
-    if (sn_cl_build(cl, NULL, options, &prog, NULL, err, errlen)) goto done;
-    if (sn_pack(s, use_double, &p, err, errlen)) goto done;
-    packed = 1;
-    cl_int e;
-    k = clCreateKernel(prog, "sn_probe", &e);
-    if (e == CL_SUCCESS)
-        mr = clCreateBuffer(cl->context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, (n ? n : 1) * SN_PROBE_IN * rs, rr,
-                            &e);
-    if (e == CL_SUCCESS)
-        mg = clCreateBuffer(cl->context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, (p.geom_reals ? p.geom_reals : 1) * rs,
-                            p.geom, &e);
-    if (e == CL_SUCCESS)
-        mm = clCreateBuffer(cl->context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
-                            (p.n_prims ? p.n_prims : 1) * sizeof(sn_uint), p.prim_mat, &e);
-    if (e == CL_SUCCESS) mo = clCreateBuffer(cl->context, CL_MEM_WRITE_ONLY, (n ? n : 1) * SN_PROBE_OUT * rs, NULL, &e);
-    if (e != CL_SUCCESS) {
-        snprintf(err, errlen, "probe: cannot create buffers: %s", sn_cl_error_name(e));
-        goto done;
+    SnPacked p;
+    if (sn_pack(s, use_double, &p, err, errlen)) {
+        free(rr);
+        return -1;
     }
-    cl_uint nn = (cl_uint)n, a = 0;
-    e = clSetKernelArg(k, a++, sizeof mr, &mr);
-    e |= clSetKernelArg(k, a++, sizeof mg, &mg);
-    e |= clSetKernelArg(k, a++, sizeof mm, &mm);
-    e |= clSetKernelArg(k, a++, sizeof(cl_uint), &p.n_sphere);
-    e |= clSetKernelArg(k, a++, sizeof(cl_uint), &p.n_plane);
-    e |= clSetKernelArg(k, a++, sizeof(cl_uint), &p.n_cylinder);
-    e |= clSetKernelArg(k, a++, sizeof(cl_uint), &p.n_frustum);
-    e |= clSetKernelArg(k, a++, sizeof(cl_uint), &nn);
-    e |= clSetKernelArg(k, a++, sizeof mo, &mo);
-    if (e == CL_SUCCESS && n) e = launch(cl, k, n, lanes);
-    if (e == CL_SUCCESS && n) e = clEnqueueReadBuffer(cl->queue, mo, CL_TRUE, 0, n * SN_PROBE_OUT * rs, ro, 0, NULL, NULL);
-    if (e != CL_SUCCESS) {
-        snprintf(err, errlen, "probe: launch failed: %s", sn_cl_error_name(e));
-        goto done;
-    }
-    for (size_t i = 0; i < n * SN_PROBE_OUT; ++i) out[i] = use_double ? ((double *)ro)[i] : (double)((float *)ro)[i];
-    rc = 0;
-done:
-    if (mr) clReleaseMemObject(mr);
-    if (mg) clReleaseMemObject(mg);
-    if (mm) clReleaseMemObject(mm);
-    if (mo) clReleaseMemObject(mo);
-    if (k) clReleaseKernel(k);
-    if (prog) clReleaseProgram(prog);
-    if (packed) sn_pack_free(&p);
+    cl_uint nn = (cl_uint)n;
+    Arg args[SN_PROBE_ARGS] = {
+        [SN_PROBE_ARG_RAYS] = {rr, (n ? n : 1) * SN_PROBE_IN * rs, 1},
+        [SN_PROBE_ARG_GEOM] = {p.geom, (p.geom_reals ? p.geom_reals : 1) * rs, 1},
+        [SN_PROBE_ARG_PRIM_MAT] = {p.prim_mat, (p.n_prims ? p.n_prims : 1) * sizeof(sn_uint), 1},
+        [SN_PROBE_ARG_N_SPHERE] = {&p.n_sphere, sizeof(cl_uint), 0},
+        [SN_PROBE_ARG_N_PLANE] = {&p.n_plane, sizeof(cl_uint), 0},
+        [SN_PROBE_ARG_N_CYLINDER] = {&p.n_cylinder, sizeof(cl_uint), 0},
+        [SN_PROBE_ARG_N_FRUSTUM] = {&p.n_frustum, sizeof(cl_uint), 0},
+        [SN_PROBE_ARG_N] = {&nn, sizeof nn, 0},
+    };
+    int rc = run(cl, options, "sn_probe", args, SN_PROBE_ARGS, n, lanes, use_double, n * SN_PROBE_OUT, out, err, errlen);
+    sn_pack_free(&p);
     free(rr);
-    free(ro);
     return rc;
 }
 
@@ -115,40 +143,19 @@ int sn_probe_dielectric(SnCl *cl, int use_double, const double *in, size_t n, do
     int lanes = sn_render_lanes(&auto_lanes, cl->is_cpu, use_double);
     snprintf(options, sizeof options, "-cl-std=CL1.2 -DSN_PROBE -DSN_HAS_DIELECTRIC -DSN_LANES=%d%s", lanes,
              use_double ? " -DSN_DOUBLE" : "");
-    size_t rs = use_double ? sizeof(double) : sizeof(float), bytes = (n ? n : 1) * SN_PROBE_DIELECTRIC_REALS * rs;
-    cl_program prog = NULL;
-    cl_kernel k = NULL;
-    cl_mem mi = NULL, mo = NULL;
-    int rc = -1;
-    void *ri = to_real(in, n * SN_PROBE_DIELECTRIC_REALS, use_double), *ro = malloc(bytes);
-    if (!ri || !ro) {
+    size_t reals = n * SN_PROBE_DIELECTRIC_REALS;
+    void *ri = to_real(in, reals, use_double);
+    if (!ri) {
         snprintf(err, errlen, "out of memory for %zu probe inputs", n);
-        goto done;
+        return -1;
     }
-    if (sn_cl_build(cl, NULL, options, &prog, NULL, err, errlen)) goto done;
-    cl_int e;
-    k = clCreateKernel(prog, "sn_probe_dielectric", &e);
-    if (e == CL_SUCCESS) mi = clCreateBuffer(cl->context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes, ri, &e);
-    if (e == CL_SUCCESS) mo = clCreateBuffer(cl->context, CL_MEM_WRITE_ONLY, bytes, NULL, &e);
     cl_uint nn = (cl_uint)n;
-    if (e == CL_SUCCESS) e = clSetKernelArg(k, 0, sizeof mi, &mi);
-    if (e == CL_SUCCESS) e = clSetKernelArg(k, 1, sizeof nn, &nn);
-    if (e == CL_SUCCESS) e = clSetKernelArg(k, 2, sizeof mo, &mo);
-    if (e == CL_SUCCESS && n) e = launch(cl, k, n, lanes);
-    if (e == CL_SUCCESS && n) e = clEnqueueReadBuffer(cl->queue, mo, CL_TRUE, 0, n * SN_PROBE_DIELECTRIC_REALS * rs, ro, 0, NULL, NULL);
-    if (e != CL_SUCCESS) {
-        snprintf(err, errlen, "dielectric probe failed: %s", sn_cl_error_name(e));
-        goto done;
-    }
-    for (size_t i = 0; i < n * SN_PROBE_DIELECTRIC_REALS; ++i)
-        out[i] = use_double ? ((double *)ro)[i] : (double)((float *)ro)[i];
-    rc = 0;
-done:
-    if (mi) clReleaseMemObject(mi);
-    if (mo) clReleaseMemObject(mo);
-    if (k) clReleaseKernel(k);
-    if (prog) clReleaseProgram(prog);
+    Arg args[SN_PROBE_DIEL_ARGS] = {
+        [SN_PROBE_DIEL_ARG_IN] = {ri, (reals ? reals : 1) * (use_double ? sizeof(double) : sizeof(float)), 1},
+        [SN_PROBE_DIEL_ARG_N] = {&nn, sizeof nn, 0},
+    };
+    int rc = run(cl, options, "sn_probe_dielectric", args, SN_PROBE_DIEL_ARGS, n, lanes, use_double, reals, out, err,
+                 errlen);
     free(ri);
-    free(ro);
     return rc;
 }

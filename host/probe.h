@@ -5,15 +5,13 @@
 
 #include <stddef.h>
 
+#include "../kernels/layout.h" /* SN_PROBE_IN, SN_PROBE_OUT and their fields */
 #include "cl_device.h"
 #include "scene.h"
 
-#define SN_PROBE_IN 9   /* origin.xyz, direction.xyz, second direction.xyz */
-#define SN_PROBE_OUT 12 /* t, n.xyz, p.xyz, err, t2, kind2, kind, index (see probe.cl) */
-
 /* Intersects n rays with the scene's objects in the kernel's precision (float, or double with
  * use_double). rays: n * SN_PROBE_IN doubles (rounded to the kernel's precision); out: n *
- * SN_PROBE_OUT doubles. Object kinds: 0 none, 1 sphere, 2 plane, 3 cylinder, 4 frustum. */
+ * SN_PROBE_OUT doubles (layout.h SN_PROBE_*; kinds are SN_PRIM_*). */
 int sn_probe_run(SnCl *cl, const SnScene *scene, int use_double, const double *rays, size_t n, double *out,
                  char *err, size_t errlen);
 
@@ -21,9 +19,8 @@ int sn_probe_run(SnCl *cl, const SnScene *scene, int use_double, const double *r
 int sn_probe_run_opts(SnCl *cl, const SnScene *scene, int use_double, const char *extra, const double *rays, size_t n,
                       double *out, char *err, size_t errlen);
 
-/* Single dielectric interactions in the kernel's precision: in n * 7 doubles (incident d.xyz,
- * outward normal n.xyz, ior), out n * 7 doubles (F, reflected.xyz, refracted.xyz). */
-#define SN_PROBE_DIELECTRIC_REALS 7
+/* Single dielectric interactions in the kernel's precision: in and out n * SN_PROBE_DIELECTRIC_REALS
+ * doubles (layout.h SN_PROBE_DIEL_*). */
 int sn_probe_dielectric(SnCl *cl, int use_double, const double *in, size_t n, double *out, char *err, size_t errlen);
 
 #endif

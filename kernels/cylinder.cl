@@ -1,14 +1,14 @@
-/* cylinder.cl — capped cylinders (capped.cl with slope 0). Buffer: m.xyz, hh, w.xyz, radius. */
+/* cylinder.cl — capped cylinders (capped.cl with slope 0). Record: layout.h SN_CAPPED_*, SN_CYLINDER_*. */
 #ifdef SN_HAS_CYLINDER
 
-/* From the record's fields f[0..7], each a lane (the same or each lane's own). */
+/* From the record's fields, each a lane (the same or each lane's own). */
 inline Capped cylinder_from(const lreal *f)
 {
     Capped s;
-    s.m = v3(f[0], f[1], f[2]);
-    s.hh = f[3];
-    s.w = v3(f[4], f[5], f[6]);
-    s.rm = s.ra = s.rb = f[7];
+    s.m = vload_l(f + SN_CAPPED_CENTER);
+    s.hh = f[SN_CAPPED_HALF_HEIGHT];
+    s.w = vload_l(f + SN_CAPPED_AXIS);
+    s.rm = s.ra = s.rb = f[SN_CYLINDER_RADIUS];
     s.k = R(0.0);
     s.bound = sqrt(s.hh * s.hh + s.rm * s.rm) * R(1.001);
     return s;

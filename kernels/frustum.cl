@@ -1,19 +1,19 @@
-/* frustum.cl — capped conical frustums and cones (capped.cl). Buffer: m.xyz, hh, w.xyz, rm,
- * k, r_from, r_to, bounding radius. */
+/* frustum.cl — capped conical frustums and cones (capped.cl). Record: layout.h SN_CAPPED_*,
+ * SN_FRUSTUM_*. */
 #ifdef SN_HAS_FRUSTUM
 
-/* From the record's fields f[0..11], each a lane (the same or each lane's own). */
+/* From the record's fields, each a lane (the same or each lane's own). */
 inline Capped frustum_from(const lreal *f)
 {
     Capped s;
-    s.m = v3(f[0], f[1], f[2]);
-    s.hh = f[3];
-    s.w = v3(f[4], f[5], f[6]);
-    s.rm = f[7];
-    s.k = f[8];
-    s.ra = f[9];
-    s.rb = f[10];
-    s.bound = f[11];
+    s.m = vload_l(f + SN_CAPPED_CENTER);
+    s.hh = f[SN_CAPPED_HALF_HEIGHT];
+    s.w = vload_l(f + SN_CAPPED_AXIS);
+    s.rm = f[SN_FRUSTUM_MID_RADIUS];
+    s.k = f[SN_FRUSTUM_SLOPE];
+    s.ra = f[SN_FRUSTUM_R_FROM];
+    s.rb = f[SN_FRUSTUM_R_TO];
+    s.bound = f[SN_FRUSTUM_BOUND];
     return s;
 }
 

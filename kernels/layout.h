@@ -4,7 +4,8 @@
  * Geometry lives in one flat buffer of `real` (float, or double with SN_DOUBLE), primitives grouped
  * by type in the order sphere, plane, cylinder, frustum, each a fixed stride of reals; a parallel
  * uint buffer holds each primitive's material index in the same order. Absent types take no space
- * and, with scene specialisation, no code. */
+ * and, with scene specialisation, no code. Every field has a name here, and both compilers check
+ * the sizes and offsets at the end of this file. */
 #ifndef SNELL_LAYOUT_H
 #define SNELL_LAYOUT_H
 
@@ -12,22 +13,40 @@
 typedef float4 sn_float4;
 typedef float sn_float;
 typedef uint sn_uint;
+#define SN_OFFSETOF(type, field) __builtin_offsetof(type, field)
 #else
 #ifndef CL_TARGET_OPENCL_VERSION
 #define CL_TARGET_OPENCL_VERSION 120
 #endif
 #include <CL/cl_platform.h>
+#include <stddef.h>
 typedef cl_float4 sn_float4;
 typedef cl_float sn_float;
 typedef cl_uint sn_uint;
+#define SN_OFFSETOF(type, field) offsetof(type, field)
 #endif
 
-/* Reals per primitive in the geometry buffer. */
-#define SN_SPHERE_STRIDE 4   /* center.xyz, radius */
-#define SN_PLANE_STRIDE 4    /* unit normal.xyz, offset d = normal . point */
-#define SN_CYLINDER_STRIDE 8 /* centre.xyz, half height, unit axis.xyz, radius */
-#define SN_FRUSTUM_STRIDE 12 /* centre.xyz, half height, unit axis.xyz, mid radius,
-                                slope dr/dz, radius_from, radius_to, bounding radius */
+/* Each primitive's record in the geometry buffer: the offset of each field in reals from the
+ * record's start (three reals for a vector), and the record's length (its stride). */
+#define SN_SPHERE_CENTER 0
+#define SN_SPHERE_RADIUS 3
+#define SN_SPHERE_STRIDE 4
+#define SN_PLANE_NORMAL 0 /* unit */
+#define SN_PLANE_OFFSET 3 /* d = normal . point */
+#define SN_PLANE_STRIDE 4
+/* Cylinders and frustums begin with the same axis frame (capped.cl): the axis's midpoint, half
+ * its length, and its unit direction (from 'from' to 'to'). */
+#define SN_CAPPED_CENTER 0
+#define SN_CAPPED_HALF_HEIGHT 3
+#define SN_CAPPED_AXIS 4
+#define SN_CYLINDER_RADIUS 7
+#define SN_CYLINDER_STRIDE 8
+#define SN_FRUSTUM_MID_RADIUS 7 /* the radius halfway along the axis */
+#define SN_FRUSTUM_SLOPE 8      /* dr/dz */
+#define SN_FRUSTUM_R_FROM 9
+#define SN_FRUSTUM_R_TO 10
+#define SN_FRUSTUM_BOUND 11 /* bounding radius about the centre */
+#define SN_FRUSTUM_STRIDE 12
 
 /* Camera buffer (reals): position, forward, right, up (the contract's f, r, u), tan(fov/2)*aspect,
  * tan(fov/2). Computed on the host in double. */
@@ -61,8 +80,8 @@ typedef struct {
     sn_uint type;       /* SN_MAT_* */
     sn_uint pad0, pad1;
 } SnMaterial;           /* 48 bytes */
-/* The kernel reads material i's field F as 32-bit word i * SN_MAT_WORDS + SN_MAT_F (host/pack.c
- * checks these against the struct). */
+/* The kernel reads material i's field F as 32-bit word i * SN_MAT_WORDS + SN_MAT_F (checked against
+ * the struct at the end of this file). */
 #define SN_MAT_WORDS 12u
 #define SN_MAT_COLOR 0u    /* three words */
 #define SN_MAT_EMISSION 4u /* three words */
@@ -111,5 +130,76 @@ typedef struct {
 #define SN_STAT_LANE_SLOTS 6  /* lane slots of bounce steps: steps x lanes; segments over slots is the
                                  share of lanes that did useful work (64 bits, likewise) */
 #define SN_STAT_COUNT 8
+
+/* The test probes (kernels/probe.cl, built with -DSN_PROBE; host/probe.c). sn_probe reads
+ * SN_PROBE_IN reals a ray and writes SN_PROBE_OUT reals a ray (-1 where there is no hit). */
+#define SN_PROBE_IN_ORIGIN 0
+#define SN_PROBE_IN_DIR 3
+#define SN_PROBE_IN_W 6 /* the second ray's direction, flipped to the outside of the normal */
+#define SN_PROBE_IN 9
+#define SN_PROBE_T 0 /* -1: a miss */
+#define SN_PROBE_NORMAL 1
+#define SN_PROBE_POINT 4
+#define SN_PROBE_ERR 7   /* the hit point's error bound */
+#define SN_PROBE_T2 8    /* the second ray's nearest hit, spawned with the renderer's offset */
+#define SN_PROBE_KIND2 9 /* its SN_PRIM_* */
+#define SN_PROBE_KIND 10 /* the first hit's SN_PRIM_* (SN_PRIM_NONE on a miss) */
+#define SN_PROBE_INDEX 11
+#define SN_PROBE_OUT 12
+/* sn_probe_dielectric: one interaction per input; the output has the same length. */
+#define SN_PROBE_DIEL_D 0   /* in: incident direction */
+#define SN_PROBE_DIEL_N 3   /* in: outward normal */
+#define SN_PROBE_DIEL_IOR 6 /* in */
+#define SN_PROBE_DIEL_F 0   /* out: Fresnel reflectance */
+#define SN_PROBE_DIEL_REFLECTED 1
+#define SN_PROBE_DIEL_REFRACTED 4
+#define SN_PROBE_DIELECTRIC_REALS 7
+/* The probe kernels' parameters, in order (host/probe.c checks the count). */
+enum {
+    SN_PROBE_ARG_RAYS,
+    SN_PROBE_ARG_GEOM,
+    SN_PROBE_ARG_PRIM_MAT,
+    SN_PROBE_ARG_N_SPHERE,
+    SN_PROBE_ARG_N_PLANE,
+    SN_PROBE_ARG_N_CYLINDER,
+    SN_PROBE_ARG_N_FRUSTUM,
+    SN_PROBE_ARG_N,
+    SN_PROBE_ARG_OUT,
+    SN_PROBE_ARGS
+};
+enum { SN_PROBE_DIEL_ARG_IN, SN_PROBE_DIEL_ARG_N, SN_PROBE_DIEL_ARG_OUT, SN_PROBE_DIEL_ARGS };
+
+/* Checked by both compilers, the host's and the device's: each record's fields fit its stride, and
+ * the structs are laid out as their word numbers say. One condition each (OpenCL C's clang warns
+ * of && between constants). */
+#define SN_LAYOUT_CHECK(cond) _Static_assert(cond, #cond)
+SN_LAYOUT_CHECK(SN_SPHERE_RADIUS + 1 == SN_SPHERE_STRIDE);
+SN_LAYOUT_CHECK(SN_PLANE_OFFSET + 1 == SN_PLANE_STRIDE);
+SN_LAYOUT_CHECK(SN_CAPPED_AXIS + 3 == SN_CYLINDER_RADIUS);
+SN_LAYOUT_CHECK(SN_CYLINDER_RADIUS + 1 == SN_CYLINDER_STRIDE);
+SN_LAYOUT_CHECK(SN_CAPPED_AXIS + 3 == SN_FRUSTUM_MID_RADIUS);
+SN_LAYOUT_CHECK(SN_FRUSTUM_BOUND + 1 == SN_FRUSTUM_STRIDE);
+SN_LAYOUT_CHECK(SN_CAM_TY < SN_CAM_SIZE);
+SN_LAYOUT_CHECK(SN_ACC_SQ_COMP + 3 <= SN_ACC_STRIDE);
+SN_LAYOUT_CHECK(SN_STAT_LANE_SLOTS + 2 == SN_STAT_COUNT);
+SN_LAYOUT_CHECK(sizeof(SnMaterial) == 4 * SN_MAT_WORDS);
+SN_LAYOUT_CHECK(SN_OFFSETOF(SnMaterial, color) == 4 * SN_MAT_COLOR);
+SN_LAYOUT_CHECK(SN_OFFSETOF(SnMaterial, emission) == 4 * SN_MAT_EMISSION);
+SN_LAYOUT_CHECK(SN_OFFSETOF(SnMaterial, ior) == 4 * SN_MAT_IOR);
+SN_LAYOUT_CHECK(SN_OFFSETOF(SnMaterial, type) == 4 * SN_MAT_TYPE);
+SN_LAYOUT_CHECK(sizeof(SnLight) == 4 * SN_LIGHT_WORDS);
+SN_LAYOUT_CHECK(SN_OFFSETOF(SnLight, kind) == 4 * SN_LIGHT_KIND);
+SN_LAYOUT_CHECK(SN_OFFSETOF(SnLight, index) == 4 * SN_LIGHT_INDEX);
+SN_LAYOUT_CHECK(SN_OFFSETOF(SnLight, prob) == 4 * SN_LIGHT_PROB);
+SN_LAYOUT_CHECK(SN_OFFSETOF(SnLight, cdf) == 4 * SN_LIGHT_CDF);
+SN_LAYOUT_CHECK(SN_OFFSETOF(SnLight, area) == 4 * SN_LIGHT_AREA);
+SN_LAYOUT_CHECK(SN_OFFSETOF(SnLight, p_from) == 4 * SN_LIGHT_P_FROM); /* nee.cl reads area, p_from, p_to */
+SN_LAYOUT_CHECK(SN_OFFSETOF(SnLight, p_to) == 4 * SN_LIGHT_P_TO);     /* as three consecutive words */
+SN_LAYOUT_CHECK(SN_LIGHT_P_FROM == SN_LIGHT_AREA + 1);
+SN_LAYOUT_CHECK(SN_LIGHT_P_TO == SN_LIGHT_AREA + 2);
+SN_LAYOUT_CHECK(SN_PROBE_IN_W + 3 == SN_PROBE_IN);
+SN_LAYOUT_CHECK(SN_PROBE_INDEX + 1 == SN_PROBE_OUT);
+SN_LAYOUT_CHECK(SN_PROBE_DIEL_IOR + 1 == SN_PROBE_DIELECTRIC_REALS);
+SN_LAYOUT_CHECK(SN_PROBE_DIEL_REFRACTED + 3 == SN_PROBE_DIELECTRIC_REALS);
 
 #endif

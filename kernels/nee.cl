@@ -30,8 +30,8 @@ inline vec3 sphere_at(Scene sc, luint sp, lreal *radius)
 {
     lreal f[SN_SPHERE_STRIDE];
     table_real(sc.geom, SN_SPHERE_STRIDE, sc.n_sphere, sp, f, SN_SPHERE_STRIDE);
-    *radius = f[3];
-    return v3(f[0], f[1], f[2]);
+    *radius = f[SN_SPHERE_RADIUS];
+    return vload_l(f + SN_SPHERE_CENTER);
 }
 
 inline lreal power_heuristic(lreal pa, lreal pb)
@@ -243,10 +243,11 @@ inline vec3 nee_sample(Scene sc, Lights lt, Surf s, vec3 nf, vec3 background, Ra
 #if defined(SN_HAS_CYLINDER) || defined(SN_HAS_FRUSTUM)
         lmask cap = lit & I2M(kind != SN_PRIM_SPHERE);
         if (LANY(cap)) {
-            lreal g[3]; /* area, p_from, p_to */
+            lreal g[3]; /* area, p_from, p_to: consecutive words (layout.h) */
             table_float((__global const float *)lt.lights + SN_LIGHT_AREA, SN_LIGHT_WORDS, lt.n, li, g, 3);
             Capped c = capped_at(sc, kind, index, cap);
-            vec3 nq, q = capped_sample(c, g[1], g[2], u.w, u.y, u.z, &nq);
+            vec3 nq, q = capped_sample(c, g[SN_LIGHT_P_FROM - SN_LIGHT_AREA], g[SN_LIGHT_P_TO - SN_LIGHT_AREA], u.w, u.y,
+                                       u.z, &nq);
             vec3 dq = vsub(q, s.p);
             lreal d2 = vdot(dq, dq), dist = sqrt(d2);
             vec3 w = vnormalize(dq);

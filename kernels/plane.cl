@@ -1,14 +1,14 @@
 /* plane.cl — ray/plane intersection. The hit point is projected back onto the plane, so its error
  * is set by |p| and the plane's offset, not by how far the ray travelled.
- * Buffer: unit normal.xyz, offset d = normal . point. */
+ * Record: layout.h SN_PLANE_*. */
 #ifdef SN_HAS_PLANE
 
 inline void plane_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best)
 {
     for (uint i = 0; i < n; ++i) {
-        vec3 pn = vload_u(g + 4 * i);
+        vec3 pn = vload_u(g + SN_PLANE_STRIDE * i + SN_PLANE_NORMAL);
         lreal dn = vdot(pn, d);
-        lreal t = (g[4 * i + 3] - vdot(pn, o)) / dn;
+        lreal t = (g[SN_PLANE_STRIDE * i + SN_PLANE_OFFSET] - vdot(pn, o)) / dn;
         nearest_update(best, LSEL(R(-1.0), t, dn != R(0.0)), SN_PRIM_PLANE, i);
     }
 }
@@ -17,8 +17,8 @@ inline Surf plane_surface(__global const real *g, uint n, luint i, vec3 o, vec3 
 {
     lreal f[SN_PLANE_STRIDE];
     table_real(g, SN_PLANE_STRIDE, n, i, f, SN_PLANE_STRIDE);
-    vec3 pn = v3(f[0], f[1], f[2]);
-    lreal pd = f[3];
+    vec3 pn = vload_l(f + SN_PLANE_NORMAL);
+    lreal pd = f[SN_PLANE_OFFSET];
     Surf out;
     vec3 p = vmad(o, t, d);
     out.p = vsub(p, vscale(vdot(pn, p) - pd, pn));

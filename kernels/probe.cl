@@ -1,14 +1,12 @@
 /* probe.cl — a test entry point (built only with -DSN_PROBE) that runs the renderer's own
  * intersection and ray-spawning code on arrays of rays, SN_LANES rays a work-item as the renderer
  * runs its paths, so tests can compare it with an independent double-precision reference. Per ray
- * in: origin, direction, a second direction w; out (SN_PROBE_OUT reals): t (-1: miss), normal, hit
- * point, error bound, then the nearest hit t of a ray spawned from the hit point (with the
- * renderer's offset) along w flipped to the outside of the normal (-1: none), that hit's kind, and
- * the first hit's kind and index.
- * sn_probe_dielectric evaluates single dielectric interactions (Fresnel and Snell). */
+ * (layout.h SN_PROBE_*): in an origin, a direction and a second direction w; out the nearest hit
+ * (t, normal, point, error bound, kind, index) and the nearest hit of a ray spawned from the hit
+ * point (with the renderer's offset) along w flipped to the outside of the normal.
+ * sn_probe_dielectric evaluates single dielectric interactions (Fresnel and Snell). Parameters in
+ * the order of layout.h's SN_PROBE_ARG_* and SN_PROBE_DIEL_ARG_*. */
 #ifdef SN_PROBE
-#define SN_PROBE_IN 9
-#define SN_PROBE_OUT 12
 
 __kernel void sn_probe(__global const real *rays, __global const real *geom, __global const uint *prim_mat,
                        const uint n_sphere, const uint n_plane, const uint n_cylinder, const uint n_frustum,
@@ -20,17 +18,25 @@ __kernel void sn_probe(__global const real *rays, __global const real *geom, __g
     i = ISEL(0u, i, valid);
     Scene sc = scene_make(geom, prim_mat, 0, 0u, n_sphere, n_plane, n_cylinder, n_frustum);
     luint r = i * SN_PROBE_IN, o = i * SN_PROBE_OUT;
-    vec3 org = vgather(rays, r), d = vgather(rays, r + 3u), w = vgather(rays, r + 6u);
+    vec3 org = vgather(rays, r + SN_PROBE_IN_ORIGIN), d = vgather(rays, r + SN_PROBE_IN_DIR);
+    vec3 w = vgather(rays, r + SN_PROBE_IN_W);
     Nearest h = scene_nearest(sc, org, d);
     lmask hit = I2M(h.kind != SN_PRIM_NONE);
     Surf s = scene_surface(sc, h, org, d);
     vec3 wo = vsel(vneg(w), w, vdot(w, s.n) >= R(0.0));
     Nearest h2 = scene_nearest(sc, spawn_origin(s, wo), wo);
     lmask hit2 = hit & I2M(h2.kind != SN_PRIM_NONE);
-    lreal f[SN_PROBE_OUT] = {h.t, s.n.x, s.n.y, s.n.z, s.p.x, s.p.y, s.p.z, s.err, h2.t, TO_LREAL(h2.kind),
-                             TO_LREAL(h.kind), TO_LREAL(h.index)};
+    lreal f[SN_PROBE_OUT];
+    f[SN_PROBE_T] = h.t;
+    vstore_l(s.n, f + SN_PROBE_NORMAL);
+    vstore_l(s.p, f + SN_PROBE_POINT);
+    f[SN_PROBE_ERR] = s.err;
+    f[SN_PROBE_T2] = h2.t;
+    f[SN_PROBE_KIND2] = TO_LREAL(h2.kind);
+    f[SN_PROBE_KIND] = TO_LREAL(h.kind);
+    f[SN_PROBE_INDEX] = TO_LREAL(h.index);
     for (uint k = 0; k < SN_PROBE_OUT; ++k) {
-        lmask set = k == 10 ? UMASK(1) : k >= 8 && k <= 9 ? hit2 : hit;
+        lmask set = k == SN_PROBE_KIND ? UMASK(1) : k == SN_PROBE_T2 || k == SN_PROBE_KIND2 ? hit2 : hit;
         scatter_real(out, o + k, LSEL(R(-1.0), f[k], set), valid);
     }
 }
@@ -42,10 +48,14 @@ __kernel void sn_probe_dielectric(__global const real *in, const uint n, __globa
     luint i = (luint)(get_global_id(0) * SN_LANES) + LANE_ID;
     lint valid = i < n;
     if (!LANY(valid)) return;
-    i = ISEL(0u, i, valid) * 7u;
-    DielectricEvent e = dielectric_eval(vgather(in, i), vgather(in, i + 3u), gather_real(in, i + 6u));
-    lreal f[7] = {e.f, e.reflected.x, e.reflected.y, e.reflected.z, e.refracted.x, e.refracted.y, e.refracted.z};
-    for (uint k = 0; k < 7; ++k) scatter_real(out, i + k, f[k], valid);
+    i = ISEL(0u, i, valid) * SN_PROBE_DIELECTRIC_REALS;
+    DielectricEvent e = dielectric_eval(vgather(in, i + SN_PROBE_DIEL_D), vgather(in, i + SN_PROBE_DIEL_N),
+                                        gather_real(in, i + SN_PROBE_DIEL_IOR));
+    lreal f[SN_PROBE_DIELECTRIC_REALS];
+    f[SN_PROBE_DIEL_F] = e.f;
+    vstore_l(e.reflected, f + SN_PROBE_DIEL_REFLECTED);
+    vstore_l(e.refracted, f + SN_PROBE_DIEL_REFRACTED);
+    for (uint k = 0; k < SN_PROBE_DIELECTRIC_REALS; ++k) scatter_real(out, i + k, f[k], valid);
 }
 #endif
 #endif

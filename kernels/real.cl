@@ -286,6 +286,9 @@ inline lreal vmax(vec3 v) { return fmax(v.x, fmax(v.y, v.z)); }
 inline vec3 vsel(vec3 a, vec3 b, lmask m) { return v3(LSEL(a.x, b.x, m), LSEL(a.y, b.y, m), LSEL(a.z, b.z, m)); }
 /* p[0..2], the same in every lane (a primitive's field while every lane tests that primitive) */
 inline vec3 vload_u(__global const real *p) { return v3((lreal)p[0], (lreal)p[1], (lreal)p[2]); }
+/* f[0..2] of a record read into lanes (table_real), and the reverse */
+inline vec3 vload_l(const lreal *f) { return v3(f[0], f[1], f[2]); }
+inline void vstore_l(vec3 v, lreal *f) { f[0] = v.x; f[1] = v.y; f[2] = v.z; }
 /* p[i..i+2] for each lane's i */
 inline vec3 vgather(__global const real *p, luint i)
 {

@@ -5,7 +5,7 @@
  *   ray starting next to a huge sphere (smallpt's walls of radius 1e5) sees the right sign and size.
  * - The discriminant is r^2 - |f - (f.d)d|^2 (Haines et al., Ray Tracing Gems ch. 7) and the roots
  *   come from the stable pair q, c/q. Directions are unit length.
- * Buffer: centre.xyz, radius. */
+ * Record: layout.h SN_SPHERE_*. */
 #ifdef SN_HAS_SPHERE
 
 /* A solve's state: the re-centring shift, the root tl after it, and o + shift d - c as a
@@ -39,7 +39,10 @@ inline lreal sphere_solve(vec3 o, vec3 d, vec3 c, lreal rad, SphereRoot *root)
 inline void sphere_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best)
 {
     for (uint i = 0; i < n; ++i)
-        nearest_update(best, sphere_solve(o, d, vload_u(g + 4 * i), (lreal)g[4 * i + 3], 0), SN_PRIM_SPHERE, i);
+        nearest_update(best,
+                       sphere_solve(o, d, vload_u(g + SN_SPHERE_STRIDE * i + SN_SPHERE_CENTER),
+                                    (lreal)g[SN_SPHERE_STRIDE * i + SN_SPHERE_RADIUS], 0),
+                       SN_PRIM_SPHERE, i);
 }
 
 /* The surface of each lane's sphere i (its hit found by sphere_nearest: the same solve again). */
@@ -47,9 +50,9 @@ inline Surf sphere_surface(__global const real *g, uint n, luint i, vec3 o, vec3
 {
     lreal f[SN_SPHERE_STRIDE];
     table_real(g, SN_SPHERE_STRIDE, n, i, f, SN_SPHERE_STRIDE);
-    lreal rad = f[3];
+    lreal rad = f[SN_SPHERE_RADIUS];
     SphereRoot r;
-    sphere_solve(o, d, v3(f[0], f[1], f[2]), rad, &r);
+    sphere_solve(o, d, vload_l(f + SN_SPHERE_CENTER), rad, &r);
     Surf out;
     vec3 rel = vadd(vmad(r.fh, r.tl, d), r.fl); /* p - c, from the float-float origin */
     out.n = vnormalize(vscale(R(1.0) / rad, rel)); /* scaled to about unit length first: no underflow */

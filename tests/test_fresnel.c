@@ -16,6 +16,7 @@
 static const double iors[] = {1e-3, 0.5, 1.0, 1.0001, 1.33, 1.5, 2.4, 100.0};
 #define N_IOR (sizeof iors / sizeof *iors)
 #define N_ANGLES 2001
+#define DR SN_PROBE_DIELECTRIC_REALS /* reals an interaction, in and out (layout.h SN_PROBE_DIEL_*) */
 
 typedef struct {
     double f, ts_tp; /* reflectance; Rs+Ts and Rp+Tp deviations from 1, max */
@@ -138,7 +139,7 @@ static void sweep(SnCl *cl, int use_double, double tol_f, double tol_dir)
     for (size_t m = 0; m < N_IOR; ++m) {
         double ior = iors[m];
         size_t n = 2 * N_ANGLES;
-        double *in = calloc(n * 7, sizeof *in), *out = calloc(n * 7, sizeof *out);
+        double *in = calloc(n * DR, sizeof *in), *out = calloc(n * DR, sizeof *out);
         Ref *ref = calloc(n, sizeof *ref);
         for (size_t i = 0; i < n; ++i) {
             int leaving = (int)(i / N_ANGLES);
@@ -148,11 +149,11 @@ static void sweep(SnCl *cl, int use_double, double tol_f, double tol_dir)
             if (i % N_ANGLES == N_ANGLES - 1) d[2] = 0; /* exactly grazing */
             /* the kernel sees the ray rounded to its precision; so does the reference */
             for (int k = 0; k < 3; ++k) {
-                in[7 * i + k] = use_double ? d[k] : (double)(float)d[k];
-                in[7 * i + 3 + k] = nrm[k];
+                in[DR * i + SN_PROBE_DIEL_D + k] = use_double ? d[k] : (double)(float)d[k];
+                in[DR * i + SN_PROBE_DIEL_N + k] = nrm[k];
             }
-            in[7 * i + 6] = use_double ? ior : (double)(float)ior;
-            ref[i] = reference(in + 7 * i, nrm, in[7 * i + 6]);
+            in[DR * i + SN_PROBE_DIEL_IOR] = use_double ? ior : (double)(float)ior;
+            ref[i] = reference(in + DR * i + SN_PROBE_DIEL_D, nrm, in[DR * i + SN_PROBE_DIEL_IOR]);
         }
         if (run_probe(cl, use_double, in, n, out)) {
             CHECK(0, "probe failed");
@@ -165,40 +166,43 @@ static void sweep(SnCl *cl, int use_double, double tol_f, double tol_dir)
         double max_df = 0, max_df_crit = 0, max_refl = 0, max_refr = 0, max_rt = 0;
         int nan = 0;
         for (size_t i = 0; i < n; ++i) {
-            const double *o = out + 7 * i;
-            for (int k = 0; k < 7; ++k) nan += !isfinite(o[k]);
-            double df = fabs(o[0] - ref[i].f) - f_sensitivity(in + 7 * i, nrm, in[7 * i + 6], 4 * ulp * ref[i].theta_i);
+            const double *o = out + DR * i, *a = in + DR * i;
+            for (int k = 0; k < DR; ++k) nan += !isfinite(o[k]);
+            double df = fabs(o[SN_PROBE_DIEL_F] - ref[i].f)
+                        - f_sensitivity(a + SN_PROBE_DIEL_D, nrm, a[SN_PROBE_DIEL_IOR], 4 * ulp * ref[i].theta_i);
             int crit = isfinite(ref[i].theta_c) && fabs(ref[i].theta_i - ref[i].theta_c) < 1e-3;
             if (crit)
                 max_df_crit = fmax(max_df_crit, df);
             else
                 max_df = fmax(max_df, df);
-            CHECK(o[0] >= 0 && o[0] <= 1, "ior %g: F = %g outside [0,1]", ior, o[0]);
-            max_refl = fmax(max_refl, angle_between(o + 1, ref[i].refl));
+            CHECK(o[SN_PROBE_DIEL_F] >= 0 && o[SN_PROBE_DIEL_F] <= 1, "ior %g: F = %g outside [0,1]", ior,
+                  o[SN_PROBE_DIEL_F]);
+            max_refl = fmax(max_refl, angle_between(o + SN_PROBE_DIEL_REFLECTED, ref[i].refl));
             if (!ref[i].tir && ref[i].theta_i < M_PI / 2) {
                 int leaving_i = i >= N_ANGLES;
-                double eta = leaving_i ? in[7 * i + 6] : 1.0 / in[7 * i + 6];
+                double eta = leaving_i ? a[SN_PROBE_DIEL_IOR] : 1.0 / a[SN_PROBE_DIEL_IOR];
                 double ct = cos(asin(fmin(1.0, eta * sin(ref[i].theta_i))));
                 double cond = fmax(1.0, eta * cos(ref[i].theta_i) / fmax(ct, 1e-300));
-                max_refr = fmax(max_refr, angle_between(o + 4, ref[i].refr) / cond);
+                max_refr = fmax(max_refr, angle_between(o + SN_PROBE_DIEL_REFRACTED, ref[i].refr) / cond);
             }
-            if (ref[i].tir) CHECK(o[0] == 1.0 || crit, "ior %g theta %.9g: total internal reflection but F = %.9g", ior,
-                                  ref[i].theta_i, o[0]);
+            if (ref[i].tir)
+                CHECK(o[SN_PROBE_DIEL_F] == 1.0 || crit, "ior %g theta %.9g: total internal reflection but F = %.9g",
+                      ior, ref[i].theta_i, o[SN_PROBE_DIEL_F]);
             max_rt = fmax(max_rt, ref[i].ts_tp);
         }
         /* normal incidence from outside: ((n-1)/(n+1))^2 */
         double q = (ior - 1) / (ior + 1);
-        printf("%9g %12.7g %12.7g %11.3g %11.3g %11.3g %11.3g %9.2g %6d\n", ior, out[0], q * q, max_df, max_df_crit,
+        double f0 = out[SN_PROBE_DIEL_F], f_grazing = out[DR * (N_ANGLES - 1) + SN_PROBE_DIEL_F];
+        printf("%9g %12.7g %12.7g %11.3g %11.3g %11.3g %11.3g %9.2g %6d\n", ior, f0, q * q, max_df, max_df_crit,
                max_refl, max_refr, max_rt, nan);
         CHECK(nan == 0, "ior %g: %d non-finite outputs", ior, nan);
-        CHECK(fabs(out[0] - q * q) <= tol_f, "ior %g: F(0) = %.9g, expected %.9g", ior, out[0], q * q);
+        CHECK(fabs(f0 - q * q) <= tol_f, "ior %g: F(0) = %.9g, expected %.9g", ior, f0, q * q);
         CHECK(max_df <= tol_f, "ior %g: max |F - F_ref| = %.3g > %.3g", ior, max_df, tol_f);
         CHECK(max_refl <= tol_dir, "ior %g: reflected direction off by %.3g rad", ior, max_refl);
         CHECK(max_refr <= tol_dir, "ior %g: refracted direction off by %.3g rad", ior, max_refr);
         CHECK(max_rt <= 1e-9, "ior %g: reference R + T deviates from 1 by %.3g", ior, max_rt);
         /* grazing incidence: F -> 1 */
-        CHECK(out[7 * (N_ANGLES - 1)] == 1.0, "ior %g: F at grazing incidence = %.9g, expected 1", ior,
-              out[7 * (N_ANGLES - 1)]);
+        CHECK(f_grazing == 1.0, "ior %g: F at grazing incidence = %.9g, expected 1", ior, f_grazing);
         free(in);
         free(out);
         free(ref);
@@ -219,21 +223,19 @@ static void critical_angle(SnCl *cl)
         double n1 = leaving ? ior : 1.0, n2 = leaving ? 1.0 : ior;
         double sc = n2 / n1;
         float s0 = (float)sc;
-        double in[7 * 9], out[7 * 9];
+        double in[DR * 9], out[DR * 9];
         Ref ref[9];
         for (int k = -4; k <= 4; ++k) {
             float s = s0;
             for (int j = 0; j < abs(k); ++j) s = nextafterf(s, k > 0 ? 2.0f : -2.0f);
             double c = sqrt(1.0 - (double)s * s);
-            double *a = in + 7 * (k + 4);
-            a[0] = s;
-            a[1] = 0;
-            a[2] = (double)(float)(leaving ? c : -c);
-            a[3] = nrm[0];
-            a[4] = nrm[1];
-            a[5] = nrm[2];
-            a[6] = (double)(float)ior;
-            ref[k + 4] = reference(a, nrm, a[6]);
+            double *a = in + DR * (k + 4);
+            a[SN_PROBE_DIEL_D] = s;
+            a[SN_PROBE_DIEL_D + 1] = 0;
+            a[SN_PROBE_DIEL_D + 2] = (double)(float)(leaving ? c : -c);
+            for (int j = 0; j < 3; ++j) a[SN_PROBE_DIEL_N + j] = nrm[j];
+            a[SN_PROBE_DIEL_IOR] = (double)(float)ior;
+            ref[k + 4] = reference(a + SN_PROBE_DIEL_D, nrm, a[SN_PROBE_DIEL_IOR]);
         }
         if (run_probe(cl, 0, in, 9, out)) {
             CHECK(0, "probe failed");
@@ -241,20 +243,21 @@ static void critical_angle(SnCl *cl)
         }
         for (int k = -4; k <= 4; ++k) {
             const Ref *r = &ref[k + 4];
-            double f = out[7 * (k + 4)];
+            const double *a = in + DR * (k + 4);
+            double f = out[DR * (k + 4) + SN_PROBE_DIEL_F];
             if (abs(k) <= 1)
                 printf("%9g %5d %16.3g %14.9f %14.9f\n", ior, k, r->theta_i - r->theta_c, f, r->f);
             CHECK(isfinite(f) && f >= 0 && f <= 1, "ior %g, %d ulps: F = %g", ior, k, f);
             /* F rises like 1 - C sqrt(theta_c - theta) below the critical angle; one ulp of the
              * direction moves the kernel's view of the angle by about as much as the step itself */
-            double sens = f_sensitivity(in + 7 * (k + 4), nrm, in[7 * (k + 4) + 6], 4 * FLT_EPSILON * r->theta_i);
+            double sens = f_sensitivity(a + SN_PROBE_DIEL_D, nrm, a[SN_PROBE_DIEL_IOR], 4 * FLT_EPSILON * r->theta_i);
             CHECK(fabs(f - r->f) <= sens + 1e-6, "ior %g, %d ulps from critical: F = %.9g vs reference %.9g (+-%.3g)",
                   ior, k, f, r->f, sens);
         }
         /* well past the critical angle F = 1 exactly, just before it F < 1 */
-        CHECK(out[7 * 8] == 1.0, "ior %g: 4 ulps beyond the critical angle F = %.9g, expected exactly 1", ior,
-              out[7 * 8]);
-        CHECK(out[0] < 1.0, "ior %g: 4 ulps before the critical angle F = %.9g, expected < 1", ior, out[0]);
+        double f_before = out[SN_PROBE_DIEL_F], f_beyond = out[DR * 8 + SN_PROBE_DIEL_F];
+        CHECK(f_beyond == 1.0, "ior %g: 4 ulps beyond the critical angle F = %.9g, expected exactly 1", ior, f_beyond);
+        CHECK(f_before < 1.0, "ior %g: 4 ulps before the critical angle F = %.9g, expected < 1", ior, f_before);
     }
 }
 

@@ -532,12 +532,16 @@ static void percentiles(double *v, size_t n, double *p50, double *p99, double *p
     *pmax = v[n - 1];
 }
 
+/* A probe ray, and fields of the probe's answer k (layout.h SN_PROBE_*). */
+static void put3(double *r, V v) { r[0] = v.x; r[1] = v.y; r[2] = v.z; }
 static void put_ray(double *r, V o, V d, V w)
 {
-    r[0] = o.x, r[1] = o.y, r[2] = o.z;
-    r[3] = d.x, r[4] = d.y, r[5] = d.z;
-    r[6] = w.x, r[7] = w.y, r[8] = w.z;
+    put3(r + SN_PROBE_IN_ORIGIN, o);
+    put3(r + SN_PROBE_IN_DIR, d);
+    put3(r + SN_PROBE_IN_W, w);
 }
+static V at3(const double *k) { return vv(k[0], k[1], k[2]); }
+static int k_hit(const double *k) { return k[SN_PROBE_KIND] != SN_PRIM_NONE; }
 
 static int example_budget; /* failing rays printed in full (hex floats), per row */
 
@@ -546,8 +550,8 @@ static void print_ray(const char *why, const Prim *p, const Case *c, V o, V d, c
     if (example_budget-- <= 0) return;
     fprintf(stderr, "  %s: %s %s %s: o = (%a, %a, %a) d = (%a, %a, %a)\n    kernel t %.9g n (%.6g %.6g %.6g)"
             "  reference hit %d t %.17g part %d n (%.6g %.6g %.6g)\n",
-            why, p->name, c->placement, c->family, o.x, o.y, o.z, d.x, d.y, d.z, k[10] != 0 ? k[0] : -1.0, k[1],
-            k[2], k[3], r.hit, r.t, r.part, r.n.x, r.n.y, r.n.z);
+            why, p->name, c->placement, c->family, o.x, o.y, o.z, d.x, d.y, d.z, k_hit(k) ? k[SN_PROBE_T] : -1.0,
+            k[SN_PROBE_NORMAL], k[SN_PROBE_NORMAL + 1], k[SN_PROBE_NORMAL + 2], r.hit, r.t, r.part, r.n.x, r.n.y, r.n.z);
 }
 
 typedef struct {
@@ -570,8 +574,8 @@ static double point_rim_dist(const Prim *p, V x)
  * an ulp of the magnitude and the normal within N_FLOOR; INFINITY: beyond MAX_BACK. */
 static double backward_ulps(const Prim *p, V o, V d, RefHit r, const double *k, int flip)
 {
-    V kn = vv(k[1], k[2], k[3]), kp = vv(k[4], k[5], k[6]);
-    double mag = magnitude(p, o), dt = fabs(k[0] - r.t), ne = angle(kn, r.n);
+    V kn = at3(k + SN_PROBE_NORMAL), kp = at3(k + SN_PROBE_POINT);
+    double mag = magnitude(p, o), dt = fabs(k[SN_PROBE_T] - r.t), ne = angle(kn, r.n);
     if (!flip && dt <= FLT_EPSILON * mag && ne <= N_FLOOR) return 0;
     int capped = p->type == SN_SCENE_CYLINDER || p->type == SN_SCENE_FRUSTUM;
     double rim_r = capped ? rim_dist(p, o, d) : INFINITY, rim_k = capped ? point_rim_dist(p, kp) : INFINITY;
@@ -597,8 +601,8 @@ static int kernel_part(const Prim *p, V kn)
 /* t and normal of a ray both hit: raw errors (flips left out of the normal's), backward error. */
 static void compare_hit(const Prim *p, const Case *c, V o, V d, const double *k, RefHit r, Stats *st, Errors *e)
 {
-    V kn = vv(k[1], k[2], k[3]);
-    double dt = fabs(k[0] - r.t), ne = angle(kn, r.n);
+    V kn = at3(k + SN_PROBE_NORMAL);
+    double dt = fabs(k[SN_PROBE_T] - r.t), ne = angle(kn, r.n);
     int flip = (p->type == SN_SCENE_CYLINDER || p->type == SN_SCENE_FRUSTUM) && kernel_part(p, kn) != r.part;
     double back = backward_ulps(p, o, d, r, k, flip);
     st->both++;
@@ -621,8 +625,8 @@ static void compare_hit(const Prim *p, const Case *c, V o, V d, const double *k,
 
 static int nonfinite(const double *k)
 {
-    for (int j = 0; j < 8; ++j)
-        if (isnan(k[j]) || (k[10] != 0 && !isfinite(k[j]))) return 1;
+    for (int j = SN_PROBE_T; j <= SN_PROBE_ERR; ++j) /* the first hit's t, normal, point and error */
+        if (isnan(k[j]) || (k_hit(k) && !isfinite(k[j]))) return 1;
     return 0;
 }
 
@@ -651,7 +655,7 @@ static int run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
     for (size_t i = 0; i < n; ++i) {
         const double *k = out + i * SN_PROBE_OUT;
         V o = gen[i].o, d = gen[i].d;
-        int khit = k[10] != 0;
+        int khit = k_hit(k);
         RefHit r = ref_hit(p, o, d, 0);
         if (nonfinite(k)) {
             st->nan++;
@@ -661,7 +665,7 @@ static int run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
         st->k_hits += khit;
         if (khit) {
             st->reint_tested++;
-            if (k[8] > 0) {
+            if (k[SN_PROBE_T2] > 0) {
                 st->reint++;
                 print_ray("re-intersection", p, c, o, d, k, r);
             }
@@ -684,14 +688,14 @@ static int run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
             continue;
         }
         if (!r.hit) continue;
-        V kn = vv(k[1], k[2], k[3]), kp = vv(k[4], k[5], k[6]);
+        V kn = at3(k + SN_PROBE_NORMAL), kp = at3(k + SN_PROBE_POINT);
         int inside = depth(p, o) >= 0;
         /* from inside or the surface: the far side, not a self-hit next to the origin */
-        if (gen[i].must && inside && k[0] < 0.5 * r.t) {
+        if (gen[i].must && inside && k[SN_PROBE_T] < 0.5 * r.t) {
             /* An origin on the reference surface can be outside the kernel's (its packed float
              * primitive and arithmetic are off by an ulp): an entry right at the origin. */
             double mag = magnitude(p, o);
-            double su = k[0] * fabs(dot(kn, d)) / (FLT_EPSILON * mag);
+            double su = k[SN_PROBE_T] * fabs(dot(kn, d)) / (FLT_EPSILON * mag);
             if (c->fam == F_SURFACE && c->param < 1 && dot(kn, d) < 0 && su <= SELF_ULPS) {
                 st->self++;
                 st->self_ulps = fmax(st->self_ulps, su);
@@ -708,7 +712,7 @@ static int run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
         RefHit ex = ref_hit(p, o, d, r.t);
         if (!ex.hit || ex.t - r.t < CHORD_MIN * p->size) continue;
         double mag = magnitude(p, kp);
-        V start = vf32(sub(kp, mul(kn, OFFSET_ULPS * k[7])));
+        V start = vf32(sub(kp, mul(kn, OFFSET_ULPS * k[SN_PROBE_ERR])));
         if (depth(p, start) > 8 * FLT_EPSILON * mag) put_ray(rays2 + n2++ * SN_PROBE_IN, start, d, d);
         if (gen[i].rim) {
             V mid = vf32(add(o, mul(d, 0.5 * (r.t + ex.t))));
@@ -722,14 +726,14 @@ static int run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
     st->inner = n2;
     for (size_t j = 0; j < n2; ++j) {
         const double *k = out2 + j * SN_PROBE_OUT, *r2 = rays2 + j * SN_PROBE_IN;
-        V o = vv(r2[0], r2[1], r2[2]), d = vv(r2[3], r2[4], r2[5]);
+        V o = at3(r2 + SN_PROBE_IN_ORIGIN), d = at3(r2 + SN_PROBE_IN_DIR);
         RefHit r = ref_hit(p, o, d, 0);
         if (nonfinite(k)) {
             st->nan++;
             print_ray("non-finite output (inner ray)", p, c, o, d, k, r);
         }
-        if (k[10] == 0 || !r.hit) {
-            st->leaks += k[10] == 0;
+        if (!k_hit(k) || !r.hit) {
+            st->leaks += !k_hit(k);
             print_ray("leak: an inner ray misses", p, c, o, d, k, r);
             continue;
         }
@@ -881,14 +885,14 @@ static int reint_batch(SnCl *cl, const Prim *p, size_t n, size_t *tested, size_t
     int shown = 0;
     for (size_t i = 0; i < n; ++i) {
         const double *k = out + i * SN_PROBE_OUT;
-        if (k[10] == 0) continue;
+        if (!k_hit(k)) continue;
         ++*tested;
-        if (k[8] > 0) {
+        if (k[SN_PROBE_T2] > 0) {
             ++*hits;
             const double *r = rays + i * SN_PROBE_IN;
             if (shown++ < 4)
                 fprintf(stderr, "  re-intersection: %s: o = (%a, %a, %a) d = (%a, %a, %a) w = (%a, %a, %a): t %.9g, "
-                        "again at %.9g\n", p->name, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], k[0], k[8]);
+                        "again at %.9g\n", p->name, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], k[SN_PROBE_T], k[SN_PROBE_T2]);
         }
     }
     free(rays);

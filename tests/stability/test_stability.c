@@ -279,9 +279,9 @@ static void thin_far(SnCl *cl, const char *name, int type, const double a[3], co
         }
         len = sqrt(len);
         for (int k = 0; k < 3; ++k) {
-            rays[SN_PROBE_IN * i + k] = (float)o[k];
-            rays[SN_PROBE_IN * i + 3 + k] = (float)(d[k] / len);
-            rays[SN_PROBE_IN * i + 6 + k] = 0;
+            rays[SN_PROBE_IN * i + SN_PROBE_IN_ORIGIN + k] = (float)o[k];
+            rays[SN_PROBE_IN * i + SN_PROBE_IN_DIR + k] = (float)(d[k] / len);
+            rays[SN_PROBE_IN * i + SN_PROBE_IN_W + k] = 0;
         }
     }
     char err[512];
@@ -296,7 +296,8 @@ static void thin_far(SnCl *cl, const char *name, int type, const double a[3], co
     RefVec3 fa = {(float)a[0], (float)a[1], (float)a[2]}, fb = {(float)b[0], (float)b[1], (float)b[2]};
     for (int i = 0; i < N; ++i) {
         const double *r = rays + SN_PROBE_IN * i;
-        RefVec3 ro = {r[0], r[1], r[2]}, rd = {r[3], r[4], r[5]};
+        const double *ri = r + SN_PROBE_IN_ORIGIN, *rdi = r + SN_PROBE_IN_DIR;
+        RefVec3 ro = {ri[0], ri[1], ri[2]}, rd = {rdi[0], rdi[1], rdi[2]};
         RefHit h;
         double edge;
         if (type == SN_SCENE_SPHERE) {
@@ -306,7 +307,7 @@ static void thin_far(SnCl *cl, const char *name, int type, const double a[3], co
         } else {
             h = ref_frustum(ro, rd, 0, fa, fb, (float)r0, (float)r1);
         }
-        int kh = out[SN_PROBE_OUT * i] > 0;
+        int kh = out[SN_PROBE_OUT * i + SN_PROBE_T] > 0;
         hits += h.hit;
         if (kh == h.hit) continue;
         ++disagree;
@@ -375,9 +376,9 @@ static void case_reintersection(SnCl *cl)
                     lw += w[j] * w[j];
                 }
                 for (int j = 0; j < 3; ++j) {
-                    r[j] = o[j];
-                    r[3 + j] = d[j] / sqrt(ld);
-                    r[6 + j] = w[j] / sqrt(lw);
+                    r[SN_PROBE_IN_ORIGIN + j] = o[j];
+                    r[SN_PROBE_IN_DIR + j] = d[j] / sqrt(ld);
+                    r[SN_PROBE_IN_W + j] = w[j] / sqrt(lw);
                 }
             }
             char err[512];
@@ -386,9 +387,9 @@ static void case_reintersection(SnCl *cl)
                 continue;
             }
             for (int i = 0; i < N; ++i) {
-                if (!(out[SN_PROBE_OUT * i] > 0)) continue;
+                if (!(out[SN_PROBE_OUT * i + SN_PROBE_T] > 0)) continue;
                 ++shape_hits;
-                shape_again += out[SN_PROBE_OUT * i + 8] > 0;
+                shape_again += out[SN_PROBE_OUT * i + SN_PROBE_T2] > 0;
             }
         }
         hits += shape_hits;
@@ -586,9 +587,9 @@ static void case_directions(SnCl *cl)
             double tiny = (i & 1) ? 1e-40 : 0.0, *r = rays + SN_PROBE_IN * i;
             int axis = (i / 2) % 3;
             for (int k = 0; k < 3; ++k) {
-                r[k] = k == axis ? 3.0 : 0.25 * ((i / 6) % 3 - 1) * (k == (axis + 1) % 3);
-                r[3 + k] = k == axis ? -1.0 : tiny * ((i / 18) % 2 ? -1 : 1);
-                r[6 + k] = k == (axis + 1) % 3 ? 1.0 : tiny;
+                r[SN_PROBE_IN_ORIGIN + k] = k == axis ? 3.0 : 0.25 * ((i / 6) % 3 - 1) * (k == (axis + 1) % 3);
+                r[SN_PROBE_IN_DIR + k] = k == axis ? -1.0 : tiny * ((i / 18) % 2 ? -1 : 1);
+                r[SN_PROBE_IN_W + k] = k == (axis + 1) % 3 ? 1.0 : tiny;
             }
         }
         char err[512];
@@ -599,7 +600,7 @@ static void case_directions(SnCl *cl)
         for (int i = 0; i < N * SN_PROBE_OUT; ++i) nan += isnan(out[i]);
         /* axis-aligned rays from 3 units out at the sphere and the cylinder all hit them (the plane's
          * rays along it miss: only its outputs' finiteness is checked) */
-        for (int i = 0; i < N && shape != 2; ++i) missed += !(out[SN_PROBE_OUT * i] > 0);
+        for (int i = 0; i < N && shape != 2; ++i) missed += !(out[SN_PROBE_OUT * i + SN_PROBE_T] > 0);
         total += N;
     }
     char m[192];
