@@ -112,4 +112,27 @@ inline Surf capped_surface(Capped s, vec3 o, vec3 d)
     out.n = vsel(vsel(trunk, s.w, I2M(r.part == 2u)), vneg(s.w), I2M(r.part == 1u));
     return out;
 }
+
+/* What cylinder.cl and frustum.cl each need from their NAME_from (a record's fields to a Capped):
+ * NAME_nearest, the nearest hit over n records at g (every lane the same record at a time);
+ * NAME_load, each lane's record i; NAME_surface, each lane's surface on its record i. */
+#define SN_CAPPED_KIND(NAME, STRIDE, KIND)                                                              \
+    inline void NAME##_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best)          \
+    {                                                                                                  \
+        for (uint i = 0; i < n; ++i) {                                                                 \
+            lreal f[STRIDE];                                                                           \
+            for (int k = 0; k < STRIDE; ++k) f[k] = (lreal)g[STRIDE * i + k];                          \
+            nearest_update(best, capped_solve(NAME##_from(f), o, d, 0), KIND, i);                      \
+        }                                                                                              \
+    }                                                                                                  \
+    inline Capped NAME##_load(__global const real *g, uint n, luint i)                                 \
+    {                                                                                                  \
+        lreal f[STRIDE];                                                                               \
+        table_real(g, STRIDE, n, i, f, STRIDE);                                                        \
+        return NAME##_from(f);                                                                         \
+    }                                                                                                  \
+    inline Surf NAME##_surface(__global const real *g, uint n, luint i, vec3 o, vec3 d)                \
+    {                                                                                                  \
+        return capped_surface(NAME##_load(g, n, i), o, d);                                             \
+    }
 #endif

@@ -14,19 +14,5 @@ inline Capped cylinder_from(const lreal *f)
     return s;
 }
 
-inline void cylinder_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best)
-{
-    for (uint i = 0; i < n; ++i) {
-        lreal f[SN_CYLINDER_STRIDE];
-        for (int k = 0; k < SN_CYLINDER_STRIDE; ++k) f[k] = (lreal)g[SN_CYLINDER_STRIDE * i + k];
-        nearest_update(best, capped_solve(cylinder_from(f), o, d, 0), SN_PRIM_CYLINDER, i);
-    }
-}
-
-inline Surf cylinder_surface(__global const real *g, uint n, luint i, vec3 o, vec3 d)
-{
-    lreal f[SN_CYLINDER_STRIDE];
-    table_real(g, SN_CYLINDER_STRIDE, n, i, f, SN_CYLINDER_STRIDE);
-    return capped_surface(cylinder_from(f), o, d);
-}
+SN_CAPPED_KIND(cylinder, SN_CYLINDER_STRIDE, SN_PRIM_CYLINDER) /* cylinder_nearest, _load, _surface */
 #endif

@@ -17,19 +17,5 @@ inline Capped frustum_from(const lreal *f)
     return s;
 }
 
-inline void frustum_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best)
-{
-    for (uint i = 0; i < n; ++i) {
-        lreal f[SN_FRUSTUM_STRIDE];
-        for (int k = 0; k < SN_FRUSTUM_STRIDE; ++k) f[k] = (lreal)g[SN_FRUSTUM_STRIDE * i + k];
-        nearest_update(best, capped_solve(frustum_from(f), o, d, 0), SN_PRIM_FRUSTUM, i);
-    }
-}
-
-inline Surf frustum_surface(__global const real *g, uint n, luint i, vec3 o, vec3 d)
-{
-    lreal f[SN_FRUSTUM_STRIDE];
-    table_real(g, SN_FRUSTUM_STRIDE, n, i, f, SN_FRUSTUM_STRIDE);
-    return capped_surface(frustum_from(f), o, d);
-}
+SN_CAPPED_KIND(frustum, SN_FRUSTUM_STRIDE, SN_PRIM_FRUSTUM) /* frustum_nearest, _load, _surface */
 #endif

@@ -73,21 +73,15 @@ inline Capped capped_at(Scene sc, luint kind, luint index, lmask want)
     Capped c = {v3s(R(0.0)), v3s(R(0.0)), R(0.0), R(0.0), R(0.0), R(0.0), R(0.0), R(0.0)};
 #ifdef SN_HAS_CYLINDER
     lint cy = M2I(want) & (kind == SN_PRIM_CYLINDER);
-    if (LANY(cy)) {
-        lreal f[SN_CYLINDER_STRIDE];
-        table_real(sc.geom + scene_base(sc, SN_PRIM_CYLINDER), SN_CYLINDER_STRIDE, sc.n_cylinder, ISEL(0u, index, cy), f,
-                   SN_CYLINDER_STRIDE);
-        c = capped_sel(c, cylinder_from(f), I2M(cy));
-    }
+    if (LANY(cy))
+        c = capped_sel(c, cylinder_load(sc.geom + scene_base(sc, SN_PRIM_CYLINDER), sc.n_cylinder, ISEL(0u, index, cy)),
+                       I2M(cy));
 #endif
 #ifdef SN_HAS_FRUSTUM
     lint fr = M2I(want) & (kind == SN_PRIM_FRUSTUM);
-    if (LANY(fr)) {
-        lreal f[SN_FRUSTUM_STRIDE];
-        table_real(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM), SN_FRUSTUM_STRIDE, sc.n_frustum, ISEL(0u, index, fr), f,
-                   SN_FRUSTUM_STRIDE);
-        c = capped_sel(c, frustum_from(f), I2M(fr));
-    }
+    if (LANY(fr))
+        c = capped_sel(c, frustum_load(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM), sc.n_frustum, ISEL(0u, index, fr)),
+                       I2M(fr));
 #endif
     return c;
 }
