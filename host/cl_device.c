@@ -147,7 +147,6 @@ int sn_cl_open(int index, SnCl *cl, char *err, size_t errlen)
     cl->device = list[index].device;
     free(list);
     info_str(cl->device, CL_DEVICE_NAME, cl->name, sizeof cl->name);
-    info_str(cl->device, CL_DRIVER_VERSION, cl->driver, sizeof cl->driver);
     cl->has_fp64 = device_has_fp64(cl->device);
     cl_device_type type = 0;
     cl_ulong global = 0, max_alloc = 0;

@@ -14,7 +14,6 @@ typedef struct {
     cl_context context;
     cl_command_queue queue;
     char name[256];
-    char driver[128];
     int has_fp64;
     int is_cpu;                        /* a CPU device: its buffers are this process's memory, and packets
                                           of paths in SIMD lanes pay there (render.c) */
