@@ -9,6 +9,9 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(SNELL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# Warnings fail the build in CI and development (tools/setup test turns it on), not in a user's
+# build, where a newer compiler may warn of what ours does not.
+option(SNELL_WERROR "Treat compiler warnings as errors" OFF)
 
 find_package(OpenCL REQUIRED)
 find_package(PNG REQUIRED)
@@ -25,7 +28,10 @@ endif()
 message(STATUS "snell: MPI rendering ${SNELL_WITH_MPI}")
 
 # Messages are built with snprintf into fixed buffers; truncating an over-long path is intended.
-add_compile_options(-Wall -Wextra -Werror -Wno-format-truncation)
+add_compile_options(-Wall -Wextra -Wno-format-truncation)
+if(SNELL_WERROR)
+  add_compile_options(-Werror)
+endif()
 add_compile_definitions(_XOPEN_SOURCE=700 SNELL_VERSION="${PROJECT_VERSION}")
 if(SNELL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)

@@ -112,13 +112,17 @@ if(snell_fuzz_ok)
   set(fuzz_sources fuzz/fuzz_scene.c ../host/scene.c ../host/pack.c ../host/feature_set.c ../host/lights.c
                    ../host/util.c)
   list(TRANSFORM fuzz_sources PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/")
+  set(fuzz_werror "")
+  if(SNELL_WERROR)
+    set(fuzz_werror -Werror)
+  endif()
   set(opencl_includes "")
   foreach(dir ${OpenCL_INCLUDE_DIRS})
     list(APPEND opencl_includes "-I${dir}")
   endforeach()
   add_custom_command(
     OUTPUT "${SNELL_FUZZER}"
-    COMMAND "${SNELL_CLANG}" -std=c11 -g -O1 -Wall -Wextra -fsanitize=fuzzer,address,undefined
+    COMMAND "${SNELL_CLANG}" -std=c11 -g -O1 -Wall -Wextra ${fuzz_werror} -fsanitize=fuzzer,address,undefined
             -fno-sanitize-recover=undefined -fno-omit-frame-pointer -D_XOPEN_SOURCE=700
             -DCL_TARGET_OPENCL_VERSION=120 "-I${CMAKE_SOURCE_DIR}/host" "-I${CMAKE_SOURCE_DIR}/kernels"
             ${opencl_includes} ${JANSSON_CFLAGS} ${fuzz_sources} -o "${SNELL_FUZZER}" ${JANSSON_LDFLAGS} -lm
