@@ -90,10 +90,8 @@ add_library(snell_core STATIC
   host/cmd_merge.c
   host/fit.c
   host/cmd_info.c
-  host/probe.c
-  host/reference/intersect_ref.c
   "${SNELL_EMBEDDED}")
-target_include_directories(snell_core PUBLIC host host/reference kernels)
+target_include_directories(snell_core PUBLIC host kernels)
 target_link_libraries(snell_core PUBLIC OpenCL::OpenCL PNG::PNG PkgConfig::OPENEXR PkgConfig::JANSSON m)
 target_compile_definitions(snell_core PUBLIC CL_TARGET_OPENCL_VERSION=120)
 if(SNELL_WITH_MPI)
@@ -104,6 +102,12 @@ endif()
 
 add_executable(snell host/main.c)
 target_link_libraries(snell PRIVATE snell_core)
+
+# For the tests only, so never in the binary: the probe kernels' host side (the kernels' own
+# intersections on arrays of rays) and the double-precision reference they are checked against.
+add_library(snell_probe STATIC host/probe.c host/reference/intersect_ref.c)
+target_include_directories(snell_probe PUBLIC host/reference)
+target_link_libraries(snell_probe PUBLIC snell_core)
 set_target_properties(snell PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}")
 
 enable_testing()

@@ -2,7 +2,7 @@
 # PoCL keeps one kernel cache (POCL_CACHE_DIR, default ~/.cache/pocl) for all tests; it writes each
 # entry to a temporary name and renames it into place, so parallel ctest runs can share it.
 add_library(snell_test_harness STATIC harness.c)
-target_link_libraries(snell_test_harness PUBLIC snell_core)
+target_link_libraries(snell_test_harness PUBLIC snell_probe)
 
 function(snell_test name)
   add_executable(${name} ${name}.c)
@@ -18,10 +18,12 @@ add_test(NAME cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh" $<TARGE
          "${CMAKE_SOURCE_DIR}/scenes" $<BOOL:${SNELL_SANITIZE}>)
 
 # Host modules on their own (no OpenCL device needed).
-foreach(t test_image test_metrics test_reference)
+foreach(t test_image test_metrics)
   add_executable(${t} ${t}.c)
   target_link_libraries(${t} PRIVATE snell_core)
 endforeach()
+add_executable(test_reference test_reference.c)
+target_link_libraries(test_reference PRIVATE snell_probe)
 snell_test(test_cmd) # the harness's CHECK; it opens no device
 add_test(NAME test_image COMMAND test_image "${CMAKE_CURRENT_SOURCE_DIR}/data/exr_zip_equal_size.f32")
 add_test(NAME test_metrics COMMAND test_metrics)
