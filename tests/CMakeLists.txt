@@ -1,8 +1,11 @@
 # Tests: unit tests of host modules, and end-to-end tests that run the renderer on PoCL.
 # PoCL keeps one kernel cache (POCL_CACHE_DIR, default ~/.cache/pocl) for all tests; it writes each
 # entry to a temporary name and renames it into place, so parallel ctest runs can share it.
-add_library(snell_test_harness STATIC harness.c)
+# Every test's CHECK and REQUIRE (check.h), and the helpers of harness.h; a test that opens no
+# device links them too, as the harness opens one only when asked.
+add_library(snell_test_harness STATIC check.c harness.c)
 target_link_libraries(snell_test_harness PUBLIC snell_probe)
+target_include_directories(snell_test_harness PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 
 function(snell_test name)
   add_executable(${name} ${name}.c)
@@ -18,13 +21,9 @@ add_test(NAME cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh" $<TARGE
          "${CMAKE_SOURCE_DIR}/scenes" $<BOOL:${SNELL_SANITIZE}>)
 
 # Host modules on their own (no OpenCL device needed).
-foreach(t test_image test_metrics)
-  add_executable(${t} ${t}.c)
-  target_link_libraries(${t} PRIVATE snell_core)
+foreach(t test_image test_metrics test_reference test_cmd)
+  snell_test(${t})
 endforeach()
-add_executable(test_reference test_reference.c)
-target_link_libraries(test_reference PRIVATE snell_probe)
-snell_test(test_cmd) # the harness's CHECK; it opens no device
 add_test(NAME test_image COMMAND test_image "${CMAKE_CURRENT_SOURCE_DIR}/data/exr_zip_equal_size.f32")
 add_test(NAME test_metrics COMMAND test_metrics)
 add_test(NAME test_reference COMMAND test_reference)
@@ -32,8 +31,7 @@ add_test(NAME cmd_helpers COMMAND test_cmd)
 
 # Issue 10: partial renders merged (no device: test_merge; end to end: merge_cli) and, when MPI
 # was found, mpirun -np N against one process, failed and killed ranks, Ctrl-C (mpi_render).
-add_executable(test_merge test_merge.c)
-target_link_libraries(test_merge PRIVATE snell_core)
+snell_test(test_merge)
 add_test(NAME test_merge COMMAND test_merge)
 add_test(NAME merge_cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_merge.sh" $<TARGET_FILE:snell>
          $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes")
@@ -63,11 +61,9 @@ add_test(NAME lanes_equal_scalar COMMAND test_lanes "${CMAKE_SOURCE_DIR}/scenes"
 snell_test(test_precision)
 add_test(NAME float_vs_double COMMAND test_precision "${CMAKE_SOURCE_DIR}/scenes")
 set_tests_properties(float_vs_double PROPERTIES SKIP_RETURN_CODE 77)
-add_executable(test_compare test_compare.c)
-target_link_libraries(test_compare PRIVATE snell_core)
+snell_test(test_compare)
 add_test(NAME compare COMMAND test_compare)
-add_executable(test_fit test_fit.c)
-target_link_libraries(test_fit PRIVATE snell_core)
+snell_test(test_fit)
 add_test(NAME fit COMMAND test_fit)
 add_test(NAME analysis_cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_analysis.sh" $<TARGET_FILE:snell>
          $<TARGET_FILE:exr_probe>)
@@ -142,7 +138,6 @@ set_tests_properties(fuzz_scene_loader PROPERTIES SKIP_RETURN_CODE 77 LABELS no-
 
 add_executable(test_stability stability/test_stability.c)
 target_link_libraries(test_stability PRIVATE snell_test_harness)
-target_include_directories(test_stability PRIVATE "${CMAKE_SOURCE_DIR}/host" "${CMAKE_CURRENT_SOURCE_DIR}")
 add_test(NAME stability_suite COMMAND test_stability "${CMAKE_SOURCE_DIR}/scenes" $<TARGET_FILE:snell>)
 # The suite's own check: with every render failing and the binary's stderr (its --stats) lost, each
 # case must fail its row instead of leaving the table.
@@ -156,8 +151,7 @@ target_link_libraries(test_hostile PRIVATE PkgConfig::JANSSON)
 add_test(NAME hostile_scenes COMMAND test_hostile $<TARGET_FILE:snell> $<BOOL:${SNELL_SANITIZE}>)
 
 # A device without fp64 asked for double precision (PoCL has fp64: the device's flag is cleared).
-add_executable(test_fp64 test_fp64.c)
-target_link_libraries(test_fp64 PRIVATE snell_core)
+snell_test(test_fp64)
 add_test(NAME no_fp64_device COMMAND test_fp64)
 
 # Issue 14: the error an image estimates for itself against its true error (docs/validation.md).

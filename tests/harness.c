@@ -3,6 +3,7 @@
 
 #include <dirent.h>
 #include <math.h>
+#include <png.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
@@ -12,14 +13,11 @@
 #include "render.h"
 #include "scene.h"
 
-int th_failures;
-
-const char *th_temp_file(const char *text, const char *suffix)
+const char *th_temp_file(const char *text)
 {
     static char paths[16][256];
     static int next;
     char *path = paths[next++ % 16];
-    (void)suffix; /* the loader does not look at names */
     snprintf(path, 256, "/tmp/snell-test-%ld-XXXXXX", (long)getpid());
     int fd = mkstemp(path);
     if (fd < 0) return NULL;
@@ -32,16 +30,13 @@ const char *th_temp_file(const char *text, const char *suffix)
     return path;
 }
 
-static SnCl *shared_cl(void)
+SnCl *th_cl(void)
 {
     static SnCl cl;
     static int opened;
     if (!opened) {
         char err[512];
-        if (sn_cl_open(0, &cl, err, sizeof err)) {
-            fprintf(stderr, "harness: %s\n", err);
-            exit(3);
-        }
+        REQUIRE(sn_cl_open(0, &cl, err, sizeof err) == 0, "%s", err);
         opened = 1;
     }
     return &cl;
@@ -73,7 +68,7 @@ int th_render_file(const char *path, const TestRender *opt, SnImage *img, uint64
     if (opt->path_only) f.on[SN_FEAT_NEE] = 0;
     f.lanes = opt->lanes;
     SnRenderer r;
-    if (sn_renderer_init(&r, shared_cl(), &s, &f, opt->use_double, NULL, err, sizeof err)) {
+    if (sn_renderer_init(&r, th_cl(), &s, &f, opt->use_double, NULL, err, sizeof err)) {
         fprintf(stderr, "harness: %s\n", err);
         sn_scene_free(&s);
         return -1;
@@ -115,7 +110,7 @@ int th_render_file(const char *path, const TestRender *opt, SnImage *img, uint64
 
 int th_render_json(const char *json, const TestRender *opt, SnImage *img, uint64_t *nonfinite)
 {
-    const char *path = th_temp_file(json, ".json");
+    const char *path = th_temp_file(json);
     if (!path) {
         fprintf(stderr, "harness: cannot write a temporary scene\n");
         return -1;
@@ -125,25 +120,51 @@ int th_render_json(const char *json, const TestRender *opt, SnImage *img, uint64
     return rc;
 }
 
+static int by_name(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
+
 int th_for_each_scene(const char *dir, void (*fn)(const char *path, const char *name, void *user), void *user)
 {
+    enum { MAX_SCENES = 256 };
+    char *names[MAX_SCENES];
+    int n = 0;
     DIR *d = opendir(dir);
-    if (!d) {
-        CHECK(0, "cannot open %s", dir);
-        return -1;
-    }
+    REQUIRE(d, "cannot open the scene directory %s", dir);
     struct dirent *e;
-    int count = 0;
     while ((e = readdir(d))) {
         size_t len = strlen(e->d_name);
         if (len < 6 || strcmp(e->d_name + len - 5, ".json") != 0) continue;
-        char path[1024];
-        snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
-        fn(path, e->d_name, user);
-        ++count;
+        REQUIRE(n < MAX_SCENES && (names[n] = strdup(e->d_name)), "%s: more than %d scenes, or out of memory", dir, MAX_SCENES);
+        ++n;
     }
     closedir(d);
-    return count;
+    qsort(names, (size_t)n, sizeof *names, by_name);
+    for (int i = 0; i < n; ++i) {
+        char path[1024];
+        snprintf(path, sizeof path, "%s/%s", dir, names[i]);
+        fn(path, names[i], user);
+        free(names[i]);
+    }
+    return n;
+}
+
+int th_png_read(const char *path, int *w, int *h, uint8_t **rgb)
+{
+    png_image im;
+    memset(&im, 0, sizeof im);
+    im.version = PNG_IMAGE_VERSION;
+    *rgb = NULL;
+    if (!png_image_begin_read_from_file(&im, path)) return -1;
+    im.format = PNG_FORMAT_RGB;
+    *rgb = malloc(PNG_IMAGE_SIZE(im));
+    if (!*rgb || !png_image_finish_read(&im, NULL, *rgb, 0, NULL)) {
+        png_image_free(&im);
+        free(*rgb);
+        *rgb = NULL;
+        return -1;
+    }
+    *w = (int)im.width;
+    *h = (int)im.height;
+    return 0;
 }
 
 int th_images_identical(const SnImage *a, const SnImage *b)
@@ -157,6 +178,17 @@ double th_image_mean(const SnImage *a)
     double s = 0;
     long n = (long)a->width * a->height * 3;
     for (long i = 0; i < n; ++i) s += a->rgb[i];
+    return s / n;
+}
+
+double th_relmse(const SnImage *a, const SnImage *b)
+{
+    double s = 0;
+    long n = (long)a->width * a->height * 3;
+    for (long i = 0; i < n; ++i) {
+        double d = a->rgb[i] - b->rgb[i];
+        s += d * d / (b->rgb[i] * b->rgb[i] + 1e-4);
+    }
     return s / n;
 }
 

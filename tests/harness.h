@@ -6,6 +6,8 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "check.h"
+#include "cl_device.h"
 #include "image.h"
 
 typedef struct {
@@ -27,6 +29,9 @@ typedef struct {
 
 #define TEST_RENDER_DEFAULTS {0, 0, 0, 0, -1, 0, 0, NULL, 0, 0, 0, NULL, NULL, NULL, NULL, 0}
 
+/* OpenCL device 0, opened once for every render of the test (REQUIRE). */
+SnCl *th_cl(void);
+
 /* Renders the scene JSON (or the scene file at path, with th_render_file). Returns 0 and fills img
  * (caller frees) and *nonfinite; on failure prints why and returns -1. */
 int th_render_json(const char *json, const TestRender *opt, SnImage *img, uint64_t *nonfinite);
@@ -35,12 +40,15 @@ int th_render_file(const char *path, const TestRender *opt, SnImage *img, uint64
  * that a failed render fails its case rather than making it disappear. */
 extern int th_fail_renders;
 
-/* Writes text to a fresh temporary file; returns its path (static buffer per call index). */
-const char *th_temp_file(const char *text, const char *suffix);
+/* Writes text to a fresh temporary file; returns its path (one of 16 static buffers, in turn). */
+const char *th_temp_file(const char *text);
 
-/* Calls fn(path, file name, user) for every *.json in dir; returns how many, or -1 (after a
- * failed CHECK) when dir cannot be read. */
+/* Calls fn(path, file name, user) for every *.json in dir, in the order of their names; returns
+ * how many. A dir that cannot be read fails the test (REQUIRE). */
 int th_for_each_scene(const char *dir, void (*fn)(const char *path, const char *name, void *user), void *user);
+
+/* Decodes the PNG at path to 8-bit RGB (caller frees *rgb): 0, or -1 with *rgb NULL. */
+int th_png_read(const char *path, int *w, int *h, uint8_t **rgb);
 
 int th_images_identical(const SnImage *a, const SnImage *b);
 long th_count_nonfinite(const SnImage *img);
@@ -49,17 +57,8 @@ double th_image_mean(const SnImage *img);
 /* Variance of that mean from two independent renders: each pixel's variance estimated by half its
  * squared difference between them. */
 double th_mean_variance(const SnImage *a, const SnImage *b);
-
-/* Assertion with a message; counts failures in th_failures. */
-extern int th_failures;
-#define CHECK(cond, ...)                                                      \
-    do {                                                                      \
-        if (!(cond)) {                                                        \
-            ++th_failures;                                                    \
-            fprintf(stderr, "FAIL %s:%d: ", __FILE__, __LINE__);              \
-            fprintf(stderr, __VA_ARGS__);                                     \
-            fputc('\n', stderr);                                              \
-        }                                                                     \
-    } while (0)
+/* relMSE of a against b: the mean of (a - b)^2 / (b^2 + 1e-4) over every pixel value (snell
+ * compare's, without its exclusion of non-finite values). */
+double th_relmse(const SnImage *a, const SnImage *b);
 
 #endif

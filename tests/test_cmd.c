@@ -43,15 +43,9 @@ static void test_number_syntax(void)
 static void test_same_file(void)
 {
     char dir[] = "/tmp/snell-cmd-XXXXXX";
-    if (!mkdtemp(dir)) {
-        CHECK(0, "mkdtemp");
-        return;
-    }
+    REQUIRE(mkdtemp(dir), "mkdtemp");
     char cwd[4096];
-    if (!getcwd(cwd, sizeof cwd) || chdir(dir) != 0) {
-        CHECK(0, "chdir %s", dir);
-        return;
-    }
+    REQUIRE(getcwd(cwd, sizeof cwd) && chdir(dir) == 0, "chdir %s", dir);
     FILE *f = fopen("scene.json", "w");
     if (f) fclose(f);
     CHECK(mkdir("sub", 0755) == 0 && symlink("scene.json", "link.json") == 0 && link("scene.json", "hard.json") == 0
@@ -124,7 +118,5 @@ int main(void)
     test_shortest_reals();
     test_number_syntax();
     test_same_file();
-    if (th_failures) fprintf(stderr, "%d failures\n", th_failures);
-    else printf("cmd helpers: all checks passed\n");
-    return th_failures ? 1 : 0;
+    return th_exit_status();
 }

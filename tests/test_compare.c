@@ -9,19 +9,9 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "check.h"
 #include "commands.h"
 #include "image.h"
-
-static int failures;
-#define CHECK(cond, ...)                                                      \
-    do {                                                                      \
-        if (!(cond)) {                                                        \
-            ++failures;                                                       \
-            fprintf(stderr, "FAIL %s:%d: ", __FILE__, __LINE__);              \
-            fprintf(stderr, __VA_ARGS__);                                     \
-            fputc('\n', stderr);                                              \
-        }                                                                     \
-    } while (0)
 
 static char dir[256];
 static char out_text[65536], err_text[65536];
@@ -74,15 +64,12 @@ static void write_exr(const char *path, int w, int h, const float *rgb)
 {
     SnImage img;
     char err[512];
-    if (sn_image_alloc(&img, w, h)) abort();
+    REQUIRE(!sn_image_alloc(&img, w, h), "out of memory");
     memcpy(img.rgb, rgb, sizeof(float) * 3 * (size_t)w * (size_t)h);
     SnImageMeta m;
     memset(&m, 0, sizeof m);
     m.spp = 1;
-    if (sn_exr_write(path, &img, &m, err, sizeof err)) {
-        fprintf(stderr, "%s\n", err);
-        abort();
-    }
+    REQUIRE(!sn_exr_write(path, &img, &m, err, sizeof err), "%s", err);
     sn_image_free(&img);
 }
 
@@ -158,8 +145,7 @@ static void test_hand_computed(void)
     CHECK(rc == 0, "compare --json: exit %d (%s)", rc, err_text);
     json_error_t je;
     json_t *o = json_loads(out_text, 0, &je);
-    CHECK(o != NULL, "compare --json is not JSON: %s\n%s", je.text, out_text);
-    if (!o) return;
+    REQUIRE(o != NULL, "compare --json is not JSON: %s\n%s", je.text, out_text);
     const char *keys[] = {"rmse", "mae", "relmse", "max_abs", "psnr", "nonfinite_a", "nonfinite_b"};
     for (size_t i = 0; i < sizeof keys / sizeof *keys; ++i)
         CHECK(json_object_get(o, keys[i]) != NULL, "JSON lacks %s", keys[i]);
@@ -353,17 +339,12 @@ static void test_errors(void)
 int main(void)
 {
     snprintf(dir, sizeof dir, "/tmp/snell-compare-%ld-XXXXXX", (long)getpid());
-    if (!mkdtemp(dir)) {
-        perror("mkdtemp");
-        return 1;
-    }
+    REQUIRE(mkdtemp(dir), "mkdtemp %s", dir);
     test_hand_computed();
     test_nonfinite();
     test_errors();
     char cmd[300];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);
-    if (failures) fprintf(stderr, "%d failures\n", failures);
-    else printf("compare: all checks passed\n");
-    return failures ? 1 : 0;
+    return th_exit_status();
 }

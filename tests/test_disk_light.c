@@ -48,8 +48,7 @@ int main(void)
     ok = ok && !th_render_json(scene, &o, &pt, NULL);
     o.seed = 8;
     ok = ok && !th_render_json(scene, &o, &pt2, NULL);
-    CHECK(ok, "render failed");
-    if (!ok) return 1;
+    REQUIRE(ok, "render failed");
     double mn = th_image_mean(&nee), mp = th_image_mean(&pt);
     double se_n = sqrt(th_mean_variance(&nee, &nee2)), se_p = sqrt(th_mean_variance(&pt, &pt2));
     printf("disc irradiance: closed form %.6f, nee %.6f (se %.2g, %.2f se, rel %.2g), path %.6f (se %.2g, %.2f se)\n",
@@ -65,5 +64,5 @@ int main(void)
     sn_image_free(&nee2);
     sn_image_free(&pt);
     sn_image_free(&pt2);
-    return th_failures ? 1 : 0;
+    return th_exit_status();
 }

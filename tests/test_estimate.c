@@ -4,7 +4,6 @@
  * (what `snell compare` prints) less the reference's own variance (its variance layer says how
  * much of the measured error is the reference's), pooled over 2 seeds at 48x36. Prints the table of
  * docs/validation.md. SNELL_EST_REF_SPP overrides the reference's 4096 spp. */
-#include <dirent.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -53,28 +52,24 @@ static double naive_rel(const SnImage *img)
 
 static const uint64_t k_spp[] = {16, 64, 256};
 
-static void check_scene(const char *path, const char *name, uint64_t ref_spp)
+static void check_scene(const char *path, const char *name, void *user)
 {
+    uint64_t ref_spp = *(const uint64_t *)user;
     SnImage ref;
-    if (render(path, ref_spp, 1000, &ref)) {
-        CHECK(0, "%s: reference render failed", name);
-        return;
-    }
+    REQUIRE(!render(path, ref_spp, 1000, &ref), "%s: reference render failed", name);
     double ref_mse, ref_rel;
     ref_noise(&ref, &ref_mse, &ref_rel);
     for (size_t k = 0; k < sizeof k_spp / sizeof *k_spp; ++k) {
         double t_mse = 0, t_rel = 0, e_mse = 0, e_rel = 0, n_rel = 0;
-        int ok = 1;
-        for (int seed = 1; seed <= SEEDS && ok; ++seed) {
+        for (int seed = 1; seed <= SEEDS; ++seed) {
             SnImage img;
-            if (render(path, k_spp[k], seed, &img)) {
-                ok = 0;
-                break;
-            }
+            REQUIRE(!render(path, k_spp[k], seed, &img), "%s: %llu spp: render failed", name,
+                    (unsigned long long)k_spp[k]);
             SnMetrics m;
             SnEstimate e;
-            char err[256];
-            ok = sn_metrics_compute(&img, &ref, &m, err, sizeof err) == 0 && sn_estimate(&img, &e) == 0;
+            char err[256] = "";
+            REQUIRE(sn_metrics_compute(&img, &ref, &m, err, sizeof err) == 0 && sn_estimate(&img, &e) == 0,
+                    "%s: %llu spp: metrics or estimate failed: %s", name, (unsigned long long)k_spp[k], err);
             t_mse += m.overall.rmse * m.overall.rmse - ref_mse;
             t_rel += m.overall.relmse - ref_rel;
             e_mse += e.rmse * e.rmse;
@@ -82,8 +77,6 @@ static void check_scene(const char *path, const char *name, uint64_t ref_spp)
             n_rel += naive_rel(&img);
             sn_image_free(&img);
         }
-        CHECK(ok, "%s: %llu spp: render or estimate failed", name, (unsigned long long)k_spp[k]);
-        if (!ok) continue;
         double r_rmse = sqrt(e_mse / t_mse), r_rel = e_rel / t_rel;
         printf("| %-24s | %4llu | %.3g | %.3g | %.2f | %.3g | %.3g | %.2f | %.2f |\n", name,
                (unsigned long long)k_spp[k], sqrt(t_mse / SEEDS), sqrt(e_mse / SEEDS), r_rmse, t_rel / SEEDS,
@@ -112,21 +105,8 @@ int main(int argc, char **argv)
     uint64_t ref_spp = getenv("SNELL_EST_REF_SPP") ? strtoull(getenv("SNELL_EST_REF_SPP"), NULL, 10) : 4096;
     printf("| scene | spp | true RMSE | est. RMSE | est/true | true relMSE | est. relMSE | est/true | naive/true |\n");
     printf("|---|---|---|---|---|---|---|---|---|\n");
-    DIR *d;
-    struct dirent *e;
     int count = 0;
-    for (int dir = 1; dir < argc && dir < 3; ++dir) {
-    d = opendir(argv[dir]);
-    while (d && (e = readdir(d))) {
-        size_t len = strlen(e->d_name);
-        if (len < 6 || strcmp(e->d_name + len - 5, ".json") != 0) continue;
-        char path[1024];
-        snprintf(path, sizeof path, "%s/%s", argv[dir], e->d_name);
-        check_scene(path, e->d_name, ref_spp);
-        ++count;
-    }
-    if (d) closedir(d);
-    }
+    for (int dir = 1; dir < argc && dir < 3; ++dir) count += th_for_each_scene(argv[dir], check_scene, &ref_spp);
     CHECK(count >= 7, "found only %d scenes", count);
-    return th_failures ? 1 : 0;
+    return th_exit_status();
 }

@@ -4,18 +4,9 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "check.h"
 #include "fit.h"
 
-static int failures;
-#define CHECK(cond, ...)                                                      \
-    do {                                                                      \
-        if (!(cond)) {                                                        \
-            ++failures;                                                       \
-            fprintf(stderr, "FAIL %s:%d: ", __FILE__, __LINE__);              \
-            fprintf(stderr, __VA_ARGS__);                                     \
-            fputc('\n', stderr);                                              \
-        }                                                                     \
-    } while (0)
 
 static void test_fit(void)
 {
@@ -83,7 +74,5 @@ int main(void)
 {
     test_fit();
     test_steps();
-    if (failures) fprintf(stderr, "%d failures\n", failures);
-    else printf("fit: all checks passed\n");
-    return failures ? 1 : 0;
+    return th_exit_status();
 }

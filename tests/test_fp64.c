@@ -10,22 +10,12 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "check.h"
 #include "cl_device.h"
 #include "feature_set.h"
 #include "render.h"
 #include "scene.h"
 
-static int failures;
-
-#define CHECK(cond, ...)                                         \
-    do {                                                         \
-        if (!(cond)) {                                           \
-            ++failures;                                          \
-            fprintf(stderr, "FAIL %s:%d: ", __FILE__, __LINE__); \
-            fprintf(stderr, __VA_ARGS__);                        \
-            fputc('\n', stderr);                                 \
-        }                                                        \
-    } while (0)
 
 int main(void)
 {
@@ -36,15 +26,9 @@ int main(void)
         " \"objects\": [{\"type\": \"sphere\", \"center\": [0, 0, 0], \"radius\": 1, \"material\": \"m\"}]}";
     char err[1024];
     SnScene s;
-    if (sn_scene_load_buffer("fp64.json", scene, strlen(scene), &s, err, sizeof err)) {
-        fprintf(stderr, "FAIL: %s\n", err);
-        return 1;
-    }
+    REQUIRE(!sn_scene_load_buffer("fp64.json", scene, strlen(scene), &s, err, sizeof err), "%s", err);
     SnCl cl;
-    if (sn_cl_open(0, &cl, err, sizeof err)) {
-        fprintf(stderr, "FAIL: %s\n", err);
-        return 1;
-    }
+    REQUIRE(!sn_cl_open(0, &cl, err, sizeof err), "%s", err);
     printf("device %s: fp64 %s; testing as if it had none\n", cl.name, cl.has_fp64 ? "yes" : "no");
     cl.has_fp64 = 0;
     SnFeatures f;
@@ -69,6 +53,5 @@ int main(void)
     }
     sn_cl_close(&cl);
     sn_scene_free(&s);
-    printf("%s\n", failures ? "FAILED" : "ok");
-    return failures != 0;
+    return th_exit_status();
 }

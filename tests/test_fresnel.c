@@ -115,14 +115,10 @@ static void direction(double theta, int leaving, double d[3])
     d[2] = leaving ? cos(theta) : -cos(theta);
 }
 
-static int run_probe(SnCl *cl, int use_double, double *in, size_t n, double *out)
+static void run_probe(SnCl *cl, int use_double, double *in, size_t n, double *out)
 {
     char err[512];
-    if (sn_probe_dielectric(cl, use_double, in, n, out, err, sizeof err)) {
-        fprintf(stderr, "%s\n", err);
-        return -1;
-    }
-    return 0;
+    REQUIRE(!sn_probe_dielectric(cl, use_double, in, n, out, err, sizeof err), "%s", err);
 }
 
 /* Sweep of incidence angles for each ior, both sides; returns the worst figures. */
@@ -141,6 +137,7 @@ static void sweep(SnCl *cl, int use_double, double tol_f, double tol_dir)
         size_t n = 2 * N_ANGLES;
         double *in = calloc(n * DR, sizeof *in), *out = calloc(n * DR, sizeof *out);
         Ref *ref = calloc(n, sizeof *ref);
+        REQUIRE(in && out && ref, "out of memory");
         for (size_t i = 0; i < n; ++i) {
             int leaving = (int)(i / N_ANGLES);
             double theta = (M_PI / 2) * (double)(i % N_ANGLES) / (N_ANGLES - 1);
@@ -155,10 +152,7 @@ static void sweep(SnCl *cl, int use_double, double tol_f, double tol_dir)
             in[DR * i + SN_PROBE_DIEL_IOR] = use_double ? ior : (double)(float)ior;
             ref[i] = reference(in + DR * i + SN_PROBE_DIEL_D, nrm, in[DR * i + SN_PROBE_DIEL_IOR]);
         }
-        if (run_probe(cl, use_double, in, n, out)) {
-            CHECK(0, "probe failed");
-            return;
-        }
+        run_probe(cl, use_double, in, n, out);
         /* Errors are measured in excess of what the input's rounding alone causes: for F, the
          * reference's own change over +-4 ulps of the angle; for the refracted ray, the
          * angle's amplification d(theta_t)/d(theta_i) = eta cos_i / cos_t. */
@@ -237,10 +231,7 @@ static void critical_angle(SnCl *cl)
             a[SN_PROBE_DIEL_IOR] = (double)(float)ior;
             ref[k + 4] = reference(a + SN_PROBE_DIEL_D, nrm, a[SN_PROBE_DIEL_IOR]);
         }
-        if (run_probe(cl, 0, in, 9, out)) {
-            CHECK(0, "probe failed");
-            return;
-        }
+        run_probe(cl, 0, in, 9, out);
         for (int k = -4; k <= 4; ++k) {
             const Ref *r = &ref[k + 4];
             const double *a = in + DR * (k + 4);
@@ -263,16 +254,9 @@ static void critical_angle(SnCl *cl)
 
 int main(void)
 {
-    SnCl cl;
-    char err[512];
-    if (sn_cl_open(0, &cl, err, sizeof err)) {
-        fprintf(stderr, "%s\n", err);
-        return 3;
-    }
-    sweep(&cl, 0, 1e-6, 1e-6);
-    if (cl.has_fp64) sweep(&cl, 1, 1e-14, 1e-14);
-    critical_angle(&cl);
-    sn_cl_close(&cl);
-    if (th_failures) fprintf(stderr, "%d check(s) failed\n", th_failures);
-    return th_failures ? 1 : 0;
+    SnCl *cl = th_cl();
+    sweep(cl, 0, 1e-6, 1e-6);
+    if (cl->has_fp64) sweep(cl, 1, 1e-14, 1e-14);
+    critical_angle(cl);
+    return th_exit_status();
 }

@@ -15,21 +15,10 @@
 #include <unistd.h>
 
 #include <openexr.h>
-#include <png.h>
 
+#include "harness.h"
 #include "image.h"
-
-static int g_failures;
-
-#define CHECK(cond, ...)                                                                       \
-    do {                                                                                       \
-        if (!(cond)) {                                                                         \
-            fprintf(stderr, "%s:%d: CHECK(%s) failed: ", __FILE__, __LINE__, #cond);           \
-            fprintf(stderr, __VA_ARGS__);                                                      \
-            fputc('\n', stderr);                                                               \
-            ++g_failures;                                                                      \
-        }                                                                                      \
-    } while (0)
+#include "random.h"
 
 static char g_dir[512];
 
@@ -58,13 +47,7 @@ static int temp_files_in(const char *dir)
 }
 
 static uint64_t g_rng = 0x9E3779B97F4A7C15ull;
-static uint32_t rand_u32(void)
-{
-    g_rng ^= g_rng << 13;
-    g_rng ^= g_rng >> 7;
-    g_rng ^= g_rng << 17;
-    return (uint32_t)(g_rng >> 16);
-}
+static uint32_t rand_u32(void) { return (uint32_t)(th_xorshift(&g_rng) >> 16); }
 
 static float from_bits(uint32_t u)
 {
@@ -386,10 +369,8 @@ static void test_half_fixture(int tiled, exr_compression_t comp, int ox, int oy)
                                   {"A", EXR_PIXEL_HALF, planes[3]}};
     char path[600], err[512] = "";
     path_in_dir(path, sizeof path, "half.exr");
-    if (write_fixture(path, W, H, ox, oy, tiled, comp, chans, 4) != 0) {
-        CHECK(0, "could not write half fixture (tiled %d comp %d)", tiled, (int)comp);
-        return;
-    }
+    REQUIRE(write_fixture(path, W, H, ox, oy, tiled, comp, chans, 4) == 0,
+            "could not write half fixture (tiled %d comp %d)", tiled, (int)comp);
     SnImage img;
     int rc = sn_exr_read(path, &img, NULL, err, sizeof err);
     CHECK(rc == 0, "half fixture (tiled %d comp %d): %s", tiled, (int)comp, err);
@@ -422,10 +403,8 @@ static void test_float_tiled_fixture(void)
                                   {"R", EXR_PIXEL_FLOAT, planes[0]}};
     char path[600], err[512] = "";
     path_in_dir(path, sizeof path, "tiled.exr");
-    if (write_fixture(path, W, H, 2, 3, 1, EXR_COMPRESSION_ZIP, chans, 3) != 0) {
-        CHECK(0, "could not write float tiled fixture");
-        return;
-    }
+    REQUIRE(write_fixture(path, W, H, 2, 3, 1, EXR_COMPRESSION_ZIP, chans, 3) == 0,
+            "could not write float tiled fixture");
     SnImage img;
     int rc = sn_exr_read(path, &img, NULL, err, sizeof err);
     CHECK(rc == 0, "float tiled fixture: %s", err);
@@ -448,20 +427,15 @@ static void test_missing_channels(void)
     path_in_dir(path, sizeof path, "y.exr");
     const FixtureChan y_only[1] = {{"Y", EXR_PIXEL_FLOAT, plane}};
     SnImage img = {1, 1, NULL, NULL};
-    if (write_fixture(path, 4, 2, 0, 0, 0, EXR_COMPRESSION_NONE, y_only, 1) == 0) {
-        CHECK(sn_exr_read(path, &img, NULL, err, sizeof err) == -1, "Y-only file read");
-        CHECK(strstr(err, path) && strstr(err, "missing channels R G B") && strstr(err, "Y"),
-              "message: %s", err);
-        CHECK(img.rgb == NULL && img.width == 0, "failed read left an image");
-    } else
-        CHECK(0, "could not write Y fixture");
+    REQUIRE(write_fixture(path, 4, 2, 0, 0, 0, EXR_COMPRESSION_NONE, y_only, 1) == 0, "could not write Y fixture");
+    CHECK(sn_exr_read(path, &img, NULL, err, sizeof err) == -1, "Y-only file read");
+    CHECK(strstr(err, path) && strstr(err, "missing channels R G B") && strstr(err, "Y"), "message: %s", err);
+    CHECK(img.rgb == NULL && img.width == 0, "failed read left an image");
 
     const FixtureChan rg[2] = {{"R", EXR_PIXEL_FLOAT, plane}, {"G", EXR_PIXEL_FLOAT, plane}};
-    if (write_fixture(path, 4, 2, 0, 0, 0, EXR_COMPRESSION_NONE, rg, 2) == 0) {
-        CHECK(sn_exr_read(path, &img, NULL, err, sizeof err) == -1, "R,G file read");
-        CHECK(strstr(err, "missing channel B"), "message: %s", err);
-    } else
-        CHECK(0, "could not write RG fixture");
+    REQUIRE(write_fixture(path, 4, 2, 0, 0, 0, EXR_COMPRESSION_NONE, rg, 2) == 0, "could not write RG fixture");
+    CHECK(sn_exr_read(path, &img, NULL, err, sizeof err) == -1, "R,G file read");
+    CHECK(strstr(err, "missing channel B"), "message: %s", err);
 }
 
 /* ---- error paths -------------------------------------------------------------------------- */
@@ -469,7 +443,7 @@ static void test_missing_channels(void)
 static void write_bytes(const char *path, const void *data, size_t n)
 {
     FILE *f = fopen(path, "wb");
-    if (!f) return;
+    REQUIRE(f, "cannot write %s", path);
     if (n) fwrite(data, 1, n, f);
     fclose(f);
 }
@@ -568,13 +542,13 @@ static void test_write_fails_midway(void)
     path_in_dir(path, sizeof path, "too-big.exr");
     path_in_dir(png, sizeof png, "too-big.png");
     SnImage img;
-    if (sn_image_alloc(&img, 64, 64) != 0) return;
+    REQUIRE(sn_image_alloc(&img, 64, 64) == 0, "out of memory");
     fill_pattern(&img, 0); /* random bits: ~49 KB, stored raw */
     static uint8_t noise[64 * 64 * 3];
     for (size_t i = 0; i < sizeof noise; ++i) noise[i] = (uint8_t)rand_u32(); /* incompressible */
 
     struct rlimit old;
-    if (getrlimit(RLIMIT_FSIZE, &old) != 0) return;
+    REQUIRE(getrlimit(RLIMIT_FSIZE, &old) == 0, "getrlimit");
     struct rlimit small = old;
     small.rlim_cur = 2000;
     void (*old_handler)(int) = signal(SIGXFSZ, SIG_IGN); /* EFBIG instead of a signal */
@@ -600,31 +574,12 @@ static void test_write_fails_midway(void)
 
 /* ---- PNG ---------------------------------------------------------------------------------- */
 
-static int decode_png(const char *path, int *w, int *h, uint8_t **rgb)
-{
-    png_image im;
-    memset(&im, 0, sizeof im);
-    im.version = PNG_IMAGE_VERSION;
-    if (!png_image_begin_read_from_file(&im, path)) return -1;
-    im.format = PNG_FORMAT_RGB;
-    *rgb = malloc(PNG_IMAGE_SIZE(im));
-    if (!*rgb || !png_image_finish_read(&im, NULL, *rgb, 0, NULL)) {
-        png_image_free(&im);
-        free(*rgb);
-        *rgb = NULL;
-        return -1;
-    }
-    *w = (int)im.width;
-    *h = (int)im.height;
-    return 0;
-}
-
 static void check_png(const char *name, const float *in, const uint8_t *want, int n, double ev)
 {
     char path[600], err[512] = "";
     path_in_dir(path, sizeof path, name);
     SnImage img;
-    if (sn_image_alloc(&img, n, 1) != 0) return;
+    REQUIRE(sn_image_alloc(&img, n, 1) == 0, "out of memory");
     for (int i = 0; i < n; ++i) { /* R carries the value; G 0, and B 1 after exposure */
         img.rgb[i * 3 + 0] = in[i];
         img.rgb[i * 3 + 1] = 0.0f;
@@ -644,8 +599,7 @@ static void check_png(const char *name, const float *in, const uint8_t *want, in
 
     int w = 0, h = 0;
     uint8_t *rgb = NULL;
-    CHECK(decode_png(path, &w, &h, &rgb) == 0, "%s: libpng cannot decode it", name);
-    if (!rgb) return;
+    REQUIRE(th_png_read(path, &w, &h, &rgb) == 0, "%s: libpng cannot decode it", name);
     CHECK(w == n && h == 1, "%s: decoded size %dx%d", name, w, h);
     for (int i = 0; i < n && i < w; ++i) {
         CHECK(rgb[i * 3] == want[i], "%s: input %.9g at %+g EV gave %d, want %d", name,
@@ -684,11 +638,9 @@ static void test_png(void)
     CHECK(sn_png_write_rgb8(path, 2, 2, raw, err, sizeof err) == 0, "rgb8 write: %s", err);
     int w = 0, h = 0;
     uint8_t *got = NULL;
-    CHECK(decode_png(path, &w, &h, &got) == 0 && w == 2 && h == 2, "rgb8 decode");
-    if (got) {
-        CHECK(memcmp(got, raw, sizeof raw) == 0, "rgb8 bytes changed (row order?)");
-        free(got);
-    }
+    REQUIRE(th_png_read(path, &w, &h, &got) == 0 && w == 2 && h == 2, "rgb8 decode");
+    CHECK(memcmp(got, raw, sizeof raw) == 0, "rgb8 bytes changed (row order?)");
+    free(got);
     CHECK(temp_files_in(g_dir) == 0, "png temp files left");
 }
 
@@ -714,11 +666,11 @@ static void test_zip_equal_size_chunk(const char *fixture)
 {
     SnImage img, back;
     char path[600], err[512] = "";
-    if (sn_image_alloc(&img, 64, 16) != 0) return;
+    REQUIRE(sn_image_alloc(&img, 64, 16) == 0, "out of memory");
     FILE *f = fopen(fixture, "rb");
     size_t got = f ? fread(img.rgb, sizeof(float), 64 * 16 * 3, f) : 0;
     if (f) fclose(f);
-    CHECK(got == 64 * 16 * 3, "cannot read the fixture %s", fixture);
+    REQUIRE(got == 64 * 16 * 3, "cannot read the fixture %s", fixture);
     path_in_dir(path, sizeof path, "zip_equal.exr");
     int rc = sn_exr_write(path, &img, NULL, err, sizeof err);
     CHECK(rc == 0, "write: %s", err);
@@ -737,10 +689,7 @@ int main(int argc, char **argv)
 {
     const char *base = getenv("TMPDIR");
     snprintf(g_dir, sizeof g_dir, "%s/snell_test_image_XXXXXX", base && *base ? base : "/tmp");
-    if (!mkdtemp(g_dir)) {
-        perror("mkdtemp");
-        return 1;
-    }
+    REQUIRE(mkdtemp(g_dir), "mkdtemp %s", g_dir);
 
     test_alloc();
     test_roundtrips();
@@ -760,10 +709,5 @@ int main(int argc, char **argv)
 
     remove_dir_contents(g_dir);
     rmdir(g_dir);
-    if (g_failures) {
-        fprintf(stderr, "test_image: %d check(s) failed\n", g_failures);
-        return 1;
-    }
-    printf("test_image: all checks passed\n");
-    return 0;
+    return th_exit_status();
 }

@@ -40,6 +40,8 @@
 #include "harness.h"
 #include "intersect_ref.h"
 #include "probe.h"
+#include "random.h"
+#include "ref_vec.h"
 #include "scene.h"
 
 #define PI 3.14159265358979323846
@@ -49,18 +51,6 @@
 /* ---- vectors and random numbers ---------------------------------------------------------- */
 
 typedef RefVec3 V;
-static V vv(double x, double y, double z)
-{
-    V v = {x, y, z};
-    return v;
-}
-static V add(V a, V b) { return vv(a.x + b.x, a.y + b.y, a.z + b.z); }
-static V sub(V a, V b) { return vv(a.x - b.x, a.y - b.y, a.z - b.z); }
-static V mul(V a, double s) { return vv(a.x * s, a.y * s, a.z * s); }
-static double dot(V a, V b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-static V cross(V a, V b) { return vv(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x); }
-static double len(V a) { return sqrt(dot(a, a)); }
-static V unit(V a) { return mul(a, 1.0 / len(a)); }
 static double maxabs(V a) { return fmax(fabs(a.x), fmax(fabs(a.y), fabs(a.z))); }
 /* Rounds to float. Through a volatile: GCC 12.2 at -O2 drops the round trip (double)(float)x from
  * SLP-vectorised pairs (two of the three coordinates of vf32(add(o, mul(d, t))) came back
@@ -74,14 +64,7 @@ static V vf32(V a) { return vv(f32(a.x), f32(a.y), f32(a.z)); }
 static double angle(V a, V b) { return atan2(len(cross(a, b)), dot(a, b)); }
 
 static uint64_t g_rng = 0x5eed0f1e55u;
-static double rnd(void) /* splitmix64 -> [0, 1) */
-{
-    uint64_t z = (g_rng += 0x9e3779b97f4a7c15u);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9u;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebu;
-    z ^= z >> 31;
-    return (double)(z >> 11) * 0x1p-53;
-}
+static double rnd(void) { return th_splitmix(&g_rng); }
 static double now(void)
 {
     struct timespec ts;
@@ -218,7 +201,7 @@ static double rim_dist(const Prim *p, V o, V d)
     return INFINITY;
 }
 
-static int probe(SnCl *cl, const Prim *p, const double *rays, size_t n, double *out)
+static void probe(SnCl *cl, const Prim *p, const double *rays, size_t n, double *out)
 {
     SnSceneMaterial mat;
     memset(&mat, 0, sizeof mat);
@@ -246,11 +229,7 @@ static int probe(SnCl *cl, const Prim *p, const double *rays, size_t n, double *
     s.objects = &obj;
     s.n_objects = 1;
     char err[1024];
-    if (sn_probe_run(cl, &s, 0, rays, n, out, err, sizeof err)) {
-        fprintf(stderr, "%s\n", err);
-        return -1;
-    }
-    return 0;
+    REQUIRE(!sn_probe_run(cl, &s, 0, rays, n, out, err, sizeof err), "%s", err);
 }
 
 /* ---- ray families ------------------------------------------------------------------------ */
@@ -630,7 +609,7 @@ static int nonfinite(const double *k)
     return 0;
 }
 
-static int run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
+static void run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
 {
     double t0 = now();
     size_t n = c->n;
@@ -642,15 +621,12 @@ static int run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
     double *rays2 = malloc(3 * n * SN_PROBE_IN * sizeof *rays2), *out2 = malloc(3 * n * SN_PROBE_OUT * sizeof *out2);
     Gen *gen = malloc(n * sizeof *gen);
     Errors e = {malloc(4 * n * sizeof(double)), malloc(4 * n * sizeof(double)), malloc(4 * n * sizeof(double)), 0, 0, 0};
-    if (!rays || !out || !gen || !rays2 || !out2 || !e.terr || !e.nerr || !e.back) {
-        fprintf(stderr, "out of memory\n");
-        exit(3);
-    }
+    REQUIRE(rays && out && gen && rays2 && out2 && e.terr && e.nerr && e.back, "out of memory");
     for (size_t i = 0; i < n; ++i) {
         generate(p, c->fam, c->param, &gen[i]);
         put_ray(rays + i * SN_PROBE_IN, gen[i].o, gen[i].d, vf32(rnd_unit()));
     }
-    if (probe(cl, p, rays, n, out)) return -1;
+    probe(cl, p, rays, n, out);
     size_t n2 = 0;
     for (size_t i = 0; i < n; ++i) {
         const double *k = out + i * SN_PROBE_OUT;
@@ -722,7 +698,7 @@ static int run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
             }
         }
     }
-    if (n2 && probe(cl, p, rays2, n2, out2)) return -1;
+    if (n2) probe(cl, p, rays2, n2, out2);
     st->inner = n2;
     for (size_t j = 0; j < n2; ++j) {
         const double *k = out2 + j * SN_PROBE_OUT, *r2 = rays2 + j * SN_PROBE_IN;
@@ -744,7 +720,6 @@ static int run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
     percentiles(e.back, e.nb, &st->b50, &st->b99, &st->bmax);
     free(rays), free(out), free(gen), free(rays2), free(out2), free(e.terr), free(e.nerr), free(e.back);
     st->seconds = now() - t0;
-    return 0;
 }
 
 /* ---- the cases --------------------------------------------------------------------------- */
@@ -862,10 +837,10 @@ static const CaseDef cases[] = {
 
 /* Re-intersection only (kernel, no reference): rays aimed at random points inside the solid, and
  * from inside; every hit spawns the probe's second ray to the outside. */
-static int reint_batch(SnCl *cl, const Prim *p, size_t n, size_t *tested, size_t *hits)
+static void reint_batch(SnCl *cl, const Prim *p, size_t n, size_t *tested, size_t *hits)
 {
     double *rays = malloc(n * SN_PROBE_IN * sizeof *rays), *out = malloc(n * SN_PROBE_OUT * sizeof *out);
-    if (!rays || !out) exit(3);
+    REQUIRE(rays && out, "out of memory");
     for (size_t i = 0; i < n; ++i) {
         V o, d;
         if (p->type == SN_SCENE_PLANE) {
@@ -881,7 +856,7 @@ static int reint_batch(SnCl *cl, const Prim *p, size_t n, size_t *tested, size_t
         }
         put_ray(rays + i * SN_PROBE_IN, vf32(o), vf32(d), vf32(rnd_unit()));
     }
-    if (probe(cl, p, rays, n, out)) return -1;
+    probe(cl, p, rays, n, out);
     int shown = 0;
     for (size_t i = 0; i < n; ++i) {
         const double *k = out + i * SN_PROBE_OUT;
@@ -897,7 +872,6 @@ static int reint_batch(SnCl *cl, const Prim *p, size_t n, size_t *tested, size_t
     }
     free(rays);
     free(out);
-    return 0;
 }
 
 static void family_label(const CaseDef *cd, char *buf, size_t n)
@@ -913,12 +887,7 @@ static void family_label(const CaseDef *cd, char *buf, size_t n)
 int main(int argc, char **argv)
 {
     const char *only = argc > 1 ? argv[1] : NULL; /* debugging: run one shape's rows, e.g. "cone" */
-    SnCl cl;
-    char err[512];
-    if (sn_cl_open(0, &cl, err, sizeof err)) {
-        fprintf(stderr, "%s\n", err);
-        return 3;
-    }
+    SnCl *cl = th_cl();
     double start = now();
     static Stats stats[N_CASES];
     static char fams[N_CASES][32];
@@ -946,10 +915,7 @@ int main(int argc, char **argv)
         Case c = {p.name, placement_names[cd->placement], fams[ci], cd->fam, axis_row, cd->param, cd->n,
                   cd->t_bound, cd->n_bound, cd->back > 0 ? cd->back : BACK_ULPS};
         Stats *s = &stats[ci];
-        if (run_case(&cl, &p, &c, s)) {
-            CHECK(0, "probe failed");
-            break;
-        }
+        run_case(cl, &p, &c, s);
         ran[ci] = 1;
         printf("%-8s %-8s %-13s %7zu %7zu %5zu %5zu %8.2g %6.3g %5zu %8.2g %3zu %6zu %4zu %4zu %4zu %3zu %5zu %5.2f\n",
                p.name, c.placement, c.family, s->n, s->ref_hits, s->dis_kmiss, s->dis_khit, s->dis_edge, s->dis_ulps,
@@ -1002,7 +968,7 @@ int main(int argc, char **argv)
             for (int pl = 0; pl < P_COUNT; ++pl) {
                 Prim p = place(batch_shapes[b], pl);
                 size_t n = batch_shapes[b] == SH_FRUSTUM ? 150000 : batch_shapes[b] == SH_CONE ? 100000 : 250000;
-                if (reint_batch(&cl, &p, n, &reint_t[p.type], &reint_n[p.type])) CHECK(0, "probe failed");
+                reint_batch(cl, &p, n, &reint_t[p.type], &reint_n[p.type]);
             }
         for (int t = 0; t < SN_SCENE_OBJ_TYPES; ++t) {
             printf("  %-9s %8zu rays compared, %8zu hit points, %zu re-intersections\n", sn_scene_object_names[t],
@@ -1019,7 +985,5 @@ int main(int argc, char **argv)
            "axis within %g eps * magnitude; per row, raw t and n maxima below bounds in the source; no NaN, no leak, no\n"
            "re-intersection. wall time %.1f s\n",
            EDGE_ULPS, BACK_ULPS, AXIS_T_ULPS, now() - start);
-    sn_cl_close(&cl);
-    if (th_failures) fprintf(stderr, "%d check(s) failed\n", th_failures);
-    return th_failures ? 1 : 0;
+    return th_exit_status();
 }

@@ -52,12 +52,8 @@ static void check_scene(const char *path, const char *name, int with_double)
         if (v->use_double && !with_double) continue;
         double *sums = NULL, *squares = NULL;
         uint64_t segments = 0, slots = 0;
-        if (render(path, v, &sums, &squares, &segments, &slots)) {
-            CHECK(0, "%s: render with %d lanes (%s) failed", name, v->lanes, v->use_double ? "double" : "float");
-            free(sums);
-            free(squares);
-            continue;
-        }
+        REQUIRE(!render(path, v, &sums, &squares, &segments, &slots), "%s: render with %d lanes (%s) failed", name,
+                v->lanes, v->use_double ? "double" : "float");
         if (v->lanes == 1)
             CHECK(slots == segments, "%s: 1 lane: %llu slots for %llu segments", name, (unsigned long long)slots,
                   (unsigned long long)segments);
@@ -108,5 +104,5 @@ int main(int argc, char **argv)
     }
     int count = th_for_each_scene(argv[1], scene, NULL) + th_for_each_scene(argv[2], scene, NULL);
     CHECK(count >= 9, "found only %d scenes", count);
-    return th_failures ? 1 : 0;
+    return th_exit_status();
 }

@@ -22,12 +22,12 @@ typedef struct {
     double max_dev, max_above, mean_loss;
 } FurnaceResult;
 
-static int run_furnace(const char *material, const char *object, int max_depth, FurnaceResult *res)
+static void run_furnace(const char *material, const char *object, int max_depth, FurnaceResult *res)
 {
     TestRender o = TEST_RENDER_DEFAULTS;
     SnImage img;
     uint64_t nf;
-    if (th_render_json(furnace(material, object, max_depth), &o, &img, &nf)) return -1;
+    REQUIRE(!th_render_json(furnace(material, object, max_depth), &o, &img, &nf), "furnace %s in %s: render failed", material, object);
     CHECK(nf == 0, "furnace %s: %llu non-finite samples", object, (unsigned long long)nf);
     double dev = 0, above = 0, sum = 0;
     long n = (long)img.width * img.height * 3;
@@ -40,7 +40,6 @@ static int run_furnace(const char *material, const char *object, int max_depth, 
     res->max_above = above;
     res->mean_loss = sum / n;
     sn_image_free(&img);
-    return 0;
 }
 
 static const char *const SPHERE = "{\"type\": \"sphere\", \"center\": [0, 0, 0], \"radius\": 1, \"material\": \"m\"}";
@@ -68,11 +67,8 @@ static void test_furnaces(void)
     };
     for (size_t i = 0; i < sizeof cases / sizeof *cases; ++i) {
         FurnaceResult r16, r256;
-        if (run_furnace(cases[i].material, cases[i].object, 16, &r16)
-            || run_furnace(cases[i].material, cases[i].object, 256, &r256)) {
-            CHECK(0, "%s: render failed", cases[i].name);
-            continue;
-        }
+        run_furnace(cases[i].material, cases[i].object, 16, &r16);
+        run_furnace(cases[i].material, cases[i].object, 256, &r256);
         printf("  %-20s max_depth 16: %.3g, %.3g, %.3g   max_depth 256: %.3g, %.3g, %.3g\n", cases[i].name,
                r16.max_dev, r16.max_above, r16.mean_loss, r256.max_dev, r256.max_above, r256.mean_loss);
         /* energy is never created */
@@ -106,17 +102,6 @@ static const char *room(const char *extra)
     return buf;
 }
 
-static double relmse(const SnImage *a, const SnImage *b)
-{
-    double s = 0;
-    long n = (long)a->width * a->height * 3;
-    for (long i = 0; i < n; ++i) {
-        double d = a->rgb[i] - b->rgb[i];
-        s += d * d / (b->rgb[i] * b->rgb[i] + 1e-4);
-    }
-    return s / n;
-}
-
 /* A dielectric of IOR 1 is no boundary at all: the image equals the scene without it within the
  * Monte Carlo noise (measured as the difference between two seeds of the empty scene). */
 static void test_ior1_invisible(void)
@@ -135,11 +120,8 @@ static void test_ior1_invisible(void)
     ok = ok && !th_render_json(room(""), &o, &without2, NULL);
     o.path_only = 0;
     ok = ok && !th_render_json(room(glass), &o, &with_nee, NULL) && !th_render_json(room(""), &o, &without_nee, NULL);
-    if (!ok) {
-        CHECK(0, "IOR 1 renders failed");
-        return;
-    }
-    double floor = relmse(&without2, &without), diff = relmse(&with, &without);
+    REQUIRE(ok, "IOR 1 renders failed");
+    double floor = th_relmse(&without2, &without), diff = th_relmse(&with, &without);
     double mw = 0, mo = 0, mwn = 0, mon = 0;
     for (long i = 0; i < (long)with.width * with.height * 3; ++i) {
         mw += with.rgb[i];
@@ -174,10 +156,7 @@ static void test_caustic(void)
         "   {\"type\": \"sphere\", \"center\": [0, 8, 0], \"radius\": 1, \"material\": \"light\"}]}";
     TestRender o = TEST_RENDER_DEFAULTS;
     SnImage img;
-    if (th_render_json(scene, &o, &img, NULL)) {
-        CHECK(0, "caustic render failed");
-        return;
-    }
+    REQUIRE(!th_render_json(scene, &o, &img, NULL), "caustic render failed");
     /* Pixel columns looking at floor points (x, 0, 0): find the floor row under the sphere by the
      * camera model, then average a few pixels around x = 0 (caustic) and around x = +-0.85 (the
      * shadow's edge region, where refraction bends light away). */
@@ -208,6 +187,5 @@ int main(void)
     test_furnaces();
     test_ior1_invisible();
     test_caustic();
-    if (th_failures) fprintf(stderr, "%d check(s) failed\n", th_failures);
-    return th_failures ? 1 : 0;
+    return th_exit_status();
 }

@@ -7,21 +7,8 @@
 #include <string.h>
 #include <unistd.h>
 
-#include <png.h>
-
+#include "harness.h"
 #include "metrics.h"
-
-static int g_failures;
-
-#define CHECK(cond, ...)                                                                       \
-    do {                                                                                       \
-        if (!(cond)) {                                                                         \
-            fprintf(stderr, "%s:%d: CHECK(%s) failed: ", __FILE__, __LINE__, #cond);           \
-            fprintf(stderr, __VA_ARGS__);                                                      \
-            fputc('\n', stderr);                                                               \
-            ++g_failures;                                                                      \
-        }                                                                                      \
-    } while (0)
 
 static int near(double got, double want)
 {
@@ -35,10 +22,7 @@ static int near(double got, double want)
 static SnImage make(int w, int h, const float *v)
 {
     SnImage img;
-    if (sn_image_alloc(&img, w, h) != 0) {
-        fprintf(stderr, "alloc failed\n");
-        exit(1);
-    }
+    REQUIRE(sn_image_alloc(&img, w, h) == 0, "out of memory");
     memcpy(img.rgb, v, sizeof(float) * (size_t)w * (size_t)h * 3);
     return img;
 }
@@ -171,25 +155,6 @@ static void test_size_mismatch(void)
 
 /* ---- diff PNG ----------------------------------------------------------------------------- */
 
-static int decode_png(const char *path, int *w, int *h, unsigned char **rgb)
-{
-    png_image im;
-    memset(&im, 0, sizeof im);
-    im.version = PNG_IMAGE_VERSION;
-    if (!png_image_begin_read_from_file(&im, path)) return -1;
-    im.format = PNG_FORMAT_RGB;
-    *rgb = malloc(PNG_IMAGE_SIZE(im));
-    if (!*rgb || !png_image_finish_read(&im, NULL, *rgb, 0, NULL)) {
-        png_image_free(&im);
-        free(*rgb);
-        *rgb = NULL;
-        return -1;
-    }
-    *w = (int)im.width;
-    *h = (int)im.height;
-    return 0;
-}
-
 static int is_rgb(const unsigned char *p, int r, int g, int b)
 {
     return p[0] == r && p[1] == g && p[2] == b;
@@ -207,40 +172,34 @@ static void test_diff_png(const char *dir)
     SnImage a = make(4, 1, va), b = make(4, 1, vb);
     CHECK(sn_metrics_diff_png(&a, &b, path, err, sizeof err) == 0, "diff: %s", err);
     int w = 0, h = 0;
-    unsigned char *px = NULL;
-    CHECK(decode_png(path, &w, &h, &px) == 0 && w == 4 && h == 1, "diff decode %dx%d", w, h);
-    if (px) {
-        CHECK(is_rgb(px + 0, 68, 1, 84), "zero diff colour %d,%d,%d", px[0], px[1], px[2]);
-        CHECK(is_rgb(px + 3, 33, 144, 140), "mid diff colour %d,%d,%d", px[3], px[4], px[5]);
-        CHECK(is_rgb(px + 6, 253, 231, 37), "top diff colour %d,%d,%d", px[6], px[7], px[8]);
-        CHECK(is_rgb(px + 9, 255, 0, 255), "non-finite colour %d,%d,%d", px[9], px[10], px[11]);
-        free(px);
-    }
+    uint8_t *px = NULL;
+    REQUIRE(th_png_read(path, &w, &h, &px) == 0 && w == 4 && h == 1, "diff decode %dx%d", w, h);
+    CHECK(is_rgb(px + 0, 68, 1, 84), "zero diff colour %d,%d,%d", px[0], px[1], px[2]);
+    CHECK(is_rgb(px + 3, 33, 144, 140), "mid diff colour %d,%d,%d", px[3], px[4], px[5]);
+    CHECK(is_rgb(px + 6, 253, 231, 37), "top diff colour %d,%d,%d", px[6], px[7], px[8]);
+    CHECK(is_rgb(px + 9, 255, 0, 255), "non-finite colour %d,%d,%d", px[9], px[10], px[11]);
+    free(px);
     sn_image_free(&a);
     sn_image_free(&b);
 
     /* the scale is the 99th percentile, not the max: one outlier of 10 among 98 of 0.1 and a 0
      * leaves 0.1 at the top of the ramp (scaled by the max it would sit near the bottom) */
     SnImage c, d;
-    if (sn_image_alloc(&c, 100, 1) != 0 || sn_image_alloc(&d, 100, 1) != 0) return;
+    REQUIRE(sn_image_alloc(&c, 100, 1) == 0 && sn_image_alloc(&d, 100, 1) == 0, "out of memory");
     for (int i = 0; i < 100; ++i)
         for (int k = 0; k < 3; ++k) c.rgb[i * 3 + k] = i == 0 ? 0.0f : i == 99 ? 10.0f : 0.1f;
     CHECK(sn_metrics_diff_png(&c, &d, path, err, sizeof err) == 0, "diff: %s", err);
-    CHECK(decode_png(path, &w, &h, &px) == 0 && w == 100, "decode");
-    if (px) {
-        CHECK(is_rgb(px + 0, 68, 1, 84), "zero colour %d,%d,%d", px[0], px[1], px[2]);
-        CHECK(is_rgb(px + 150, 253, 231, 37), "p99 colour %d,%d,%d", px[150], px[151], px[152]);
-        CHECK(is_rgb(px + 297, 253, 231, 37), "outlier colour %d,%d,%d", px[297], px[298], px[299]);
-        free(px);
-    }
+    REQUIRE(th_png_read(path, &w, &h, &px) == 0 && w == 100, "decode");
+    CHECK(is_rgb(px + 0, 68, 1, 84), "zero colour %d,%d,%d", px[0], px[1], px[2]);
+    CHECK(is_rgb(px + 150, 253, 231, 37), "p99 colour %d,%d,%d", px[150], px[151], px[152]);
+    CHECK(is_rgb(px + 297, 253, 231, 37), "outlier colour %d,%d,%d", px[297], px[298], px[299]);
+    free(px);
 
     /* identical images: everything the bottom colour, no division by zero */
     CHECK(sn_metrics_diff_png(&d, &d, path, err, sizeof err) == 0, "diff: %s", err);
-    CHECK(decode_png(path, &w, &h, &px) == 0, "decode");
-    if (px) {
-        CHECK(is_rgb(px + 99 * 3, 68, 1, 84), "identical colour");
-        free(px);
-    }
+    REQUIRE(th_png_read(path, &w, &h, &px) == 0 && w == 100, "decode");
+    CHECK(is_rgb(px + 99 * 3, 68, 1, 84), "identical colour");
+    free(px);
     sn_image_free(&c);
     sn_image_free(&d);
 
@@ -256,10 +215,7 @@ int main(void)
     const char *base = getenv("TMPDIR");
     char dir[512];
     snprintf(dir, sizeof dir, "%s/snell_test_metrics_XXXXXX", base && *base ? base : "/tmp");
-    if (!mkdtemp(dir)) {
-        perror("mkdtemp");
-        return 1;
-    }
+    REQUIRE(mkdtemp(dir), "mkdtemp %s", dir);
 
     test_hand_values();
     test_nonfinite();
@@ -269,14 +225,6 @@ int main(void)
     char path[600];
     snprintf(path, sizeof path, "%s/diff.png", dir);
     unlink(path);
-    if (rmdir(dir) != 0) {
-        fprintf(stderr, "test_metrics: %s not empty (temp file left?)\n", dir);
-        ++g_failures;
-    }
-    if (g_failures) {
-        fprintf(stderr, "test_metrics: %d check(s) failed\n", g_failures);
-        return 1;
-    }
-    printf("test_metrics: all checks passed\n");
-    return 0;
+    CHECK(rmdir(dir) == 0, "%s not empty (temp file left?)", dir);
+    return th_exit_status();
 }

@@ -26,7 +26,6 @@
  *  - diverged pixels <= 5% of the image (measured: path <= 0.52%, NEE <= 1.40%, both smallpt).
  * Plus: no non-finite pixel or sample in either image, and the double build really ran (some
  * pixel differs). */
-#include <dirent.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -47,19 +46,11 @@ static const struct {
     double diverged_rel, agree_relmse;
 } k_integrators[2] = {{"path", 1, 1e-5, 1e-12}, {"nee", 0, 1e-2, 1e-6}};
 
-static int cmp_str(const void *a, const void *b)
-{
-    return strcmp(*(char *const *)a, *(char *const *)b);
-}
-
 static void check_pair(const char *name, int k, const SnImage *f, const SnImage *dbl, uint64_t nf_f, uint64_t nf_d)
 {
     char err[512];
     SnMetrics m;
-    if (sn_metrics_compute(f, dbl, &m, err, sizeof err)) {
-        CHECK(0, "%s: %s", name, err);
-        return;
-    }
+    REQUIRE(sn_metrics_compute(f, dbl, &m, err, sizeof err) == 0, "%s: %s", name, err);
     const double diverged_rel = k_integrators[k].diverged_rel;
     long diverged = 0, differ = 0, agree_n = 0;
     double agree_max = 0, agree_rel = 0;
@@ -97,73 +88,41 @@ static void check_pair(const char *name, int k, const SnImage *f, const SnImage 
     CHECK(differ > 0, "%s (%s): float and double images are identical: did the double build run?", name, in);
 }
 
+static void check_scene(const char *path, const char *name, void *user)
+{
+    (void)user;
+    for (int k = 0; k < 2; ++k) {
+        TestRender opt = TEST_RENDER_DEFAULTS;
+        opt.width = WIDTH;
+        opt.height = HEIGHT;
+        opt.spp = SPP;
+        opt.path_only = k_integrators[k].path_only;
+        SnImage f, dbl;
+        uint64_t nf_f = 0, nf_d = 0;
+        REQUIRE(!th_render_file(path, &opt, &f, &nf_f), "%s: float render failed", name);
+        opt.use_double = 1;
+        REQUIRE(!th_render_file(path, &opt, &dbl, &nf_d), "%s: double render failed", name);
+        check_pair(name, k, &f, &dbl, nf_f, nf_d);
+        sn_image_free(&f);
+        sn_image_free(&dbl);
+    }
+}
+
 int main(int argc, char **argv)
 {
     if (argc != 2) {
         fprintf(stderr, "usage: test_precision SCENES_DIR\n");
         return 2;
     }
-    SnCl cl;
-    char err[512];
-    if (sn_cl_open(0, &cl, err, sizeof err)) {
-        fprintf(stderr, "test_precision: %s\n", err);
-        return 3;
-    }
-    int fp64 = cl.has_fp64;
-    sn_cl_close(&cl);
-    if (!fp64) {
+    if (!th_cl()->has_fp64) {
         printf("SKIP: the OpenCL device has no cl_khr_fp64\n");
         return 77;
     }
-    DIR *d = opendir(argv[1]);
-    if (!d) {
-        fprintf(stderr, "test_precision: cannot open %s\n", argv[1]);
-        return 1;
-    }
-    char *names[256];
-    int n = 0;
-    struct dirent *e;
-    while ((e = readdir(d)) && n < 256) {
-        size_t len = strlen(e->d_name);
-        if (len > 5 && strcmp(e->d_name + len - 5, ".json") == 0) names[n++] = strdup(e->d_name);
-    }
-    closedir(d);
-    qsort(names, (size_t)n, sizeof *names, cmp_str);
-    CHECK(n > 0, "no scenes in %s", argv[1]);
-
     printf("float vs double, %dx%d, %d spp, same seed; rel = max over channels of |f-d|/(|d|+0.01); "
            "diverged: rel > 1e-5 (path), 1e-2 (nee)\n", WIDTH, HEIGHT, SPP);
     printf("%-18s %-5s %10s %10s %10s %16s %13s %12s\n", "scene", "integ", "relMSE", "RMSE", "max |f-d|",
            "diverged pixels", "relMSE agree", "max rel agree");
-    for (int i = 0; i < n; ++i) {
-        char path[4096];
-        snprintf(path, sizeof path, "%s/%s", argv[1], names[i]);
-        for (int k = 0; k < 2; ++k) {
-            TestRender opt;
-            memset(&opt, 0, sizeof opt); /* zero: every option at its default */
-            opt.seed = -1;
-            opt.width = WIDTH;
-            opt.height = HEIGHT;
-            opt.spp = SPP;
-            opt.path_only = k_integrators[k].path_only;
-            SnImage f, dbl;
-            uint64_t nf_f = 0, nf_d = 0;
-            if (th_render_file(path, &opt, &f, &nf_f)) {
-                CHECK(0, "%s: float render failed", names[i]);
-                continue;
-            }
-            opt.use_double = 1;
-            if (th_render_file(path, &opt, &dbl, &nf_d)) {
-                CHECK(0, "%s: double render failed", names[i]);
-                sn_image_free(&f);
-                continue;
-            }
-            check_pair(names[i], k, &f, &dbl, nf_f, nf_d);
-            sn_image_free(&f);
-            sn_image_free(&dbl);
-        }
-        free(names[i]);
-    }
-    if (th_failures) fprintf(stderr, "%d failures\n", th_failures);
-    return th_failures ? 1 : 0;
+    int n = th_for_each_scene(argv[1], check_scene, NULL);
+    CHECK(n > 0, "no scenes in %s", argv[1]);
+    return th_exit_status();
 }

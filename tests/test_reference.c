@@ -3,8 +3,8 @@
  * independent point-in-solid test along random rays, and checks the edge distances against
  * brute-force perturbation. Standalone: exits 0 when everything passes, 1 with messages otherwise.
  *
- * Build: gcc -std=c11 -O2 -Wall -Wextra -Werror -Ihost/reference host/reference/intersect_ref.c \
- *            tests/test_reference.c -lm -o /tmp/t_ref && /tmp/t_ref */
+ * Build: gcc -std=c11 -O2 -Wall -Wextra -Werror -Ihost/reference -Itests host/reference/intersect_ref.c \
+ *            tests/check.c tests/test_reference.c -lm -o /tmp/t_ref && /tmp/t_ref */
 #include "intersect_ref.h"
 
 #include <math.h>
@@ -12,65 +12,33 @@
 #include <stdio.h>
 #include <time.h>
 
+#include "check.h"
+#include "random.h"
+#include "ref_vec.h"
+
 #define PI 3.14159265358979323846
 
 #ifndef EDGE_BF_RAYS
 #define EDGE_BF_RAYS 600 /* rays whose edge distance is checked by brute force */
 #endif
 
-static int g_fails, g_checks;
-
-#define CHECK(cond, ...)                                                                   \
-    do {                                                                                   \
-        g_checks++;                                                                        \
-        if (!(cond)) {                                                                     \
-            if (++g_fails <= 40) {                                                         \
-                fprintf(stderr, "FAIL %s:%d: ", __FILE__, __LINE__);                       \
-                fprintf(stderr, __VA_ARGS__);                                              \
-                fputc('\n', stderr);                                                       \
-            }                                                                              \
-        }                                                                                  \
-    } while (0)
-
 /* ---- vectors, random numbers, rigid transforms ------------------------------------------ */
 
-static RefVec3 V(double x, double y, double z)
-{
-    RefVec3 v = {x, y, z};
-    return v;
-}
-static RefVec3 add(RefVec3 a, RefVec3 b) { return V(a.x + b.x, a.y + b.y, a.z + b.z); }
-static RefVec3 sub(RefVec3 a, RefVec3 b) { return V(a.x - b.x, a.y - b.y, a.z - b.z); }
-static RefVec3 mul(RefVec3 a, double s) { return V(a.x * s, a.y * s, a.z * s); }
-static double dot(RefVec3 a, RefVec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-static RefVec3 cross(RefVec3 a, RefVec3 b)
-{
-    return V(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
-}
-static double len(RefVec3 a) { return sqrt(dot(a, a)); }
-static RefVec3 unit(RefVec3 a) { return mul(a, 1.0 / len(a)); }
 static int finite3(RefVec3 a) { return isfinite(a.x) && isfinite(a.y) && isfinite(a.z); }
 
 static uint64_t g_rng = 0x9e3779b97f4a7c15u;
-static double rnd(void) /* splitmix64 -> [0, 1) */
-{
-    uint64_t z = (g_rng += 0x9e3779b97f4a7c15u);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9u;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebu;
-    z ^= z >> 31;
-    return (double)(z >> 11) * (1.0 / 9007199254740992.0);
-}
+static double rnd(void) { return th_splitmix(&g_rng); }
 static double rnd_in(double lo, double hi) { return lo + (hi - lo) * rnd(); }
 static double rnd_log(double lo, double hi) { return lo * pow(hi / lo, rnd()); }
 static RefVec3 rnd_unit(void)
 {
     double z = rnd_in(-1.0, 1.0), ph = rnd_in(0.0, 2.0 * PI), s = sqrt(1.0 - z * z);
-    return V(s * cos(ph), s * sin(ph), z);
+    return vv(s * cos(ph), s * sin(ph), z);
 }
 /* Two unit vectors completing n (independent of the library's basis construction). */
 static void perp_basis(RefVec3 n, RefVec3 *a, RefVec3 *b)
 {
-    RefVec3 h = fabs(n.x) < 0.6 ? V(1, 0, 0) : V(0, 1, 0);
+    RefVec3 h = fabs(n.x) < 0.6 ? vv(1, 0, 0) : vv(0, 1, 0);
     *a = unit(cross(n, h));
     *b = cross(n, *a);
 }
@@ -105,13 +73,13 @@ static Xf xf_random(void)
     x.m[2][1] = 2 * (b * c + a * w);
     x.m[2][2] = 1 - 2 * (a * a + b * b);
     x.s = rnd_log(0.01, 100.0);
-    x.t = mul(V(rnd_in(-50, 50), rnd_in(-50, 50), rnd_in(-50, 50)), x.s);
+    x.t = mul(vv(rnd_in(-50, 50), rnd_in(-50, 50), rnd_in(-50, 50)), x.s);
     return x;
 }
 
 static RefVec3 xv(const Xf *x, RefVec3 v)
 {
-    return V(x->m[0][0] * v.x + x->m[0][1] * v.y + x->m[0][2] * v.z,
+    return vv(x->m[0][0] * v.x + x->m[0][1] * v.y + x->m[0][2] * v.z,
              x->m[1][0] * v.x + x->m[1][1] * v.y + x->m[1][2] * v.z,
              x->m[2][0] * v.x + x->m[2][1] * v.y + x->m[2][2] * v.z);
 }
@@ -217,7 +185,7 @@ static void test_sphere(void)
         /* Centre within a few radii of the world origin, so that the inputs themselves are
          * exact enough for the tolerances below. */
         double r = rnd_log(1e-3, 1e3);
-        RefVec3 c = mul(V(rnd_in(-3, 3), rnd_in(-3, 3), rnd_in(-3, 3)), r);
+        RefVec3 c = mul(vv(rnd_in(-3, 3), rnd_in(-3, 3), rnd_in(-3, 3)), r);
         RefVec3 dh = rnd_unit();
         double dm = rnd_log(0.01, 100.0);
         RefVec3 d = mul(dh, dm);
@@ -278,7 +246,7 @@ static void test_sphere(void)
 static void test_plane(void)
 {
     for (int it = 0; it < 200; it++) {
-        RefVec3 nh = rnd_unit(), p = V(rnd_in(-100, 100), rnd_in(-100, 100), rnd_in(-100, 100));
+        RefVec3 nh = rnd_unit(), p = vv(rnd_in(-100, 100), rnd_in(-100, 100), rnd_in(-100, 100));
         RefVec3 n = mul(nh, rnd_log(0.01, 100.0));
         double dist = rnd_log(1e-3, 1e3), dm = rnd_log(0.01, 100);
         RefVec3 e1, e2;
@@ -295,11 +263,11 @@ static void test_plane(void)
         h = ref_plane(o2, mul(d, -1.0), 0.0, p, n);
         CHECK(h.hit && vclose(h.n, nh, 1e-12), "plane from behind keeps the given normal");
         CHECK(!ref_plane(o, mul(d, -1.0), 0.0, p, n).hit, "plane behind the ray");
-        CHECK(!ref_plane(o, V(0, 0, 0), 0.0, p, n).hit, "zero direction");
+        CHECK(!ref_plane(o, vv(0, 0, 0), 0.0, p, n).hit, "zero direction");
     }
     /* Exactly parallel: d.n == 0. */
-    CHECK(!ref_plane(V(0, 1, 0), V(1, 0, 0), 0.0, V(0, 0, 0), V(0, 2, 0)).hit, "plane parallel");
-    CHECK(!ref_plane(V(0, 0, 0), V(1, 0, 0), 0.0, V(0, 0, 0), V(0, 2, 0)).hit, "in the plane");
+    CHECK(!ref_plane(vv(0, 1, 0), vv(1, 0, 0), 0.0, vv(0, 0, 0), vv(0, 2, 0)).hit, "plane parallel");
+    CHECK(!ref_plane(vv(0, 0, 0), vv(1, 0, 0), 0.0, vv(0, 0, 0), vv(0, 2, 0)).hit, "in the plane");
 }
 
 /* ---- analytic cylinder / frustum cases (local frame: axis +z, from the origin) ----------- */
@@ -362,50 +330,50 @@ static void test_cylinder_analytic(void)
                 double ph = rnd_in(0, 2 * PI), off = offs[oi] * r, L = rnd_log(1e-3, 1e3);
                 double ox = off * cos(ph), oy = off * sin(ph);
                 /* Along the axis: caps at the exact t, normal -axis at 'from', +axis at 'to'. */
-                expect_case("axis from below", &x, dm, p, V(ox, oy, -L), V(0, 0, 1),
-                            ex_hit(L, V(0, 0, -1), 1), 1e-12);
-                expect_case("axis from above", &x, dm, p, V(ox, oy, H + L), V(0, 0, -1),
-                            ex_hit(L, V(0, 0, 1), 2), 1e-12);
+                expect_case("axis from below", &x, dm, p, vv(ox, oy, -L), vv(0, 0, 1),
+                            ex_hit(L, vv(0, 0, -1), 1), 1e-12);
+                expect_case("axis from above", &x, dm, p, vv(ox, oy, H + L), vv(0, 0, -1),
+                            ex_hit(L, vv(0, 0, 1), 2), 1e-12);
                 /* Tilted 1e-7 from the axis (keep the cap hit inside the rim). */
                 double eps = 1e-7, be = rnd_in(0, 2 * PI);
                 double Lt = fmin(L, 5.0);
-                RefVec3 dt = V(sin(eps) * cos(be), sin(eps) * sin(be), cos(eps));
-                expect_case("tilted 1e-7 from below", &x, dm, p, V(ox, oy, -Lt), dt,
-                            ex_hit(Lt / cos(eps), V(0, 0, -1), 1), 1e-12);
-                expect_case("tilted 1e-7 from above", &x, dm, p, V(ox, oy, H + Lt),
-                            V(dt.x, dt.y, -dt.z), ex_hit(Lt / cos(eps), V(0, 0, 1), 2), 1e-12);
+                RefVec3 dt = vv(sin(eps) * cos(be), sin(eps) * sin(be), cos(eps));
+                expect_case("tilted 1e-7 from below", &x, dm, p, vv(ox, oy, -Lt), dt,
+                            ex_hit(Lt / cos(eps), vv(0, 0, -1), 1), 1e-12);
+                expect_case("tilted 1e-7 from above", &x, dm, p, vv(ox, oy, H + Lt),
+                            vv(dt.x, dt.y, -dt.z), ex_hit(Lt / cos(eps), vv(0, 0, 1), 2), 1e-12);
                 /* From inside along (and near) the axis: exit through the far cap. */
                 double z0 = rnd_in(0.01, H - 0.01);
-                expect_case("inside, up the axis", &x, dm, p, V(ox, oy, z0), V(0, 0, 1),
-                            ex_hit(H - z0, V(0, 0, 1), 2), 1e-12);
-                expect_case("inside, down the axis", &x, dm, p, V(ox, oy, z0), V(0, 0, -1),
-                            ex_hit(z0, V(0, 0, -1), 1), 1e-12);
-                expect_case("inside, tilted 1e-7", &x, dm, p, V(ox, oy, z0), dt,
-                            ex_hit((H - z0) / cos(eps), V(0, 0, 1), 2), 1e-12);
+                expect_case("inside, up the axis", &x, dm, p, vv(ox, oy, z0), vv(0, 0, 1),
+                            ex_hit(H - z0, vv(0, 0, 1), 2), 1e-12);
+                expect_case("inside, down the axis", &x, dm, p, vv(ox, oy, z0), vv(0, 0, -1),
+                            ex_hit(z0, vv(0, 0, -1), 1), 1e-12);
+                expect_case("inside, tilted 1e-7", &x, dm, p, vv(ox, oy, z0), dt,
+                            ex_hit((H - z0) / cos(eps), vv(0, 0, 1), 2), 1e-12);
             }
             /* Perpendicular rays: the trunk at t = D - sqrt(r^2 - b^2). */
             double b = r * rnd_in(-0.999, 0.999), z0 = rnd_in(0.01, H - 0.01);
             double D = rnd_log(1.01, 1e3), s = sqrt((r - b) * (r + b));
-            expect_case("perpendicular", &x, dm, p, V(-D, b, z0), V(1, 0, 0),
-                        ex_hit(D - s, V(-s / r, b / r, 0), 0), 1e-10);
+            expect_case("perpendicular", &x, dm, p, vv(-D, b, z0), vv(1, 0, 0),
+                        ex_hit(D - s, vv(-s / r, b / r, 0), 0), 1e-10);
             /* ... from inside: exit at x = +sqrt(r^2 - b^2). */
             double x0 = rnd_in(-0.99, 0.99) * s;
-            expect_case("perpendicular from inside", &x, dm, p, V(x0, b, z0), V(1, 0, 0),
-                        ex_hit(s - x0, V(s / r, b / r, 0), 0), 1e-10);
+            expect_case("perpendicular from inside", &x, dm, p, vv(x0, b, z0), vv(1, 0, 0),
+                        ex_hit(s - x0, vv(s / r, b / r, 0), 0), 1e-10);
             /* From inside in an oblique direction through the trunk. */
-            expect_case("from the axis outwards", &x, dm, p, V(0, 0, 1), unit(V(1, 1, 0.5)),
-                        ex_hit(1.5 / sqrt(2.0), unit(V(1, 1, 0)), 0), 1e-12);
+            expect_case("from the axis outwards", &x, dm, p, vv(0, 0, 1), unit(vv(1, 1, 0.5)),
+                        ex_hit(1.5 / sqrt(2.0), unit(vv(1, 1, 0)), 0), 1e-12);
             /* Near-tangent: 1e-9 inside the silhouette hits, 1e-9 outside misses. */
             double bt = r * (1 - 1e-9), st = sqrt((r - bt) * (r + bt));
-            expect_case("near tangent (inside)", &x, dm, p, V(-5, bt, z0), V(1, 0, 0),
-                        ex_hit(5 - st, V(-st / r, bt / r, 0), 0), 1e-10);
-            expect_case("near tangent (outside)", &x, dm, p, V(-5, r * (1 + 1e-9), z0), V(1, 0, 0),
+            expect_case("near tangent (inside)", &x, dm, p, vv(-5, bt, z0), vv(1, 0, 0),
+                        ex_hit(5 - st, vv(-st / r, bt / r, 0), 0), 1e-10);
+            expect_case("near tangent (outside)", &x, dm, p, vv(-5, r * (1 + 1e-9), z0), vv(1, 0, 0),
                         ex_miss(), 0);
             /* Beyond the ends of the trunk: miss. */
-            expect_case("above the top", &x, dm, p, V(-5, 0, H * 1.001), V(1, 0, 0), ex_miss(), 0);
-            expect_case("below the base", &x, dm, p, V(-5, 0, -0.001), V(1, 0, 0), ex_miss(), 0);
-            expect_case("parallel outside", &x, dm, p, V(1.001 * r, 0, -5), V(0, 0, 1), ex_miss(), 0);
-            expect_case("pointing away", &x, dm, p, V(-5, 0, 1), V(-1, 0, 0), ex_miss(), 0);
+            expect_case("above the top", &x, dm, p, vv(-5, 0, H * 1.001), vv(1, 0, 0), ex_miss(), 0);
+            expect_case("below the base", &x, dm, p, vv(-5, 0, -0.001), vv(1, 0, 0), ex_miss(), 0);
+            expect_case("parallel outside", &x, dm, p, vv(1.001 * r, 0, -5), vv(0, 0, 1), ex_miss(), 0);
+            expect_case("pointing away", &x, dm, p, vv(-5, 0, 1), vv(-1, 0, 0), ex_miss(), 0);
         }
     }
 
@@ -413,32 +381,32 @@ static void test_cylinder_analytic(void)
     for (int it = 0; it < 200; it++) {
         Prim p = it & 1 ? fr : cyl;
         double b = r * rnd_in(-0.99, 0.99), z0 = rnd_in(0.01, H - 0.01), s = sqrt((r - b) * (r + b));
-        RefHit h = prim_hit(&p, V(-5, b, z0), V(1, 0, 0), 5 - s + 1e-9);
+        RefHit h = prim_hit(&p, vv(-5, b, z0), vv(1, 0, 0), 5 - s + 1e-9);
         CHECK(h.hit && fabs(h.t - (5 + s)) < 1e-12 && h.part == 0 &&
-                  vclose(h.n, V(s / r, b / r, 0), 1e-12),
+                  vclose(h.n, vv(s / r, b / r, 0), 1e-12),
               "tmin past the entry: t=%.17g part %d", h.t, h.part);
-        h = prim_hit(&p, V(0.5 * b, 0, -1), V(0, 0, 1), 1 + 1e-9);
+        h = prim_hit(&p, vv(0.5 * b, 0, -1), vv(0, 0, 1), 1 + 1e-9);
         CHECK(h.hit && fabs(h.t - (1 + H)) < 1e-12 && h.part == 2, "tmin past the base cap");
     }
 
     /* Exactly tangent, exact arithmetic (identity frame): either a miss or a touch at t = 5. */
     for (int pi = 0; pi < 2; pi++) {
         Prim *p = pi ? &fr : &cyl;
-        RefHit h = prim_hit(p, V(-5, r, 1), V(1, 0, 0), 0.0);
-        CHECK(!h.hit || (fabs(h.t - 5) < 1e-12 && h.part == 0 && vclose(h.n, V(0, 1, 0), 1e-12)),
+        RefHit h = prim_hit(p, vv(-5, r, 1), vv(1, 0, 0), 0.0);
+        CHECK(!h.hit || (fabs(h.t - 5) < 1e-12 && h.part == 0 && vclose(h.n, vv(0, 1, 0), 1e-12)),
               "exact tangent: t=%.17g", h.t);
         /* Rays through the rim, exact: in the cap plane (trunk at the rim, t = 4, normal -x) ... */
-        h = prim_hit(p, V(-5, 0, 0), V(1, 0, 0), 0.0);
-        CHECK(h.hit && h.t == 4.0 && h.part == 0 && vclose(h.n, V(-1, 0, 0), 1e-15),
+        h = prim_hit(p, vv(-5, 0, 0), vv(1, 0, 0), 0.0);
+        CHECK(h.hit && h.t == 4.0 && h.part == 0 && vclose(h.n, vv(-1, 0, 0), 1e-15),
               "ray in the cap plane enters through the rim: t=%.17g part %d", h.t, h.part);
-        h = prim_hit(p, V(-5, 0, H), V(1, 0, 0), 0.0);
+        h = prim_hit(p, vv(-5, 0, H), vv(1, 0, 0), 0.0);
         CHECK(h.hit && h.t == 4.0 && h.part == 0, "ray in the top cap plane");
         /* ... and obliquely into the solid through the top rim point (r, 0, H): t = 2. */
-        h = prim_hit(p, V(r + 2, 0, H + 2), V(-1, 0, -1), 0.0);
+        h = prim_hit(p, vv(r + 2, 0, H + 2), vv(-1, 0, -1), 0.0);
         CHECK(h.hit && fabs(h.t - 2) < 1e-15 && (h.part == 0 || h.part == 2),
               "oblique through the rim: t=%.17g part %d", h.t, h.part);
-        CHECK(h.part != 0 || vclose(h.n, V(1, 0, 0), 1e-15), "rim normal (trunk)");
-        CHECK(h.part != 2 || vclose(h.n, V(0, 0, 1), 1e-15), "rim normal (cap)");
+        CHECK(h.part != 0 || vclose(h.n, vv(1, 0, 0), 1e-15), "rim normal (trunk)");
+        CHECK(h.part != 2 || vclose(h.n, vv(0, 0, 1), 1e-15), "rim normal (cap)");
     }
 
     /* Rays exactly parallel to an arbitrary axis (d = to - from as computed), offsets < r. */
@@ -476,15 +444,15 @@ static void test_frustum_analytic(void)
             r1 = 0.0;
         Prim p = {P_FRUSTUM, {0, 0, 0}, {0, 0, H}, r0, r1};
         double k = (r1 - r0) / H, z0 = H * rnd_in(0.01, 0.99), rz = r0 + k * z0, D = rnd_log(5, 1e3);
-        expect_case("frustum perpendicular", &x, dm, &p, V(-D, 0, z0), V(1, 0, 0),
-                    ex_hit(D - rz, unit(V(-1, 0, -k)), 0), 1e-10);
-        expect_case("frustum perpendicular, inside", &x, dm, &p, V(0, 0, z0), V(0, 1, 0),
-                    ex_hit(rz, unit(V(0, 1, -k)), 0), 1e-10);
-        expect_case("frustum base cap", &x, dm, &p, V(0.5 * r0, 0, -1), V(0, 0, 1),
-                    ex_hit(1, V(0, 0, -1), 1), 1e-12);
+        expect_case("frustum perpendicular", &x, dm, &p, vv(-D, 0, z0), vv(1, 0, 0),
+                    ex_hit(D - rz, unit(vv(-1, 0, -k)), 0), 1e-10);
+        expect_case("frustum perpendicular, inside", &x, dm, &p, vv(0, 0, z0), vv(0, 1, 0),
+                    ex_hit(rz, unit(vv(0, 1, -k)), 0), 1e-10);
+        expect_case("frustum base cap", &x, dm, &p, vv(0.5 * r0, 0, -1), vv(0, 0, 1),
+                    ex_hit(1, vv(0, 0, -1), 1), 1e-12);
         if (r1 > 0)
-            expect_case("frustum top cap", &x, dm, &p, V(0, 0.5 * r1, H + 1), V(0, 0, -1),
-                        ex_hit(1, V(0, 0, 1), 2), 1e-12);
+            expect_case("frustum top cap", &x, dm, &p, vv(0, 0.5 * r1, H + 1), vv(0, 0, -1),
+                        ex_hit(1, vv(0, 0, 1), 2), 1e-12);
     }
 
     /* Cone, apex at 'to' (r1 = 0), 45 degrees: from (0,0,0) r=1 to (0,0,1). */
@@ -493,49 +461,49 @@ static void test_frustum_analytic(void)
     {
         Xf id = xf_identity();
         /* Down the axis onto the apex: t = 2, trunk, normal +axis (away from the base). */
-        expect_case("cone apex from above", &id, 1, &cone, V(0, 0, 3), V(0, 0, -1),
-                    ex_hit(2, V(0, 0, 1), 0), 0);
-        expect_case("cone apex from inside", &id, 1, &cone, V(0, 0, 0.5), V(0, 0, 1),
-                    ex_hit(0.5, V(0, 0, 1), 0), 0);
-        expect_case("cone (apex at from) apex from below", &id, 1, &cone_rev, V(0, 0, -2),
-                    V(0, 0, 1), ex_hit(2, V(0, 0, -1), 0), 0);
+        expect_case("cone apex from above", &id, 1, &cone, vv(0, 0, 3), vv(0, 0, -1),
+                    ex_hit(2, vv(0, 0, 1), 0), 0);
+        expect_case("cone apex from inside", &id, 1, &cone, vv(0, 0, 0.5), vv(0, 0, 1),
+                    ex_hit(0.5, vv(0, 0, 1), 0), 0);
+        expect_case("cone (apex at from) apex from below", &id, 1, &cone_rev, vv(0, 0, -2),
+                    vv(0, 0, 1), ex_hit(2, vv(0, 0, -1), 0), 0);
         /* Grazing the apex sideways in the apex plane: touches at t = 2 or misses; no NaN. */
-        RefHit h = prim_hit(&cone, V(-2, 0, 1), V(1, 0, 0), 0.0);
+        RefHit h = prim_hit(&cone, vv(-2, 0, 1), vv(1, 0, 0), 0.0);
         CHECK(!h.hit || (fabs(h.t - 2) < 1e-15 && h.part == 0 && is_unit(h.n)), "apex graze");
         /* The mirrored nappe beyond the apex is not part of the solid. */
-        expect_case("mirrored nappe", &id, 1, &cone, V(-5, 0, 1.5), V(1, 0, 0), ex_miss(), 0);
-        expect_case("mirrored nappe, steep", &id, 1, &cone, V(-5, 0, 6.5), V(1, 0, -1), ex_miss(), 0);
-        expect_case("mirrored nappe (apex at from)", &id, 1, &cone_rev, V(-5, 0, -0.5), V(1, 0, 0),
+        expect_case("mirrored nappe", &id, 1, &cone, vv(-5, 0, 1.5), vv(1, 0, 0), ex_miss(), 0);
+        expect_case("mirrored nappe, steep", &id, 1, &cone, vv(-5, 0, 6.5), vv(1, 0, -1), ex_miss(), 0);
+        expect_case("mirrored nappe (apex at from)", &id, 1, &cone_rev, vv(-5, 0, -0.5), vv(1, 0, 0),
                     ex_miss(), 0);
         /* Parallel to a generator (a == 0, the linear case): from inside, exit through the
          * opposite side at t = 0.65 with normal (-1,0,1)/sqrt2; from outside, the base cap. */
-        expect_case("parallel to a generator, inside", &id, 1, &cone, V(0.4, 0, 0.1), V(-1, 0, 1),
-                    ex_hit(0.65, unit(V(-1, 0, 1)), 0), 1e-15);
-        expect_case("parallel to a generator, outside", &id, 1, &cone, V(1.5, 0, -1), V(-1, 0, 1),
-                    ex_hit(1, V(0, 0, -1), 1), 1e-15);
-        expect_case("parallel to a generator, outside the cone", &id, 1, &cone, V(2.5, 0, -1),
-                    V(-1, 0, 1), ex_miss(), 0);
+        expect_case("parallel to a generator, inside", &id, 1, &cone, vv(0.4, 0, 0.1), vv(-1, 0, 1),
+                    ex_hit(0.65, unit(vv(-1, 0, 1)), 0), 1e-15);
+        expect_case("parallel to a generator, outside", &id, 1, &cone, vv(1.5, 0, -1), vv(-1, 0, 1),
+                    ex_hit(1, vv(0, 0, -1), 1), 1e-15);
+        expect_case("parallel to a generator, outside the cone", &id, 1, &cone, vv(2.5, 0, -1),
+                    vv(-1, 0, 1), ex_miss(), 0);
     }
     int slipped = 0;
     for (int it = 0; it < 300; it++) {
         Xf x = xf_random();
         double dm = rnd_log(0.01, 100);
-        expect_case("parallel to a generator (rotated), inside", &x, dm, &cone, V(0.4, 0, 0.1),
-                    V(-1, 0, 1), ex_hit(0.65, unit(V(-1, 0, 1)), 0), 1e-10);
-        expect_case("parallel to a generator (rotated), outside", &x, dm, &cone, V(1.5, 0, -1),
-                    V(-1, 0, 1), ex_hit(1, V(0, 0, -1), 1), 1e-12);
-        expect_case("mirrored nappe (rotated)", &x, dm, &cone, V(-5, 0, 1.5), V(1, 0, 0),
+        expect_case("parallel to a generator (rotated), inside", &x, dm, &cone, vv(0.4, 0, 0.1),
+                    vv(-1, 0, 1), ex_hit(0.65, unit(vv(-1, 0, 1)), 0), 1e-10);
+        expect_case("parallel to a generator (rotated), outside", &x, dm, &cone, vv(1.5, 0, -1),
+                    vv(-1, 0, 1), ex_hit(1, vv(0, 0, -1), 1), 1e-12);
+        expect_case("mirrored nappe (rotated)", &x, dm, &cone, vv(-5, 0, 1.5), vv(1, 0, 0),
                     ex_miss(), 0);
         /* Down the axis onto the apex in a rotated frame: the apex at t = 2 with the normal
          * +axis. (Were rounding to let it slip past the single apex point, the ray would go on
          * inside to the base, t = 3; tolerated once in a while, counted below.) */
         Prim pc = prim_xf(cone, &x);
-        RefHit h = prim_hit(&pc, xp(&x, V(0, 0, 3)), mul(xv(&x, V(0, 0, -1)), dm), 0.0);
+        RefHit h = prim_hit(&pc, xp(&x, vv(0, 0, 3)), mul(xv(&x, vv(0, 0, -1)), dm), 0.0);
         double tw2 = 2 * x.s / dm, tw3 = 3 * x.s / dm;
         int at_apex = h.hit && h.part == 0 && close_rel(h.t, tw2, 1e-7);
         CHECK(at_apex || (h.hit && h.part == 1 && close_rel(h.t, tw3, 1e-12)),
               "rotated apex: part %d t=%.17g", h.part, h.t);
-        CHECK(!at_apex || vclose(h.n, xv(&x, V(0, 0, 1)), 1e-6), "rotated apex normal");
+        CHECK(!at_apex || vclose(h.n, xv(&x, vv(0, 0, 1)), 1e-6), "rotated apex normal");
         slipped += !at_apex;
     }
     CHECK(slipped <= 3, "%d of 300 rays down a cone's axis slipped past the apex", slipped);
@@ -601,7 +569,7 @@ static Prim random_prim(int kind)
     Prim p;
     p.kind = kind;
     double sc = rnd_log(0.01, 100);
-    p.a = mul(V(rnd_in(-50, 50), rnd_in(-50, 50), rnd_in(-50, 50)), sc);
+    p.a = mul(vv(rnd_in(-50, 50), rnd_in(-50, 50), rnd_in(-50, 50)), sc);
     p.b = add(p.a, mul(rnd_unit(), sc * rnd_log(0.01, 10)));
     p.r0 = sc * rnd_log(0.01, 5);
     p.r1 = sc * rnd_log(0.01, 5);
@@ -800,7 +768,7 @@ static void check_edge_bruteforce(const Prim *p, RefVec3 o, RefVec3 d, double ed
         /* A miss: every point of the solid ahead of the origin's plane projects into C, so none
          * may project closer than ed (sample generators, caps and the sphere's surface). */
         RefVec3 dh = unit(d), w, u1, u2;
-        w = p->kind == P_SPHERE ? V(0, 0, 1) : unit(sub(p->b, p->a));
+        w = p->kind == P_SPHERE ? vv(0, 0, 1) : unit(sub(p->b, p->a));
         perp_basis(w, &u1, &u2);
         double nearest = INFINITY;
         for (int i = 0; i < 128; i++) {
@@ -862,22 +830,22 @@ static void check_edge_bruteforce(const Prim *p, RefVec3 o, RefVec3 d, double ed
 static void test_edge_distance(void)
 {
     /* Analytic: cylinder r = 1, h = 2 (size 2) seen along its axis and side-on. */
-    RefVec3 from = V(0, 0, 0), to = V(0, 0, 2);
-    double e = ref_edge_distance_cylinder(V(0.3, 0, -5), V(0, 0, 1), from, to, 1.0);
+    RefVec3 from = vv(0, 0, 0), to = vv(0, 0, 2);
+    double e = ref_edge_distance_cylinder(vv(0.3, 0, -5), vv(0, 0, 1), from, to, 1.0);
     CHECK(close_rel(e, 0.7 / 2, 1e-9), "edge: along the axis, inside %.17g", e);
-    e = ref_edge_distance_cylinder(V(1.25, 0, -5), V(0, 0, 1), from, to, 1.0);
+    e = ref_edge_distance_cylinder(vv(1.25, 0, -5), vv(0, 0, 1), from, to, 1.0);
     CHECK(close_rel(e, 0.25 / 2, 1e-9), "edge: along the axis, outside %.17g", e);
-    e = ref_edge_distance_cylinder(V(-5, 0.9, 1.5), V(1, 0, 0), from, to, 1.0);
+    e = ref_edge_distance_cylinder(vv(-5, 0.9, 1.5), vv(1, 0, 0), from, to, 1.0);
     CHECK(close_rel(e, 0.1 / 2, 1e-9), "edge: side-on, near the silhouette %.17g", e);
-    e = ref_edge_distance_cylinder(V(-5, 0.2, 1.9), V(1, 0, 0), from, to, 1.0);
+    e = ref_edge_distance_cylinder(vv(-5, 0.2, 1.9), vv(1, 0, 0), from, to, 1.0);
     CHECK(close_rel(e, 0.1 / 2, 1e-9), "edge: side-on, near the top rim %.17g", e);
-    e = ref_edge_distance_cylinder(V(-5, 1.5, 1.0), V(1, 0, 0), from, to, 1.0);
+    e = ref_edge_distance_cylinder(vv(-5, 1.5, 1.0), vv(1, 0, 0), from, to, 1.0);
     CHECK(close_rel(e, 0.5 / 2, 1e-9), "edge: side-on, miss %.17g", e);
-    e = ref_edge_distance_cylinder(V(-5, 1.5, 2.5), V(1, 0, 0), from, to, 1.0);
+    e = ref_edge_distance_cylinder(vv(-5, 1.5, 2.5), vv(1, 0, 0), from, to, 1.0);
     CHECK(close_rel(e, sqrt(0.5) / 2, 1e-9), "edge: side-on, off the corner %.17g", e);
-    e = ref_edge_distance_cylinder(V(0, 0, 1), V(1, 0, 0), from, to, 1.0);
+    e = ref_edge_distance_cylinder(vv(0, 0, 1), vv(1, 0, 0), from, to, 1.0);
     CHECK(close_rel(e, 1.0 / 2, 1e-9), "edge: from the centre outwards %.17g", e);
-    e = ref_edge_distance_cylinder(V(3, 0, 1), V(1, 0, 0), from, to, 1.0);
+    e = ref_edge_distance_cylinder(vv(3, 0, 1), vv(1, 0, 0), from, to, 1.0);
     CHECK(isinf(e), "edge: nothing ahead of the origin's plane");
 
     int checked = 0;
@@ -929,6 +897,7 @@ static void test_edge_distance(void)
 
 int main(void)
 {
+    th_print_limit = 40;
     test_sphere();
     test_plane();
     test_cylinder_analytic();
@@ -937,10 +906,5 @@ int main(void)
     test_rim_watertight();
     test_random_consistency();
     test_edge_distance();
-    if (g_fails) {
-        fprintf(stderr, "test_reference: %d of %d checks FAILED\n", g_fails, g_checks);
-        return 1;
-    }
-    printf("test_reference: all %d checks passed\n", g_checks);
-    return 0;
+    return th_exit_status();
 }

@@ -5,17 +5,11 @@
 #include <string.h>
 
 #include "harness.h"
+#include "ref_vec.h"
 
 /* --- a double-precision camera and sphere, from the scene contract, to know which pixels are
  * covered --- */
-typedef struct { double x, y, z; } V3;
-static V3 v3(double x, double y, double z) { return (V3){x, y, z}; }
-static V3 sub(V3 a, V3 b) { return v3(a.x - b.x, a.y - b.y, a.z - b.z); }
-static V3 add(V3 a, V3 b) { return v3(a.x + b.x, a.y + b.y, a.z + b.z); }
-static V3 mul(V3 a, double s) { return v3(a.x * s, a.y * s, a.z * s); }
-static double dot(V3 a, V3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-static V3 cross(V3 a, V3 b) { return v3(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x); }
-static V3 unit(V3 a) { return mul(a, 1.0 / sqrt(dot(a, a))); }
+typedef RefVec3 V3;
 
 typedef struct { V3 pos, f, r, u; double t, aspect; int w, h; } Cam;
 
@@ -24,7 +18,7 @@ static Cam make_cam(V3 pos, V3 look, double fov, int w, int h)
     Cam c;
     c.pos = pos;
     c.f = unit(sub(look, pos));
-    c.r = unit(cross(c.f, v3(0, 1, 0)));
+    c.r = unit(cross(c.f, vv(0, 1, 0)));
     c.u = cross(c.r, c.f);
     c.t = tan(fov * M_PI / 360.0);
     c.aspect = (double)w / h;
@@ -76,10 +70,7 @@ static void test_white_furnace(void)
     TestRender o = TEST_RENDER_DEFAULTS;
     SnImage img;
     uint64_t nf;
-    if (th_render_json(furnace_scene(1.0), &o, &img, &nf)) {
-        CHECK(0, "white furnace render failed");
-        return;
-    }
+    REQUIRE(!th_render_json(furnace_scene(1.0), &o, &img, &nf), "white furnace render failed");
     double worst = 0;
     for (int i = 0; i < img.width * img.height * 3; ++i) worst = fmax(worst, fabs(img.rgb[i] - 1.0));
     CHECK(worst <= 1e-5, "white furnace: max |pixel - 1| = %.3g > 1e-5", worst);
@@ -95,16 +86,13 @@ static void test_half_furnace(void)
     TestRender o = TEST_RENDER_DEFAULTS;
     SnImage img;
     uint64_t nf;
-    if (th_render_json(furnace_scene(0.5), &o, &img, &nf)) {
-        CHECK(0, "half furnace render failed");
-        return;
-    }
-    Cam c = make_cam(v3(0, 0, 4), v3(0, 0, 0), 40, img.width, img.height);
+    REQUIRE(!th_render_json(furnace_scene(0.5), &o, &img, &nf), "half furnace render failed");
+    Cam c = make_cam(vv(0, 0, 4), vv(0, 0, 0), 40, img.width, img.height);
     int inside = 0, outside = 0;
     double worst_in = 0, worst_out = 0;
     for (int y = 0; y < img.height; ++y)
         for (int x = 0; x < img.width; ++x) {
-            double cov = coverage(&c, x, y, v3(0.2, -0.1, 0), 1.0, 8);
+            double cov = coverage(&c, x, y, vv(0.2, -0.1, 0), 1.0, 8);
             for (int k = 0; k < 3; ++k) {
                 double v = img.rgb[3 * (y * img.width + x) + k];
                 if (cov == 1.0) worst_in = fmax(worst_in, fabs(v - 0.5));
@@ -133,15 +121,12 @@ static void test_emitter_coverage(void)
     TestRender o = TEST_RENDER_DEFAULTS;
     SnImage img;
     uint64_t nf;
-    if (th_render_json(scene, &o, &img, &nf)) {
-        CHECK(0, "emitter render failed");
-        return;
-    }
-    Cam c = make_cam(v3(0, 0, 5), v3(0, 0, 0), 30, img.width, img.height);
+    REQUIRE(!th_render_json(scene, &o, &img, &nf), "emitter render failed");
+    Cam c = make_cam(vv(0, 0, 5), vv(0, 0, 0), 30, img.width, img.height);
     double total = 0, expect_total = 0, worst_full = 0, worst_edge_sigma = 0;
     for (int y = 0; y < img.height; ++y)
         for (int x = 0; x < img.width; ++x) {
-            double cov = coverage(&c, x, y, v3(0.1, 0.05, 0), 0.8, 32);
+            double cov = coverage(&c, x, y, vv(0.1, 0.05, 0), 0.8, 32);
             for (int k = 0; k < 3; ++k) {
                 double v = img.rgb[3 * (y * img.width + x) + k] / em[k];
                 total += v;
@@ -179,10 +164,7 @@ static void test_determinism(const char *scene_path)
     o.samples_per_launch = 0;
     o.seed = 12345;
     ok = ok && !th_render_file(scene_path, &o, &other, NULL);
-    if (!ok) {
-        CHECK(0, "determinism renders failed");
-        return;
-    }
+    REQUIRE(ok, "determinism renders failed");
     CHECK(th_images_identical(&one, &split1), "1 launch of 12 spp != 12 launches of 1 spp");
     CHECK(th_images_identical(&one, &split5), "1 launch of 12 spp != launches of 5+5+2 spp");
     long differ = 0, n = (long)one.width * one.height * 3;
@@ -206,10 +188,7 @@ static void scene_finite(const char *path, const char *name, void *user)
     o.spp = 8;
     SnImage img;
     uint64_t nf;
-    if (th_render_file(path, &o, &img, &nf)) {
-        CHECK(0, "%s: render failed", path);
-        return;
-    }
+    REQUIRE(!th_render_file(path, &o, &img, &nf), "%s: render failed", path);
     long bad = th_count_nonfinite(&img);
     CHECK(nf == 0 && bad == 0, "%s: %llu non-finite samples, %ld non-finite pixel values", path,
           (unsigned long long)nf, bad);
@@ -237,6 +216,5 @@ int main(int argc, char **argv)
     test_emitter_coverage();
     test_determinism(cornell);
     test_bundled_scenes_finite(argv[1]);
-    if (th_failures) fprintf(stderr, "%d check(s) failed\n", th_failures);
-    return th_failures ? 1 : 0;
+    return th_exit_status();
 }

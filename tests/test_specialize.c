@@ -15,10 +15,7 @@ static void check_scene(const char *path, const char *name, void *user)
     int ok = !th_render_file(path, &o, &spec, NULL);
     o.all_features = 1;
     ok = ok && !th_render_file(path, &o, &all, NULL);
-    if (!ok) {
-        CHECK(0, "%s: render failed", name);
-        return;
-    }
+    REQUIRE(ok, "%s: render failed", name);
     int same = th_images_identical(&spec, &all);
     CHECK(same, "%s: specialised and all-features kernels differ", name);
     printf("%-24s specialised == all-features: %s\n", name, same ? "identical bits" : "DIFFERENT");
@@ -34,5 +31,5 @@ int main(int argc, char **argv)
     }
     int count = th_for_each_scene(argv[1], check_scene, NULL);
     CHECK(count >= 2, "found only %d scenes", count);
-    return th_failures ? 1 : 0;
+    return th_exit_status();
 }

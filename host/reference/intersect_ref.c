@@ -24,25 +24,16 @@
 #include <math.h>
 #include <stddef.h>
 
+#include "ref_vec.h"
+
 #define REF_PI 3.14159265358979323846
 
 /* ---- small vector helpers --------------------------------------------------------------- */
 
-static RefVec3 vec3(double x, double y, double z)
-{
-    RefVec3 v = {x, y, z};
-    return v;
-}
-static RefVec3 v_add(RefVec3 a, RefVec3 b) { return vec3(a.x + b.x, a.y + b.y, a.z + b.z); }
-static RefVec3 v_sub(RefVec3 a, RefVec3 b) { return vec3(a.x - b.x, a.y - b.y, a.z - b.z); }
-static RefVec3 v_scale(RefVec3 a, double s) { return vec3(a.x * s, a.y * s, a.z * s); }
-static double v_dot(RefVec3 a, RefVec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-static double v_len(RefVec3 a) { return sqrt(v_dot(a, a)); }
-
 static RefVec3 v_normalize(RefVec3 a)
 {
-    double l = v_len(a);
-    return l > 0.0 ? v_scale(a, 1.0 / l) : a;
+    double l = len(a);
+    return l > 0.0 ? mul(a, 1.0 / l) : a;
 }
 
 static RefHit ref_miss(void)
@@ -50,7 +41,7 @@ static RefHit ref_miss(void)
     RefHit h;
     h.hit = 0;
     h.t = INFINITY;
-    h.n = vec3(0.0, 0.0, 0.0);
+    h.n = vv(0.0, 0.0, 0.0);
     h.part = -1;
     return h;
 }
@@ -63,8 +54,8 @@ static void onb(RefVec3 n, RefVec3 *b1, RefVec3 *b2)
     double sign = copysign(1.0, n.z);
     double a = -1.0 / (sign + n.z);
     double b = n.x * n.y * a;
-    *b1 = vec3(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
-    *b2 = vec3(b, sign + n.y * n.y * a, -n.y);
+    *b1 = vv(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
+    *b2 = vv(b, sign + n.y * n.y * a, -n.y);
 }
 
 /* ---- quadratic -------------------------------------------------------------------------- */
@@ -105,31 +96,31 @@ typedef struct {
 
 static int axis_frame(RefVec3 from, RefVec3 to, AxisFrame *f)
 {
-    RefVec3 ax = v_sub(to, from);
-    double h = v_len(ax);
+    RefVec3 ax = sub(to, from);
+    double h = len(ax);
     if (!(h > 0.0) || !isfinite(h))
         return 0;
     f->base = from;
     f->h = h;
-    f->w = v_scale(ax, 1.0 / h);
+    f->w = mul(ax, 1.0 / h);
     onb(f->w, &f->u, &f->v);
     return 1;
 }
 
 static RefVec3 frame_point(const AxisFrame *f, RefVec3 p)
 {
-    RefVec3 q = v_sub(p, f->base);
-    return vec3(v_dot(q, f->u), v_dot(q, f->v), v_dot(q, f->w));
+    RefVec3 q = sub(p, f->base);
+    return vv(dot(q, f->u), dot(q, f->v), dot(q, f->w));
 }
 
 static RefVec3 frame_dir(const AxisFrame *f, RefVec3 d)
 {
-    return vec3(v_dot(d, f->u), v_dot(d, f->v), v_dot(d, f->w));
+    return vv(dot(d, f->u), dot(d, f->v), dot(d, f->w));
 }
 
 static RefVec3 frame_to_world(const AxisFrame *f, RefVec3 n)
 {
-    return v_add(v_add(v_scale(f->u, n.x), v_scale(f->v, n.y)), v_scale(f->w, n.z));
+    return add(add(mul(f->u, n.x), mul(f->v, n.y)), mul(f->w, n.z));
 }
 
 #ifndef REF_RIM_SLACK
@@ -145,7 +136,7 @@ static RefVec3 frame_to_world(const AxisFrame *f, RefVec3 n)
  * magnitude counts as touching it (its edge distance says so). */
 static double rim_slack(RefVec3 lo, RefVec3 ld, double t, double extent)
 {
-    return REF_RIM_SLACK * DBL_EPSILON * (v_len(lo) + fabs(t) * v_len(ld) + extent);
+    return REF_RIM_SLACK * DBL_EPSILON * (len(lo) + fabs(t) * len(ld) + extent);
 }
 
 /* Nearest candidate so far, in the axis frame. */
@@ -183,7 +174,7 @@ static void frame_caps(RefVec3 o, RefVec3 d, double tmin, double h, double r0, d
             continue;
         double x = o.x + t * d.x, y = o.y + t * d.y;
         if (hypot(x, y) <= rc + rim_slack(o, d, t, rc))
-            consider(best, t, tmin, end + 1, vec3(0.0, 0.0, end ? 1.0 : -1.0));
+            consider(best, t, tmin, end + 1, vv(0.0, 0.0, end ? 1.0 : -1.0));
     }
 }
 
@@ -203,19 +194,19 @@ static RefHit finish(const AxisFrame *f, const Nearest *best)
 
 RefHit ref_sphere(RefVec3 o, RefVec3 d, double tmin, RefVec3 center, double radius)
 {
-    double a = v_dot(d, d);
+    double a = dot(d, d);
     if (!(radius > 0.0) || !(a > 0.0) || !isfinite(a))
         return ref_miss();
     /* Haines et al., Ray Tracing Gems ch. 7: with f = o - c and d^ = d/|d|, the discriminant
      * b'^2 - ac equals a (r^2 - |f - (f.d^)d^|^2); the perpendicular offset is computed directly,
      * so no large |f|^2 terms cancel for distant origins. Both differences of squares are
      * factored, (r - l)(r + l), to keep their relative accuracy near tangency / the surface. */
-    RefVec3 f = v_sub(o, center);
-    double bh = v_dot(f, d);
-    RefVec3 dh = v_scale(d, 1.0 / sqrt(a));
-    double lp = v_len(v_sub(f, v_scale(dh, v_dot(f, dh))));
+    RefVec3 f = sub(o, center);
+    double bh = dot(f, d);
+    RefVec3 dh = mul(d, 1.0 / sqrt(a));
+    double lp = len(sub(f, mul(dh, dot(f, dh))));
     double disc = a * ((radius - lp) * (radius + lp));
-    double lf = v_len(f);
+    double lf = len(f);
     double c = (lf - radius) * (lf + radius);
     double roots[2];
     int nr = solve_quadratic(a, bh, c, disc, roots);
@@ -228,24 +219,24 @@ RefHit ref_sphere(RefVec3 o, RefVec3 d, double tmin, RefVec3 center, double radi
     RefHit h;
     h.hit = 1;
     h.t = best;
-    h.n = v_normalize(v_add(f, v_scale(d, best))); /* hit point relative to the centre */
+    h.n = v_normalize(add(f, mul(d, best))); /* hit point relative to the centre */
     h.part = 0;
     return h;
 }
 
 RefHit ref_plane(RefVec3 o, RefVec3 d, double tmin, RefVec3 point, RefVec3 normal)
 {
-    double nl = v_len(normal);
-    double denom = v_dot(d, normal);
+    double nl = len(normal);
+    double denom = dot(d, normal);
     if (!(nl > 0.0) || denom == 0.0)
         return ref_miss();
-    double t = v_dot(v_sub(point, o), normal) / denom;
+    double t = dot(sub(point, o), normal) / denom;
     if (!(t > tmin) || !isfinite(t))
         return ref_miss();
     RefHit h;
     h.hit = 1;
     h.t = t;
-    h.n = v_scale(normal, 1.0 / nl); /* two-sided surface: report the given normal */
+    h.n = mul(normal, 1.0 / nl); /* two-sided surface: report the given normal */
     h.part = 0;
     return h;
 }
@@ -280,7 +271,7 @@ RefHit ref_cylinder(RefVec3 o, RefVec3 d, double tmin, RefVec3 from, RefVec3 to,
             continue;
         double x = lo.x + t * ld.x, y = lo.y + t * ld.y;
         double rho = hypot(x, y); /* ~ radius > 0 on the trunk */
-        RefVec3 n = rho > 0.0 ? vec3(x / rho, y / rho, 0.0) : vec3(1.0, 0.0, 0.0);
+        RefVec3 n = rho > 0.0 ? vv(x / rho, y / rho, 0.0) : vv(1.0, 0.0, 0.0);
         consider(&best, t, tmin, 0, n);
     }
     frame_caps(lo, ld, tmin, f.h, radius, radius, &best);
@@ -342,12 +333,12 @@ RefHit ref_frustum(RefVec3 o, RefVec3 d, double tmin, RefVec3 from, RefVec3 to, 
         RefVec3 n;
         if (rho > zs) {
             /* Gradient of rho - r(z): (x/rho, y/rho, -k), outward and tilted by the slope. */
-            n = vec3(x / rho * nk, y / rho * nk, -k * nk);
+            n = vv(x / rho * nk, y / rho * nk, -k * nk);
         } else {
             /* At an apex (to within the rounding slack) the surface has no tangent plane and
              * the radial direction is noise: report the axis direction pointing away from the
              * base (the mean of the normals around the apex), never NaN. */
-            n = vec3(0.0, 0.0, z > 0.5 * h ? 1.0 : -1.0);
+            n = vv(0.0, 0.0, z > 0.5 * h ? 1.0 : -1.0);
         }
         consider(&best, t, tmin, 0, n);
     }
@@ -375,13 +366,13 @@ RefHit ref_frustum(RefVec3 o, RefVec3 d, double tmin, RefVec3 from, RefVec3 to, 
 
 double ref_edge_distance_sphere(RefVec3 o, RefVec3 d, RefVec3 center, double radius)
 {
-    double dl = v_len(d);
+    double dl = len(d);
     if (!(radius > 0.0) || !(dl > 0.0))
         return INFINITY;
-    RefVec3 dh = v_scale(d, 1.0 / dl);
-    RefVec3 f = v_sub(o, center);
-    double p = v_dot(f, dh);                        /* origin's coordinate along d, centre at 0 */
-    double rho = v_len(v_sub(f, v_scale(dh, p)));   /* perpendicular offset: the variable moved */
+    RefVec3 dh = mul(d, 1.0 / dl);
+    RefVec3 f = sub(o, center);
+    double p = dot(f, dh);                        /* origin's coordinate along d, centre at 0 */
+    double rho = len(sub(f, mul(dh, p)));   /* perpendicular offset: the variable moved */
     double flip;
     if (p < 0.0) {
         /* Centre ahead: hit iff rho <= r (an inside origin has rho < r as well). */
@@ -390,7 +381,7 @@ double ref_edge_distance_sphere(RefVec3 o, RefVec3 d, RefVec3 center, double rad
         /* Centre beside/behind: only the cap ahead of the origin's plane counts, whose outline
          * is the circle of radius s = sqrt(r^2 - p^2); |rho - s| = |rho^2 + p^2 - r^2|/(rho + s). */
         double s = sqrt((radius - p) * (radius + p));
-        double lf = v_len(f);
+        double lf = len(f);
         flip = fabs((lf - radius) * (lf + radius)) / (rho + s);
     } else {
         return INFINITY; /* the whole sphere is at or behind the origin's plane */
@@ -408,15 +399,15 @@ typedef struct {
  * maximum of the supports, and a disc's is c.u + r |u - (u.w)w|. *arg gets a maximiser. */
 static double solid_support(const SolidFrustum *k, RefVec3 u, RefVec3 *arg)
 {
-    RefVec3 up = v_sub(u, v_scale(k->w, v_dot(u, k->w)));
-    double lup = v_len(up);
+    RefVec3 up = sub(u, mul(k->w, dot(u, k->w)));
+    double lup = len(up);
     double best = -INFINITY;
     for (int i = 0; i < 2; i++) {
-        double s = v_dot(k->c[i], u) + k->r[i] * lup;
+        double s = dot(k->c[i], u) + k->r[i] * lup;
         if (s > best) {
             best = s;
             if (arg)
-                *arg = lup > 0.0 ? v_add(k->c[i], v_scale(up, k->r[i] / lup)) : k->c[i];
+                *arg = lup > 0.0 ? add(k->c[i], mul(up, k->r[i] / lup)) : k->c[i];
         }
     }
     return best;
@@ -500,16 +491,16 @@ static double clipped_support(const FlipCtx *c, RefVec3 e)
 {
     RefVec3 arg;
     double h0 = solid_support(c->k, e, &arg);
-    if (!c->clipped || v_dot(arg, c->dh) >= 0.0)
+    if (!c->clipped || dot(arg, c->dh) >= 0.0)
         return h0;
     const SolidFrustum *k = c->k;
-    RefVec3 ep = v_sub(e, v_scale(k->w, v_dot(e, k->w)));
-    RefVec3 dp = v_sub(c->dh, v_scale(k->w, v_dot(c->dh, k->w)));
-    double A = v_dot(ep, ep), B = v_dot(ep, dp), C = v_dot(dp, dp);
+    RefVec3 ep = sub(e, mul(k->w, dot(e, k->w)));
+    RefVec3 dp = sub(c->dh, mul(k->w, dot(c->dh, k->w)));
+    double A = dot(ep, ep), B = dot(ep, dp), C = dot(dp, dp);
     double al[2], be[2];
     for (int i = 0; i < 2; i++) {
-        al[i] = v_dot(k->c[i], e);
-        be[i] = v_dot(k->c[i], c->dh);
+        al[i] = dot(k->c[i], e);
+        be[i] = dot(k->c[i], c->dh);
     }
     double cand[6];
     int nc = 0;
@@ -525,7 +516,7 @@ static double clipped_support(const FlipCtx *c, RefVec3 e)
         double lam = cand[j];
         if (!(lam > 0.0) || !isfinite(lam))
             continue;
-        double sq = v_len(v_add(ep, v_scale(dp, lam)));
+        double sq = len(add(ep, mul(dp, lam)));
         double g0 = al[0] + be[0] * lam + k->r[0] * sq;
         double g1 = al[1] + be[1] * lam + k->r[1] * sq;
         double phi = g0 > g1 ? g0 : g1;
@@ -538,7 +529,7 @@ static double clipped_support(const FlipCtx *c, RefVec3 e)
 static double theta_fn(void *vctx, double th)
 {
     const FlipCtx *c = vctx;
-    RefVec3 e = v_add(v_scale(c->e1, cos(th)), v_scale(c->e2, sin(th)));
+    RefVec3 e = add(mul(c->e1, cos(th)), mul(c->e2, sin(th)));
     return clipped_support(c, e);
 }
 
@@ -551,15 +542,15 @@ static double theta_fn(void *vctx, double th)
  * neighbouring intervals. */
 static double solid_flip_distance(const SolidFrustum *k, RefVec3 d)
 {
-    double dl = v_len(d);
+    double dl = len(d);
     if (!(dl > 0.0) || !isfinite(dl))
         return INFINITY;
     FlipCtx c;
     c.k = k;
-    c.dh = v_scale(d, 1.0 / dl);
+    c.dh = mul(d, 1.0 / dl);
     if (!(solid_support(k, c.dh, NULL) > 0.0))
         return INFINITY; /* nothing of K lies ahead of the origin's plane */
-    c.clipped = solid_support(k, v_scale(c.dh, -1.0), NULL) > 0.0;
+    c.clipped = solid_support(k, mul(c.dh, -1.0), NULL) > 0.0;
     onb(c.dh, &c.e1, &c.e2);
 
     double hv[FLIP_SAMPLES];
@@ -598,8 +589,8 @@ double ref_edge_distance_frustum(RefVec3 o, RefVec3 d, RefVec3 from, RefVec3 to,
         !isfinite(r_from) || !isfinite(r_to) || !axis_frame(from, to, &f))
         return INFINITY; /* not a primitive: never hit */
     SolidFrustum k;
-    k.c[0] = v_sub(from, o);
-    k.c[1] = v_sub(to, o);
+    k.c[0] = sub(from, o);
+    k.c[1] = sub(to, o);
     k.r[0] = r_from;
     k.r[1] = r_to;
     k.w = f.w;
@@ -624,7 +615,7 @@ static double rim_distance(RefHit hit, RefVec3 o, RefVec3 d, RefVec3 from, RefVe
     AxisFrame f;
     if (!hit.hit || !axis_frame(from, to, &f))
         return INFINITY;
-    RefVec3 p = frame_point(&f, v_add(o, v_scale(d, hit.t)));
+    RefVec3 p = frame_point(&f, add(o, mul(d, hit.t)));
     double rho = hypot(p.x, p.y);
     double d0 = hypot(rho - r_from, p.z);
     double d1 = hypot(rho - r_to, p.z - f.h);

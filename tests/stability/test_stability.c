@@ -12,6 +12,7 @@
 #include "cl_device.h"
 #include "harness.h"
 #include "probe.h"
+#include "random.h"
 #include "reference/intersect_ref.h"
 #include "scene.h"
 #include "util.h"
@@ -34,25 +35,6 @@ static void failed_row(const char *name, const char *asserted)
 {
     ++renders_failed;
     row(name, asserted, "the render failed", 0);
-}
-
-static double relmse(const SnImage *a, const SnImage *b)
-{
-    double s = 0;
-    long n = (long)a->width * a->height * 3;
-    for (long i = 0; i < n; ++i) {
-        double d = a->rgb[i] - b->rgb[i];
-        s += d * d / (b->rgb[i] * b->rgb[i] + 1e-4);
-    }
-    return s / n;
-}
-
-static double image_mean(const SnImage *a)
-{
-    double s = 0;
-    long n = (long)a->width * a->height * 3;
-    for (long i = 0; i < n; ++i) s += a->rgb[i];
-    return s / n;
 }
 
 /* --- 1. scale invariance ------------------------------------------------------------------ */
@@ -125,7 +107,7 @@ static void case_scale(void)
     static const char *const asserted = "relMSE to scale 1 (same seed) below the noise floor; mean within 1%";
     int have_base = !render_counted(all_features_scene(id, 48, 36, 64, 3), &o, &base, &g_nonfinite);
     int have_other = have_base && !render_counted(all_features_scene(id, 48, 36, 64, 4), &o, &other, &g_nonfinite);
-    double floor = have_other ? relmse(&other, &base) : 0;
+    double floor = have_other ? th_relmse(&other, &base) : 0;
     const struct { const char *name; Xf x; } v[] = {
         {"scale 1e-4", {1e-4, {0, 0, 0}}},
         {"scale 1e4", {1e4, {0, 0, 0}}},
@@ -138,7 +120,7 @@ static void case_scale(void)
             failed_row(name, asserted);
             continue;
         }
-        double e = relmse(&scaled, &base), mr = image_mean(&scaled) / image_mean(&base);
+        double e = th_relmse(&scaled, &base), mr = th_image_mean(&scaled) / th_image_mean(&base);
         snprintf(m, sizeof m, "relMSE %.3g vs noise floor %.3g; mean ratio %.4f", e, floor, mr);
         row(name, asserted, m, e < floor && fabs(mr - 1) < 0.01);
         sn_image_free(&scaled);
@@ -171,10 +153,7 @@ static void case_smallpt_planes(const char *scenes)
     char path[1024];
     snprintf(path, sizeof path, "%s/smallpt.json", scenes);
     char *text = read_text(path);
-    if (!text) {
-        CHECK(0, "cannot read %s", path);
-        return;
-    }
+    REQUIRE(text, "cannot read %s", path);
     size_t cap = strlen(text) + 4096;
     char *planes = calloc(1, cap);
     strcpy(planes, text);
@@ -208,8 +187,8 @@ static void case_smallpt_planes(const char *scenes)
     static const char *const name = "2. smallpt: walls of radius-1e5 spheres vs planes",
                              *const asserted = "same image within the noise floor, mean within 1%";
     if (ok) {
-        double e = relmse(&pl, &sph), floor = relmse(&sph2, &sph);
-        double mr = image_mean(&pl) / image_mean(&sph);
+        double e = th_relmse(&pl, &sph), floor = th_relmse(&sph2, &sph);
+        double mr = th_image_mean(&pl) / th_image_mean(&sph);
         char m[160];
         snprintf(m, sizeof m, "relMSE %.3g vs noise floor %.3g; mean ratio %.4f", e, floor, mr);
         row(name, asserted, m, e < floor && fabs(mr - 1) < 0.01);
@@ -246,13 +225,7 @@ static SnScene one_object(int type, const double a[3], const double b[3], double
 }
 
 static uint64_t rng_state = 0x2545F4914F6CDD1Dull;
-static double urand(void)
-{
-    rng_state ^= rng_state << 13;
-    rng_state ^= rng_state >> 7;
-    rng_state ^= rng_state << 17;
-    return (double)(rng_state >> 11) * 0x1.0p-53;
-}
+static double urand(void) { return (double)(th_xorshift(&rng_state) >> 11) * 0x1.0p-53; }
 
 /* Rays from an origin o towards random points of a box around the object; hit/miss of the float
  * kernel vs the reference given the same float-rounded ray. Disagreements are allowed only for
@@ -498,7 +471,7 @@ static void case_cameras(void)
         " \"materials\": {\"m\": {\"type\": \"diffuse\", \"color\": [0.5, 0.5, 0.5], \"emission\": [1, 1, 1]}},"
         " \"objects\": [{\"type\": \"sphere\", \"center\": [0, 0, 0], \"radius\": 2, \"material\": \"m\"}]}";
     if (!render_counted(inside, &o, &img, &g_nonfinite)) {
-        double mean = image_mean(&img), expect = 2.0 * (1 - pow(0.5, 65));
+        double mean = th_image_mean(&img), expect = 2.0 * (1 - pow(0.5, 65));
         char m[96];
         snprintf(m, sizeof m, "mean %.5f (expected %.5f)", mean, expect);
         row("10. camera inside an emissive diffuse sphere (albedo 0.5, emission 1)", "mean radiance 1/(1-0.5) = 2 "
@@ -671,7 +644,7 @@ static void case_sizes(const char *snell, int side)
     }
     /* side x side (8192) through the binary, for its own --stats memory report */
     if (snell) {
-        const char *scene = th_temp_file(furnace_scene_for_size(), ".json");
+        const char *scene = th_temp_file(furnace_scene_for_size());
         char cmd[2048];
         snprintf(cmd, sizeof cmd, "%s render %s -q --stats --width %d --height %d --spp 1 -o /tmp/snell-stab-8k-%d.exr"
                  " 2>&1", snell, scene, side, side, (int)getpid());
@@ -760,23 +733,15 @@ int main(int argc, char **argv)
                         "SNELL_WITHOUT_STDERR\n");
         return 2;
     }
-    SnCl cl;
-    char err[512];
-    if (sn_cl_open(0, &cl, err, sizeof err)) {
-        fprintf(stderr, "%s\n", err);
-        return 3;
-    }
     case_scale();
     case_smallpt_planes(argv[1]);
-    case_thin_far(&cl);
-    case_reintersection(&cl);
+    case_thin_far(th_cl());
+    case_reintersection(th_cl());
     case_furnaces();
     case_cameras();
-    case_directions(&cl);
+    case_directions(th_cl());
     case_extremes();
     case_sizes(argc > 2 ? argv[2] : NULL, 8192);
     total_row();
-    sn_cl_close(&cl);
-    if (th_failures) fprintf(stderr, "%d check(s) failed\n", th_failures);
-    return th_failures ? 1 : 0;
+    return th_exit_status();
 }
