@@ -3,25 +3,7 @@
 # user meets them: resumable references (a resumed reference equals a one-shot one), refusals with
 # one-line messages, and converge on a tiny scene with a fixed seed: its CSV's error falls, the
 # log-log slope of RMSE against spp lies in [-0.65, -0.35], and a rerun gives the same numbers.
-set -u
-snell=$(realpath "$1") probe=$(realpath "$2")
-work=$(mktemp -d /tmp/snell-analysis-XXXXXX)
-trap 'rm -rf "$work"' EXIT
-cd "$work" || exit 1
-fails=0 passes=0
-fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
-pass() { passes=$((passes + 1)); }
-# check NAME WANT_RC GREP_PATTERN COMMAND... : exit status and a pattern in stdout+stderr
-check() {
-    local name=$1 want=$2 pat=$3
-    shift 3
-    "$@" > out.txt 2> err.txt
-    local rc=$?
-    if [ $rc -ne "$want" ]; then fail "$name: exit $rc, expected $want: $(head -c 600 err.txt)"; return; fi
-    if [ -n "$pat" ] && ! grep -q -- "$pat" out.txt err.txt; then fail "$name: no '$pat' in: $(head -c 600 err.txt out.txt)"; return; fi
-    pass
-}
-spp_of() { "$probe" "$1" 2> /dev/null | sed -n 's/.*spp=\([0-9]*\) .*/\1/p'; }
+. "$(dirname "$0")/preamble.sh"
 
 # Lit mostly by the sky (the background) and a dim emitter: light-tailed sample values, so RMSE
 # falls smoothly and the slope at 256 spp is close to -1/2 (measured -0.499, r^2 0.999).
@@ -91,7 +73,7 @@ ls r0.exr* d.exr c-float.csv > /dev/null 2>&1 && fail "refused commands wrote: $
 check "reference 8" 0 "reference 8 spp" "$snell" reference tiny.json --spp 8 -o r.exr
 "$probe" r.exr | grep -q "width=32 height=24 spp=8 seed=7 .*precision=double" && pass || fail "r.exr header: $("$probe" r.exr)"
 check "reference resume" 0 "added 16 to 8" "$snell" reference tiny.json --spp 24 -o r.exr
-[ "$(spp_of r.exr)" = 24 ] && pass || fail "resumed spp: $(spp_of r.exr)"
+[ "$(field r.exr spp)" = 24 ] && pass || fail "resumed spp: $(field r.exr spp)"
 check "reference one-shot" 0 "" "$snell" reference tiny.json --spp 24 -o once.exr -q
 # the same samples either way: equal up to float rounding of the stored means
 check "resumed equals one-shot" 0 "" "$snell" compare r.exr once.exr --threshold 1e-6
@@ -110,7 +92,7 @@ cp r.exr r-copy.exr
 check "resume from a file with another spp" 0 "added 8 to 24" "$snell" reference tiny99.json --spp 32 -o r-copy.exr
 echo "not an image" > text.exr
 check "resume non-EXR" 1 "not an OpenEXR file" "$snell" reference tiny.json --spp 8 -o text.exr
-[ "$(spp_of r.exr)" = 24 ] && pass || fail "a refusal changed r.exr: spp $(spp_of r.exr)"
+[ "$(field r.exr spp)" = 24 ] && pass || fail "a refusal changed r.exr: spp $(field r.exr spp)"
 wc -l < err.txt | grep -qx 1 && pass || fail "refusal is not one line: $(cat err.txt)"
 check "reference unwritable" 1 "cannot write /nonexistent-dir/r.exr" "$snell" reference tiny.json --spp 8 -o /nonexistent-dir/r.exr
 
@@ -119,17 +101,17 @@ check "reference unwritable" 1 "cannot write /nonexistent-dir/r.exr" "$snell" re
 sleep 2
 kill -INT $pid
 wait $pid; rc=$?
-got=$(spp_of int.exr)
+got=$(field int.exr spp)
 if [ $rc -eq 130 ] && [ "${got:-0}" -gt 0 ] && [ "${got:-0}" -lt 100000000 ]; then pass; else fail "SIGINT: exit $rc, spp ${got:-none}"; fi
 check "resume after SIGINT" 0 "" "$snell" reference tiny.json --spp $((${got:-0} + 5)) --width 64 --height 48 -o int.exr -q
-[ "$(spp_of int.exr)" = $((${got:-0} + 5)) ] && pass || fail "resumed after SIGINT: spp $(spp_of int.exr)"
+[ "$(field int.exr spp)" = $((${got:-0} + 5)) ] && pass || fail "resumed after SIGINT: spp $(field int.exr spp)"
 # SIGTERM (a batch scheduler's stop) saves it the same way: exit 143, and it resumes
-before=$(spp_of int.exr)
+before=$(field int.exr spp)
 "$snell" reference tiny.json --spp 100000000 --width 64 --height 48 -o int.exr -q 2> err.txt & pid=$!
 sleep 2
 kill -TERM $pid
 wait $pid; rc=$?
-got=$(spp_of int.exr)
+got=$(field int.exr spp)
 if [ $rc -eq 143 ] && [ "${got:-0}" -gt "${before:-0}" ] && grep -q "^snell: interrupted (SIGTERM): finishing the pass in flight, then writing int.exr, still resumable" err.txt; then
     pass
 else
@@ -186,5 +168,4 @@ check "converge --compare-precision" 0 "fit (double)" "$snell" converge tiny.jso
 [ -s p-float.csv ] && [ -s p-double.csv ] && [ -s p.png ] && pass || fail "compare-precision outputs: $(ls)"
 ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left behind: $(ls)" || pass
 
-echo "$passes passed, $fails failed"
-[ $fails -eq 0 ]
+finish

@@ -4,15 +4,10 @@
 # render writes its EXR and PNG; signals save the image so far and exit 128 + the signal; what can
 # fail late (memory, disk) is found before the render. SANITIZED (1 under ASan, whose shadow
 # memory a ulimit -v cannot hold) skips the memory-limit cases.
-set -u
-snell=$(realpath "$1") probe=$(realpath "$2") scenes=$(realpath "$3") sanitized=${4:-0}
-work=$(mktemp -d /tmp/snell-cli-XXXXXX)
+scenes=$(realpath "$3") sanitized=${4:-0}
+. "$(dirname "$0")/preamble.sh"
 mounts=()
-trap 'for m in "${mounts[@]}"; do umount "$m"; done; rm -rf "$work"' EXIT
-cd "$work" || exit 1
-fails=0 passes=0
-fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
-pass() { passes=$((passes + 1)); }
+cleanup() { for m in "${mounts[@]}"; do umount "$m"; done; }
 
 # A valid scene, then variants with one thing wrong.
 base='{"camera": {"position": [0, 0, 4], "look_at": [0, 0, 0], "fov": 40},
@@ -402,5 +397,4 @@ case "$opts" in *SN_HAS_SPHERE*SN_HAS_DIFFUSE*) ;; *) ok=0 ;; esac
 if [ $rc -eq 0 ] && [ $ok -eq 1 ]; then pass; else fail "snell info: $(cat info.txt)"; fi
 "$snell" info spheres.json --no-specialize | grep -q "^left out: nothing" && pass || fail "info --no-specialize leaves something out"
 
-echo "$passes passed, $fails failed"
-[ $fails -eq 0 ]
+finish

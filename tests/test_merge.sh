@@ -4,31 +4,8 @@
 # samples gives (up to float rounding of the stored means), in any order and with gaps filled
 # later; `snell merge` refuses other scenes, sizes, seeds, precisions and overlapping samples
 # with one-line messages naming the file, exit 1, and no output.
-set -u
-snell=$(realpath "$1") probe=$(realpath "$2") scenes=$(realpath "$3")
-work=$(mktemp -d /tmp/snell-merge-XXXXXX)
-trap 'rm -rf "$work"' EXIT
-cd "$work" || exit 1
-fails=0 passes=0
-fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
-pass() { passes=$((passes + 1)); }
-# check NAME WANT_RC GREP_PATTERN COMMAND... : exit status and a pattern in stdout+stderr
-check() {
-    local name=$1 want=$2 pat=$3
-    shift 3
-    "$@" > out.txt 2> err.txt
-    local rc=$?
-    if [ $rc -ne "$want" ]; then fail "$name: exit $rc, expected $want: $(head -c 600 err.txt)"; return; fi
-    if [ -n "$pat" ] && ! grep -q -- "$pat" out.txt err.txt; then fail "$name: no '$pat' in: $(head -c 600 err.txt out.txt)"; return; fi
-    pass
-}
-max_abs() { "$snell" compare "$1" "$2" --json | sed -n 's/^  "max_abs": \(.*\),$/\1/p'; }
-# within A B LIMIT: max |A - B| <= LIMIT; prints the figure
-within() {
-    local d; d=$(max_abs "$1" "$2")
-    echo "max |$1 - $2| = ${d:-?}"
-    if awk -v d="${d:-1}" -v l="$3" 'BEGIN { exit !(d <= l) }'; then pass; else fail "$1 vs $2: max_abs ${d:-?} > $3"; fi
-}
+scenes=$(realpath "$3")
+. "$(dirname "$0")/preamble.sh"
 
 scene="$scenes/cornell.json"
 r() { "$snell" render "$scene" -q --width 24 --height 18 "$@"; }
@@ -152,5 +129,4 @@ check "merge bad option" 2 "unknown" "$snell" merge --bogus a.exr -o x.exr
 check "offset too large" 2 "would pass sample index 2^32 - 1" "$snell" render "$scene" -q --spp 8 --sample-offset 4294967290
 check "offset not a number" 2 "sample-offset" "$snell" render "$scene" -q --spp 8 --sample-offset -1
 
-echo "$passes passed, $fails failed"
-[ $fails -eq 0 ]
+finish

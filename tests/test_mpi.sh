@@ -6,8 +6,8 @@
 # with a message from rank 0 and no image; Ctrl-C saves the image so far. Runs as root in CI, so
 # Open MPI is told that is intended; --oversubscribe lets 3 ranks share 2 cores. "quick" (the
 # ASan build, several times slower) keeps the equality, merge and no-device checks only.
-set -u
-snell=$(realpath "$1") probe=$(realpath "$2") scenes=$(realpath "$3") mpiexec=$4 quick=${5:-}
+scenes=$(realpath "$3") mpiexec=$4 quick=${5:-}
+. "$(dirname "$0")/preamble.sh"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 # One machine: no ssh needed to start ranks (CI images may have none), no InfiniBand/network
 # probing, shared memory between the ranks (without CMA, which containers often forbid).
@@ -16,20 +16,7 @@ export OMPI_MCA_plm=isolated OMPI_MCA_btl=self,vader OMPI_MCA_btl_vader_single_c
 # neither name nor suppress what they keep (frames in "<unknown module>"); leak checking is off
 # for the ranks, every other ASan/UBSan check stays on. No effect on an uninstrumented build.
 export ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0"
-work=$(mktemp -d /tmp/snell-mpi-XXXXXX)
-trap 'rm -rf "$work"' EXIT
-cd "$work" || exit 1
-fails=0 passes=0
-fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
-pass() { passes=$((passes + 1)); }
 mpi() { local np=$1; shift; timeout 60 "$mpiexec" --oversubscribe -np "$np" "$@"; }
-max_abs() { "$snell" compare "$1" "$2" --json | sed -n 's/^  "max_abs": \(.*\),$/\1/p'; }
-within() { # A B LIMIT: max |A - B| <= LIMIT; prints the figure
-    local d; d=$(max_abs "$1" "$2")
-    echo "max |$1 - $2| = ${d:-?}"
-    if awk -v d="${d:-1}" -v l="$3" 'BEGIN { exit !(d <= l) }'; then pass; else fail "$1 vs $2: max_abs ${d:-?} > $3"; fi
-}
-field() { "$probe" "$1" 2> /dev/null | sed -n "s/.* $2=\([^ ]*\).*/\1/p"; }
 
 scene="$scenes/cornell.json"
 opts=(-q --width 24 --height 18)
@@ -137,5 +124,4 @@ spp=$(field int.exr spp)
 [ "${spp:-0}" -gt 0 ] && [ "${spp:-0}" -lt 100000000 ] && pass || fail "Ctrl-C: spp ${spp:-none}: $(cat err.txt)"
 ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left: $(ls)" || pass
 
-echo "$passes passed, $fails failed"
-[ $fails -eq 0 ]
+finish

@@ -5,16 +5,8 @@
 # lit box, the glass sphere's caustic and SmallptGPU's glass-sphere box; the stop is deterministic
 # (the checks fall at fixed spp, whatever the launches); with --spp or --seconds, whichever first,
 # and the summary names the limit that stopped it.
-set -u
-snell=$(realpath "$1") probe=$(realpath "$2") scenes=$(realpath "$3")
-work=$(mktemp -d /tmp/snell-target-XXXXXX)
-trap 'rm -rf "$work"' EXIT
-cd "$work" || exit 1
-fails=0 passes=0
-fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
-pass() { passes=$((passes + 1)); }
-field() { "$probe" "$1" 2> /dev/null | sed -n "s/.* $2=\([^ ]*\).*/\1/p"; }
-relmse() { "$snell" compare "$1" "$2" --json | sed -n 's/^  "relmse": \(.*\),$/\1/p'; }
+scenes=$(realpath "$3")
+. "$(dirname "$0")/preamble.sh"
 size=(--width 48 --height 36)
 
 echo "| scene | E | spp at the stop | est. relMSE | true relMSE | true / E |"
@@ -27,7 +19,7 @@ for sc in cornell.json refraction.json bench/smallptgpu-cornell.json; do
         "$snell" render "$scenes/$sc" "${size[@]}" --target-error "$e" -o "t-$name-$e.exr" 2> err.txt
         grep -q "stopped by target error" err.txt || fail "$name E=$e: $(cat err.txt)"
         spp=$(field "t-$name-$e.exr" spp) est=$(field "t-$name-$e.exr" est_relmse)
-        t=$(relmse "t-$name-$e.exr" "ref-$name.exr")
+        t=$(metric "t-$name-$e.exr" "ref-$name.exr" relmse)
         read -r truth ratio <<< "$(awk -v t="${t:-0}" -v r="${ref_rel:-0}" -v e="$e" 'BEGIN { printf "%.4g %.3f", t - r, (t - r) / e }')"
         echo "| $name | $e | $spp | $est | $truth | $ratio |"
         awk -v q="$ratio" 'BEGIN { exit !(q >= 1 / 1.3 && q <= 1.3) }' && pass ||
@@ -40,7 +32,7 @@ done
 s="$scenes/cornell.json"
 "$snell" render "$s" -q "${size[@]}" --target-error 0.02 -o d1.exr
 "$snell" render "$s" -q "${size[@]}" --target-error 0.02 --samples-per-launch 3 -o d2.exr
-d=$("$snell" compare d1.exr d2.exr --json | sed -n 's/^  "max_abs": \(.*\),$/\1/p')
+d=$(metric d1.exr d2.exr max_abs)
 [ "$(field d1.exr spp)" = "$(field d2.exr spp)" ] && awk -v d="${d:-1}" 'BEGIN { exit !(d == 0) }' && pass ||
     fail "the stop depends on the launches: $(field d1.exr spp) vs $(field d2.exr spp) spp, max_abs $d"
 # whichever first, and the summary says which
@@ -54,5 +46,4 @@ grep -q "rendered 16 spp.*stopped by target error" err.txt && pass ||
 "$snell" render "$s" "${size[@]}" --target-error 0 -o w4.exr 2> err.txt
 [ $? -eq 2 ] && pass || fail "--target-error 0 accepted: $(cat err.txt)"
 
-echo "$passes passed, $fails failed"
-[ "$fails" -eq 0 ]
+finish
