@@ -2,6 +2,7 @@
 #include "harness.h"
 
 #include <dirent.h>
+#include <ftw.h>
 #include <math.h>
 #include <png.h>
 #include <stdlib.h>
@@ -40,6 +41,40 @@ SnCl *th_cl(void)
         opened = 1;
     }
     return &cl;
+}
+
+static char temp_dir[512];
+
+const char *th_temp_dir(const char *name)
+{
+    if (!temp_dir[0]) {
+        const char *base = getenv("TMPDIR");
+        snprintf(temp_dir, sizeof temp_dir, "%s/snell-%s-XXXXXX", base && *base ? base : "/tmp", name);
+        REQUIRE(mkdtemp(temp_dir), "cannot make a directory %s", temp_dir);
+    }
+    return temp_dir;
+}
+
+const char *th_path(const char *file)
+{
+    static char paths[32][1024];
+    static int next;
+    char *p = paths[next++ % 32];
+    snprintf(p, sizeof paths[0], "%s/%s", temp_dir, file);
+    return p;
+}
+
+static int remove_entry(const char *path, const struct stat *st, int flag, struct FTW *ftw)
+{
+    (void)st, (void)flag, (void)ftw;
+    return remove(path);
+}
+
+void th_remove_temp_dir(void)
+{
+    if (temp_dir[0] && nftw(temp_dir, remove_entry, 16, FTW_DEPTH | FTW_PHYS) != 0)
+        fprintf(stderr, "harness: cannot remove %s\n", temp_dir);
+    temp_dir[0] = 0;
 }
 
 int th_fail_renders;

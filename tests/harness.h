@@ -42,6 +42,12 @@ extern int th_fail_renders;
 
 /* Writes text to a fresh temporary file; returns its path (one of 16 static buffers, in turn). */
 const char *th_temp_file(const char *text);
+/* A fresh directory for the test's files, $TMPDIR/snell-NAME-XXXXXX (/tmp without TMPDIR), made
+ * once (REQUIRE); th_path(file) names a file in it (one of 32 static buffers, in turn);
+ * th_remove_temp_dir removes it and everything in it. */
+const char *th_temp_dir(const char *name);
+const char *th_path(const char *file);
+void th_remove_temp_dir(void);
 
 /* Calls fn(path, file name, user) for every *.json in dir, in the order of their names; returns
  * how many. A dir that cannot be read fails the test (REQUIRE). */

@@ -9,21 +9,11 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "check.h"
 #include "commands.h"
+#include "harness.h"
 #include "image.h"
 
-static char dir[256];
 static char out_text[65536], err_text[65536];
-
-static const char *path_of(const char *name)
-{
-    static char paths[32][512]; /* each call its own: the tests make fewer than 32 */
-    static int next;
-    char *p = paths[next++ % 32];
-    snprintf(p, 512, "%s/%s", dir, name);
-    return p;
-}
 
 static void slurp(const char *path, char *buf, size_t cap)
 {
@@ -41,8 +31,8 @@ static int run_compare(int argc, const char **args)
     for (int i = 0; i < argc; ++i) argv[i + 1] = (char *)args[i];
     static const char *o, *e;
     if (!o) {
-        o = path_of("stdout.txt");
-        e = path_of("stderr.txt");
+        o = th_path("stdout.txt");
+        e = th_path("stderr.txt");
     }
     fflush(stdout);
     fflush(stderr);
@@ -137,7 +127,7 @@ static const float k_b[6] = {0.5f, 0.5f, 0.5f, 0.25f, 0.75f, 0.25f};
 
 static void test_hand_computed(void)
 {
-    const char *a = path_of("a.exr"), *b = path_of("b.exr");
+    const char *a = th_path("a.exr"), *b = th_path("b.exr");
     write_exr(a, 2, 1, k_a);
     write_exr(b, 2, 1, k_b);
     const char *args[] = {"--json", a, b};
@@ -207,7 +197,7 @@ static void test_hand_computed(void)
     json_decref(o);
 
     /* --diff writes a PNG */
-    const char *png = path_of("diff.png");
+    const char *png = th_path("diff.png");
     const char *args6[] = {"--diff", png, a, b};
     rc = run_compare(4, args6);
     unsigned char magic[8] = {0};
@@ -229,7 +219,7 @@ static void test_nonfinite(void)
     memcpy(b, k_b, sizeof b);
     a[4] = NAN;
     b[2] = INFINITY;
-    const char *pa = path_of("na.exr"), *pb = path_of("nb.exr");
+    const char *pa = th_path("na.exr"), *pb = th_path("nb.exr");
     write_exr(pa, 2, 1, a);
     write_exr(pb, 2, 1, b);
     const char *args[] = {"--json", pa, pb};
@@ -273,7 +263,7 @@ static void test_nonfinite(void)
 
     /* nothing comparable: every value of A non-finite -> metrics null, threshold fails */
     float all_nan[6] = {NAN, NAN, NAN, NAN, NAN, NAN};
-    const char *pn = path_of("nan.exr");
+    const char *pn = th_path("nan.exr");
     write_exr(pn, 2, 1, all_nan);
     const char *args4[] = {"--json", pn, pb};
     rc = run_compare(3, args4);
@@ -290,7 +280,7 @@ static void test_nonfinite(void)
 
 static void test_errors(void)
 {
-    const char *a = path_of("a.exr"), *tall = path_of("tall.exr"), *y = path_of("y.exr");
+    const char *a = th_path("a.exr"), *tall = th_path("tall.exr"), *y = th_path("y.exr");
     float px[6] = {0};
     write_exr(tall, 1, 2, px);
     const char *args[] = {a, tall};
@@ -308,11 +298,11 @@ static void test_errors(void)
     } else {
         CHECK(0, "could not write the Y-only fixture");
     }
-    const char *missing = path_of("missing.exr");
+    const char *missing = th_path("missing.exr");
     const char *args3[] = {missing, a};
     rc = run_compare(2, args3);
     CHECK(rc == 1 && strstr(err_text, missing), "missing file: exit %d: %s", rc, err_text);
-    const char *txt = path_of("stdout.txt"); /* exists, not an EXR */
+    const char *txt = th_path("stdout.txt"); /* exists, not an EXR */
     const char *args4[] = {a, txt};
     rc = run_compare(2, args4);
     CHECK(rc == 1 && strstr(err_text, "not an OpenEXR file"), "text file: exit %d: %s", rc, err_text);
@@ -338,13 +328,10 @@ static void test_errors(void)
 
 int main(void)
 {
-    snprintf(dir, sizeof dir, "/tmp/snell-compare-%ld-XXXXXX", (long)getpid());
-    REQUIRE(mkdtemp(dir), "mkdtemp %s", dir);
+    th_temp_dir("compare");
     test_hand_computed();
     test_nonfinite();
     test_errors();
-    char cmd[300];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);
+    th_remove_temp_dir();
     return th_exit_status();
 }

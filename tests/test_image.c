@@ -20,7 +20,7 @@
 #include "image.h"
 #include "random.h"
 
-static char g_dir[512];
+static const char *g_dir;
 
 static void path_in_dir(char *out, size_t cap, const char *name)
 {
@@ -646,20 +646,6 @@ static void test_png(void)
 
 /* ---- driver ------------------------------------------------------------------------------- */
 
-static void remove_dir_contents(const char *dir)
-{
-    DIR *d = opendir(dir);
-    if (!d) return;
-    struct dirent *e;
-    char p[1024];
-    while ((e = readdir(d)) != NULL) {
-        if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0) continue;
-        snprintf(p, sizeof p, "%s/%s", dir, e->d_name);
-        if (unlink(p) != 0) rmdir(p);
-    }
-    closedir(d);
-}
-
 /* A 64x16 chunk (from a real render) whose zlib output is exactly as long as its packed pixels:
  * OpenEXR <= 3.4.7 would store the zlib bytes where readers expect raw ones (upstream #2306). */
 static void test_zip_equal_size_chunk(const char *fixture)
@@ -687,9 +673,7 @@ static void test_zip_equal_size_chunk(const char *fixture)
 
 int main(int argc, char **argv)
 {
-    const char *base = getenv("TMPDIR");
-    snprintf(g_dir, sizeof g_dir, "%s/snell_test_image_XXXXXX", base && *base ? base : "/tmp");
-    REQUIRE(mkdtemp(g_dir), "mkdtemp %s", g_dir);
+    g_dir = th_temp_dir("image");
 
     test_alloc();
     test_roundtrips();
@@ -707,7 +691,6 @@ int main(int argc, char **argv)
     test_png();
     if (argc > 1) test_zip_equal_size_chunk(argv[1]);
 
-    remove_dir_contents(g_dir);
-    rmdir(g_dir);
+    th_remove_temp_dir();
     return th_exit_status();
 }

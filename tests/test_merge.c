@@ -7,21 +7,10 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "check.h"
 #include "commands.h"
+#include "harness.h"
 #include "merge.h"
 #include "util.h"
-
-static char dir[256];
-
-static const char *path_of(const char *name)
-{
-    static char buf[8][512];
-    static int k;
-    k = (k + 1) % 8;
-    snprintf(buf[k], sizeof buf[k], "%s/%s", dir, name);
-    return buf[k];
-}
 
 static void test_ranges(void)
 {
@@ -141,7 +130,7 @@ static void write_part(const char *name, int w, int h, float v, const SnSampleRa
     m->seed = seed;
     m->seconds = 1.5;
     sn_meta_set_ranges(m, r, n);
-    CHECK(sn_exr_write(path_of(name), &img, m, err, sizeof err) == 0, "write %s: %s", name, err);
+    CHECK(sn_exr_write(th_path(name), &img, m, err, sizeof err) == 0, "write %s: %s", name, err);
     sn_image_free(&img);
     free(m);
 }
@@ -153,10 +142,10 @@ static int merge(const char *out, const char *a, const char *b, const char *c)
     argv[argc++] = "merge";
     argv[argc++] = "-q";
     argv[argc++] = "-o";
-    argv[argc++] = (char *)path_of(out);
-    argv[argc++] = (char *)path_of(a);
-    if (b) argv[argc++] = (char *)path_of(b);
-    if (c) argv[argc++] = (char *)path_of(c);
+    argv[argc++] = (char *)th_path(out);
+    argv[argc++] = (char *)th_path(a);
+    if (b) argv[argc++] = (char *)th_path(b);
+    if (c) argv[argc++] = (char *)th_path(c);
     argv[argc] = NULL;
     return sn_cmd_merge(argc, argv);
 }
@@ -168,7 +157,7 @@ static void test_header_ranges(void)
     SnImage img;
     SnImageMeta *m = calloc(1, sizeof *m);
     char err[512];
-    CHECK(sn_exr_read(path_of("ranges.exr"), &img, m, err, sizeof err) == 0, "read: %s", err);
+    CHECK(sn_exr_read(th_path("ranges.exr"), &img, m, err, sizeof err) == 0, "read: %s", err);
     CHECK(m->n_ranges == 3 && m->spp == 5 + 52 + 1 && m->sample_offset == 0, "read back: n %d spp %llu",
           m->n_ranges, (unsigned long long)m->spp);
     for (int i = 0; i < 3 && m->n_ranges == 3; ++i)
@@ -182,19 +171,19 @@ static void test_header_ranges(void)
     for (size_t i = 0; i < sizeof bad / sizeof *bad; ++i) {
         write_part("bad.exr", 3, 2, 0.5f, two, 2, 7, "s1", "float");
         size_t size = 0;
-        char *bytes = sn_read_file(path_of("bad.exr"), &size, err, sizeof err);
+        char *bytes = sn_read_file(th_path("bad.exr"), &size, err, sizeof err);
         char *at = NULL;
         for (size_t k = 0; bytes && k + 9 <= size; ++k)
             if (memcmp(bytes + k, "0+5 10+53", 9) == 0) at = bytes + k;
         CHECK(at != NULL, "attribute text not found in the file");
         if (at) {
             memcpy(at, bad[i], 9);
-            FILE *f = fopen(path_of("bad.exr"), "wb");
+            FILE *f = fopen(th_path("bad.exr"), "wb");
             CHECK(f && fwrite(bytes, 1, size, f) == size && fclose(f) == 0, "rewrite");
-            CHECK(sn_exr_read(path_of("bad.exr"), &img, m, err, sizeof err) == 0, "read '%s': %s", bad[i], err);
+            CHECK(sn_exr_read(th_path("bad.exr"), &img, m, err, sizeof err) == 0, "read '%s': %s", bad[i], err);
             CHECK(m->n_ranges == -1, "'%s' accepted: %d ranges", bad[i], m->n_ranges);
             sn_image_free(&img);
-            char *argv[] = {"merge", "-q", "-o", (char *)path_of("badout.exr"), (char *)path_of("bad.exr"), NULL};
+            char *argv[] = {"merge", "-q", "-o", (char *)th_path("badout.exr"), (char *)th_path("bad.exr"), NULL};
             CHECK(sn_cmd_merge(5, argv) == 1, "merge took a malformed header '%s'", bad[i]);
         }
         free(bytes);
@@ -202,7 +191,7 @@ static void test_header_ranges(void)
     free(m);
 }
 
-static int file_exists(const char *name) { return access(path_of(name), F_OK) == 0; }
+static int file_exists(const char *name) { return access(th_path(name), F_OK) == 0; }
 
 static void test_merge_command(void)
 {
@@ -214,7 +203,7 @@ static void test_merge_command(void)
     SnImage img;
     SnImageMeta *m = calloc(1, sizeof *m);
     char err[512];
-    CHECK(sn_exr_read(path_of("abc.exr"), &img, m, err, sizeof err) == 0, "read merged: %s", err);
+    CHECK(sn_exr_read(th_path("abc.exr"), &img, m, err, sizeof err) == 0, "read merged: %s", err);
     CHECK(m->spp == 24 && m->n_ranges == 2 && m->ranges[0].begin == 0 && m->ranges[0].end == 20 &&
               m->ranges[1].begin == 100 && m->ranges[1].end == 104 && m->seed == 7 && strcmp(m->scene, "s1") == 0,
           "merged header: spp %llu, %d ranges", (unsigned long long)m->spp, m->n_ranges);
@@ -233,7 +222,7 @@ static void test_merge_command(void)
     SnSampleRange d[1] = {{20, 100}};
     write_part("d.exr", 4, 3, 0.0f, d, 1, 7, "s1", "float");
     CHECK(merge("all.exr", "abc.exr", "d.exr", NULL) == 0, "merge again");
-    CHECK(sn_exr_read(path_of("all.exr"), &img, m, err, sizeof err) == 0 && m->n_ranges == 1 && m->spp == 104 &&
+    CHECK(sn_exr_read(th_path("all.exr"), &img, m, err, sizeof err) == 0 && m->n_ranges == 1 && m->spp == 104 &&
               m->ranges[0].end == 104, "one contiguous range 0..104: %d ranges", m->n_ranges);
     sn_image_free(&img);
 
@@ -252,7 +241,7 @@ static void test_merge_command(void)
     CHECK(merge("refused.exr", "a.exr", "a.exr", NULL) == 1, "a file with itself overlaps");
     SnImage plain;
     CHECK(sn_image_alloc(&plain, 4, 3) == 0, "alloc");
-    CHECK(sn_exr_write(path_of("plain.exr"), &plain, NULL, err, sizeof err) == 0, "write plain");
+    CHECK(sn_exr_write(th_path("plain.exr"), &plain, NULL, err, sizeof err) == 0, "write plain");
     sn_image_free(&plain);
     CHECK(merge("refused.exr", "plain.exr", "a.exr", NULL) == 1, "not a snell render");
     CHECK(!file_exists("refused.exr"), "a refusal wrote the output");
@@ -267,18 +256,18 @@ static void test_merge_command(void)
     old->seed = 7;
     old->spp = 80;
     old->sample_offset = 20; /* 20..100: the gap between abc.exr's ranges */
-    CHECK(sn_exr_write(path_of("legacy.exr"), &oldimg, old, err, sizeof err) == 0, "write legacy: %s", err);
+    CHECK(sn_exr_write(th_path("legacy.exr"), &oldimg, old, err, sizeof err) == 0, "write legacy: %s", err);
     sn_image_free(&oldimg);
-    CHECK(sn_exr_read(path_of("legacy.exr"), &img, m, err, sizeof err) == 0 && m->n_ranges == 0, "legacy header");
+    CHECK(sn_exr_read(th_path("legacy.exr"), &img, m, err, sizeof err) == 0 && m->n_ranges == 0, "legacy header");
     sn_image_free(&img);
     CHECK(merge("legacy-merged.exr", "abc.exr", "legacy.exr", NULL) == 0, "merge with a legacy file");
-    CHECK(sn_exr_read(path_of("legacy-merged.exr"), &img, m, err, sizeof err) == 0 && m->n_ranges == 1 &&
+    CHECK(sn_exr_read(th_path("legacy-merged.exr"), &img, m, err, sizeof err) == 0 && m->n_ranges == 1 &&
               m->spp == 104 && m->ranges[0].begin == 0 && m->ranges[0].end == 104,
           "legacy range joined: %d ranges, spp %llu", m->n_ranges, (unsigned long long)m->spp);
     sn_image_free(&img);
     old->sample_offset = 2; /* 2..82 overlaps 0..20 */
     CHECK(sn_image_alloc(&oldimg, 4, 3) == 0, "alloc");
-    CHECK(sn_exr_write(path_of("legacy2.exr"), &oldimg, old, err, sizeof err) == 0, "write legacy2: %s", err);
+    CHECK(sn_exr_write(th_path("legacy2.exr"), &oldimg, old, err, sizeof err) == 0, "write legacy2: %s", err);
     sn_image_free(&oldimg);
     CHECK(merge("refused.exr", "abc.exr", "legacy2.exr", NULL) == 1, "a legacy file's overlap");
     free(old);
@@ -287,14 +276,11 @@ static void test_merge_command(void)
 
 int main(void)
 {
-    snprintf(dir, sizeof dir, "/tmp/snell-merge-XXXXXX");
-    REQUIRE(mkdtemp(dir), "mkdtemp %s", dir);
+    th_temp_dir("merge");
     test_ranges();
     test_mismatch();
     test_header_ranges();
     test_merge_command();
-    char cmd[300];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    if (system(cmd) != 0) fprintf(stderr, "cannot remove %s\n", dir);
+    th_remove_temp_dir();
     return th_exit_status();
 }

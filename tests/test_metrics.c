@@ -212,10 +212,7 @@ static void test_diff_png(const char *dir)
 
 int main(void)
 {
-    const char *base = getenv("TMPDIR");
-    char dir[512];
-    snprintf(dir, sizeof dir, "%s/snell_test_metrics_XXXXXX", base && *base ? base : "/tmp");
-    REQUIRE(mkdtemp(dir), "mkdtemp %s", dir);
+    const char *dir = th_temp_dir("metrics");
 
     test_hand_values();
     test_nonfinite();
