@@ -31,6 +31,22 @@ typedef struct {
     luint part; /* 0 trunk, 1 cap at 'from', 2 cap at 'to' */
 } CappedRoot;
 
+/* From a record's axis frame (layout.h SN_CAPPED_*, each a lane: the same or each lane's own) and
+ * its radii, which cylinder.cl and frustum.cl read each from its own fields. */
+inline Capped capped_make(const lreal *f, lreal rm, lreal k, lreal ra, lreal rb, lreal bound)
+{
+    Capped s;
+    s.m = vload_l(f + SN_CAPPED_CENTER);
+    s.hh = f[SN_CAPPED_HALF_HEIGHT];
+    s.w = vload_l(f + SN_CAPPED_AXIS);
+    s.rm = rm;
+    s.k = k;
+    s.ra = ra;
+    s.rb = rb;
+    s.bound = bound;
+    return s;
+}
+
 /* Nearest hit t > 0 (caller's ray parameter) or -1 in each lane; fills *root when non-null. */
 inline lreal capped_solve(Capped s, vec3 o, vec3 d, CappedRoot *root)
 {

@@ -4,14 +4,8 @@
 /* From the record's fields, each a lane (the same or each lane's own). */
 inline Capped cylinder_from(const lreal *f)
 {
-    Capped s;
-    s.m = vload_l(f + SN_CAPPED_CENTER);
-    s.hh = f[SN_CAPPED_HALF_HEIGHT];
-    s.w = vload_l(f + SN_CAPPED_AXIS);
-    s.rm = s.ra = s.rb = f[SN_CYLINDER_RADIUS];
-    s.k = R(0.0);
-    s.bound = sqrt(s.hh * s.hh + s.rm * s.rm) * R(1.001);
-    return s;
+    lreal hh = f[SN_CAPPED_HALF_HEIGHT], r = f[SN_CYLINDER_RADIUS];
+    return capped_make(f, r, R(0.0), r, r, sqrt(hh * hh + r * r) * R(1.001));
 }
 
 SN_CAPPED_KIND(cylinder, SN_CYLINDER_STRIDE, SN_PRIM_CYLINDER) /* cylinder_nearest, _load, _surface */
