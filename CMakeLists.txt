@@ -9,6 +9,9 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(SNELL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# Warnings fail the build in CI and development (tools/setup test turns it on), not in a user's
+# build, where a newer compiler may warn of what ours does not.
+option(SNELL_WERROR "Treat compiler warnings as errors" OFF)
 
 find_package(OpenCL REQUIRED)
 find_package(PNG REQUIRED)
@@ -25,7 +28,10 @@ endif()
 message(STATUS "snell: MPI rendering ${SNELL_WITH_MPI}")
 
 # Messages are built with snprintf into fixed buffers; truncating an over-long path is intended.
-add_compile_options(-Wall -Wextra -Werror -Wno-format-truncation)
+add_compile_options(-Wall -Wextra -Wno-format-truncation)
+if(SNELL_WERROR)
+  add_compile_options(-Werror)
+endif()
 add_compile_definitions(_XOPEN_SOURCE=700 SNELL_VERSION="${PROJECT_VERSION}")
 if(SNELL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
@@ -88,10 +94,8 @@ add_library(snell_core STATIC
   host/cmd_devices.c
   host/fit.c
   host/cmd_info.c
-  host/probe.c
-  host/reference/intersect_ref.c
   "${SNELL_EMBEDDED}")
-target_include_directories(snell_core PUBLIC host host/reference kernels)
+target_include_directories(snell_core PUBLIC host kernels)
 target_link_libraries(snell_core PUBLIC OpenCL::OpenCL PNG::PNG PkgConfig::OPENEXR PkgConfig::JANSSON m)
 target_compile_definitions(snell_core PUBLIC CL_TARGET_OPENCL_VERSION=120)
 if(SNELL_WITH_MPI)
@@ -102,6 +106,12 @@ endif()
 
 add_executable(snell host/main.c)
 target_link_libraries(snell PRIVATE snell_core)
+
+# For the tests only, so never in the binary: the probe kernels' host side (the kernels' own
+# intersections on arrays of rays) and the double-precision reference they are checked against.
+add_library(snell_probe STATIC host/probe.c host/reference/intersect_ref.c)
+target_include_directories(snell_probe PUBLIC host/reference)
+target_link_libraries(snell_probe PUBLIC snell_core)
 set_target_properties(snell PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}")
 
 enable_testing()

@@ -139,10 +139,8 @@ int sn_adaptive_init(SnAdaptive *ad, const SnRenderer *r, uint64_t spp_target, c
     ad->npix = (size_t)r->width * (size_t)r->height;
     ad->target = spp_target * ad->npix;
     ad->plan = malloc(ad->npix * sizeof *ad->plan);
-    ad->left = calloc(ad->npix, sizeof *ad->left);
-    ad->add = malloc(ad->npix * sizeof *ad->add);
     ad->list = malloc(ad->npix * sizeof *ad->list);
-    int bad = !ad->plan || !ad->left || !ad->add || !ad->list || sn_image_alloc(&ad->est, r->width, r->height) ||
+    int bad = !ad->plan || !ad->list || sn_image_alloc(&ad->est, r->width, r->height) ||
               sn_image_alloc_var(&ad->est) || sn_image_alloc_spp(&ad->est);
     if (bad) {
         sn_adaptive_free(ad);
@@ -159,8 +157,6 @@ int sn_adaptive_init(SnAdaptive *ad, const SnRenderer *r, uint64_t spp_target, c
 void sn_adaptive_free(SnAdaptive *ad)
 {
     free(ad->plan);
-    free(ad->left);
-    free(ad->add);
     free(ad->list);
     sn_image_free(&ad->est);
     memset(ad, 0, sizeof *ad);
@@ -170,9 +166,6 @@ int sn_adaptive_done(const SnAdaptive *ad, const SnRenderer *r)
 {
     return ad->target && r->samples_done >= ad->target;
 }
-
-/* The bucket of a count in the list's order: 0 for none, then 1/8 octave each (monotonic). */
-static size_t count_bucket(uint32_t n) { return n ? 1 + (size_t)(8.0 * log2((double)n)) : 0; }
 
 /* Plans the round after the one that just ended: read the image, and give the next round's
  * samples by the plan. 0 ok (nothing planned at the target), -1 with err. */
@@ -188,26 +181,15 @@ static int plan_round(SnAdaptive *ad, SnRenderer *r, char *err, size_t errlen)
         snprintf(err, errlen, "out of memory planning adaptive sampling");
         return -1;
     }
-    memcpy(ad->left, ad->plan, ad->npix * sizeof *ad->left);
-    /* the round's pixels by count, largest first, in buckets of 1/8 octave (a counting sort,
-     * stable): neighbours in the list share a packet, so its lanes get alike work (with the
-     * pixels in row-major order, lane occupancy fell from 95% to 78% on the refraction scene), the
-     * heaviest packets start first, and within a bucket the pixels keep their row-major order, so
-     * a packet's rays stay coherent */
-    uint32_t most = 0;
-    for (size_t i = 0; i < ad->npix; ++i) most = ad->plan[i] > most ? ad->plan[i] : most;
-    size_t top = count_bucket(most);
-    size_t *start = calloc(top + 2, sizeof *start);
-    if (!start) {
-        snprintf(err, errlen, "out of memory planning adaptive sampling");
-        return -1;
-    }
-    for (size_t i = 0; i < ad->npix; ++i) start[top - count_bucket(ad->plan[i]) + 1]++;
-    for (size_t k = 1; k <= top + 1; ++k) start[k] += start[k - 1];
-    for (size_t i = 0; i < ad->npix; ++i) ad->list[start[top - count_bucket(ad->plan[i])]++] = (uint32_t)i;
-    free(start);
-    ad->listed = ad->npix;
-    while (ad->listed > 0 && ad->plan[ad->list[ad->listed - 1]] == 0) ad->listed--;
+    /* the round's pixels in row-major order: neighbours share a packet, whose rays then stay
+     * coherent, and their counts are alike (the plan is smooth over 3x3). Sorting by count (in
+     * buckets of 1/8 octave, largest first) kept every lane busier (occupancy 94% against 73% on
+     * the refraction scene) but scattered the packets' pixels: 1-10% slower in all. */
+    size_t listed = 0;
+    for (size_t i = 0; i < ad->npix; ++i)
+        if (ad->plan[i]) ad->list[listed++] = (uint32_t)i;
+    ad->listed = listed;
+    ad->next = 0;
     ad->round_end = next;
     ad->rounds++;
     return 0;
@@ -229,14 +211,13 @@ int sn_adaptive_pass(SnAdaptive *ad, SnRenderer *r, uint32_t mean_spp, int *roun
     }
     if (r->samples_done >= ad->round_end && plan_round(ad, r, err, errlen)) return -1;
     if (r->samples_done >= ad->round_end) return sn_renderer_pass(r, 0, err, errlen); /* at the target */
-    /* a slice of every pixel's plan: mean_spp out of the round's mean, at least one sample */
-    double frac = (double)mean_spp * (double)ad->npix / (double)ad->round_size;
-    for (size_t i = 0; i < ad->npix; ++i) {
-        double want = ceil((double)ad->plan[i] * frac);
-        ad->add[i] = want >= (double)ad->left[i] ? ad->left[i] : (uint32_t)want;
-    }
-    if (sn_renderer_pass_counts(r, ad->add, ad->list, ad->listed, err, errlen)) return -1;
-    for (size_t i = 0; i < ad->npix; ++i) ad->left[i] -= ad->add[i];
+    /* the next pixels of the list with their whole plan, about mean_spp a pixel's worth of samples
+     * in all: every launch is dense work (no pixel in it idles) */
+    uint64_t budget = (uint64_t)mean_spp * ad->npix, took = 0;
+    size_t from = ad->next;
+    while (ad->next < ad->listed && (took == 0 || took + ad->plan[ad->list[ad->next]] <= budget))
+        took += ad->plan[ad->list[ad->next++]];
+    if (sn_renderer_pass_counts(r, ad->plan, ad->list + from, ad->next - from, err, errlen)) return -1;
     if (r->samples_done >= ad->round_end && round_ended) *round_ended = 1;
     return 0;
 }

@@ -36,10 +36,9 @@ typedef struct {
     uint64_t round_size; /* that round's samples in all */
     int rounds;          /* rounds planned so far (0: the uniform start) */
     uint32_t *plan;      /* per pixel, the round's samples */
-    uint32_t *left;      /* per pixel, those not yet traced */
-    uint32_t *add;       /* a launch's */
-    uint32_t *list;      /* the round's pixels, largest plan first */
+    uint32_t *list;      /* the round's pixels (with samples in it), row-major */
     size_t listed;       /* those with samples in the round */
+    size_t next;         /* the first of them not yet launched */
     SnImage est;         /* the image a plan is made from */
 } SnAdaptive;
 
@@ -48,8 +47,8 @@ typedef struct {
 int sn_adaptive_init(SnAdaptive *ad, const SnRenderer *r, uint64_t spp_target, char *err, size_t errlen);
 void sn_adaptive_free(SnAdaptive *ad);
 /* One launch of about `mean_spp` samples a pixel (fewer at a round's end, which no launch
- * crosses): the uniform start, then each round's plan in slices, the next round planned from
- * the image when one ends. *round_ended (may be NULL): whether this launch ended a round. 0 ok,
+ * crosses): the uniform start, then each round's plan, a launch the next pixels of its list with
+ * all their samples, the next round planned from the image when one ends. *round_ended (may be NULL): whether this launch ended a round. 0 ok,
  * -1 with err. */
 int sn_adaptive_pass(SnAdaptive *ad, SnRenderer *r, uint32_t mean_spp, int *round_ended, char *err, size_t errlen);
 /* Whether the spp target is reached (never without one). */

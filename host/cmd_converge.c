@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "commands.h"
+#include "adaptive.h"
 #include "estimate.h"
 #include "fit.h"
 #include "merge.h"
@@ -31,6 +32,8 @@ typedef struct {
 
 typedef struct {
     int use_double;
+    int adaptive; /* --adaptive sampling (per-pixel counts) */
+    const char *name; /* in tables, plots and file names: the precision, or uniform/adaptive */
     int width, height;
     Point *p;
     size_t n;
@@ -47,6 +50,7 @@ typedef struct {
     double seconds;   /* time mode */
     int per_decade;
     int compare_precision;
+    int compare_adaptive; /* uniform, then adaptive sampling, at the same precision */
 } Args;
 
 static void converge_usage(FILE *f)
@@ -81,6 +85,9 @@ static void converge_usage(FILE *f)
             "      --precision P         float (default) or double\n"
             "      --compare-precision   run float, then double, with the same seed: two tables, two\n"
             "                            fits, one plot with both curves\n"
+            "      --adaptive            adaptive sampling, as `snell render --adaptive` (spp: the mean)\n"
+            "      --compare-adaptive    run uniform, then adaptive sampling, with the same seed: two\n"
+            "                            tables, two fits, one plot (CSV: PATH-uniform.csv, PATH-adaptive.csv)\n"
             "      --per-decade K        checkpoints per decade (1..50, default 6)\n"
             "      --width W, --height H image size (1..%d; overrides the scene)\n"
             "      --seed S              random seed (overrides the scene)\n"
@@ -102,10 +109,10 @@ static void converge_usage(FILE *f)
 }
 
 /* converge's own options, beside render's it shares (--spp and --seconds set the checkpoints) */
-enum { O_REF, O_CSV, O_PLOT, O_CMP, O_PER_DECADE, O_COUNT };
+enum { O_REF, O_CSV, O_PLOT, O_CMP, O_CMP_ADAPTIVE, O_PER_DECADE, O_COUNT };
 static const SnOwnOption k_own[O_COUNT] = {
     [O_REF] = {"reference", 1}, [O_CSV] = {"csv", 1},
-    [O_PLOT] = {"plot", 1}, [O_CMP] = {"compare-precision", 0},
+    [O_PLOT] = {"plot", 1}, [O_CMP] = {"compare-precision", 0}, [O_CMP_ADAPTIVE] = {"compare-adaptive", 0},
     [O_PER_DECADE] = {"per-decade", 1}};
 
 static int own_option(void *user, int which, const char *value)
@@ -127,6 +134,7 @@ static int own_option(void *user, int which, const char *value)
         a->plot = value;
         break;
     case O_CMP: a->compare_precision = 1; break;
+    case O_CMP_ADAPTIVE: a->compare_adaptive = 1; break;
     case O_PER_DECADE:
         if (sn_opt_number(cmd, "per-decade", value, 1, 50, 1, &v)) return -1;
         a->per_decade = (int)v;
@@ -160,6 +168,7 @@ static int parse(int argc, char **argv, Args *a)
 
 typedef struct {
     SnRenderer *r;
+    SnAdaptive *ad;     /* adaptive sampling's rounds (NULL: uniform) */
     const SnImage *ref; /* NULL: none, the estimate alone */
     SnImage img;
     Run *run;
@@ -181,12 +190,12 @@ static int add_point(Ctx *x, char *err, size_t errlen)
     if (run->n == MAX_CHECKPOINTS) return 0;
     Point *p = &run->p[run->n++];
     p->seconds = x->clock;
-    p->spp = x->r->spp_done;
+    p->spp = sn_renderer_spp(x->r); /* adaptive: the mean */
     p->rmse = m.overall.rmse;
     p->relmse = m.overall.relmse;
     p->est_rmse = e.rmse;
     p->est_relmse = e.relmse;
-    p->samples_per_s = x->clock > 0 ? (double)p->spp * x->r->width * x->r->height / x->clock : 0;
+    p->samples_per_s = x->clock > 0 ? (double)x->r->samples_done / x->clock : 0;
     run->overhead_seconds += sn_now() - t0;
     if (!x->quiet) {
         printf("%10.4f %10llu %12.6g %12.6g %12.6g %12.6g %11.3f\n", p->seconds, (unsigned long long)p->spp, p->rmse,
@@ -196,14 +205,15 @@ static int add_point(Ctx *x, char *err, size_t errlen)
     return 0;
 }
 
-/* One launch of n samples, timed onto the clock. */
+/* One launch of n samples a pixel (adaptive: about n, by its rounds), timed onto the clock. */
 static int pass(Ctx *x, uint32_t n, char *err, size_t errlen)
 {
     double t0 = sn_now();
-    if (sn_renderer_pass(x->r, n, err, errlen)) return -1;
-    double dt = sn_now() - t0;
+    uint64_t before = x->r->samples_done;
+    if (x->ad ? sn_adaptive_pass(x->ad, x->r, n, NULL, err, errlen) : sn_renderer_pass(x->r, n, err, errlen)) return -1;
+    double dt = sn_now() - t0, traced = (double)(x->r->samples_done - before) / ((double)x->r->width * x->r->height);
     x->clock += dt;
-    if (n) x->per_sample = dt / n;
+    if (traced > 0) x->per_sample = dt / traced;
     return 0;
 }
 
@@ -217,9 +227,10 @@ static int run_spp(Ctx *x, uint64_t total, int per_decade, char *err, size_t err
     size_t n = sn_log_steps_u64(1, total, per_decade, steps, MAX_CHECKPOINTS);
     int rc = 0;
     for (size_t k = 0; k < n && !rc && !sn_interrupted; ++k) {
-        while (!rc && x->r->spp_done < steps[k] && !sn_interrupted) {
+        while (!rc && sn_renderer_spp(x->r) < steps[k] && !sn_interrupted) {
             /* as `snell render` tunes them (~0.1 s, at most doubling the spp), cut at the checkpoint */
-            double want = sn_next_samples(x->r, 0, 0, 0, x->per_sample, 0), left = (double)(steps[k] - x->r->spp_done);
+            double want = sn_next_samples(x->r, 0, 0, 0, x->per_sample, 0),
+                   left = (double)(steps[k] - sn_renderer_spp(x->r));
             rc = pass(x, (uint32_t)(want < left ? want : left), err, errlen);
         }
         if (!rc) rc = add_point(x, err, errlen);
@@ -251,12 +262,16 @@ static int run_time(Ctx *x, double limit, int per_decade, char *err, size_t errl
     return rc;
 }
 
-/* Builds a renderer for one precision and runs the checkpoints; -1 with err on failure. */
-static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *f, const Args *a, int use_double,
-                   uint64_t sample_offset, const SnImage *ref, Run *run, char *err, size_t errlen)
+/* Builds a renderer for one precision and sampling and runs the checkpoints; -1 with err. */
+static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *features, const Args *a, int use_double,
+                   int adaptive, uint64_t sample_offset, const SnImage *ref, Run *run, char *err, size_t errlen)
 {
     memset(run, 0, sizeof *run);
     run->use_double = use_double;
+    run->adaptive = adaptive;
+    run->name = a->compare_adaptive ? (adaptive ? "adaptive" : "uniform") : use_double ? "double" : "float";
+    SnFeatures own = *features, *f = &own;
+    own.per_pixel_counts = adaptive;
     run->width = s->width;
     run->height = s->height;
     run->p = calloc(MAX_CHECKPOINTS, sizeof *run->p);
@@ -268,21 +283,28 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *f, const Args *
     if (sn_renderer_init(&r, cl, s, f, use_double, a->r.kernels, err, errlen)) return -1;
     run->build_seconds = r.build_seconds;
     r.sample_offset = sample_offset;
-    Ctx x = {&r, ref, {0, 0, NULL, NULL, NULL}, run, 0, 0, a->r.quiet};
+    SnAdaptive ad;
+    Ctx x = {&r, NULL, ref, {0}, run, 0, 0, a->r.quiet};
     int rc = sn_image_alloc(&x.img, r.width, r.height) || sn_image_alloc_var(&x.img);
     if (rc) snprintf(err, errlen, "out of memory for a %dx%d image", r.width, r.height);
+    if (!rc && adaptive) {
+        rc = sn_adaptive_init(&ad, &r, a->spp, err, errlen);
+        if (!rc) x.ad = &ad;
+    }
     /* An empty launch first, off the clock: PoCL finishes compiling the kernel at its first launch. */
     if (!rc) rc = sn_renderer_pass(&r, 0, err, errlen);
     if (!rc && !a->r.quiet) {
-        printf("\n%s precision:\n%10s %10s %12s %12s %12s %12s %11s\n", use_double ? "double" : "float", "seconds",
+        printf("\n%s%s:\n%10s %10s %12s %12s %12s %12s %11s\n", run->name,
+               a->compare_adaptive ? " sampling" : adaptive ? " precision, adaptive sampling" : " precision", "seconds",
                "spp", "rmse", "relmse", "est.rmse", "est.relmse", "Msamples/s");
         fflush(stdout);
     }
     if (!rc) rc = a->spp ? run_spp(&x, a->spp, a->per_decade, err, errlen)
                          : run_time(&x, a->seconds, a->per_decade, err, errlen);
     /* interrupted: one last checkpoint at where the render stopped */
-    if (!rc && sn_interrupted && r.spp_done && (run->n == 0 || run->p[run->n - 1].spp != r.spp_done))
+    if (!rc && sn_interrupted && r.spp_done && (run->n == 0 || run->p[run->n - 1].spp != sn_renderer_spp(&r)))
         rc = add_point(&x, err, errlen);
+    if (x.ad) sn_adaptive_free(x.ad);
     run->render_seconds = x.clock;
     if (sn_renderer_nonfinite(&r, &run->nonfinite, err, errlen)) run->nonfinite = 0;
     sn_image_free(&x.img);
@@ -411,25 +433,24 @@ static int fill_plot(void *user, const char *tmp, char *err, size_t errlen)
         const Run *run = &runs[k];
         char label[160];
         if (run->fit_ok)
-            snprintf(label, sizeof label, "%s: slope %.3f, r² %.4f", run->use_double ? "double" : "float",
-                     run->fit.slope, run->fit.r2);
+            snprintf(label, sizeof label, "%s: slope %.3f, r² %.4f", run->name, run->fit.slope, run->fit.r2);
         else
-            snprintf(label, sizeof label, "%s", run->use_double ? "double" : "float");
+            snprintf(label, sizeof label, "%s", run->name);
         if (have_ref)
             fprintf(gp, "%s$d%d using 1:2 with linespoints lw 2 pt 7 ps 0.7 lc rgb '%s' title '%s' noenhanced",
                     k ? ", " : "", k, colours[k], label);
         fprintf(gp, "%s$d%d using 1:3 with linespoints dt 3 lw 2 pt 6 ps 0.7 lc rgb '%s' title '%s%s' noenhanced",
-                have_ref || k ? ", " : "", k, colours[k], have_ref ? "estimated, " : "", have_ref ? (run->use_double ?
-                "double" : "float") : label);
+                have_ref || k ? ", " : "", k, colours[k], have_ref ? "estimated, " : "", have_ref ? run->name : label);
         size_t i0 = 0; /* the first checkpoint of the fitted curve */
         while (i0 < run->n && !isfinite(have_ref ? run->p[i0].rmse : run->p[i0].est_rmse)) ++i0;
+        char ideal[80];
+        snprintf(ideal, sizeof ideal, "ideal slope -1/2 (%s)", run->name);
         if (i0 < run->n) {
             double x0 = a->spp ? (double)run->p[i0].spp : run->p[i0].seconds,
                    y0 = have_ref ? run->p[i0].rmse : run->p[i0].est_rmse;
             if (x0 > 0 && y0 > 0 && isfinite(y0))
                 fprintf(gp, ", %.9g*(x/%.9g)**-0.5 with lines dt 2 lw 1.5 lc rgb '%s' title '%s' noenhanced", y0, x0,
-                        colours[k], nruns > 1 ? (run->use_double ? "ideal slope -1/2 (double)" : "ideal slope -1/2 (float)")
-                                              : "ideal slope -1/2 through the first checkpoint");
+                        colours[k], nruns > 1 ? ideal : "ideal slope -1/2 through the first checkpoint");
         }
     }
     fprintf(gp, "\nset output\n");
@@ -450,7 +471,7 @@ static int write_plot(const char *path, const Args *a, const char *integrator, c
 
 static void print_summary(const Args *a, const Run *run, FILE *f)
 {
-    const char *prec = run->use_double ? "double" : "float";
+    const char *prec = run->name;
     if (run->fit_ok)
         fprintf(f, "fit (%s): log10 %s = %.4f %+.4f log10 %s, r^2 %.4f over %d checkpoints (ideal slope -0.5)\n", prec,
                 a->reference ? "rmse" : "est.rmse", run->fit.intercept, run->fit.slope, a->spp ? "spp" : "seconds",
@@ -471,10 +492,15 @@ int sn_cmd_converge(int argc, char **argv)
     }
     char err[8400];
     char csv_paths[2][4200] = {"", ""};
-    int nprec = a.compare_precision ? 2 : 1;
+    if (a.compare_precision && a.compare_adaptive) {
+        fprintf(stderr, "snell converge: give one of --compare-precision and --compare-adaptive\n");
+        return SN_EXIT_USAGE;
+    }
+    int nprec = a.compare_precision || a.compare_adaptive ? 2 : 1;
     for (int k = 0; k < nprec && a.csv; ++k) {
-        if (a.compare_precision)
-            tagged_path(a.csv, k ? "double" : "float", csv_paths[k], sizeof csv_paths[k]);
+        if (a.compare_precision || a.compare_adaptive)
+            tagged_path(a.csv, a.compare_adaptive ? (k ? "adaptive" : "uniform") : k ? "double" : "float", csv_paths[k],
+                        sizeof csv_paths[k]);
         else
             snprintf(csv_paths[k], sizeof csv_paths[k], "%s", a.csv);
     }
@@ -572,8 +598,9 @@ int sn_cmd_converge(int argc, char **argv)
     sn_catch_signals("stopping after the pass in flight: a last checkpoint, then the results (the same signal "
                      "again stops at once)");
     for (int k = 0; k < nprec && !sn_interrupted; ++k) {
-        int use_double = a.compare_precision ? k : a.r.use_double;
-        if (run_one(&cl, s, &set.features, &a, use_double, offset, a.reference ? &ref : NULL, &runs[k], err, sizeof err)) {
+        int use_double = a.compare_precision ? k : a.r.use_double, adaptive = a.compare_adaptive ? k : a.r.adaptive;
+        if (run_one(&cl, s, &set.features, &a, use_double, adaptive, offset, a.reference ? &ref : NULL, &runs[k], err,
+                    sizeof err)) {
             fprintf(stderr, "snell: %s\n", err);
             status = SN_EXIT_SYSTEM;
             nruns = k + 1;

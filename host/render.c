@@ -266,14 +266,17 @@ static int pass_per_pixel(SnRenderer *r, const uint32_t *add, uint32_t uniform, 
         snprintf(err, errlen, "sample index would pass 2^32 - 1");
         return -1;
     }
-    if (total == 0) return 0; /* nothing to trace (and OpenCL has no empty launch) */
+    if (total == 0) n = 0; /* nothing to trace: one idle packet (PoCL finishes its build at a first launch) */
     size_t bytes = n * sizeof(cl_uint);
     cl_uint listed = (cl_uint)n;
-    cl_int rc = clEnqueueWriteBuffer(r->cl->queue, r->pixel_list, CL_FALSE, 0, bytes, pixels, 0, NULL, NULL);
-    rc |= clEnqueueWriteBuffer(r->cl->queue, r->pixel_begin, CL_FALSE, 0, bytes, begins, 0, NULL, NULL);
-    rc |= clEnqueueWriteBuffer(r->cl->queue, r->pixel_count, CL_FALSE, 0, bytes, counts, 0, NULL, NULL);
+    cl_int rc = CL_SUCCESS;
+    if (n) {
+        rc |= clEnqueueWriteBuffer(r->cl->queue, r->pixel_list, CL_FALSE, 0, bytes, pixels, 0, NULL, NULL);
+        rc |= clEnqueueWriteBuffer(r->cl->queue, r->pixel_begin, CL_FALSE, 0, bytes, begins, 0, NULL, NULL);
+        rc |= clEnqueueWriteBuffer(r->cl->queue, r->pixel_count, CL_FALSE, 0, bytes, counts, 0, NULL, NULL);
+    }
     rc |= clSetKernelArg(r->kernel, ARG_N_LISTED, sizeof listed, &listed);
-    if (launch(r, rc, n, err, errlen)) return -1; /* its clFinish also ends the writes */
+    if (launch(r, rc, n ? n : 1, err, errlen)) return -1; /* its clFinish also ends the writes */
     for (size_t e = 0; e < n; ++e) r->pixel_spp[pixels[e]] += counts[e];
     r->spp_done = most;
     r->samples_done += total;

@@ -1,32 +1,12 @@
-/* cylinder.cl — capped cylinders (capped.cl with slope 0). Buffer: m.xyz, hh, w.xyz, radius. */
+/* cylinder.cl — capped cylinders (capped.cl with slope 0). Record: layout.h SN_CAPPED_*, SN_CYLINDER_*. */
 #ifdef SN_HAS_CYLINDER
 
-/* From the record's fields f[0..7], each a lane (the same or each lane's own). */
+/* From the record's fields, each a lane (the same or each lane's own). */
 inline Capped cylinder_from(const lreal *f)
 {
-    Capped s;
-    s.m = v3(f[0], f[1], f[2]);
-    s.hh = f[3];
-    s.w = v3(f[4], f[5], f[6]);
-    s.rm = s.ra = s.rb = f[7];
-    s.k = R(0.0);
-    s.bound = sqrt(s.hh * s.hh + s.rm * s.rm) * R(1.001);
-    return s;
+    lreal hh = f[SN_CAPPED_HALF_HEIGHT], r = f[SN_CYLINDER_RADIUS];
+    return capped_make(f, r, R(0.0), r, r, sqrt(hh * hh + r * r) * R(1.001));
 }
 
-inline void cylinder_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best)
-{
-    for (uint i = 0; i < n; ++i) {
-        lreal f[SN_CYLINDER_STRIDE];
-        for (int k = 0; k < SN_CYLINDER_STRIDE; ++k) f[k] = (lreal)g[SN_CYLINDER_STRIDE * i + k];
-        nearest_update(best, capped_solve(cylinder_from(f), o, d, 0), SN_PRIM_CYLINDER, i);
-    }
-}
-
-inline Surf cylinder_surface(__global const real *g, uint n, luint i, vec3 o, vec3 d)
-{
-    lreal f[SN_CYLINDER_STRIDE];
-    table_real(g, SN_CYLINDER_STRIDE, n, i, f, SN_CYLINDER_STRIDE);
-    return capped_surface(cylinder_from(f), o, d);
-}
+SN_CAPPED_KIND(cylinder, SN_CYLINDER_STRIDE, SN_PRIM_CYLINDER) /* cylinder_nearest, _load, _surface */
 #endif

@@ -7,16 +7,9 @@
 # adaptive render that ends at its uniform start is the uniform render; it lowers the true relMSE
 # against a converged reference at equal spp on the glass sphere's caustic; with --target-error
 # it stops at a round's end, deterministically; `snell merge` adds the counts of adaptive parts.
-set -u
-snell=$(realpath "$1") probe=$(realpath "$2") scenes=$(realpath "$3")
-work=$(mktemp -d /tmp/snell-adaptive-XXXXXX)
-trap 'rm -rf "$work"' EXIT
-cd "$work" || exit 1
-fails=0 passes=0
-fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
-pass() { passes=$((passes + 1)); }
-field() { "$probe" "$1" 2> /dev/null | sed -n "s/.*\b$2=\([^ ]*\).*/\1/p"; }
-relmse() { "$snell" compare "$1" "$2" --json | sed -n 's/^  "relmse": \(.*\),$/\1/p'; }
+scenes=$(realpath "$3")
+. "$(dirname "$0")/preamble.sh"
+relmse() { metric "$1" "$2" relmse; }
 size=(--width 48 --height 36)
 s="$scenes/refraction.json"
 
@@ -39,7 +32,7 @@ grep -q "rendered 40.0 spp a pixel on average (adaptive, at most $hi)" err.txt &
 # ending at the uniform start, it is the uniform render (the per-pixel kernel adds the same samples)
 "$snell" render "$s" -q "${size[@]}" --adaptive --spp 12 -o u1.exr
 "$snell" render "$s" -q "${size[@]}" --spp 12 -o u2.exr
-d=$("$snell" compare u1.exr u2.exr --json | sed -n 's/^  "max_abs": \(.*\),$/\1/p')
+d=$(metric u1.exr u2.exr max_abs)
 [ "$(field u1.exr spp_max)" = 12 ] && [ "$(field u1.exr spp_min)" = 12 ] && awk -v d="${d:-1}" 'BEGIN { exit !(d == 0) }' &&
     [ "$(field u1.exr variance)" = "$(field u2.exr variance)" ] && pass ||
     fail "adaptive at 12 spp is not the uniform render: max_abs $d, $("$probe" u1.exr)"
@@ -93,5 +86,4 @@ cp a.exr r.exr
 "$snell" reference "$s" -q "${size[@]}" --precision float --spp 80 -o r.exr 2> err.txt
 [ $? -eq 1 ] && grep -q "cannot resume r.exr: it is an adaptive render" err.txt && pass || fail "reference resumed an adaptive render: $(cat err.txt)"
 
-echo "$passes passed, $fails failed"
-[ "$fails" -eq 0 ]
+finish

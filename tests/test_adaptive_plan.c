@@ -10,7 +10,7 @@
 #include <string.h>
 
 #include "adaptive.h"
-#include "harness.h"
+#include "check.h"
 
 #define W 32
 #define H 16
@@ -134,5 +134,5 @@ int main(void)
     /* b^2 + 0.01^2 in the denominators: 1.0001 for both, so the ratio is exact */
     CHECK(fabs(g - 1.25) < 1e-6, "ideal gain %.6f, want 1.25", g);
     sn_image_free(&img);
-    return th_failures ? 1 : 0;
+    return th_exit_status();
 }

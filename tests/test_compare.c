@@ -10,30 +10,10 @@
 #include <unistd.h>
 
 #include "commands.h"
+#include "harness.h"
 #include "image.h"
 
-static int failures;
-#define CHECK(cond, ...)                                                      \
-    do {                                                                      \
-        if (!(cond)) {                                                        \
-            ++failures;                                                       \
-            fprintf(stderr, "FAIL %s:%d: ", __FILE__, __LINE__);              \
-            fprintf(stderr, __VA_ARGS__);                                     \
-            fputc('\n', stderr);                                              \
-        }                                                                     \
-    } while (0)
-
-static char dir[256];
 static char out_text[65536], err_text[65536];
-
-static const char *path_of(const char *name)
-{
-    static char paths[32][512]; /* each call its own: the tests make fewer than 32 */
-    static int next;
-    char *p = paths[next++ % 32];
-    snprintf(p, 512, "%s/%s", dir, name);
-    return p;
-}
 
 static void slurp(const char *path, char *buf, size_t cap)
 {
@@ -51,8 +31,8 @@ static int run_compare(int argc, const char **args)
     for (int i = 0; i < argc; ++i) argv[i + 1] = (char *)args[i];
     static const char *o, *e;
     if (!o) {
-        o = path_of("stdout.txt");
-        e = path_of("stderr.txt");
+        o = th_path("stdout.txt");
+        e = th_path("stderr.txt");
     }
     fflush(stdout);
     fflush(stderr);
@@ -74,15 +54,12 @@ static void write_exr(const char *path, int w, int h, const float *rgb)
 {
     SnImage img;
     char err[512];
-    if (sn_image_alloc(&img, w, h)) abort();
+    REQUIRE(!sn_image_alloc(&img, w, h), "out of memory");
     memcpy(img.rgb, rgb, sizeof(float) * 3 * (size_t)w * (size_t)h);
     SnImageMeta m;
     memset(&m, 0, sizeof m);
     m.spp = 1;
-    if (sn_exr_write(path, &img, &m, err, sizeof err)) {
-        fprintf(stderr, "%s\n", err);
-        abort();
-    }
+    REQUIRE(!sn_exr_write(path, &img, &m, err, sizeof err), "%s", err);
     sn_image_free(&img);
 }
 
@@ -150,7 +127,7 @@ static const float k_b[6] = {0.5f, 0.5f, 0.5f, 0.25f, 0.75f, 0.25f};
 
 static void test_hand_computed(void)
 {
-    const char *a = path_of("a.exr"), *b = path_of("b.exr");
+    const char *a = th_path("a.exr"), *b = th_path("b.exr");
     write_exr(a, 2, 1, k_a);
     write_exr(b, 2, 1, k_b);
     const char *args[] = {"--json", a, b};
@@ -158,8 +135,7 @@ static void test_hand_computed(void)
     CHECK(rc == 0, "compare --json: exit %d (%s)", rc, err_text);
     json_error_t je;
     json_t *o = json_loads(out_text, 0, &je);
-    CHECK(o != NULL, "compare --json is not JSON: %s\n%s", je.text, out_text);
-    if (!o) return;
+    REQUIRE(o != NULL, "compare --json is not JSON: %s\n%s", je.text, out_text);
     const char *keys[] = {"rmse", "mae", "relmse", "max_abs", "psnr", "nonfinite_a", "nonfinite_b"};
     for (size_t i = 0; i < sizeof keys / sizeof *keys; ++i)
         CHECK(json_object_get(o, keys[i]) != NULL, "JSON lacks %s", keys[i]);
@@ -221,7 +197,7 @@ static void test_hand_computed(void)
     json_decref(o);
 
     /* --diff writes a PNG */
-    const char *png = path_of("diff.png");
+    const char *png = th_path("diff.png");
     const char *args6[] = {"--diff", png, a, b};
     rc = run_compare(4, args6);
     unsigned char magic[8] = {0};
@@ -243,7 +219,7 @@ static void test_nonfinite(void)
     memcpy(b, k_b, sizeof b);
     a[4] = NAN;
     b[2] = INFINITY;
-    const char *pa = path_of("na.exr"), *pb = path_of("nb.exr");
+    const char *pa = th_path("na.exr"), *pb = th_path("nb.exr");
     write_exr(pa, 2, 1, a);
     write_exr(pb, 2, 1, b);
     const char *args[] = {"--json", pa, pb};
@@ -287,7 +263,7 @@ static void test_nonfinite(void)
 
     /* nothing comparable: every value of A non-finite -> metrics null, threshold fails */
     float all_nan[6] = {NAN, NAN, NAN, NAN, NAN, NAN};
-    const char *pn = path_of("nan.exr");
+    const char *pn = th_path("nan.exr");
     write_exr(pn, 2, 1, all_nan);
     const char *args4[] = {"--json", pn, pb};
     rc = run_compare(3, args4);
@@ -304,7 +280,7 @@ static void test_nonfinite(void)
 
 static void test_errors(void)
 {
-    const char *a = path_of("a.exr"), *tall = path_of("tall.exr"), *y = path_of("y.exr");
+    const char *a = th_path("a.exr"), *tall = th_path("tall.exr"), *y = th_path("y.exr");
     float px[6] = {0};
     write_exr(tall, 1, 2, px);
     const char *args[] = {a, tall};
@@ -322,11 +298,11 @@ static void test_errors(void)
     } else {
         CHECK(0, "could not write the Y-only fixture");
     }
-    const char *missing = path_of("missing.exr");
+    const char *missing = th_path("missing.exr");
     const char *args3[] = {missing, a};
     rc = run_compare(2, args3);
     CHECK(rc == 1 && strstr(err_text, missing), "missing file: exit %d: %s", rc, err_text);
-    const char *txt = path_of("stdout.txt"); /* exists, not an EXR */
+    const char *txt = th_path("stdout.txt"); /* exists, not an EXR */
     const char *args4[] = {a, txt};
     rc = run_compare(2, args4);
     CHECK(rc == 1 && strstr(err_text, "not an OpenEXR file"), "text file: exit %d: %s", rc, err_text);
@@ -352,18 +328,10 @@ static void test_errors(void)
 
 int main(void)
 {
-    snprintf(dir, sizeof dir, "/tmp/snell-compare-%ld-XXXXXX", (long)getpid());
-    if (!mkdtemp(dir)) {
-        perror("mkdtemp");
-        return 1;
-    }
+    th_temp_dir("compare");
     test_hand_computed();
     test_nonfinite();
     test_errors();
-    char cmd[300];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);
-    if (failures) fprintf(stderr, "%d failures\n", failures);
-    else printf("compare: all checks passed\n");
-    return failures ? 1 : 0;
+    th_remove_temp_dir();
+    return th_exit_status();
 }

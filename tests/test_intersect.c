@@ -40,6 +40,8 @@
 #include "harness.h"
 #include "intersect_ref.h"
 #include "probe.h"
+#include "random.h"
+#include "ref_vec.h"
 #include "scene.h"
 
 #define PI 3.14159265358979323846
@@ -49,18 +51,6 @@
 /* ---- vectors and random numbers ---------------------------------------------------------- */
 
 typedef RefVec3 V;
-static V vv(double x, double y, double z)
-{
-    V v = {x, y, z};
-    return v;
-}
-static V add(V a, V b) { return vv(a.x + b.x, a.y + b.y, a.z + b.z); }
-static V sub(V a, V b) { return vv(a.x - b.x, a.y - b.y, a.z - b.z); }
-static V mul(V a, double s) { return vv(a.x * s, a.y * s, a.z * s); }
-static double dot(V a, V b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-static V cross(V a, V b) { return vv(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x); }
-static double len(V a) { return sqrt(dot(a, a)); }
-static V unit(V a) { return mul(a, 1.0 / len(a)); }
 static double maxabs(V a) { return fmax(fabs(a.x), fmax(fabs(a.y), fabs(a.z))); }
 /* Rounds to float. Through a volatile: GCC 12.2 at -O2 drops the round trip (double)(float)x from
  * SLP-vectorised pairs (two of the three coordinates of vf32(add(o, mul(d, t))) came back
@@ -74,14 +64,7 @@ static V vf32(V a) { return vv(f32(a.x), f32(a.y), f32(a.z)); }
 static double angle(V a, V b) { return atan2(len(cross(a, b)), dot(a, b)); }
 
 static uint64_t g_rng = 0x5eed0f1e55u;
-static double rnd(void) /* splitmix64 -> [0, 1) */
-{
-    uint64_t z = (g_rng += 0x9e3779b97f4a7c15u);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9u;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebu;
-    z ^= z >> 31;
-    return (double)(z >> 11) * 0x1p-53;
-}
+static double rnd(void) { return th_splitmix(&g_rng); }
 static double now(void)
 {
     struct timespec ts;
@@ -218,7 +201,7 @@ static double rim_dist(const Prim *p, V o, V d)
     return INFINITY;
 }
 
-static int probe(SnCl *cl, const Prim *p, const double *rays, size_t n, double *out)
+static void probe(SnCl *cl, const Prim *p, const double *rays, size_t n, double *out)
 {
     SnSceneMaterial mat;
     memset(&mat, 0, sizeof mat);
@@ -246,11 +229,7 @@ static int probe(SnCl *cl, const Prim *p, const double *rays, size_t n, double *
     s.objects = &obj;
     s.n_objects = 1;
     char err[1024];
-    if (sn_probe_run(cl, &s, 0, rays, n, out, err, sizeof err)) {
-        fprintf(stderr, "%s\n", err);
-        return -1;
-    }
-    return 0;
+    REQUIRE(!sn_probe_run(cl, &s, 0, rays, n, out, err, sizeof err), "%s", err);
 }
 
 /* ---- ray families ------------------------------------------------------------------------ */
@@ -532,12 +511,16 @@ static void percentiles(double *v, size_t n, double *p50, double *p99, double *p
     *pmax = v[n - 1];
 }
 
+/* A probe ray, and fields of the probe's answer k (layout.h SN_PROBE_*). */
+static void put3(double *r, V v) { r[0] = v.x; r[1] = v.y; r[2] = v.z; }
 static void put_ray(double *r, V o, V d, V w)
 {
-    r[0] = o.x, r[1] = o.y, r[2] = o.z;
-    r[3] = d.x, r[4] = d.y, r[5] = d.z;
-    r[6] = w.x, r[7] = w.y, r[8] = w.z;
+    put3(r + SN_PROBE_IN_ORIGIN, o);
+    put3(r + SN_PROBE_IN_DIR, d);
+    put3(r + SN_PROBE_IN_W, w);
 }
+static V at3(const double *k) { return vv(k[0], k[1], k[2]); }
+static int k_hit(const double *k) { return k[SN_PROBE_KIND] != SN_PRIM_NONE; }
 
 static int example_budget; /* failing rays printed in full (hex floats), per row */
 
@@ -546,8 +529,8 @@ static void print_ray(const char *why, const Prim *p, const Case *c, V o, V d, c
     if (example_budget-- <= 0) return;
     fprintf(stderr, "  %s: %s %s %s: o = (%a, %a, %a) d = (%a, %a, %a)\n    kernel t %.9g n (%.6g %.6g %.6g)"
             "  reference hit %d t %.17g part %d n (%.6g %.6g %.6g)\n",
-            why, p->name, c->placement, c->family, o.x, o.y, o.z, d.x, d.y, d.z, k[10] != 0 ? k[0] : -1.0, k[1],
-            k[2], k[3], r.hit, r.t, r.part, r.n.x, r.n.y, r.n.z);
+            why, p->name, c->placement, c->family, o.x, o.y, o.z, d.x, d.y, d.z, k_hit(k) ? k[SN_PROBE_T] : -1.0,
+            k[SN_PROBE_NORMAL], k[SN_PROBE_NORMAL + 1], k[SN_PROBE_NORMAL + 2], r.hit, r.t, r.part, r.n.x, r.n.y, r.n.z);
 }
 
 typedef struct {
@@ -570,8 +553,8 @@ static double point_rim_dist(const Prim *p, V x)
  * an ulp of the magnitude and the normal within N_FLOOR; INFINITY: beyond MAX_BACK. */
 static double backward_ulps(const Prim *p, V o, V d, RefHit r, const double *k, int flip)
 {
-    V kn = vv(k[1], k[2], k[3]), kp = vv(k[4], k[5], k[6]);
-    double mag = magnitude(p, o), dt = fabs(k[0] - r.t), ne = angle(kn, r.n);
+    V kn = at3(k + SN_PROBE_NORMAL), kp = at3(k + SN_PROBE_POINT);
+    double mag = magnitude(p, o), dt = fabs(k[SN_PROBE_T] - r.t), ne = angle(kn, r.n);
     if (!flip && dt <= FLT_EPSILON * mag && ne <= N_FLOOR) return 0;
     int capped = p->type == SN_SCENE_CYLINDER || p->type == SN_SCENE_FRUSTUM;
     double rim_r = capped ? rim_dist(p, o, d) : INFINITY, rim_k = capped ? point_rim_dist(p, kp) : INFINITY;
@@ -597,8 +580,8 @@ static int kernel_part(const Prim *p, V kn)
 /* t and normal of a ray both hit: raw errors (flips left out of the normal's), backward error. */
 static void compare_hit(const Prim *p, const Case *c, V o, V d, const double *k, RefHit r, Stats *st, Errors *e)
 {
-    V kn = vv(k[1], k[2], k[3]);
-    double dt = fabs(k[0] - r.t), ne = angle(kn, r.n);
+    V kn = at3(k + SN_PROBE_NORMAL);
+    double dt = fabs(k[SN_PROBE_T] - r.t), ne = angle(kn, r.n);
     int flip = (p->type == SN_SCENE_CYLINDER || p->type == SN_SCENE_FRUSTUM) && kernel_part(p, kn) != r.part;
     double back = backward_ulps(p, o, d, r, k, flip);
     st->both++;
@@ -621,12 +604,12 @@ static void compare_hit(const Prim *p, const Case *c, V o, V d, const double *k,
 
 static int nonfinite(const double *k)
 {
-    for (int j = 0; j < 8; ++j)
-        if (isnan(k[j]) || (k[10] != 0 && !isfinite(k[j]))) return 1;
+    for (int j = SN_PROBE_T; j <= SN_PROBE_ERR; ++j) /* the first hit's t, normal, point and error */
+        if (isnan(k[j]) || (k_hit(k) && !isfinite(k[j]))) return 1;
     return 0;
 }
 
-static int run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
+static void run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
 {
     double t0 = now();
     size_t n = c->n;
@@ -638,20 +621,17 @@ static int run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
     double *rays2 = malloc(3 * n * SN_PROBE_IN * sizeof *rays2), *out2 = malloc(3 * n * SN_PROBE_OUT * sizeof *out2);
     Gen *gen = malloc(n * sizeof *gen);
     Errors e = {malloc(4 * n * sizeof(double)), malloc(4 * n * sizeof(double)), malloc(4 * n * sizeof(double)), 0, 0, 0};
-    if (!rays || !out || !gen || !rays2 || !out2 || !e.terr || !e.nerr || !e.back) {
-        fprintf(stderr, "out of memory\n");
-        exit(3);
-    }
+    REQUIRE(rays && out && gen && rays2 && out2 && e.terr && e.nerr && e.back, "out of memory");
     for (size_t i = 0; i < n; ++i) {
         generate(p, c->fam, c->param, &gen[i]);
         put_ray(rays + i * SN_PROBE_IN, gen[i].o, gen[i].d, vf32(rnd_unit()));
     }
-    if (probe(cl, p, rays, n, out)) return -1;
+    probe(cl, p, rays, n, out);
     size_t n2 = 0;
     for (size_t i = 0; i < n; ++i) {
         const double *k = out + i * SN_PROBE_OUT;
         V o = gen[i].o, d = gen[i].d;
-        int khit = k[10] != 0;
+        int khit = k_hit(k);
         RefHit r = ref_hit(p, o, d, 0);
         if (nonfinite(k)) {
             st->nan++;
@@ -661,7 +641,7 @@ static int run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
         st->k_hits += khit;
         if (khit) {
             st->reint_tested++;
-            if (k[8] > 0) {
+            if (k[SN_PROBE_T2] > 0) {
                 st->reint++;
                 print_ray("re-intersection", p, c, o, d, k, r);
             }
@@ -684,14 +664,14 @@ static int run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
             continue;
         }
         if (!r.hit) continue;
-        V kn = vv(k[1], k[2], k[3]), kp = vv(k[4], k[5], k[6]);
+        V kn = at3(k + SN_PROBE_NORMAL), kp = at3(k + SN_PROBE_POINT);
         int inside = depth(p, o) >= 0;
         /* from inside or the surface: the far side, not a self-hit next to the origin */
-        if (gen[i].must && inside && k[0] < 0.5 * r.t) {
+        if (gen[i].must && inside && k[SN_PROBE_T] < 0.5 * r.t) {
             /* An origin on the reference surface can be outside the kernel's (its packed float
              * primitive and arithmetic are off by an ulp): an entry right at the origin. */
             double mag = magnitude(p, o);
-            double su = k[0] * fabs(dot(kn, d)) / (FLT_EPSILON * mag);
+            double su = k[SN_PROBE_T] * fabs(dot(kn, d)) / (FLT_EPSILON * mag);
             if (c->fam == F_SURFACE && c->param < 1 && dot(kn, d) < 0 && su <= SELF_ULPS) {
                 st->self++;
                 st->self_ulps = fmax(st->self_ulps, su);
@@ -708,7 +688,7 @@ static int run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
         RefHit ex = ref_hit(p, o, d, r.t);
         if (!ex.hit || ex.t - r.t < CHORD_MIN * p->size) continue;
         double mag = magnitude(p, kp);
-        V start = vf32(sub(kp, mul(kn, OFFSET_ULPS * k[7])));
+        V start = vf32(sub(kp, mul(kn, OFFSET_ULPS * k[SN_PROBE_ERR])));
         if (depth(p, start) > 8 * FLT_EPSILON * mag) put_ray(rays2 + n2++ * SN_PROBE_IN, start, d, d);
         if (gen[i].rim) {
             V mid = vf32(add(o, mul(d, 0.5 * (r.t + ex.t))));
@@ -718,18 +698,18 @@ static int run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
             }
         }
     }
-    if (n2 && probe(cl, p, rays2, n2, out2)) return -1;
+    if (n2) probe(cl, p, rays2, n2, out2);
     st->inner = n2;
     for (size_t j = 0; j < n2; ++j) {
         const double *k = out2 + j * SN_PROBE_OUT, *r2 = rays2 + j * SN_PROBE_IN;
-        V o = vv(r2[0], r2[1], r2[2]), d = vv(r2[3], r2[4], r2[5]);
+        V o = at3(r2 + SN_PROBE_IN_ORIGIN), d = at3(r2 + SN_PROBE_IN_DIR);
         RefHit r = ref_hit(p, o, d, 0);
         if (nonfinite(k)) {
             st->nan++;
             print_ray("non-finite output (inner ray)", p, c, o, d, k, r);
         }
-        if (k[10] == 0 || !r.hit) {
-            st->leaks += k[10] == 0;
+        if (!k_hit(k) || !r.hit) {
+            st->leaks += !k_hit(k);
             print_ray("leak: an inner ray misses", p, c, o, d, k, r);
             continue;
         }
@@ -740,7 +720,6 @@ static int run_case(SnCl *cl, const Prim *p, const Case *c, Stats *st)
     percentiles(e.back, e.nb, &st->b50, &st->b99, &st->bmax);
     free(rays), free(out), free(gen), free(rays2), free(out2), free(e.terr), free(e.nerr), free(e.back);
     st->seconds = now() - t0;
-    return 0;
 }
 
 /* ---- the cases --------------------------------------------------------------------------- */
@@ -858,10 +837,10 @@ static const CaseDef cases[] = {
 
 /* Re-intersection only (kernel, no reference): rays aimed at random points inside the solid, and
  * from inside; every hit spawns the probe's second ray to the outside. */
-static int reint_batch(SnCl *cl, const Prim *p, size_t n, size_t *tested, size_t *hits)
+static void reint_batch(SnCl *cl, const Prim *p, size_t n, size_t *tested, size_t *hits)
 {
     double *rays = malloc(n * SN_PROBE_IN * sizeof *rays), *out = malloc(n * SN_PROBE_OUT * sizeof *out);
-    if (!rays || !out) exit(3);
+    REQUIRE(rays && out, "out of memory");
     for (size_t i = 0; i < n; ++i) {
         V o, d;
         if (p->type == SN_SCENE_PLANE) {
@@ -877,23 +856,22 @@ static int reint_batch(SnCl *cl, const Prim *p, size_t n, size_t *tested, size_t
         }
         put_ray(rays + i * SN_PROBE_IN, vf32(o), vf32(d), vf32(rnd_unit()));
     }
-    if (probe(cl, p, rays, n, out)) return -1;
+    probe(cl, p, rays, n, out);
     int shown = 0;
     for (size_t i = 0; i < n; ++i) {
         const double *k = out + i * SN_PROBE_OUT;
-        if (k[10] == 0) continue;
+        if (!k_hit(k)) continue;
         ++*tested;
-        if (k[8] > 0) {
+        if (k[SN_PROBE_T2] > 0) {
             ++*hits;
             const double *r = rays + i * SN_PROBE_IN;
             if (shown++ < 4)
                 fprintf(stderr, "  re-intersection: %s: o = (%a, %a, %a) d = (%a, %a, %a) w = (%a, %a, %a): t %.9g, "
-                        "again at %.9g\n", p->name, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], k[0], k[8]);
+                        "again at %.9g\n", p->name, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], k[SN_PROBE_T], k[SN_PROBE_T2]);
         }
     }
     free(rays);
     free(out);
-    return 0;
 }
 
 static void family_label(const CaseDef *cd, char *buf, size_t n)
@@ -909,12 +887,7 @@ static void family_label(const CaseDef *cd, char *buf, size_t n)
 int main(int argc, char **argv)
 {
     const char *only = argc > 1 ? argv[1] : NULL; /* debugging: run one shape's rows, e.g. "cone" */
-    SnCl cl;
-    char err[512];
-    if (sn_cl_open(0, &cl, err, sizeof err)) {
-        fprintf(stderr, "%s\n", err);
-        return 3;
-    }
+    SnCl *cl = th_cl();
     double start = now();
     static Stats stats[N_CASES];
     static char fams[N_CASES][32];
@@ -942,10 +915,7 @@ int main(int argc, char **argv)
         Case c = {p.name, placement_names[cd->placement], fams[ci], cd->fam, axis_row, cd->param, cd->n,
                   cd->t_bound, cd->n_bound, cd->back > 0 ? cd->back : BACK_ULPS};
         Stats *s = &stats[ci];
-        if (run_case(&cl, &p, &c, s)) {
-            CHECK(0, "probe failed");
-            break;
-        }
+        run_case(cl, &p, &c, s);
         ran[ci] = 1;
         printf("%-8s %-8s %-13s %7zu %7zu %5zu %5zu %8.2g %6.3g %5zu %8.2g %3zu %6zu %4zu %4zu %4zu %3zu %5zu %5.2f\n",
                p.name, c.placement, c.family, s->n, s->ref_hits, s->dis_kmiss, s->dis_khit, s->dis_edge, s->dis_ulps,
@@ -998,7 +968,7 @@ int main(int argc, char **argv)
             for (int pl = 0; pl < P_COUNT; ++pl) {
                 Prim p = place(batch_shapes[b], pl);
                 size_t n = batch_shapes[b] == SH_FRUSTUM ? 150000 : batch_shapes[b] == SH_CONE ? 100000 : 250000;
-                if (reint_batch(&cl, &p, n, &reint_t[p.type], &reint_n[p.type])) CHECK(0, "probe failed");
+                reint_batch(cl, &p, n, &reint_t[p.type], &reint_n[p.type]);
             }
         for (int t = 0; t < SN_SCENE_OBJ_TYPES; ++t) {
             printf("  %-9s %8zu rays compared, %8zu hit points, %zu re-intersections\n", sn_scene_object_names[t],
@@ -1015,7 +985,5 @@ int main(int argc, char **argv)
            "axis within %g eps * magnitude; per row, raw t and n maxima below bounds in the source; no NaN, no leak, no\n"
            "re-intersection. wall time %.1f s\n",
            EDGE_ULPS, BACK_ULPS, AXIS_T_ULPS, now() - start);
-    sn_cl_close(&cl);
-    if (th_failures) fprintf(stderr, "%d check(s) failed\n", th_failures);
-    return th_failures ? 1 : 0;
+    return th_exit_status();
 }

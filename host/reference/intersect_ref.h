@@ -4,7 +4,7 @@
 #ifndef SNELL_INTERSECT_REF_H
 #define SNELL_INTERSECT_REF_H
 
-typedef struct { double x, y, z; } RefVec3;
+#include "ref_vec.h" /* RefVec3 */
 
 typedef struct {
     int hit;       /* 1 if a hit with t > tmin was found */

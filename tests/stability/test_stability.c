@@ -13,6 +13,7 @@
 #include "cl_device.h"
 #include "harness.h"
 #include "probe.h"
+#include "random.h"
 #include "reference/intersect_ref.h"
 #include "scene.h"
 #include "util.h"
@@ -35,25 +36,6 @@ static void failed_row(const char *name, const char *asserted)
 {
     ++renders_failed;
     row(name, asserted, "the render failed", 0);
-}
-
-static double relmse(const SnImage *a, const SnImage *b)
-{
-    double s = 0;
-    long n = (long)a->width * a->height * 3;
-    for (long i = 0; i < n; ++i) {
-        double d = a->rgb[i] - b->rgb[i];
-        s += d * d / (b->rgb[i] * b->rgb[i] + 1e-4);
-    }
-    return s / n;
-}
-
-static double image_mean(const SnImage *a)
-{
-    double s = 0;
-    long n = (long)a->width * a->height * 3;
-    for (long i = 0; i < n; ++i) s += a->rgb[i];
-    return s / n;
 }
 
 /* --- 1. scale invariance ------------------------------------------------------------------ */
@@ -126,7 +108,7 @@ static void case_scale(void)
     static const char *const asserted = "relMSE to scale 1 (same seed) below the noise floor; mean within 1%";
     int have_base = !render_counted(all_features_scene(id, 48, 36, 64, 3), &o, &base, &g_nonfinite);
     int have_other = have_base && !render_counted(all_features_scene(id, 48, 36, 64, 4), &o, &other, &g_nonfinite);
-    double floor = have_other ? relmse(&other, &base) : 0;
+    double floor = have_other ? th_relmse(&other, &base) : 0;
     const struct { const char *name; Xf x; } v[] = {
         {"scale 1e-4", {1e-4, {0, 0, 0}}},
         {"scale 1e4", {1e4, {0, 0, 0}}},
@@ -139,7 +121,7 @@ static void case_scale(void)
             failed_row(name, asserted);
             continue;
         }
-        double e = relmse(&scaled, &base), mr = image_mean(&scaled) / image_mean(&base);
+        double e = th_relmse(&scaled, &base), mr = th_image_mean(&scaled) / th_image_mean(&base);
         snprintf(m, sizeof m, "relMSE %.3g vs noise floor %.3g; mean ratio %.4f", e, floor, mr);
         row(name, asserted, m, e < floor && fabs(mr - 1) < 0.01);
         sn_image_free(&scaled);
@@ -172,10 +154,7 @@ static void case_smallpt_planes(const char *scenes)
     char path[1024];
     snprintf(path, sizeof path, "%s/smallpt.json", scenes);
     char *text = read_text(path);
-    if (!text) {
-        CHECK(0, "cannot read %s", path);
-        return;
-    }
+    REQUIRE(text, "cannot read %s", path);
     size_t cap = strlen(text) + 4096;
     char *planes = calloc(1, cap);
     strcpy(planes, text);
@@ -209,8 +188,8 @@ static void case_smallpt_planes(const char *scenes)
     static const char *const name = "2. smallpt: walls of radius-1e5 spheres vs planes",
                              *const asserted = "same image within the noise floor, mean within 1%";
     if (ok) {
-        double e = relmse(&pl, &sph), floor = relmse(&sph2, &sph);
-        double mr = image_mean(&pl) / image_mean(&sph);
+        double e = th_relmse(&pl, &sph), floor = th_relmse(&sph2, &sph);
+        double mr = th_image_mean(&pl) / th_image_mean(&sph);
         char m[160];
         snprintf(m, sizeof m, "relMSE %.3g vs noise floor %.3g; mean ratio %.4f", e, floor, mr);
         row(name, asserted, m, e < floor && fabs(mr - 1) < 0.01);
@@ -247,13 +226,7 @@ static SnScene one_object(int type, const double a[3], const double b[3], double
 }
 
 static uint64_t rng_state = 0x2545F4914F6CDD1Dull;
-static double urand(void)
-{
-    rng_state ^= rng_state << 13;
-    rng_state ^= rng_state >> 7;
-    rng_state ^= rng_state << 17;
-    return (double)(rng_state >> 11) * 0x1.0p-53;
-}
+static double urand(void) { return (double)(th_xorshift(&rng_state) >> 11) * 0x1.0p-53; }
 
 /* Rays from an origin o towards random points of a box around the object; hit/miss of the float
  * kernel vs the reference given the same float-rounded ray. Disagreements are allowed only for
@@ -280,9 +253,9 @@ static void thin_far(SnCl *cl, const char *name, int type, const double a[3], co
         }
         len = sqrt(len);
         for (int k = 0; k < 3; ++k) {
-            rays[SN_PROBE_IN * i + k] = (float)o[k];
-            rays[SN_PROBE_IN * i + 3 + k] = (float)(d[k] / len);
-            rays[SN_PROBE_IN * i + 6 + k] = 0;
+            rays[SN_PROBE_IN * i + SN_PROBE_IN_ORIGIN + k] = (float)o[k];
+            rays[SN_PROBE_IN * i + SN_PROBE_IN_DIR + k] = (float)(d[k] / len);
+            rays[SN_PROBE_IN * i + SN_PROBE_IN_W + k] = 0;
         }
     }
     char err[512];
@@ -297,7 +270,8 @@ static void thin_far(SnCl *cl, const char *name, int type, const double a[3], co
     RefVec3 fa = {(float)a[0], (float)a[1], (float)a[2]}, fb = {(float)b[0], (float)b[1], (float)b[2]};
     for (int i = 0; i < N; ++i) {
         const double *r = rays + SN_PROBE_IN * i;
-        RefVec3 ro = {r[0], r[1], r[2]}, rd = {r[3], r[4], r[5]};
+        const double *ri = r + SN_PROBE_IN_ORIGIN, *rdi = r + SN_PROBE_IN_DIR;
+        RefVec3 ro = {ri[0], ri[1], ri[2]}, rd = {rdi[0], rdi[1], rdi[2]};
         RefHit h;
         double edge;
         if (type == SN_SCENE_SPHERE) {
@@ -307,7 +281,7 @@ static void thin_far(SnCl *cl, const char *name, int type, const double a[3], co
         } else {
             h = ref_frustum(ro, rd, 0, fa, fb, (float)r0, (float)r1);
         }
-        int kh = out[SN_PROBE_OUT * i] > 0;
+        int kh = out[SN_PROBE_OUT * i + SN_PROBE_T] > 0;
         hits += h.hit;
         if (kh == h.hit) continue;
         ++disagree;
@@ -376,9 +350,9 @@ static void case_reintersection(SnCl *cl)
                     lw += w[j] * w[j];
                 }
                 for (int j = 0; j < 3; ++j) {
-                    r[j] = o[j];
-                    r[3 + j] = d[j] / sqrt(ld);
-                    r[6 + j] = w[j] / sqrt(lw);
+                    r[SN_PROBE_IN_ORIGIN + j] = o[j];
+                    r[SN_PROBE_IN_DIR + j] = d[j] / sqrt(ld);
+                    r[SN_PROBE_IN_W + j] = w[j] / sqrt(lw);
                 }
             }
             char err[512];
@@ -387,9 +361,9 @@ static void case_reintersection(SnCl *cl)
                 continue;
             }
             for (int i = 0; i < N; ++i) {
-                if (!(out[SN_PROBE_OUT * i] > 0)) continue;
+                if (!(out[SN_PROBE_OUT * i + SN_PROBE_T] > 0)) continue;
                 ++shape_hits;
-                shape_again += out[SN_PROBE_OUT * i + 8] > 0;
+                shape_again += out[SN_PROBE_OUT * i + SN_PROBE_T2] > 0;
             }
         }
         hits += shape_hits;
@@ -498,7 +472,7 @@ static void case_cameras(void)
         " \"materials\": {\"m\": {\"type\": \"diffuse\", \"color\": [0.5, 0.5, 0.5], \"emission\": [1, 1, 1]}},"
         " \"objects\": [{\"type\": \"sphere\", \"center\": [0, 0, 0], \"radius\": 2, \"material\": \"m\"}]}";
     if (!render_counted(inside, &o, &img, &g_nonfinite)) {
-        double mean = image_mean(&img), expect = 2.0 * (1 - pow(0.5, 65));
+        double mean = th_image_mean(&img), expect = 2.0 * (1 - pow(0.5, 65));
         char m[96];
         snprintf(m, sizeof m, "mean %.5f (expected %.5f)", mean, expect);
         row("10. camera inside an emissive diffuse sphere (albedo 0.5, emission 1)", "mean radiance 1/(1-0.5) = 2 "
@@ -587,9 +561,9 @@ static void case_directions(SnCl *cl)
             double tiny = (i & 1) ? 1e-40 : 0.0, *r = rays + SN_PROBE_IN * i;
             int axis = (i / 2) % 3;
             for (int k = 0; k < 3; ++k) {
-                r[k] = k == axis ? 3.0 : 0.25 * ((i / 6) % 3 - 1) * (k == (axis + 1) % 3);
-                r[3 + k] = k == axis ? -1.0 : tiny * ((i / 18) % 2 ? -1 : 1);
-                r[6 + k] = k == (axis + 1) % 3 ? 1.0 : tiny;
+                r[SN_PROBE_IN_ORIGIN + k] = k == axis ? 3.0 : 0.25 * ((i / 6) % 3 - 1) * (k == (axis + 1) % 3);
+                r[SN_PROBE_IN_DIR + k] = k == axis ? -1.0 : tiny * ((i / 18) % 2 ? -1 : 1);
+                r[SN_PROBE_IN_W + k] = k == (axis + 1) % 3 ? 1.0 : tiny;
             }
         }
         char err[512];
@@ -600,7 +574,7 @@ static void case_directions(SnCl *cl)
         for (int i = 0; i < N * SN_PROBE_OUT; ++i) nan += isnan(out[i]);
         /* axis-aligned rays from 3 units out at the sphere and the cylinder all hit them (the plane's
          * rays along it miss: only its outputs' finiteness is checked) */
-        for (int i = 0; i < N && shape != 2; ++i) missed += !(out[SN_PROBE_OUT * i] > 0);
+        for (int i = 0; i < N && shape != 2; ++i) missed += !(out[SN_PROBE_OUT * i + SN_PROBE_T] > 0);
         total += N;
     }
     char m[192];
@@ -672,7 +646,7 @@ static void case_sizes(const char *snell, int side)
     /* side x side (8192) through the binary, for its own memory figures (--stats=json: one object
      * on a line of its stderr) */
     if (snell) {
-        const char *scene = th_temp_file(furnace_scene_for_size(), ".json");
+        const char *scene = th_temp_file(furnace_scene_for_size());
         char cmd[2048];
         snprintf(cmd, sizeof cmd, "%s render %s -q --stats=json --width %d --height %d --spp 1 "
                  "-o /tmp/snell-stab-8k-%d.exr 2>&1", snell, scene, side, side, (int)getpid());
@@ -767,23 +741,15 @@ int main(int argc, char **argv)
                         "SNELL_WITHOUT_STDERR\n");
         return 2;
     }
-    SnCl cl;
-    char err[512];
-    if (sn_cl_open(0, &cl, err, sizeof err)) {
-        fprintf(stderr, "%s\n", err);
-        return 3;
-    }
     case_scale();
     case_smallpt_planes(argv[1]);
-    case_thin_far(&cl);
-    case_reintersection(&cl);
+    case_thin_far(th_cl());
+    case_reintersection(th_cl());
     case_furnaces();
     case_cameras();
-    case_directions(&cl);
+    case_directions(th_cl());
     case_extremes();
     case_sizes(argc > 2 ? argv[2] : NULL, 8192);
     total_row();
-    sn_cl_close(&cl);
-    if (th_failures) fprintf(stderr, "%d check(s) failed\n", th_failures);
-    return th_failures ? 1 : 0;
+    return th_exit_status();
 }
