@@ -569,7 +569,7 @@ int sn_cmd_converge(int argc, char **argv)
     /* The same seed as the reference: start after its samples, so the two are independent. */
     uint64_t offset = 0;
     if (rm.has_snell && rm.seed == s->seed) offset = sn_meta_sample_end(&rm);
-    if (offset + (a.spp ? a.spp : 0) > 0xffffffffull) {
+    if (offset + (a.spp ? a.spp : 0) > SN_LAST_SAMPLE_INDEX) {
         fprintf(stderr, "snell: %s: the sample indices after the reference's would pass 2^32 - 1 (use "
                         "another --seed)\n", a.reference);
         status = SN_EXIT_INPUT;

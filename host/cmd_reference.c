@@ -200,7 +200,7 @@ int sn_cmd_reference(int argc, char **argv)
         }
     }
     uint64_t first = have_prev ? sn_meta_sample_end(&prev_meta) : 0;
-    if (first + (target ? target - (have_prev ? prev_meta.spp : 0) : 1) > 0xffffffffull) {
+    if (first + (target ? target - (have_prev ? prev_meta.spp : 0) : 1) > SN_LAST_SAMPLE_INDEX) {
         fprintf(stderr, "snell: %s: the sample indices would pass 2^32 - 1\n", out);
         status = SN_EXIT_INPUT;
         goto done_scene;

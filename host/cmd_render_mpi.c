@@ -469,7 +469,7 @@ int sn_cmd_render_mpi(int argc, char **argv)
             x.mine = q + (rank < rem);
             r.sample_offset = a.sample_offset + rank * q + (rank < rem ? rank : rem);
         } else {
-            uint64_t block = (0xffffffffull - a.sample_offset) / n;
+            uint64_t block = (SN_LAST_SAMPLE_INDEX - a.sample_offset) / n;
             x.mine = block;
             r.sample_offset = a.sample_offset + rank * block;
         }

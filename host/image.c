@@ -618,7 +618,7 @@ static void read_meta(exr_const_context_t ctx, SnImageMeta *m)
     }
     if (get_number_attr(ctx, "snell:sampleOffset", &d)) m->sample_offset = to_u64(d);
     if (get_number_attr(ctx, "snell:seed", &d))
-        m->seed = (d >= 0.0 && d <= 4294967295.0) ? (uint32_t)d : 0;
+        m->seed = (d >= 0.0 && d <= (double)UINT32_MAX) ? (uint32_t)d : 0;
     if (get_number_attr(ctx, "snell:seconds", &d)) m->seconds = d;
     get_string_attr(ctx, "snell:version", m->version, sizeof m->version);
     get_string_attr(ctx, "snell:scene", m->scene, sizeof m->scene);
@@ -630,7 +630,7 @@ static void read_meta(exr_const_context_t ctx, SnImageMeta *m)
         m->est_rmse = d;
         m->est_relmse = e2;
     }
-    if (get_number_attr(ctx, "snell:maxDepth", &d)) m->max_depth = (d >= 1.0 && d <= 4294967295.0) ? (uint32_t)d : 0;
+    if (get_number_attr(ctx, "snell:maxDepth", &d)) m->max_depth = (d >= 1.0 && d <= (double)UINT32_MAX) ? (uint32_t)d : 0;
     read_ranges(ctx, m);
 }
 

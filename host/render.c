@@ -262,7 +262,7 @@ static int pass_per_pixel(SnRenderer *r, const uint32_t *add, uint32_t uniform, 
     }
     for (size_t p = 0; list && p < npix; ++p) /* pixels not listed keep their counts */
         most = r->pixel_spp[p] > most ? r->pixel_spp[p] : most;
-    if (r->sample_offset + most > 0xffffffffull) {
+    if (r->sample_offset + most > SN_LAST_SAMPLE_INDEX) {
         snprintf(err, errlen, "sample index would pass 2^32 - 1");
         return -1;
     }
@@ -287,7 +287,7 @@ int sn_renderer_pass(SnRenderer *r, uint32_t samples, char *err, size_t errlen)
 {
     if (r->pixel_spp) return pass_per_pixel(r, NULL, samples, NULL, 0, err, errlen);
     uint64_t begin = r->sample_offset + r->spp_done;
-    if (begin + samples > 0xffffffffull) {
+    if (begin + samples > SN_LAST_SAMPLE_INDEX) {
         snprintf(err, errlen, "sample index would pass 2^32 - 1");
         return -1;
     }

@@ -351,7 +351,7 @@ static int load_image_render(const Ctx *c, json_t *root, SnScene *s)
     if (st) return st;
     if (check_keys(c, "render", r, rkeys) || get_integer(c, "render", r, "spp", 1, 0, 1, SN_MAX_SPP, &spp)
         || get_integer(c, "render", r, "max_depth", 0, 16, 1, SN_MAX_DEPTH, &depth)
-        || get_integer(c, "render", r, "seed", 0, 0, 0, 4294967295.0, &seed))
+        || get_integer(c, "render", r, "seed", 0, 0, 0, (double)UINT32_MAX, &seed))
         return -1;
     s->width = (int)w;
     s->height = (int)h;

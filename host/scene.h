@@ -11,7 +11,9 @@ enum { SN_SCENE_SPHERE, SN_SCENE_PLANE, SN_SCENE_CYLINDER, SN_SCENE_FRUSTUM, SN_
 
 /* Implementation limits, beyond the contract's own rules (docs/scene-format.md: "Limits"). */
 #define SN_MAX_IMAGE_SIDE 16384
-#define SN_MAX_SPP 4294967295.0 /* sample indices are 32-bit */
+/* Sample indices are 32-bit: the last is 2^32 - 1, and no pixel has more samples. */
+#define SN_LAST_SAMPLE_INDEX 0xffffffffull
+#define SN_MAX_SPP ((double)SN_LAST_SAMPLE_INDEX)
 #define SN_MAX_DEPTH 65536
 #define SN_MAX_OBJECTS 65536     /* no acceleration structure: every ray tests every object */
 #define SN_MAX_MATERIALS 65536

@@ -50,7 +50,7 @@ static const struct {
     [OPT_SECONDS] = {"seconds", required_argument, 0, RENDERS, 1e-3, 1e9, 0},
     [OPT_WIDTH] = {"width", required_argument, 0, RENDERS, 1, SN_MAX_IMAGE_SIDE, 1},
     [OPT_HEIGHT] = {"height", required_argument, 0, RENDERS, 1, SN_MAX_IMAGE_SIDE, 1},
-    [OPT_SEED] = {"seed", required_argument, 0, RENDERS, 0, 4294967295.0, 1},
+    [OPT_SEED] = {"seed", required_argument, 0, RENDERS, 0, (double)UINT32_MAX, 1},
     [OPT_MAX_DEPTH] = {"max-depth", required_argument, 0, RENDERS, 1, SN_MAX_DEPTH, 1},
     [OPT_DEVICE] = {"device", required_argument, 0, RENDERS, 0, 1e6, 1},
     [OPT_SNAPSHOT_EVERY] = {"snapshot-every", required_argument, 0, R | F | I, 0.01, 1e9, 0},
@@ -342,7 +342,7 @@ int sn_check_image_outputs(const char *command, const SnNamedPath *inputs, int n
 int sn_check_sample_range(const SnRenderArgs *a, const SnScene *s, char *err, size_t errlen)
 {
     uint64_t spp = a->seconds > 0 && !a->spp ? 1 : s->spp;
-    if (a->sample_offset + spp > 0xffffffffull) {
+    if (a->sample_offset + spp > SN_LAST_SAMPLE_INDEX) {
         snprintf(err, errlen, "--sample-offset %llu with %llu spp would pass sample index 2^32 - 1",
                  (unsigned long long)a->sample_offset, (unsigned long long)spp);
         return -1;
