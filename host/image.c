@@ -95,66 +95,14 @@ static int image_is_valid(const SnImage *img)
 
 /* ---- atomic files ------------------------------------------------------------------------ */
 
-typedef struct {
-    char *tmp_path;
-    int fd;
-} AtomicFile;
-
-static int atomic_open(AtomicFile *af, const char *path, char *err, size_t errlen)
+/* Every file is written by tempfiles.h's sn_atomic_write: PATH.tmp.PID (removed by a fatal signal
+ * and by the next write of PATH once its process is dead), fsync, rename; the fill functions
+ * below write the temporary file through a descriptor of their own. */
+static int open_temp(const char *tmp, const char *path, char *err, size_t errlen)
 {
-    size_t len = strlen(path) + 32;
-    af->fd = -1;
-    af->tmp_path = malloc(len);
-    if (!af->tmp_path) {
-        set_err(err, errlen, "cannot write %s: out of memory", path);
-        return -1;
-    }
-    /* recorded as in flight (a signal that ends the process removes it); stale ones removed */
-    if (sn_temp_begin(path, "", af->tmp_path, len) != 0) {
-        set_err(err, errlen, "cannot write %s: the path is too long", path);
-        free(af->tmp_path);
-        af->tmp_path = NULL;
-        return -1;
-    }
-    af->fd = open(af->tmp_path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
-    if (af->fd < 0) {
-        set_err(err, errlen, "cannot write %s: %s", path, strerror(errno));
-        sn_temp_end();
-        free(af->tmp_path);
-        af->tmp_path = NULL;
-        return -1;
-    }
-    return 0;
-}
-
-static void atomic_abort(AtomicFile *af)
-{
-    if (af->fd >= 0) close(af->fd);
-    af->fd = -1;
-    if (af->tmp_path) unlink(af->tmp_path);
-    sn_temp_end();
-    free(af->tmp_path);
-    af->tmp_path = NULL;
-}
-
-/* fsync before rename: otherwise a crash soon after can leave the new name on a file whose
- * data never reached the disk (a zero-length or truncated image). */
-static int atomic_commit(AtomicFile *af, const char *path, char *err, size_t errlen)
-{
-    int e = 0;
-    if (fsync(af->fd) != 0) e = errno;
-    if (close(af->fd) != 0 && e == 0) e = errno;
-    af->fd = -1;
-    if (e == 0 && rename(af->tmp_path, path) != 0) e = errno;
-    if (e != 0) {
-        set_err(err, errlen, "cannot write %s: %s", path, strerror(e));
-        atomic_abort(af);
-        return -1;
-    }
-    sn_temp_end();
-    free(af->tmp_path);
-    af->tmp_path = NULL;
-    return 0;
+    int fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+    if (fd < 0) set_err(err, errlen, "cannot write %s: %s", path, strerror(errno));
+    return fd;
 }
 
 /* ---- OpenEXR plumbing -------------------------------------------------------------------- */
@@ -432,6 +380,31 @@ static exr_result_t exr_write_stream(ExrIo *io, const char *name, const SnImage 
     return rv;
 }
 
+typedef struct {
+    const char *path;
+    const SnImage *img;
+    const SnImageMeta *meta;
+} ExrOut;
+
+/* The EXR into tmp (sn_atomic_write's fill). */
+static int fill_exr(void *user, const char *tmp, char *err, size_t errlen)
+{
+    const ExrOut *o = user;
+    int fd = open_temp(tmp, o->path, err, errlen);
+    if (fd < 0) return -1;
+    ExrIo io = {.fd = fd};
+    ExrIo *saved = tls_exr_io;
+    tls_exr_io = &io;
+    exr_result_t rv = exr_write_stream(&io, tmp, o->img, o->meta);
+    tls_exr_io = saved;
+    int e = close(fd) != 0 ? errno : 0;
+    if (rv != EXR_ERR_SUCCESS || e) {
+        set_err(err, errlen, "cannot write %s: %s", o->path, rv != EXR_ERR_SUCCESS ? exr_reason(&io, rv) : strerror(e));
+        return -1;
+    }
+    return 0;
+}
+
 int sn_exr_write(const char *path, const SnImage *img, const SnImageMeta *meta, char *err,
                  size_t errlen)
 {
@@ -443,21 +416,8 @@ int sn_exr_write(const char *path, const SnImage *img, const SnImageMeta *meta, 
         set_err(err, errlen, "cannot write %s: invalid image", path);
         return -1;
     }
-    AtomicFile af;
-    if (atomic_open(&af, path, err, errlen) != 0) return -1;
-
-    ExrIo io = {.fd = af.fd};
-    ExrIo *saved = tls_exr_io;
-    tls_exr_io = &io;
-    exr_result_t rv = exr_write_stream(&io, af.tmp_path, img, meta);
-    tls_exr_io = saved;
-
-    if (rv != EXR_ERR_SUCCESS) {
-        set_err(err, errlen, "cannot write %s: %s", path, exr_reason(&io, rv));
-        atomic_abort(&af);
-        return -1;
-    }
-    return atomic_commit(&af, path, err, errlen);
+    ExrOut o = {path, img, meta};
+    return sn_atomic_write(path, "", fill_exr, &o, err, errlen);
 }
 
 /* ---- EXR read ---------------------------------------------------------------------------- */
@@ -844,7 +804,7 @@ static void png_sink_write(png_structp png, png_bytep data, size_t len)
 
 static void png_sink_flush(png_structp png)
 {
-    (void)png; /* unbuffered: nothing to flush; atomic_commit fsyncs */
+    (void)png; /* unbuffered: nothing to flush; sn_atomic_write fsyncs */
 }
 
 /* Kept separate from its caller so nothing else is live across the setjmp. */
@@ -874,6 +834,29 @@ static int png_encode(PngSink *sink, int width, int height, const uint8_t *rgb)
     return 0;
 }
 
+typedef struct {
+    const char *path;
+    int width, height;
+    const uint8_t *rgb;
+} PngOut;
+
+/* The PNG into tmp (sn_atomic_write's fill). */
+static int fill_png(void *user, const char *tmp, char *err, size_t errlen)
+{
+    const PngOut *o = user;
+    PngSink sink = {.fd = open_temp(tmp, o->path, err, errlen)};
+    if (sink.fd < 0) return -1;
+    int bad = png_encode(&sink, o->width, o->height, o->rgb) != 0;
+    int e = close(sink.fd) != 0 ? errno : 0;
+    if (bad || e) {
+        const char *why = !bad ? strerror(e) : sink.io_errno ? strerror(sink.io_errno) : sink.msg[0] ? sink.msg
+                                                                                                      : "out of memory";
+        set_err(err, errlen, "cannot write %s: %s", o->path, why);
+        return -1;
+    }
+    return 0;
+}
+
 int sn_png_write_rgb8(const char *path, int width, int height, const uint8_t *rgb, char *err,
                       size_t errlen)
 {
@@ -885,18 +868,8 @@ int sn_png_write_rgb8(const char *path, int width, int height, const uint8_t *rg
         set_err(err, errlen, "cannot write %s: invalid image", path);
         return -1;
     }
-    AtomicFile af;
-    if (atomic_open(&af, path, err, errlen) != 0) return -1;
-    PngSink sink = {.fd = af.fd};
-    if (png_encode(&sink, width, height, rgb) != 0) {
-        const char *why = sink.io_errno ? strerror(sink.io_errno)
-                          : sink.msg[0] ? sink.msg
-                                        : "out of memory";
-        set_err(err, errlen, "cannot write %s: %s", path, why);
-        atomic_abort(&af);
-        return -1;
-    }
-    return atomic_commit(&af, path, err, errlen);
+    PngOut o = {path, width, height, rgb};
+    return sn_atomic_write(path, "", fill_png, &o, err, errlen);
 }
 
 /* The exact IEC 61966-2-1 piecewise OETF; NaN and anything <= 0 give 0, >= 1 gives 255. */
