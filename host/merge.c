@@ -100,7 +100,7 @@ const char *sn_meta_mismatch(int aw, int ah, const SnImageMeta *am, int bw, int 
                "again)";
     }
     /* the estimator's settings, one by one (a setting a later issue adds goes here and into
-     * sn_image_identity) */
+     * SnSettings.id, session.h) */
     if (am->max_depth && bm->max_depth && am->max_depth != bm->max_depth) { /* else in the scene id */
         snprintf(va, n, am->max_depth ? "%u" : "(not recorded)", am->max_depth);
         snprintf(vb, n, bm->max_depth ? "%u" : "(not recorded)", bm->max_depth);
