@@ -181,6 +181,18 @@ static int plan_round(SnAdaptive *ad, SnRenderer *r, char *err, size_t errlen)
         snprintf(err, errlen, "out of memory planning adaptive sampling");
         return -1;
     }
+    /* no pixel past the last sample index (a large --sample-offset): what does not fit is left
+     * out, and a round with nothing left ends the render as if at its target */
+    uint64_t planned = 0;
+    for (size_t i = 0; i < ad->npix; ++i) {
+        uint64_t room = SN_LAST_SAMPLE_INDEX - r->sample_offset - ad->est.spp[i];
+        if (ad->plan[i] > room) ad->plan[i] = (uint32_t)room;
+        planned += ad->plan[i];
+    }
+    if (planned == 0) {
+        ad->target = r->samples_done;
+        return 0;
+    }
     /* the round's pixels in row-major order: neighbours share a packet, whose rays then stay
      * coherent, and their counts are alike (the plan is smooth over 3x3). Sorting by count (in
      * buckets of 1/8 octave, largest first) kept every lane busier (occupancy 94% against 73% on
@@ -190,7 +202,8 @@ static int plan_round(SnAdaptive *ad, SnRenderer *r, char *err, size_t errlen)
         if (ad->plan[i]) ad->list[listed++] = (uint32_t)i;
     ad->listed = listed;
     ad->next = 0;
-    ad->round_end = next;
+    ad->round_size = planned;
+    ad->round_end = r->samples_done + planned;
     ad->rounds++;
     return 0;
 }

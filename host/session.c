@@ -502,8 +502,8 @@ int sn_render_loop(const SnLoop *l, SnLoopEnd *end, char *err, size_t errlen)
         int stop = SN_GO_ON, passed = 0;
         if (sn_interrupted)
             stop = SN_STOP_SIGNAL;
-        else if (!l->open_ended && (adaptive ? sn_adaptive_done(adaptive, r) : r->spp_done >= l->target))
-            stop = SN_STOP_SPP;
+        else if (adaptive ? sn_adaptive_done(adaptive, r) : !l->open_ended && r->spp_done >= l->target)
+            stop = SN_STOP_SPP; /* adaptive and open-ended: done only when no sample index is left */
         else if (a->seconds > 0 && elapsed >= a->seconds)
             stop = SN_STOP_TIME;
         /* (2) a pass */
