@@ -12,6 +12,8 @@ if [ ! -x "$fuzzer" ]; then
     echo "fuzz_scene_loader: skipped: $fuzzer was not built (needs clang and libclang-rt-14-dev; tools/setup installs them)"
     exit 77
 fi
+# an earlier run's findings are kept (artifacts-TIME), not wiped by the rerun that follows a failure
+if [ -n "$(ls -A "$work/artifacts" 2> /dev/null)" ]; then mv "$work/artifacts" "$work/artifacts-$(date +%Y%m%d-%H%M%S)"; fi
 rm -rf "$work/corpus" "$work/artifacts"
 mkdir -p "$work/corpus" "$work/artifacts"
 cp "$src"/corpus/* "$work/corpus/"
