@@ -176,8 +176,7 @@ static int plan_round(SnAdaptive *ad, SnRenderer *r, char *err, size_t errlen)
     if (ad->target && next > ad->target) next = ad->target;
     if (next <= r->samples_done) return 0;
     if (sn_renderer_read(r, &ad->est, err, errlen)) return -1;
-    ad->round_size = next - r->samples_done;
-    if (sn_adaptive_plan(&ad->est, ad->round_size, ad->plan)) {
+    if (sn_adaptive_plan(&ad->est, next - r->samples_done, ad->plan)) {
         snprintf(err, errlen, "out of memory planning adaptive sampling");
         return -1;
     }
@@ -202,7 +201,6 @@ static int plan_round(SnAdaptive *ad, SnRenderer *r, char *err, size_t errlen)
         if (ad->plan[i]) ad->list[listed++] = (uint32_t)i;
     ad->listed = listed;
     ad->next = 0;
-    ad->round_size = planned;
     ad->round_end = r->samples_done + planned;
     ad->rounds++;
     return 0;

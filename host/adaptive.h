@@ -33,7 +33,6 @@ typedef struct {
     size_t npix;
     uint64_t target;     /* samples to trace in all (the spp target times npix), 0: no end */
     uint64_t round_end;  /* total samples at the end of the round in progress */
-    uint64_t round_size; /* that round's samples in all */
     int rounds;          /* rounds planned so far (0: the uniform start) */
     uint32_t *plan;      /* per pixel, the round's samples */
     uint32_t *list;      /* the round's pixels (with samples in it), row-major */
