@@ -1,5 +1,6 @@
 /* render.cl — the entry kernel. One work-item traces a packet of SN_LANES paths; each launch adds
- * `sample_count` samples to every pixel's accumulator. A work-item owns SN_LANES x
+ * `sample_count` samples to every pixel's accumulator (with SN_PER_PIXEL_COUNTS, adaptive
+ * sampling: each listed pixel its own count, from its own first sample). A work-item owns SN_LANES x
  * `pixels_per_lane` consecutive pixels (row-major), lane k the k-th of every SN_LANES, and each
  * lane traces its pixels' samples one path after another: the bounce loop runs until no lane has
  * work left, and a lane whose path ended starts its next sample at once (path regeneration), so
@@ -190,9 +191,9 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
                         const uint n_materials, __global const uint *pixel_list, const uint n_listed,
                         __global const uint *pixel_begin, __global const uint *pixel_count)
 {
-    /* A lane's items: its pixels, or with per-pixel counts the entries of the host's list (each a
-     * pixel, its first sample index and its count this launch), ordered by count so that the lanes
-     * of a packet get alike amounts of work. */
+    /* A lane's items: its pixels, or with per-pixel counts (adaptive sampling) the entries of the
+     * host's list, each a pixel, its first sample index and its count this launch, in the host's
+     * order (row-major: neighbours share a packet). */
 #ifdef SN_PER_PIXEL_COUNTS
     uint n_items = n_listed;
     (void)sample_begin; (void)sample_count;
@@ -214,8 +215,8 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
         begin = ISEL(begin, gather_uint(pixel_begin, i_), m);                                            \
         count = ISEL(count, gather_uint(pixel_count, i_), m);                                            \
     } while (0)
-    /* the lanes of m whose item has no samples this launch move on to their next (a round's last
-     * launches leave some pixels done); those without one leave m and `valid` */
+    /* the lanes of m whose item has no samples this launch (the host may list pixels it gives
+     * none) move on to their next; those without one leave m and `valid` */
 #define SN_SKIP_EMPTY(m)                                                                                 \
     for (lint s_ = (m) & (count == 0u); LANY(s_); s_ = (m) & (count == 0u)) {                            \
         slot += USEL(0u, 1u, s_);                                                                        \
