@@ -269,7 +269,9 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *features, const
     memset(run, 0, sizeof *run);
     run->use_double = use_double;
     run->adaptive = adaptive;
-    run->name = a->compare_adaptive ? (adaptive ? "adaptive" : "uniform") : use_double ? "double" : "float";
+    run->name = a->compare_adaptive ? (adaptive ? "adaptive" : "uniform")
+                : adaptive          ? (use_double ? "double, adaptive" : "float, adaptive")
+                                    : use_double ? "double" : "float";
     SnFeatures own = *features, *f = &own;
     own.per_pixel_counts = adaptive;
     run->width = s->width;
@@ -295,7 +297,7 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *features, const
     if (!rc) rc = sn_renderer_pass(&r, 0, err, errlen);
     if (!rc && !a->r.quiet) {
         printf("\n%s%s:\n%10s %10s %12s %12s %12s %12s %11s\n", run->name,
-               a->compare_adaptive ? " sampling" : adaptive ? " precision, adaptive sampling" : " precision", "seconds",
+               a->compare_adaptive || adaptive ? " sampling" : " precision", "seconds",
                "spp", "rmse", "relmse", "est.rmse", "est.relmse", "Msamples/s");
         fflush(stdout);
     }

@@ -166,6 +166,13 @@ awk -F, 'NR > 2 && ($1 <= t || $2 < s) { bad = 1 } NR > 1 { t = $1; s = $2 } END
 # both precisions: two CSVs, one plot
 check "converge --compare-precision" 0 "fit (double)" "$snell" converge tiny.json --reference ref.exr --spp 32 --compare-precision --csv p.csv --plot p.png
 [ -s p-float.csv ] && [ -s p-double.csv ] && [ -s p.png ] && pass || fail "compare-precision outputs: $(ls)"
+# uniform against adaptive sampling: two CSVs (the adaptive one's spp its mean), one plot; not with
+# --compare-precision too
+check "converge --compare-adaptive" 0 "fit (adaptive)" "$snell" converge tiny.json --reference ref.exr --spp 64 --compare-adaptive --csv a.csv --plot a.png
+[ -s a-uniform.csv ] && [ -s a-adaptive.csv ] && [ -s a.png ] && grep -q "^adaptive sampling:" out.txt && pass ||
+    fail "compare-adaptive outputs: $(ls)"
+[ "$(tail -1 a-adaptive.csv | cut -d, -f2)" = 64 ] && pass || fail "adaptive CSV's last spp: $(tail -1 a-adaptive.csv)"
+check "converge: one comparison at a time" 2 "one of --compare-precision and --compare-adaptive" "$snell" converge tiny.json --spp 8 --compare-adaptive --compare-precision
 ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left behind: $(ls)" || pass
 
 finish
