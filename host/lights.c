@@ -9,6 +9,7 @@
  * area, so that its points are uniform in area (kernels/nee.cl). */
 #include "lights.h"
 
+#include <float.h>
 #include <math.h>
 #include <stddef.h>
 #include <stdlib.h>
@@ -92,6 +93,10 @@ int sn_lights_build(const SnScene *s, SnLightSet *ls)
         if (!(lum > 0 && diffuse)) continue;
         sn_object_areas(o, &trunk, &cap_from, &cap_to);
         double area = trunk + cap_from + cap_to;
+        /* an emitter too small for a float area (a sphere of radius 1e-300: r^2 is 0) cannot be
+         * sampled (its pdf would be 1/0, its cap shares 0/0) and sends no power anyway: BSDF paths
+         * find it, as they find every emitter */
+        if (!(area >= (double)FLT_MIN && (float)area <= FLT_MAX)) continue;
         power[k] = M_PI * lum * area;
         total += power[k];
         ls->lights[k].kind = prim_kind[o->type];
