@@ -243,42 +243,42 @@ static int launch(SnRenderer *r, cl_int rc, size_t items, char *err, size_t errl
 
 /* A launch with per-pixel counts: add[i] samples to pixel i, or `uniform` to every pixel when add
  * is NULL; the pixels in the order of `list` (n entries; NULL: every pixel in row-major order).
- * The device gets, per entry, the pixel, its first sample index and its count. */
+ * The device gets, per pixel given samples, the pixel, its first sample index and its count:
+ * pixels given none are left out of its list, so every entry it reads has work. */
 static int pass_per_pixel(SnRenderer *r, const uint32_t *add, uint32_t uniform, const uint32_t *list, size_t n,
                           char *err, size_t errlen)
 {
-    size_t npix = (size_t)r->width * (size_t)r->height;
-    uint64_t most = 0, total = 0;
+    size_t npix = (size_t)r->width * (size_t)r->height, m = 0;
+    uint64_t total = 0;
     uint32_t *pixels = r->staging, *begins = r->staging + npix, *counts = r->staging + 2 * npix;
     if (!list) n = npix;
     for (size_t e = 0; e < n; ++e) {
         uint32_t p = list ? list[e] : (uint32_t)e, k = add ? add[p] : uniform;
-        uint64_t end = (uint64_t)r->pixel_spp[p] + k;
-        most = end > most ? end : most;
+        if (k == 0) continue;
+        if (r->sample_offset + r->pixel_spp[p] + k > SN_LAST_SAMPLE_INDEX) {
+            snprintf(err, errlen, "sample index would pass 2^32 - 1");
+            return -1;
+        }
+        pixels[m] = p;
+        begins[m] = (uint32_t)(r->sample_offset + r->pixel_spp[p]);
+        counts[m++] = k;
         total += k;
-        pixels[e] = p;
-        begins[e] = (uint32_t)(r->sample_offset + r->pixel_spp[p]);
-        counts[e] = k;
     }
-    for (size_t p = 0; list && p < npix; ++p) /* pixels not listed keep their counts */
-        most = r->pixel_spp[p] > most ? r->pixel_spp[p] : most;
-    if (r->sample_offset + most > SN_LAST_SAMPLE_INDEX) {
-        snprintf(err, errlen, "sample index would pass 2^32 - 1");
-        return -1;
-    }
-    if (total == 0) n = 0; /* nothing to trace: one idle packet (PoCL finishes its build at a first launch) */
-    size_t bytes = n * sizeof(cl_uint);
-    cl_uint listed = (cl_uint)n;
+    /* m = 0: nothing to trace, one idle packet (PoCL finishes its build at a first launch) */
+    size_t bytes = m * sizeof(cl_uint);
+    cl_uint listed = (cl_uint)m;
     cl_int rc = CL_SUCCESS;
-    if (n) {
+    if (m) {
         rc |= clEnqueueWriteBuffer(r->cl->queue, r->pixel_list, CL_FALSE, 0, bytes, pixels, 0, NULL, NULL);
         rc |= clEnqueueWriteBuffer(r->cl->queue, r->pixel_begin, CL_FALSE, 0, bytes, begins, 0, NULL, NULL);
         rc |= clEnqueueWriteBuffer(r->cl->queue, r->pixel_count, CL_FALSE, 0, bytes, counts, 0, NULL, NULL);
     }
     rc |= clSetKernelArg(r->kernel, ARG_N_LISTED, sizeof listed, &listed);
-    if (launch(r, rc, n ? n : 1, err, errlen)) return -1; /* its clFinish also ends the writes */
-    for (size_t e = 0; e < n; ++e) r->pixel_spp[pixels[e]] += counts[e];
-    r->spp_done = most;
+    if (launch(r, rc, m ? m : 1, err, errlen)) return -1; /* its clFinish also ends the writes */
+    for (size_t e = 0; e < m; ++e) {
+        uint32_t c = r->pixel_spp[pixels[e]] += counts[e];
+        if (c > r->spp_done) r->spp_done = c; /* counts only grow: the largest so far */
+    }
     r->samples_done += total;
     return 0;
 }

@@ -215,21 +215,8 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
         begin = ISEL(begin, gather_uint(pixel_begin, i_), m);                                            \
         count = ISEL(count, gather_uint(pixel_count, i_), m);                                            \
     } while (0)
-    /* the lanes of m whose item has no samples this launch (the host may list pixels it gives
-     * none) move on to their next; those without one leave m and `valid` */
-#define SN_SKIP_EMPTY(m)                                                                                 \
-    for (lint s_ = (m) & (count == 0u); LANY(s_); s_ = (m) & (count == 0u)) {                            \
-        slot += USEL(0u, 1u, s_);                                                                        \
-        item = first + slot * SN_LANES;                                                                  \
-        lint ok_ = s_ & (slot < pixels_per_lane) & (item < n_items);                                     \
-        valid = (valid & !s_) | ok_;                                                                     \
-        (m) = ((m) & !s_) | ok_;                                                                         \
-        SN_LOAD_ITEM(ok_);                                                                               \
-    }
     luint pix = 0u, begin = 0u, count = 0u;
-    SN_LOAD_ITEM(valid);
-    SN_SKIP_EMPTY(valid);
-    if (!LANY(valid)) return;
+    SN_LOAD_ITEM(valid); /* every listed pixel has samples: the host lists no other */
 #else
     luint pix = ISEL(0u, first, valid), begin = sample_begin, count = sample_count;
 #endif
@@ -301,7 +288,6 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
             valid = (valid & !done) | more;
 #ifdef SN_PER_PIXEL_COUNTS
             SN_LOAD_ITEM(more);
-            SN_SKIP_EMPTY(more);
 #else
             pix = ISEL(pix, item, more);
 #endif
