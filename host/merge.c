@@ -155,13 +155,19 @@ void sn_sums_clear(SnSums *s)
 
 uint64_t sn_sums_count(const SnSums *s, size_t pixel) { return s->n ? s->n[pixel] : s->spp; }
 
+int sn_sums_count_per_pixel(SnSums *s)
+{
+    if (s->n) return 0;
+    size_t npix = (size_t)s->width * (size_t)s->height;
+    if (!(s->n = malloc(npix * sizeof *s->n + 1))) return -1;
+    for (size_t p = 0; p < npix; ++p) s->n[p] = s->spp; /* every pixel had s->spp so far */
+    return 0;
+}
+
 int sn_sums_add_mean(SnSums *s, const SnImage *mean, uint64_t spp)
 {
     size_t npix = (size_t)s->width * (size_t)s->height;
-    if (mean->spp && !s->n) { /* the first part with its own counts: every pixel had s->spp so far */
-        if (!(s->n = malloc(npix * sizeof *s->n + 1))) return -1;
-        for (size_t p = 0; p < npix; ++p) s->n[p] = s->spp;
-    }
+    if (mean->spp && sn_sums_count_per_pixel(s)) return -1;
     if (!mean->var || spp < 2) s->has_sq = 0;
     for (size_t p = 0; p < npix; ++p) {
         uint64_t n = mean->spp ? mean->spp[p] : spp;

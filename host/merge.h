@@ -63,6 +63,9 @@ void sn_sums_clear(SnSums *s); /* back to no samples (zeros, has_sq 1) */
 int sn_sums_add_mean(SnSums *s, const SnImage *mean, uint64_t spp);
 /* The samples pixel i holds. */
 uint64_t sn_sums_count(const SnSums *s, size_t pixel);
+/* Keeps each pixel's count from now on (s->n, every pixel s->spp so far), for the first part with
+ * counts of its own. 0 ok, -1 out of memory. */
+int sn_sums_count_per_pixel(SnSums *s);
 /* The mean of the samples added (zeros when none): img must be allocated at the size; when
  * img->var is allocated and the squares are known, the variance of each pixel's mean; when
  * img->spp is allocated, each pixel's count (which must fit 32 bits: sample indices do). */

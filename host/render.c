@@ -426,12 +426,9 @@ static void strip_to_sums(void *user, size_t first, size_t n, const double *sums
 int sn_renderer_add_to_sums(SnRenderer *r, SnSums *s, char *err, size_t errlen)
 {
     size_t npix = (size_t)r->width * (size_t)r->height;
-    if (r->pixel_spp && !s->n) { /* the first part with its own counts: every pixel had s->spp so far */
-        if (!(s->n = malloc(npix * sizeof *s->n))) {
-            snprintf(err, errlen, "out of memory for the per-pixel sample counts");
-            return -1;
-        }
-        for (size_t p = 0; p < npix; ++p) s->n[p] = s->spp;
+    if (r->pixel_spp && sn_sums_count_per_pixel(s)) {
+        snprintf(err, errlen, "out of memory for the per-pixel sample counts");
+        return -1;
     }
     if (for_each_strip(r, 1, strip_to_sums, s, err, errlen)) return -1;
     if (s->n)
