@@ -36,6 +36,12 @@
 
 #define SN_ADAPTIVE_FLOOR 0.1
 #define SN_ADAPTIVE_CEIL 8.0
+/* A plan whose weights would gain less than this (mean(w^2)/mean(w)^2) is made uniform: adapting
+ * has a cost of its own, above all in the packet kernel, where the pixels given more samples
+ * (edges, corners) make packets of unlike paths: on the evenly lit cornell scene the same
+ * segments took 20% longer, which a gain of 1.09 does not repay. The plans of evenly noisy
+ * bundled scenes gain 1.04-1.11, those of uneven ones 1.5-3.2 (320x240). */
+#define SN_ADAPTIVE_MIN_GAIN 1.25
 
 /* Pixel (x, y)'s per-sample relative variance, averaged over its channels, over b^2 + 0.01^2:
  * b its own mean (own: the plan), or estimate.c's robust limit (the ideal gain's figure). */
@@ -51,7 +57,7 @@ static double rel_variance(const SnImage *img, int x, int y, uint64_t n, int own
     return q / 3.0;
 }
 
-int sn_adaptive_plan(const SnImage *img, uint64_t budget, uint32_t *add)
+int sn_adaptive_plan(const SnImage *img, uint64_t budget, uint32_t *add, int *uniform)
 {
     int w = img->width, h = img->height;
     size_t npix = (size_t)w * (size_t)h;
@@ -90,11 +96,20 @@ int sn_adaptive_plan(const SnImage *img, uint64_t budget, uint32_t *add)
     double mean_w = sum_w / (double)npix;
     double lo = SN_ADAPTIVE_FLOOR * mean_w, hi = SN_ADAPTIVE_CEIL * mean_w;
     sum_w = 0.0;
+    double sum_w2 = 0.0;
     for (size_t p = 0; p < npix; ++p) {
         /* no noise measured anywhere (a black image): every pixel alike */
         wt[p] = mean_w > 0.0 ? fmin(fmax(wt[p], lo), hi) : 1.0;
         sum_w += wt[p];
+        sum_w2 += wt[p] * wt[p];
     }
+    /* the gain this plan would give were its weights right; too small to pay for itself: uniform */
+    int flat = sum_w2 * (double)npix < SN_ADAPTIVE_MIN_GAIN * sum_w * sum_w;
+    if (flat) {
+        for (size_t p = 0; p < npix; ++p) wt[p] = 1.0;
+        sum_w = (double)npix;
+    }
+    if (uniform) *uniform = flat;
     double after = (double)(have + budget), need_total = 0.0;
     for (size_t p = 0; p < npix; ++p) { /* q now holds each pixel's shortfall */
         double need = after * wt[p] / sum_w - (double)img->spp[p];
@@ -140,7 +155,9 @@ int sn_adaptive_init(SnAdaptive *ad, const SnRenderer *r, uint64_t spp_target, c
     ad->target = spp_target * ad->npix;
     ad->plan = malloc(ad->npix * sizeof *ad->plan);
     ad->list = malloc(ad->npix * sizeof *ad->list);
-    int bad = !ad->plan || !ad->list || sn_image_alloc(&ad->est, r->width, r->height) ||
+    ad->given = malloc(ad->npix * sizeof *ad->given);
+    ad->add = malloc(ad->npix * sizeof *ad->add);
+    int bad = !ad->plan || !ad->list || !ad->given || !ad->add || sn_image_alloc(&ad->est, r->width, r->height) ||
               sn_image_alloc_var(&ad->est) || sn_image_alloc_spp(&ad->est);
     if (bad) {
         sn_adaptive_free(ad);
@@ -158,6 +175,8 @@ void sn_adaptive_free(SnAdaptive *ad)
 {
     free(ad->plan);
     free(ad->list);
+    free(ad->given);
+    free(ad->add);
     sn_image_free(&ad->est);
     memset(ad, 0, sizeof *ad);
 }
@@ -175,10 +194,16 @@ static int plan_round(SnAdaptive *ad, SnRenderer *r, char *err, size_t errlen)
     uint64_t next = (uint64_t)ceil((double)mean_spp * SN_ADAPTIVE_GROWTH) * ad->npix;
     if (ad->target && next > ad->target) next = ad->target;
     if (next <= r->samples_done) return 0;
+    int flat = 0;
     if (sn_renderer_read(r, &ad->est, err, errlen)) return -1;
-    if (sn_adaptive_plan(&ad->est, next - r->samples_done, ad->plan)) {
+    if (sn_adaptive_plan(&ad->est, next - r->samples_done, ad->plan, &flat)) {
         snprintf(err, errlen, "out of memory planning adaptive sampling");
         return -1;
+    }
+    if (flat && ad->rounds == 1) { /* the first plan: the pixels are alike, and stay so */
+        ad->uniform = 1;
+        ad->round_end = next; /* the round it would have been: the next target check */
+        return 0;
     }
     /* no pixel past the last sample index (a large --sample-offset): what does not fit is left
      * out, and a round with nothing left ends the render as if at its target */
@@ -193,14 +218,16 @@ static int plan_round(SnAdaptive *ad, SnRenderer *r, char *err, size_t errlen)
         return 0;
     }
     /* the round's pixels in row-major order: neighbours share a packet, whose rays then stay
-     * coherent, and their counts are alike (the plan is smooth over 3x3). Sorting by count (in
-     * buckets of 1/8 octave, largest first) kept every lane busier (occupancy 94% against 73% on
-     * the refraction scene) but scattered the packets' pixels: 1-10% slower in all. */
+     * coherent (sorting them by count scattered the packets' pixels: 1-10% slower) */
     size_t listed = 0;
     for (size_t i = 0; i < ad->npix; ++i)
-        if (ad->plan[i]) ad->list[listed++] = (uint32_t)i;
+        if (ad->plan[i]) {
+            ad->list[listed++] = (uint32_t)i;
+            ad->given[i] = 0;
+        }
     ad->listed = listed;
-    ad->next = 0;
+    ad->planned = planned;
+    ad->offered = 0;
     ad->round_end = r->samples_done + planned;
     ad->rounds++;
     return 0;
@@ -220,15 +247,39 @@ int sn_adaptive_pass(SnAdaptive *ad, SnRenderer *r, uint32_t mean_spp, int *roun
         }
         return 0;
     }
-    if (r->samples_done >= ad->round_end && plan_round(ad, r, err, errlen)) return -1;
+    if (!ad->uniform && r->samples_done >= ad->round_end && plan_round(ad, r, err, errlen)) return -1;
+    if (ad->uniform) { /* the first plan was flat: every pixel alike, as a uniform render */
+        uint64_t left = ad->target ? ad->target / ad->npix - r->spp_done : UINT64_MAX;
+        uint32_t n = left < mean_spp ? (uint32_t)left : mean_spp;
+        if (sn_renderer_pass(r, n, err, errlen)) return -1;
+        if (r->samples_done >= ad->round_end) { /* rounds now only time the target's checks */
+            if (round_ended) *round_ended = 1;
+            while (ad->round_end <= r->samples_done)
+                ad->round_end = (uint64_t)ceil((double)(ad->round_end / ad->npix) * SN_ADAPTIVE_GROWTH) * ad->npix;
+        }
+        return 0;
+    }
     if (r->samples_done >= ad->round_end) return sn_renderer_pass(r, 0, err, errlen); /* at the target */
-    /* the next pixels of the list with their whole plan, about mean_spp a pixel's worth of samples
-     * in all: every launch is dense work (no pixel in it idles) */
-    uint64_t budget = (uint64_t)mean_spp * ad->npix, took = 0;
-    size_t from = ad->next;
-    while (ad->next < ad->listed && (took == 0 || took + ad->plan[ad->list[ad->next]] <= budget))
-        took += ad->plan[ad->list[ad->next++]];
-    if (sn_renderer_pass_counts(r, ad->plan, ad->list + from, ad->next - from, err, errlen)) return -1;
+    /* Each launch brings every pixel of the round to floor(plan x min(1, B / planned)) of its
+     * plan, B the sum of the round's launch budgets so far: a launch is every pixel of the round
+     * with a share of its samples, so that its packets' lanes get alike work (render.c lays them
+     * out). Launches of whole plans, a few pixels each, gave some lanes 2 pixels of a noisy
+     * region and others 3: occupancy 74% against 97% uniform on the refraction scene. A launch
+     * whose shares all round to nothing is skipped; the last gives what is left. */
+    uint64_t budget = (uint64_t)mean_spp * ad->npix, total = 0;
+    while (total == 0) {
+        uint64_t cum = ad->offered += budget; /* launches' budgets vary: their sum grows */
+        int last = cum >= ad->planned;
+        for (size_t e = 0; e < ad->listed; ++e) {
+            uint32_t i = ad->list[e], p = ad->plan[i];
+            uint32_t want = last ? p : (uint32_t)floor((double)p * ((double)cum / (double)ad->planned));
+            if (want > p) want = p;
+            ad->add[i] = want - ad->given[i];
+            ad->given[i] = want;
+            total += ad->add[i];
+        }
+    }
+    if (sn_renderer_pass_counts(r, ad->add, ad->list, ad->listed, err, errlen)) return -1;
     if (r->samples_done >= ad->round_end && round_ended) *round_ended = 1;
     return 0;
 }

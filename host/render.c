@@ -219,13 +219,66 @@ static cl_uint pixels_per_lane(const SnRenderer *r, size_t npix)
     return p < 1 ? 1 : p > SN_PIXELS_PER_LANE_MAX ? SN_PIXELS_PER_LANE_MAX : (cl_uint)p;
 }
 
+/* Entries a work-item traces in a launch over `items`: lane k of work-item g takes entries
+ * g per_item + slot lanes + k, slot = 0 .. ppl - 1 (render.cl). */
+static size_t packet_entries(const SnRenderer *r, size_t items)
+{
+    return (size_t)r->lanes * pixels_per_lane(r, items);
+}
+
+/* A count's place in a descending order by about 1/8 octave (counts below 32 exactly): 255 for
+ * the largest, so that 256 buckets sort a packet's entries in one pass. */
+static unsigned count_bucket(uint32_t c)
+{
+    if (c < 32) return 255u - c;
+    unsigned hb = 31u - (unsigned)__builtin_clz(c); /* 5..31 */
+    return 255u - (32u + (hb - 5u) * 8u + ((c >> (hb - 3u)) & 7u));
+}
+
+/* Lays out each work-item's entries of a per-pixel list so that its lanes carry alike work: the
+ * entries by count (to 1/8 octave), largest first, dealt to the lanes in a snake (0..15, 15..0, ...), each lane
+ * its largest first so that its last items are small. In row-major order a lane's pixels are
+ * every 16th of the packet's, and an edge of a region given many samples puts 2 such pixels in
+ * some lanes and 3 in others (refraction scene, adaptive: lane occupancy 79% against 97% uniform).
+ * A pixel's samples stay with one lane and in order, so the bits do not change; the packet's
+ * pixels stay its own (neighbours, a row or two). */
+#define SN_MAX_PACKET_ENTRIES (16 * SN_PIXELS_PER_LANE_MAX)
+static void balance_lanes(const SnRenderer *r, uint32_t *pixels, uint32_t *begins, uint32_t *counts, size_t m)
+{
+    size_t lanes = (size_t)r->lanes, per = packet_entries(r, m);
+    if (lanes < 2 || per > SN_MAX_PACKET_ENTRIES) return;
+    uint16_t order[SN_MAX_PACKET_ENTRIES];
+    uint32_t tp[SN_MAX_PACKET_ENTRIES], tb[SN_MAX_PACKET_ENTRIES], tc[SN_MAX_PACKET_ENTRIES];
+    size_t start[257];
+    for (size_t b0 = 0; b0 < m; b0 += per) {
+        size_t nb = m - b0 < per ? m - b0 : per, alike = 1;
+        for (size_t e = 1; e < nb && alike; ++e) alike = counts[b0 + e] == counts[b0];
+        if (alike) continue; /* a uniform pass: nothing to balance */
+        memset(start, 0, sizeof start); /* a stable counting sort by bucket */
+        for (size_t e = 0; e < nb; ++e) start[count_bucket(counts[b0 + e]) + 1]++;
+        for (size_t k = 1; k <= 256; ++k) start[k] += start[k - 1];
+        for (size_t e = 0; e < nb; ++e) order[start[count_bucket(counts[b0 + e])]++] = (uint16_t)e;
+        for (size_t s = 0; s < nb; ++s) {
+            size_t e = order[s], slot = s / lanes, k = s % lanes;
+            int full = (slot + 1) * lanes <= nb; /* a short last slot fills lanes 0.. in order */
+            size_t pos = slot * lanes + (full && (slot & 1) ? lanes - 1 - k : k);
+            tp[pos] = pixels[b0 + e];
+            tb[pos] = begins[b0 + e];
+            tc[pos] = counts[b0 + e];
+        }
+        memcpy(pixels + b0, tp, nb * sizeof *tp);
+        memcpy(begins + b0, tb, nb * sizeof *tb);
+        memcpy(counts + b0, tc, nb * sizeof *tc);
+    }
+}
+
 /* One launch over `items` pixels (or list entries) with the sample arguments set (uniform, or the
  * per-pixel buffers written). */
 static int launch(SnRenderer *r, cl_int rc, size_t items, char *err, size_t errlen)
 {
     size_t npix = items;
     cl_uint ppl = pixels_per_lane(r, npix);
-    size_t per_item = (size_t)r->lanes * ppl;
+    size_t per_item = packet_entries(r, npix);
     size_t packets = (npix + per_item - 1) / per_item, local = local_size_for(r, packets);
     if (rc == CL_SUCCESS) rc = clSetKernelArg(r->kernel, ARG_PIXELS_PER_LANE, sizeof ppl, &ppl);
     size_t global = (packets + local - 1) / local * local;
@@ -264,6 +317,7 @@ static int pass_per_pixel(SnRenderer *r, const uint32_t *add, uint32_t uniform, 
         counts[m++] = k;
         total += k;
     }
+    balance_lanes(r, pixels, begins, counts, m);
     /* m = 0: nothing to trace, one idle packet (PoCL finishes its build at a first launch) */
     size_t bytes = m * sizeof(cl_uint);
     cl_uint listed = (cl_uint)m;
