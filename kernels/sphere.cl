@@ -38,6 +38,11 @@ inline lreal sphere_solve(vec3 o, vec3 d, vec3 c, lreal rad, SphereRoot *root)
 
 inline void sphere_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best)
 {
+#ifdef SN_N_SPHERE
+    /* the count baked in: unrolled, the solves' long sqrt-divide chains of several spheres
+     * overlap (LLVM kept the 9-sphere loop rolled: SmallptGPU scene 0.71 -> 0.67 s, smallpt 0.95x) */
+#pragma unroll
+#endif
     for (uint i = 0; i < n; ++i)
         nearest_update(best,
                        sphere_solve(o, d, vload_u(g + SN_SPHERE_STRIDE * i + SN_SPHERE_CENTER),
