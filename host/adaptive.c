@@ -3,7 +3,10 @@
  * The image's relMSE is mean_i(q_i / n_i) with q_i pixel i's per-sample relative variance (its
  * channels' sample variance over b^2 + 0.01^2, b the limit, averaged over R, G, B: `snell
  * compare`'s relmse) and n_i its samples; for a fixed total, n_i proportional to sqrt(q_i)
- * minimises it (Lagrange), a gain of mean(q)/mean(sqrt q)^2 over uniform sampling.
+ * minimises it (Lagrange), a gain of mean(q)/mean(sqrt q)^2 over uniform sampling. For a fixed
+ * time, with c_i the cost of a sample of pixel i, n_i proportional to sqrt(q_i / c_i) does; the
+ * cost is the pixel's path segments a sample (the kernel counts them beside its sums), which
+ * misses what a packet's divergence adds (refraction scene: +22% segments, 1.15x a segment).
  *
  * Unbiased: pixel i's weight is estimated from its 8 neighbours' samples, never its own. A count
  * chosen from a pixel's own samples biases its mean: a pixel that met a firefly early gets many
@@ -15,9 +18,9 @@
  * the plan's image-wide sums and the rounding's carry, +-1 sample, see the pixel at all). The
  * neighbours' q use their own means in the denominator (estimate.c's robust limit would look at
  * pixel i again); caustics, glass and penumbrae are larger than a pixel, so the neighbourhood
- * tells the pixel's noise well (1.6x at equal spp on that caustic, unbiased).
+ * tells the pixel's noise well (1.6x at equal spp on that caustic, unbiased); its cost likewise.
  *
- * Then, because a few samples make a poor estimate of a variance, the weight sqrt(q) is kept
+ * Then, because a few samples make a poor estimate of a variance, the weight sqrt(q / c) is kept
  * within [SN_ADAPTIVE_FLOOR, SN_ADAPTIVE_CEIL] times its mean, so no region starves (its estimate
  * would never be corrected) and none takes the whole round. Each pixel's target is its share of
  * all samples after the round; the round gives each pixel its shortfall, scaled to the round's
@@ -57,13 +60,32 @@ static double rel_variance(const SnImage *img, int x, int y, uint64_t n, int own
     return q / 3.0;
 }
 
-int sn_adaptive_plan(const SnImage *img, uint64_t budget, uint32_t *add, int *uniform)
+/* The mean over pixel (x, y)'s 8 neighbours (fewer at the border, none in a 1x1 image: 0) of v. */
+static double neighbours_mean(const double *v, int w, int h, int x, int y)
+{
+    double s = 0.0;
+    int k = 0;
+    for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+            int u = x + dx, t = y + dy;
+            if ((dx == 0 && dy == 0) || u < 0 || t < 0 || u >= w || t >= h) continue; /* not its own */
+            s += v[(size_t)t * (size_t)w + (size_t)u];
+            ++k;
+        }
+    return k ? s / k : 0.0;
+}
+
+int sn_adaptive_plan(const SnImage *img, const float *segments, uint64_t budget, uint32_t *add, int *uniform)
 {
     int w = img->width, h = img->height;
     size_t npix = (size_t)w * (size_t)h;
-    double *q = malloc(npix * sizeof *q), *wt = malloc(npix * sizeof *wt);
-    if (!q || !wt) {
+    double *q = malloc(npix * sizeof *q), *c = malloc(npix * sizeof *c), *qn = malloc(npix * sizeof *qn),
+           *cn = malloc(npix * sizeof *cn), *wt = malloc(npix * sizeof *wt);
+    if (!q || !c || !qn || !cn || !wt) {
         free(q);
+        free(c);
+        free(qn);
+        free(cn);
         free(wt);
         return -1;
     }
@@ -72,44 +94,46 @@ int sn_adaptive_plan(const SnImage *img, uint64_t budget, uint32_t *add, int *un
         for (int x = 0; x < w; ++x) {
             size_t p = (size_t)y * (size_t)w + (size_t)x;
             q[p] = rel_variance(img, x, y, img->spp[p], 1);
+            c[p] = segments && img->spp[p] ? (double)segments[p] / (double)img->spp[p] : 1.0;
             have += img->spp[p];
         }
+    /* each pixel's weight sqrt(q / c) from its neighbours' q and c (cost: segments a sample) */
     double sum_w = 0.0;
-    for (int y = 0; y < h; ++y) {
-        double row = 0.0;
+    for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
-            double s = 0.0;
-            int k = 0;
-            for (int dy = -1; dy <= 1; ++dy)
-                for (int dx = -1; dx <= 1; ++dx) {
-                    int u = x + dx, v = y + dy;
-                    if ((dx == 0 && dy == 0) || u < 0 || v < 0 || u >= w || v >= h) continue; /* not its own */
-                    s += q[(size_t)v * (size_t)w + (size_t)u];
-                    ++k;
-                }
-            double r = k ? sqrt(s / k) : 0.0; /* a 1x1 image has no neighbours: uniform */
-            wt[(size_t)y * (size_t)w + (size_t)x] = r;
-            row += r;
+            size_t p = (size_t)y * (size_t)w + (size_t)x;
+            qn[p] = neighbours_mean(q, w, h, x, y);
+            cn[p] = fmax(neighbours_mean(c, w, h, x, y), 1.0); /* a sample is at least one segment */
+            wt[p] = sqrt(qn[p] / cn[p]);
+            sum_w += wt[p];
         }
-        sum_w += row;
-    }
     double mean_w = sum_w / (double)npix;
     double lo = SN_ADAPTIVE_FLOOR * mean_w, hi = SN_ADAPTIVE_CEIL * mean_w;
     sum_w = 0.0;
-    double sum_w2 = 0.0;
     for (size_t p = 0; p < npix; ++p) {
         /* no noise measured anywhere (a black image): every pixel alike */
         wt[p] = mean_w > 0.0 ? fmin(fmax(wt[p], lo), hi) : 1.0;
         sum_w += wt[p];
-        sum_w2 += wt[p] * wt[p];
     }
-    /* the gain this plan would give were its weights right; too small to pay for itself: uniform */
-    int flat = sum_w2 * (double)npix < SN_ADAPTIVE_MIN_GAIN * sum_w * sum_w;
+    /* The gain at equal time this plan would give were its estimates right: counts n_i in
+     * proportion to w_i against uniform, sum(q) sum(c) / (sum(q / w) sum(w c)) (= mean(q) /
+     * mean(sqrt q)^2 for w = sqrt(q), c = 1); too small to pay for itself: uniform. */
+    double sq = 0.0, sc = 0.0, sqw = 0.0, swc = 0.0;
+    for (size_t p = 0; p < npix; ++p) {
+        sq += qn[p];
+        sc += cn[p];
+        sqw += qn[p] / wt[p];
+        swc += wt[p] * cn[p];
+    }
+    int flat = !(sq * sc >= SN_ADAPTIVE_MIN_GAIN * sqw * swc) || mean_w <= 0.0;
     if (flat) {
         for (size_t p = 0; p < npix; ++p) wt[p] = 1.0;
         sum_w = (double)npix;
     }
     if (uniform) *uniform = flat;
+    free(c);
+    free(qn);
+    free(cn);
     double after = (double)(have + budget), need_total = 0.0;
     for (size_t p = 0; p < npix; ++p) { /* q now holds each pixel's shortfall */
         double need = after * wt[p] / sum_w - (double)img->spp[p];
@@ -157,7 +181,8 @@ int sn_adaptive_init(SnAdaptive *ad, const SnRenderer *r, uint64_t spp_target, c
     ad->list = malloc(ad->npix * sizeof *ad->list);
     ad->given = malloc(ad->npix * sizeof *ad->given);
     ad->add = malloc(ad->npix * sizeof *ad->add);
-    int bad = !ad->plan || !ad->list || !ad->given || !ad->add || sn_image_alloc(&ad->est, r->width, r->height) ||
+    ad->segments = malloc(ad->npix * sizeof *ad->segments);
+    int bad = !ad->plan || !ad->list || !ad->given || !ad->add || !ad->segments || sn_image_alloc(&ad->est, r->width, r->height) ||
               sn_image_alloc_var(&ad->est) || sn_image_alloc_spp(&ad->est);
     if (bad) {
         sn_adaptive_free(ad);
@@ -177,6 +202,7 @@ void sn_adaptive_free(SnAdaptive *ad)
     free(ad->list);
     free(ad->given);
     free(ad->add);
+    free(ad->segments);
     sn_image_free(&ad->est);
     memset(ad, 0, sizeof *ad);
 }
@@ -196,7 +222,8 @@ static int plan_round(SnAdaptive *ad, SnRenderer *r, char *err, size_t errlen)
     if (next <= r->samples_done) return 0;
     int flat = 0;
     if (sn_renderer_read(r, &ad->est, err, errlen)) return -1;
-    if (sn_adaptive_plan(&ad->est, next - r->samples_done, ad->plan, &flat)) {
+    if (sn_renderer_read_segments(r, ad->segments, err, errlen)) return -1;
+    if (sn_adaptive_plan(&ad->est, ad->segments, next - r->samples_done, ad->plan, &flat)) {
         snprintf(err, errlen, "out of memory planning adaptive sampling");
         return -1;
     }

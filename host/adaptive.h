@@ -22,12 +22,13 @@
 /* the uniform start, a pixel: enough for a first variance */
 #define SN_ADAPTIVE_GROWTH 1.5   /* each round's mean spp over the last's */
 
-/* The plan of one round for an image of means, variances and counts (img->var and img->spp set):
- * `budget` more samples in all, to add[i] for pixel i (they sum to budget). Pure and
- * deterministic; the weights' bounds and smoothing are in adaptive.c. *uniform (may be NULL): 1
- * when the weights would gain too little to adapt, and the plan evens the pixels' counts. 0 ok,
- * -1 out of memory. */
-int sn_adaptive_plan(const SnImage *img, uint64_t budget, uint32_t *add, int *uniform);
+/* The plan of one round for an image of means, variances and counts (img->var and img->spp set)
+ * and each pixel's path segments so far (`segments`, NULL: every sample costs alike): `budget`
+ * more samples in all, to add[i] for pixel i (they sum to budget). Pure and deterministic; the
+ * weights, their bounds and smoothing are in adaptive.c. *uniform (may be NULL): 1 when the
+ * weights would gain too little to adapt, and the plan evens the pixels' counts. 0 ok, -1 out of
+ * memory. */
+int sn_adaptive_plan(const SnImage *img, const float *segments, uint64_t budget, uint32_t *add, int *uniform);
 
 /* The ideal gain of an allocation by r_i over uniform sampling in relMSE, mean(r^2)/mean(r)^2,
  * from an image's per-sample relative variances (its variance of the mean times its counts over
@@ -45,6 +46,7 @@ typedef struct {
     size_t listed;       /* those with samples in the round */
     uint32_t *given;     /* per pixel, the round's samples launched so far */
     uint32_t *add;       /* per pixel, the samples of the launch being made */
+    float *segments;     /* per pixel, its path segments so far (the plan's costs) */
     uint64_t planned;    /* the round's samples in all */
     uint64_t offered;    /* the sum of the round's launch budgets so far */
     SnImage est;         /* the image a plan is made from */

@@ -371,7 +371,7 @@ int sn_renderer_pass_counts(SnRenderer *r, const uint32_t *add, const uint32_t *
 
 /* Per pixel of [first, first + count) the sums and, when asked, the sums of squares (each the
  * device's value plus its compensation), 3 doubles a pixel each. */
-static cl_int read_acc(SnRenderer *r, size_t first, size_t count, double *sums, double *squares)
+static cl_int read_acc(SnRenderer *r, size_t first, size_t count, double *sums, double *squares, float *segments)
 {
     size_t rs = r->use_double ? sizeof(double) : sizeof(float);
     size_t strip = count < SN_READ_STRIP ? count : SN_READ_STRIP;
@@ -381,7 +381,10 @@ static cl_int read_acc(SnRenderer *r, size_t first, size_t count, double *sums, 
         size_t n = count - done < strip ? count - done : strip;
         rc = clEnqueueReadBuffer(r->cl->queue, r->accum, CL_TRUE, (first + done) * SN_ACC_STRIDE * rs,
                                  n * SN_ACC_STRIDE * rs, buf, 0, NULL, NULL);
-        for (size_t i = 0; rc == CL_SUCCESS && i < n; ++i)
+        for (size_t i = 0; rc == CL_SUCCESS && segments && i < n; ++i)
+            segments[done + i] = r->use_double ? (float)((const double *)buf)[SN_ACC_STRIDE * i + SN_ACC_SEGMENTS]
+                                               : ((const float *)buf)[SN_ACC_STRIDE * i + SN_ACC_SEGMENTS];
+        for (size_t i = 0; rc == CL_SUCCESS && (sums || squares) && i < n; ++i)
             for (int c = 0; c < 3; ++c) {
                 size_t k = SN_ACC_STRIDE * i + (size_t)c, o = 3 * (done + i) + (size_t)c;
                 const double *d = (const double *)buf;
@@ -401,9 +404,23 @@ static cl_int read_acc(SnRenderer *r, size_t first, size_t count, double *sums, 
 int sn_renderer_read_moments(SnRenderer *r, size_t first, size_t count, double *sums, double *squares, char *err,
                              size_t errlen)
 {
-    cl_int rc = read_acc(r, first, count, sums, squares);
+    cl_int rc = read_acc(r, first, count, sums, squares, NULL);
     if (rc != CL_SUCCESS) {
         snprintf(err, errlen, "cannot read the image back from %s: %s", r->cl->name, sn_cl_error_name(rc));
+        return -1;
+    }
+    return 0;
+}
+
+int sn_renderer_read_segments(SnRenderer *r, float *out, char *err, size_t errlen)
+{
+    if (!r->pixel_spp) {
+        snprintf(err, errlen, "per-pixel segment counts need a renderer built for per-pixel counts");
+        return -1;
+    }
+    cl_int rc = read_acc(r, 0, (size_t)r->width * (size_t)r->height, NULL, NULL, out);
+    if (rc != CL_SUCCESS) {
+        snprintf(err, errlen, "cannot read the segment counts back from %s: %s", r->cl->name, sn_cl_error_name(rc));
         return -1;
     }
     return 0;

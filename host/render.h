@@ -72,6 +72,9 @@ int sn_renderer_read(SnRenderer *r, SnImage *img, char *err, size_t errlen);
  * row-major order: out gets 3*count doubles, R, G, B, each the device's sum plus its
  * compensation term. Combining renders adds these; the mean is their total over the spp. */
 int sn_renderer_read_sums(SnRenderer *r, size_t first, size_t count, double *out, char *err, size_t errlen);
+/* Each pixel's path segments so far (a renderer with per-pixel counts: adaptive sampling's cost
+ * of a sample; exact to 2^24 a pixel), width*height floats. 0 ok, -1 with err. */
+int sn_renderer_read_segments(SnRenderer *r, float *out, char *err, size_t errlen);
 /* As sn_renderer_read_sums, and the sums of the samples' squares into `squares` (3*count
  * doubles, likewise); either output may be NULL. */
 int sn_renderer_read_moments(SnRenderer *r, size_t first, size_t count, double *sums, double *squares, char *err,

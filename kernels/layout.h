@@ -60,8 +60,10 @@ typedef cl_uint sn_uint;
 
 /* The accumulation buffer (reals): per pixel the sum of its samples, that sum's compensation
  * (Neumaier), the sum of the samples' squares and its compensation, each R, G, B and a pad: one
- * 64-byte cache line a pixel in float. */
+ * 64-byte cache line a pixel in float. With per-pixel counts (adaptive sampling) the sum's pad
+ * counts the pixel's path segments, adaptive sampling's measure of a sample's cost. */
 #define SN_ACC_SUM 0
+#define SN_ACC_SEGMENTS 3
 #define SN_ACC_COMP 4
 #define SN_ACC_SQ 8
 #define SN_ACC_SQ_COMP 12
@@ -186,6 +188,7 @@ SN_LAYOUT_CHECK(SN_CAPPED_AXIS + 3 == SN_FRUSTUM_MID_RADIUS)
 SN_LAYOUT_CHECK(SN_FRUSTUM_BOUND + 1 == SN_FRUSTUM_STRIDE)
 SN_LAYOUT_CHECK(SN_CAM_TY < SN_CAM_SIZE)
 SN_LAYOUT_CHECK(SN_ACC_SQ_COMP + 3 <= SN_ACC_STRIDE)
+SN_LAYOUT_CHECK(SN_ACC_SUM + 3 == SN_ACC_SEGMENTS && SN_ACC_SEGMENTS < SN_ACC_COMP)
 SN_LAYOUT_CHECK(SN_STAT_LANE_SLOTS + 2 == SN_STAT_COUNT)
 SN_LAYOUT_CHECK(sizeof(SnMaterial) == 4 * SN_MAT_WORDS)
 SN_LAYOUT_CHECK(SN_OFFSETOF(SnMaterial, color) == 4 * SN_MAT_COLOR)

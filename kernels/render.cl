@@ -239,6 +239,9 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
     lreal cr = gather_real(cmp, at), cg = gather_real(cmp, at + 1u), cb = gather_real(cmp, at + 2u);
     lreal qr = gather_real(acq, at), qg = gather_real(acq, at + 1u), qb = gather_real(acq, at + 2u);
     lreal kr = gather_real(cmq, at), kg = gather_real(cmq, at + 1u), kb = gather_real(cmq, at + 2u);
+#ifdef SN_PER_PIXEL_COUNTS
+    lreal sp = gather_real(acc, at + (SN_ACC_SEGMENTS - SN_ACC_SUM)); /* the pixel's path segments so far */
+#endif
     luint nonfinite = 0u, segments = 0u, shadow_rays = 0u;
     uint steps = 0;
     Path p;
@@ -254,6 +257,9 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
     while (LANY(active)) {
         ++steps;
         segments += LCOUNT(active);
+#ifdef SN_PER_PIXEL_COUNTS
+        sp += LSEL(R(0.0), R(1.0), active);
+#endif
         lmask alive = path_step(&p, active, sc, lights, key, max_depth, background, &shadow_rays);
         lmask ended = active & !alive;
         if (!LANY(ended)) continue;
@@ -279,8 +285,15 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
         q_[SN_ACC_COMP] = (cr)S; q_[SN_ACC_COMP + 1] = (cg)S; q_[SN_ACC_COMP + 2] = (cb)S;               \
         q_[SN_ACC_SQ] = (qr)S; q_[SN_ACC_SQ + 1] = (qg)S; q_[SN_ACC_SQ + 2] = (qb)S;                     \
         q_[SN_ACC_SQ_COMP] = (kr)S; q_[SN_ACC_SQ_COMP + 1] = (kg)S; q_[SN_ACC_SQ_COMP + 2] = (kb)S;      \
+        SN_STORE_SEGMENTS(S)                                                                             \
     }
+#ifdef SN_PER_PIXEL_COUNTS
+#define SN_STORE_SEGMENTS(S) q_[SN_ACC_SEGMENTS] = (sp)S;
+#else
+#define SN_STORE_SEGMENTS(S)
+#endif
             SN_FOR_LANES(SN_STORE_LANE)
+#undef SN_STORE_SEGMENTS
 #undef SN_STORE_LANE
             slot += USEL(0u, 1u, done);
             item = first + slot * SN_LANES;
@@ -302,6 +315,9 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
             qr = LSEL(qr, gather_real(acq, at), I2M(more)); qg = LSEL(qg, gather_real(acq, at + 1u), I2M(more));
             qb = LSEL(qb, gather_real(acq, at + 2u), I2M(more)); kr = LSEL(kr, gather_real(cmq, at), I2M(more));
             kg = LSEL(kg, gather_real(cmq, at + 1u), I2M(more)); kb = LSEL(kb, gather_real(cmq, at + 2u), I2M(more));
+#ifdef SN_PER_PIXEL_COUNTS
+            sp = LSEL(sp, gather_real(acc, at + (SN_ACC_SEGMENTS - SN_ACC_SUM)), I2M(more));
+#endif
         }
         lmask next = ended & I2M(valid & (p.sample < count));
         active = (active & !ended) | next;

@@ -36,18 +36,28 @@ inline lreal sphere_solve(vec3 o, vec3 d, vec3 c, lreal rad, SphereRoot *root)
     return LSEL(R(-1.0), shift + tl, ok);
 }
 
+inline void sphere_solve_into(__global const real *g, uint i, vec3 o, vec3 d, Nearest *best)
+{
+    nearest_update(best,
+                   sphere_solve(o, d, vload_u(g + SN_SPHERE_STRIDE * i + SN_SPHERE_CENTER),
+                                (lreal)g[SN_SPHERE_STRIDE * i + SN_SPHERE_RADIUS], 0),
+                   SN_PRIM_SPHERE, i);
+}
+
 inline void sphere_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best)
 {
-#ifdef SN_N_SPHERE
-    /* the count baked in: unrolled, the solves' long sqrt-divide chains of several spheres
-     * overlap (LLVM kept the 9-sphere loop rolled: SmallptGPU scene 0.71 -> 0.67 s, smallpt 0.95x) */
-#pragma unroll
+#if defined(SN_N_SPHERE) && SN_N_SPHERE <= 16 /* host/feature_set.h: SN_FIXED_COUNT_MAX */
+    /* the count baked in: unrolled by hand, so that the long sqrt-divide chains of several
+     * spheres' solves overlap (LLVM keeps the 9-sphere loop rolled, and PoCL's front end refuses
+     * a #pragma unroll: SmallptGPU scene 0.73 -> 0.66 s, smallpt 0.95x) */
+#define SN_SPHERE_AT(i) if (i < n) sphere_solve_into(g, i, o, d, best);
+    SN_SPHERE_AT(0) SN_SPHERE_AT(1) SN_SPHERE_AT(2) SN_SPHERE_AT(3) SN_SPHERE_AT(4) SN_SPHERE_AT(5)
+    SN_SPHERE_AT(6) SN_SPHERE_AT(7) SN_SPHERE_AT(8) SN_SPHERE_AT(9) SN_SPHERE_AT(10) SN_SPHERE_AT(11)
+    SN_SPHERE_AT(12) SN_SPHERE_AT(13) SN_SPHERE_AT(14) SN_SPHERE_AT(15)
+#undef SN_SPHERE_AT
+#else
+    for (uint i = 0; i < n; ++i) sphere_solve_into(g, i, o, d, best);
 #endif
-    for (uint i = 0; i < n; ++i)
-        nearest_update(best,
-                       sphere_solve(o, d, vload_u(g + SN_SPHERE_STRIDE * i + SN_SPHERE_CENTER),
-                                    (lreal)g[SN_SPHERE_STRIDE * i + SN_SPHERE_RADIUS], 0),
-                       SN_PRIM_SPHERE, i);
 }
 
 /* The surface of each lane's sphere i (its hit found by sphere_nearest: the same solve again). */
