@@ -52,6 +52,41 @@ void sn_object_areas(const SnSceneObject *o, double *trunk, double *cap_from, do
     *cap_to = M_PI * r1 * r1;
 }
 
+/* A sphere bounding object o: centre c, radius (returned). */
+static double bounding_sphere(const SnSceneObject *o, double c[3])
+{
+    if (o->type == SN_SCENE_SPHERE) {
+        memcpy(c, o->a, 3 * sizeof *c);
+        return o->r0;
+    }
+    double r1 = o->type == SN_SCENE_CYLINDER ? o->r0 : o->r1, r = o->r0 > r1 ? o->r0 : r1, h2 = 0;
+    for (int k = 0; k < 3; ++k) {
+        c[k] = 0.5 * (o->a[k] + o->b[k]);
+        h2 += 0.25 * (o->b[k] - o->a[k]) * (o->b[k] - o->a[k]);
+    }
+    return sqrt(h2 + r * r);
+}
+
+/* Bit j for each of the first 32 spheres that hold light object o strictly inside, with a margin
+ * of 1e-6 of the sphere's radius for the kernel's float copies of both. A segment from a point
+ * inside or on a sphere to a point inside it stays inside it (a ball is convex), so such a sphere
+ * cannot hide the light from a point inside or on it: the shadow search leaves it out there
+ * (SmallptGPU's box is inside its six radius-1e4 wall spheres, as is its light). */
+static sn_uint spheres_around(const SnScene *s, const SnSceneObject *o)
+{
+    double c[3], r = bounding_sphere(o, c);
+    sn_uint mask = 0;
+    for (int i = 0, j = 0; i < s->n_objects && j < 32; ++i) {
+        const SnSceneObject *w = &s->objects[i];
+        if (w->type != SN_SCENE_SPHERE) continue;
+        double d2 = 0;
+        for (int k = 0; k < 3; ++k) d2 += (c[k] - w->a[k]) * (c[k] - w->a[k]);
+        if (w != o && sqrt(d2) + r < w->r0 * (1 - 1e-6)) mask |= (sn_uint)1 << j;
+        ++j;
+    }
+    return mask;
+}
+
 static const sn_uint prim_kind[SN_SCENE_OBJ_TYPES] = {
     [SN_SCENE_SPHERE] = SN_PRIM_SPHERE,
     [SN_SCENE_PLANE] = SN_PRIM_PLANE,
@@ -104,6 +139,7 @@ int sn_lights_build(const SnScene *s, SnLightSet *ls)
         ls->lights[k].area = (float)area;
         ls->lights[k].p_from = (float)(cap_from / area);
         ls->lights[k].p_to = (float)(cap_to / area);
+        ls->lights[k].inside = spheres_around(s, o);
         ls->prim_light[prim] = (sn_uint)k;
         ++k;
     }

@@ -112,7 +112,8 @@ typedef struct {
     sn_float area;   /* capped: trunk + caps */
     sn_float p_from; /* capped: probability of the cap at 'from' (area share), likewise 'to' */
     sn_float p_to;
-    sn_uint pad;
+    sn_uint inside;  /* bit j: the light lies inside sphere j (j < 32), which cannot hide it from a
+                        point inside or on that sphere (host/lights.c, kernels/sphere.cl) */
 } SnLight;           /* 32 bytes */
 #define SN_LIGHT_WORDS 8u
 #define SN_LIGHT_KIND 0u
@@ -122,6 +123,7 @@ typedef struct {
 #define SN_LIGHT_AREA 4u
 #define SN_LIGHT_P_FROM 5u
 #define SN_LIGHT_P_TO 6u
+#define SN_LIGHT_INSIDE 7u
 #define SN_NO_LIGHT 0xffffffffu
 
 /* Counters the kernel increments (atomically) in the stats buffer. */
@@ -205,6 +207,7 @@ SN_LAYOUT_CHECK(SN_OFFSETOF(SnLight, p_from) == 4 * SN_LIGHT_P_FROM) /* nee.cl r
 SN_LAYOUT_CHECK(SN_OFFSETOF(SnLight, p_to) == 4 * SN_LIGHT_P_TO)     /* as three consecutive words */
 SN_LAYOUT_CHECK(SN_LIGHT_P_FROM == SN_LIGHT_AREA + 1)
 SN_LAYOUT_CHECK(SN_LIGHT_P_TO == SN_LIGHT_AREA + 2)
+SN_LAYOUT_CHECK(SN_OFFSETOF(SnLight, inside) == 4 * SN_LIGHT_INSIDE)
 SN_LAYOUT_CHECK(SN_PROBE_IN_W + 3 == SN_PROBE_IN)
 SN_LAYOUT_CHECK(SN_PROBE_INDEX + 1 == SN_PROBE_OUT)
 SN_LAYOUT_CHECK(SN_PROBE_DIEL_IOR + 1 == SN_PROBE_DIELECTRIC_REALS)

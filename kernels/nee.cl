@@ -206,7 +206,7 @@ inline vec3 nee_sample(Scene sc, Lights lt, Surf s, vec3 nf, vec3 background, Ra
     lreal pdf_l = R(0.0);
     /* the primitive the shadow ray must reach (kind SN_PRIM_NONE: nothing), and for an
      * area-sampled light the least distance its hit may have */
-    luint target_kind = SN_PRIM_NONE, target = 0u;
+    luint target_kind = SN_PRIM_NONE, target = 0u, inside = 0u;
     lreal reach = R(0.0);
     if (LANY(ok & bg)) {
         wl = diffuse_sample(nf, u.y, u.z);
@@ -258,6 +258,7 @@ inline vec3 nee_sample(Scene sc, Lights lt, Surf s, vec3 nf, vec3 background, Ra
         ok = ok & (bg | lit);
         target_kind = USEL(target_kind, kind, lit);
         target = USEL(target, index, lit);
+        inside = USEL(inside, light_uint(lt, li, SN_LIGHT_INSIDE), lit);
     }
     lreal cosv = vdot(wl, nf);
     ok = ok & (cosv > R(0.0)) & (pdf_l > R(0.0));
@@ -266,8 +267,10 @@ inline vec3 nee_sample(Scene sc, Lights lt, Surf s, vec3 nf, vec3 background, Ra
     /* The light is seen when it is the nearest hit. (An any-hit test against the light's t, with an
      * interval pre-test per sphere, measured 5% slower on the SmallptGPU scene with the scalar
      * kernel, and per-packet culling 0.92x with this one: see docs/performance.md.) An area sample
-     * must be that hit itself, not a nearer point of its own primitive (SN_LIGHT_REACH_TOL). */
-    Nearest h = scene_nearest(sc, spawn_origin(s, wl), wl);
+     * must be that hit itself, not a nearer point of its own primitive (SN_LIGHT_REACH_TOL).
+     * Spheres around the light leave the search where the ray starts inside them (sphere.cl):
+     * SmallptGPU's six wall spheres, ~12% of its kernel time. */
+    Nearest h = scene_nearest_shadow(sc, spawn_origin(s, wl), wl, inside, ok);
     lint to_light = target_kind != SN_PRIM_NONE;
     lint seen = (to_light & (h.kind == target_kind) & (h.index == target) & M2I(h.t >= reach))
                 | (!to_light & (h.kind == SN_PRIM_NONE));

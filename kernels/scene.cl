@@ -70,6 +70,34 @@ inline Nearest scene_nearest(Scene sc, vec3 o, vec3 d)
     return best;
 }
 
+#ifdef SN_HAS_NEE
+/* A shadow ray's nearest hit: as scene_nearest, the spheres that cannot hide each lane's light
+ * (bits of `inside`, sphere.cl) left out; lanes outside `want` need not be right. */
+inline Nearest scene_nearest_shadow(Scene sc, vec3 o, vec3 d, luint inside, lmask want)
+{
+#ifdef SN_HAS_SPHERE
+    Nearest best;
+    best.t = SN_REAL_MAX;
+    best.kind = SN_PRIM_NONE;
+    best.index = 0u;
+    sphere_nearest_shadow(sc.geom, sc.n_sphere, o, d, inside, want, &best);
+#ifdef SN_HAS_PLANE
+    plane_nearest(sc.geom + scene_base(sc, SN_PRIM_PLANE), sc.n_plane, o, d, &best);
+#endif
+#ifdef SN_HAS_CYLINDER
+    cylinder_nearest(sc.geom + scene_base(sc, SN_PRIM_CYLINDER), sc.n_cylinder, o, d, &best);
+#endif
+#ifdef SN_HAS_FRUSTUM
+    frustum_nearest(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM), sc.n_frustum, o, d, &best);
+#endif
+    return best;
+#else
+    (void)inside; (void)want;
+    return scene_nearest(sc, o, d);
+#endif
+}
+#endif
+
 /* Each lane's surface at its hit, for the types some lane hit (a type no lane hit costs nothing);
  * lanes that hit nothing get their ray back and error 0. */
 inline Surf scene_surface(Scene sc, Nearest h, vec3 o, vec3 d)

@@ -60,6 +60,45 @@ inline void sphere_nearest(__global const real *g, uint n, vec3 o, vec3 d, Neare
 #endif
 }
 
+#ifdef SN_HAS_NEE
+/* A shadow ray's search of the spheres: as sphere_nearest, but in each lane sphere i is left out
+ * when bit i of the lane's `inside` is set (its light lies inside sphere i: host/lights.c) and
+ * the ray starts inside or on sphere i (|o - c|^2 <= r^2 (1 + 2^-22), within the float rounding of
+ * a point on it), since it cannot then hide the light; its solve is skipped when that holds in
+ * every lane of `want`. A lane's result does not depend on the others'. */
+inline void sphere_solve_unless(__global const real *g, uint i, vec3 o, vec3 d, luint inside, lmask want,
+                                Nearest *best)
+{
+    vec3 c = vload_u(g + SN_SPHERE_STRIDE * i + SN_SPHERE_CENTER);
+    lreal rad = (lreal)g[SN_SPHERE_STRIDE * i + SN_SPHERE_RADIUS];
+    vec3 f = vsub(o, c);
+    lmask skip = I2M((inside & (1u << i)) != 0u) & (vdot(f, f) <= rad * rad * (R(1.0) + R(0x1.0p-22)));
+    if (!LANY(want & !skip)) return;
+    nearest_update(best, LSEL(sphere_solve(o, d, c, rad, 0), R(-1.0), skip), SN_PRIM_SPHERE, i);
+}
+
+inline void sphere_nearest_shadow(__global const real *g, uint n, vec3 o, vec3 d, luint inside, lmask want,
+                                  Nearest *best)
+{
+    if (!LANY(want & I2M(inside != 0u))) {
+        sphere_nearest(g, n, o, d, best);
+        return;
+    }
+#if defined(SN_N_SPHERE) && SN_N_SPHERE <= 16
+#define SN_SPHERE_AT(i) if (i < n) sphere_solve_unless(g, i, o, d, inside, want, best);
+    SN_SPHERE_AT(0) SN_SPHERE_AT(1) SN_SPHERE_AT(2) SN_SPHERE_AT(3) SN_SPHERE_AT(4) SN_SPHERE_AT(5)
+    SN_SPHERE_AT(6) SN_SPHERE_AT(7) SN_SPHERE_AT(8) SN_SPHERE_AT(9) SN_SPHERE_AT(10) SN_SPHERE_AT(11)
+    SN_SPHERE_AT(12) SN_SPHERE_AT(13) SN_SPHERE_AT(14) SN_SPHERE_AT(15)
+#undef SN_SPHERE_AT
+#else
+    for (uint i = 0; i < n; ++i) {
+        if (i < 32u) sphere_solve_unless(g, i, o, d, inside, want, best);
+        else sphere_solve_into(g, i, o, d, best);
+    }
+#endif
+}
+#endif
+
 /* The surface of each lane's sphere i (its hit found by sphere_nearest: the same solve again). */
 inline Surf sphere_surface(__global const real *g, uint n, luint i, vec3 o, vec3 d)
 {
