@@ -170,12 +170,16 @@ add_test(NAME adaptive_plan COMMAND test_adaptive_plan)
 add_test(NAME adaptive_render COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_adaptive.sh" $<TARGET_FILE:snell>
          $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes")
 
+# Shadow rays leave out the spheres around their light: which spheres lights.c marks.
+snell_test(test_lights)
+add_test(NAME lights_inside COMMAND test_lights)
+
 # Labels: `ctest -L unit` is the fast tier for the edit-compile-test loop (host code only, no
 # OpenCL device, a few seconds); `device` renders through PoCL; `slow` runs a minute or so; `mpi`
 # needs mpirun; `fuzz` is the fuzzer. The whole suite stays the CI gate. A test added without a
 # label here is still run by `ctest`.
 set_property(TEST test_image test_metrics test_reference cmd_helpers test_merge compare fit fuzz_regressions
-             adaptive_plan APPEND PROPERTY LABELS unit)
+             adaptive_plan lights_inside APPEND PROPERTY LABELS unit)
 foreach(t render_properties cli merge_cli fresnel_snell materials specialized_equals_all_features
           lanes_equal_scalar float_vs_double analysis_cli intersect_vs_reference nee_unbiased stability_suite
           stability_self_check hostile_scenes no_fp64_device estimate_vs_truth target_error nee_shapes nee_inside
