@@ -172,27 +172,37 @@ double sn_adaptive_ideal_gain(const SnImage *img, uint64_t spp)
     return mean_r > 0.0 ? (sq / (double)npix) / (mean_r * mean_r) : 1.0;
 }
 
-int sn_adaptive_init(SnAdaptive *ad, const SnRenderer *r, uint64_t spp_target, char *err, size_t errlen)
+int sn_adaptive_init(SnAdaptive *ad, const SnRenderer *r, uint64_t spp_target, int rank, int ranks, char *err,
+                     size_t errlen)
 {
     memset(ad, 0, sizeof *ad);
     ad->npix = (size_t)r->width * (size_t)r->height;
-    ad->target = spp_target * ad->npix;
+    ad->rank = rank;
+    ad->ranks = ranks > 1 ? ranks : 1;
     ad->plan = malloc(ad->npix * sizeof *ad->plan);
     ad->list = malloc(ad->npix * sizeof *ad->list);
+    ad->own = malloc(ad->npix * sizeof *ad->own + 1);
     ad->given = malloc(ad->npix * sizeof *ad->given);
     ad->add = malloc(ad->npix * sizeof *ad->add);
     ad->segments = malloc(ad->npix * sizeof *ad->segments);
-    int bad = !ad->plan || !ad->list || !ad->given || !ad->add || !ad->segments || sn_image_alloc(&ad->est, r->width, r->height) ||
-              sn_image_alloc_var(&ad->est) || sn_image_alloc_spp(&ad->est);
+    int bad = !ad->plan || !ad->list || !ad->own || !ad->given || !ad->add || !ad->segments ||
+              sn_image_alloc(&ad->est, r->width, r->height) || sn_image_alloc_var(&ad->est) ||
+              sn_image_alloc_spp(&ad->est);
     if (bad) {
         sn_adaptive_free(ad);
         snprintf(err, errlen, "out of memory for adaptive sampling's plan (%dx%d)", r->width, r->height);
         return -1;
     }
+    /* this process's pixels: every row, or under MPI the rows y = rank (mod ranks) */
+    for (size_t p = 0; p < ad->npix; ++p)
+        if ((p / (size_t)r->width) % (size_t)ad->ranks == (size_t)ad->rank) ad->own[ad->mine++] = (uint32_t)p;
+    ad->job_target = spp_target * ad->npix;
     /* the uniform start: SN_ADAPTIVE_START_SPP a pixel, or the whole target when it is less */
     uint64_t start = SN_ADAPTIVE_START_SPP;
     if (spp_target && spp_target < start) start = spp_target;
-    ad->round_end = start * ad->npix;
+    ad->level_end = start;
+    ad->job_end = start * ad->npix;
+    ad->round_end = start * ad->mine;
     return 0;
 }
 
@@ -200,6 +210,7 @@ void sn_adaptive_free(SnAdaptive *ad)
 {
     free(ad->plan);
     free(ad->list);
+    free(ad->own);
     free(ad->given);
     free(ad->add);
     free(ad->segments);
@@ -209,91 +220,147 @@ void sn_adaptive_free(SnAdaptive *ad)
 
 int sn_adaptive_done(const SnAdaptive *ad, const SnRenderer *r)
 {
-    return ad->target && r->samples_done >= ad->target;
+    return ad->job_target && ad->job_end >= ad->job_target && ad->rounds > 0 && r->samples_done >= ad->round_end;
 }
 
-/* Plans the round after the one that just ended: read the image, and give the next round's
- * samples by the plan. 0 ok (nothing planned at the target), -1 with err. */
-static int plan_round(SnAdaptive *ad, SnRenderer *r, char *err, size_t errlen)
+int sn_adaptive_waiting(const SnAdaptive *ad) { return ad->waiting; }
+
+/* The next round's end, in samples of the whole image: the mean spp times the growth. */
+static uint64_t job_next(const SnAdaptive *ad)
 {
-    uint64_t mean_spp = ad->round_end / ad->npix;
+    uint64_t mean_spp = ad->job_end / ad->npix;
     uint64_t next = (uint64_t)ceil((double)mean_spp * SN_ADAPTIVE_GROWTH) * ad->npix;
-    if (ad->target && next > ad->target) next = ad->target;
-    if (next <= r->samples_done) return 0;
-    int flat = 0;
-    if (sn_renderer_read(r, &ad->est, err, errlen)) return -1;
-    if (sn_renderer_read_segments(r, ad->segments, err, errlen)) return -1;
-    if (sn_adaptive_plan(&ad->est, ad->segments, next - r->samples_done, ad->plan, &flat)) {
+    return ad->job_target && next > ad->job_target ? ad->job_target : next;
+}
+
+uint64_t sn_adaptive_plan_round(const SnAdaptive *ad, const SnImage *est, const float *segments, uint64_t sample_offset,
+                                uint32_t *plan, int *flat, char *err, size_t errlen)
+{
+    uint64_t next = job_next(ad), done = 0;
+    for (size_t i = 0; i < ad->npix; ++i) done += est->spp[i];
+    *flat = 0;
+    if (next <= done) return 0;
+    if (sn_adaptive_plan(est, segments, next - done, plan, flat)) {
         snprintf(err, errlen, "out of memory planning adaptive sampling");
-        return -1;
-    }
-    if (flat && ad->rounds == 1) { /* the first plan: the pixels are alike, and stay so */
-        ad->uniform = 1;
-        ad->round_end = next; /* the round it would have been: the next target check */
-        return 0;
+        return UINT64_MAX;
     }
     /* no pixel past the last sample index (a large --sample-offset): what does not fit is left
      * out, and a round with nothing left ends the render as if at its target */
     uint64_t planned = 0;
     for (size_t i = 0; i < ad->npix; ++i) {
-        uint64_t room = SN_LAST_SAMPLE_INDEX - r->sample_offset - ad->est.spp[i];
-        if (ad->plan[i] > room) ad->plan[i] = (uint32_t)room;
-        planned += ad->plan[i];
+        uint64_t room = SN_LAST_SAMPLE_INDEX - sample_offset - est->spp[i];
+        if (plan[i] > room) plan[i] = (uint32_t)room;
+        planned += plan[i];
     }
-    if (planned == 0) {
-        ad->target = r->samples_done;
+    return planned;
+}
+
+void sn_adaptive_begin_round(SnAdaptive *ad, const SnRenderer *r, const uint32_t *plan, uint64_t planned, int flat)
+{
+    ad->waiting = 0;
+    if (planned == 0) { /* nothing left to give: the render is at its end */
+        ad->job_target = ad->job_end;
+        ad->round_end = r->samples_done;
+        if (!ad->job_target) ad->job_target = ad->job_end = 1; /* (an empty job: done, not open) */
+        return;
+    }
+    uint64_t next = job_next(ad);
+    if (flat && ad->rounds == 1) { /* the first plan: the pixels are alike, and stay so */
+        ad->uniform = 1;
+        ad->job_end = next; /* the round it would have been: the next target check */
+        ad->round_end = UINT64_MAX; /* done at the target only */
+        return;
+    }
+    /* this process's pixels of the round in row-major order: neighbours share a packet, whose
+     * rays then stay coherent (sorting them by count scattered the packets' pixels: 1-10% slower) */
+    size_t listed = 0;
+    uint64_t mine = 0;
+    for (size_t e = 0; e < ad->mine; ++e) {
+        uint32_t i = ad->own[e];
+        if (!plan[i]) continue;
+        ad->plan[i] = plan[i];
+        ad->list[listed++] = i;
+        ad->given[i] = 0;
+        mine += plan[i];
+    }
+    ad->listed = listed;
+    ad->planned = mine;
+    ad->offered = 0;
+    ad->round_end = r->samples_done + mine;
+    ad->job_end += planned;
+    ad->rounds++;
+}
+
+/* Plans the round after the one that just ended from this process's image (one process: every
+ * pixel is its own). 0 ok, -1 with err. */
+static int plan_round(SnAdaptive *ad, SnRenderer *r, char *err, size_t errlen)
+{
+    if (job_next(ad) <= ad->job_end) { /* at the target */
+        sn_adaptive_begin_round(ad, r, ad->plan, 0, 0);
         return 0;
     }
-    /* the round's pixels in row-major order: neighbours share a packet, whose rays then stay
-     * coherent (sorting them by count scattered the packets' pixels: 1-10% slower) */
-    size_t listed = 0;
-    for (size_t i = 0; i < ad->npix; ++i)
-        if (ad->plan[i]) {
-            ad->list[listed++] = (uint32_t)i;
-            ad->given[i] = 0;
-        }
-    ad->listed = listed;
-    ad->planned = planned;
-    ad->offered = 0;
-    ad->round_end = r->samples_done + planned;
-    ad->rounds++;
+    int flat = 0;
+    if (sn_renderer_read(r, &ad->est, err, errlen)) return -1;
+    if (sn_renderer_read_segments(r, ad->segments, err, errlen)) return -1;
+    uint64_t planned = sn_adaptive_plan_round(ad, &ad->est, ad->segments, r->sample_offset, ad->plan, &flat, err, errlen);
+    if (planned == UINT64_MAX) return -1;
+    sn_adaptive_begin_round(ad, r, ad->plan, planned, flat);
     return 0;
+}
+
+/* Gives each of this process's pixels n more samples (all alike): one process, every pixel. */
+static int pass_level(SnAdaptive *ad, SnRenderer *r, uint32_t n, char *err, size_t errlen)
+{
+    if (ad->ranks == 1) return sn_renderer_pass(r, n, err, errlen);
+    for (size_t e = 0; e < ad->mine; ++e) ad->add[ad->own[e]] = n;
+    return sn_renderer_pass_counts(r, ad->add, ad->own, n ? ad->mine : 0, err, errlen);
 }
 
 int sn_adaptive_pass(SnAdaptive *ad, SnRenderer *r, uint32_t mean_spp, int *round_ended, char *err, size_t errlen)
 {
     if (round_ended) *round_ended = 0;
-    if (mean_spp == 0 || sn_adaptive_done(ad, r)) return sn_renderer_pass(r, 0, err, errlen);
-    if (ad->rounds == 0) { /* the uniform start */
-        uint64_t left = ad->round_end / ad->npix - r->spp_done;
+    if (mean_spp == 0 || sn_adaptive_done(ad, r) || ad->waiting) return sn_renderer_pass_counts(r, ad->add, ad->own, 0, err, errlen);
+    if (ad->rounds == 0 || ad->uniform) { /* the uniform start, or after a flat first plan: all alike */
+        uint64_t end = ad->rounds == 0 ? ad->level_end : ad->job_target ? ad->job_target / ad->npix : UINT64_MAX;
+        uint64_t left = end - ad->level;
         uint32_t n = left < mean_spp ? (uint32_t)left : mean_spp;
-        if (n && sn_renderer_pass(r, n, err, errlen)) return -1;
-        if (r->samples_done >= ad->round_end) {
-            ad->rounds = 1; /* the next pass plans the first adaptive round */
+        if (pass_level(ad, r, n, err, errlen)) return -1;
+        ad->level += n;
+        if (ad->rounds == 0) {
+            if (ad->level >= ad->level_end) {
+                ad->rounds = 1; /* the next pass plans the first adaptive round */
+                ad->waiting = ad->ranks > 1; /* under MPI with the job's image, when every rank is here */
+                if (round_ended) *round_ended = 1;
+            }
+            return 0;
+        }
+        if (ad->level * ad->npix >= ad->job_end) { /* the rounds it would have had time the checks */
             if (round_ended) *round_ended = 1;
+            while (ad->job_end <= ad->level * ad->npix && (!ad->job_target || ad->job_end < ad->job_target))
+                ad->job_end = job_next(ad);
+        }
+        if (ad->job_target && ad->level >= ad->job_target / ad->npix) { /* at the target */
+            ad->job_end = ad->job_target;
+            ad->round_end = r->samples_done;
         }
         return 0;
     }
-    if (!ad->uniform && r->samples_done >= ad->round_end && plan_round(ad, r, err, errlen)) return -1;
-    if (ad->uniform) { /* the first plan was flat: every pixel alike, as a uniform render */
-        uint64_t left = ad->target ? ad->target / ad->npix - r->spp_done : UINT64_MAX;
-        uint32_t n = left < mean_spp ? (uint32_t)left : mean_spp;
-        if (sn_renderer_pass(r, n, err, errlen)) return -1;
-        if (r->samples_done >= ad->round_end) { /* rounds now only time the target's checks */
-            if (round_ended) *round_ended = 1;
-            while (ad->round_end <= r->samples_done)
-                ad->round_end = (uint64_t)ceil((double)(ad->round_end / ad->npix) * SN_ADAPTIVE_GROWTH) * ad->npix;
+    if (r->samples_done >= ad->round_end) {
+        if (ad->ranks > 1) { /* the job plans the next round when every rank is here */
+            ad->waiting = 1;
+            return sn_renderer_pass_counts(r, ad->add, ad->own, 0, err, errlen);
         }
-        return 0;
+        if (plan_round(ad, r, err, errlen)) return -1;
+        if (ad->uniform) return sn_adaptive_pass(ad, r, mean_spp, round_ended, err, errlen);
+        if (r->samples_done >= ad->round_end) return sn_renderer_pass(r, 0, err, errlen); /* at the target */
     }
-    if (r->samples_done >= ad->round_end) return sn_renderer_pass(r, 0, err, errlen); /* at the target */
     /* Each launch brings every pixel of the round to floor(plan x min(1, B / planned)) of its
      * plan, B the sum of the round's launch budgets so far: a launch is every pixel of the round
      * with a share of its samples, so that its packets' lanes get alike work (render.c lays them
      * out). Launches of whole plans, a few pixels each, gave some lanes 2 pixels of a noisy
      * region and others 3: occupancy 74% against 97% uniform on the refraction scene. A launch
      * whose shares all round to nothing is skipped; the last gives what is left. */
-    uint64_t budget = (uint64_t)mean_spp * ad->npix, total = 0;
+    uint64_t budget = (uint64_t)mean_spp * ad->mine, total = 0;
     while (total == 0) {
         uint64_t cum = ad->offered += budget; /* launches' budgets vary: their sum grows */
         int last = cum >= ad->planned;

@@ -290,7 +290,7 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *features, const
     int rc = sn_image_alloc(&x.img, r.width, r.height) || sn_image_alloc_var(&x.img);
     if (rc) snprintf(err, errlen, "out of memory for a %dx%d image", r.width, r.height);
     if (!rc && adaptive) {
-        rc = sn_adaptive_init(&ad, &r, a->spp, err, errlen);
+        rc = sn_adaptive_init(&ad, &r, a->spp, 0, 1, err, errlen);
         if (!rc) x.ad = &ad;
     }
     /* An empty launch first, off the clock: PoCL finishes compiling the kernel at its first launch. */

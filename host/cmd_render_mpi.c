@@ -36,6 +36,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "adaptive.h"
 #include "commands.h"
 #include "estimate.h"
 #include "merge.h"
@@ -193,11 +194,6 @@ static int parse_args(const Job *job, int argc, char **argv, SnRenderArgs *a)
         fprintf(stderr, "snell render: --target-error is not supported under mpirun (yet): give --spp or --seconds\n");
         rc = SN_EXIT_USAGE;
     }
-    if (rc == 0 && !a->help && a->adaptive) { /* each round's plan would need the job's sums */
-        fprintf(stderr, "snell render: --adaptive is not supported under mpirun (yet): render without it, or render "
-                        "adaptive parts with disjoint --sample-offset and `snell merge` them\n");
-        rc = SN_EXIT_USAGE;
-    }
     if (rc == 0 && !a->help) {
         char out[4096];
         sn_output_path(a, ".exr", out, sizeof out);
@@ -226,6 +222,7 @@ enum { G_FIRST, G_SPP, G_NONFINITE, G_KERNEL_US, G_SEGMENTS, G_SHADOW, G_SLOTS, 
 typedef struct {
     const Job *job;
     SnRenderer *r;
+    SnAdaptive *ad;        /* --adaptive: this rank's rounds (each rank renders its own rows) */
     double *strip;         /* 3 * STRIP_PIXELS doubles: this rank's sums of one strip */
     SnSums sums;           /* rank 0: the job's sums */
     SnImage img;           /* rank 0: their mean, written (allocated at set-up) */
@@ -234,6 +231,35 @@ typedef struct {
     int n_ranges;
     SnStats stats;         /* rank 0: the job's figures, counts summed over the ranks */
 } Combine;
+
+/* With --adaptive: every rank's per-pixel counts into c->sums.n on rank 0 (each pixel is one
+ * rank's, the others add 0), and c->sums.spp the largest. 0, or the exit status with msg. */
+static int reduce_counts(Combine *c, char *msg, size_t msglen)
+{
+    const Job *job = c->job;
+    SnRenderer *r = c->r;
+    size_t npix = (size_t)r->width * (size_t)r->height;
+    if (job->rank == 0 && sn_sums_count_per_pixel(&c->sums)) {
+        snprintf(msg, msglen, "out of memory for the per-pixel counts");
+        return SN_EXIT_SYSTEM;
+    }
+    uint64_t *strip = (uint64_t *)c->strip; /* 3 doubles a pixel of room: a count a pixel fits */
+    for (size_t first = 0; first < npix; first += STRIP_PIXELS) {
+        size_t n = npix - first < STRIP_PIXELS ? npix - first : STRIP_PIXELS;
+        for (size_t i = 0; i < n; ++i) strip[i] = r->pixel_spp[first + i];
+        MPI_Request req;
+        if (MPI_Ireduce(strip, job->rank == 0 ? c->sums.n + first : NULL, (int)n, MPI_UINT64_T, MPI_SUM, 0,
+                        MPI_COMM_WORLD, &req) != MPI_SUCCESS)
+            abandon(job, "adding up the ranks' sample counts");
+        wait_for(job, &req, "adding up the ranks' sample counts");
+    }
+    if (job->rank == 0) {
+        c->sums.spp = 0;
+        for (size_t p = 0; p < npix; ++p)
+            if (c->sums.n[p] > c->sums.spp) c->sums.spp = c->sums.n[p];
+    }
+    return 0;
+}
 
 /* Adds every rank's sums and sums of squares into c->sums on rank 0 and gathers the ranks' sample
  * ranges and figures; every rank calls it. Returns the agreed status (0: rank 0 has the whole
@@ -259,6 +285,14 @@ static int combine(Combine *c)
             wait_for(job, &req, "adding up the ranks' images");
         }
     }
+    if (c->ad) { /* the counts (every rank takes part, a failed one too) */
+        char why[700] = "";
+        int rc = reduce_counts(c, why, sizeof why);
+        if (!code && rc) {
+            code = rc;
+            snprintf(msg, sizeof msg, "%s", why);
+        }
+    }
     uint64_t nonfinite = 0, segments = 0, shadow = 0, slots = 0;
     if (!code && sn_renderer_nonfinite(r, &nonfinite, msg, sizeof msg)) code = SN_EXIT_SYSTEM;
     char ignored[256]; /* the statistics' counters: 0 when unread, as in a one-process render */
@@ -273,6 +307,7 @@ static int combine(Combine *c)
     if (job->rank == 0) {
         SnStats *st = &c->stats;
         c->n_ranges = 0;
+        uint64_t largest = c->sums.spp; /* adaptive: the largest count (reduce_counts) */
         c->sums.spp = 0;
         st->nonfinite = st->segments = st->shadow = st->lane_slots = 0;
         st->peak_rss_bytes = 0;
@@ -280,7 +315,10 @@ static int combine(Combine *c)
         for (int i = 0; i < job->size && !code; ++i) {
             const uint64_t *ri = c->all + G_COUNT * i;
             SnSampleRange add = {ri[G_FIRST], ri[G_FIRST] + ri[G_SPP]};
-            if (sn_ranges_add(c->ranges, &c->n_ranges, add, NULL)) { /* disjoint by construction */
+            if (c->ad) { /* every rank's pixels from the same first sample: one range, the largest count's */
+                c->n_ranges = 1;
+                c->ranges[0] = (SnSampleRange){ri[G_FIRST], ri[G_FIRST] + largest};
+            } else if (sn_ranges_add(c->ranges, &c->n_ranges, add, NULL)) { /* disjoint by construction */
                 char text[64];
                 sn_range_text(add, text, sizeof text);
                 snprintf(msg, sizeof msg, "the ranks' sample ranges overlap (rank %d: samples %s)", i, text);
@@ -294,8 +332,13 @@ static int combine(Combine *c)
             st->lane_slots += ri[G_SLOTS];
             if ((double)ri[G_RSS] > st->peak_rss_bytes) st->peak_rss_bytes = (double)ri[G_RSS];
         }
+        if (c->ad) c->sums.spp = largest;
         st->spp = c->sums.spp;
         st->samples = c->sums.spp * (uint64_t)c->sums.width * (uint64_t)c->sums.height;
+        if (c->ad && !code) { /* pixel samples in all */
+            st->samples = 0;
+            for (size_t p = 0; p < npix; ++p) st->samples += c->sums.n[p];
+        }
         st->kernel_seconds = (double)kernel_us * 1e-6;
     }
     return agree(job, code, msg, 0);
@@ -318,6 +361,48 @@ static int write_combined(Combine *c, const SnSettings *set, const SnRenderArgs 
     }
     free(meta);
     return rc;
+}
+
+/* ---- adaptive sampling's rounds ------------------------------------------------------------ */
+
+/* The job's next round, when every rank has done its share of the last: the ranks' sums, counts
+ * and segments to rank 0 (each pixel is one rank's: the sums are one process's, bit for bit),
+ * which plans as one process would; the plan to every rank, which starts its rows' share.
+ * Every rank calls it. Returns the agreed status. */
+static int plan_job(Combine *c)
+{
+    const Job *job = c->job;
+    SnRenderer *r = c->r;
+    SnAdaptive *ad = c->ad;
+    char msg[700] = "";
+    int code = combine(c); /* sums, squares and counts to rank 0 */
+    if (code) return code;
+    size_t npix = (size_t)r->width * (size_t)r->height;
+    if (sn_renderer_read_segments(r, ad->segments, msg, sizeof msg)) {
+        code = SN_EXIT_SYSTEM;
+        memset(ad->segments, 0, npix * sizeof *ad->segments);
+    }
+    MPI_Request req;
+    if (MPI_Ireduce(job->rank == 0 ? MPI_IN_PLACE : ad->segments, ad->segments, (int)npix, MPI_FLOAT, MPI_SUM, 0,
+                    MPI_COMM_WORLD, &req) != MPI_SUCCESS)
+        abandon(job, "adding up the ranks' segment counts");
+    wait_for(job, &req, "adding up the ranks' segment counts");
+    uint64_t head[2] = {0, 0}; /* planned, flat */
+    if (job->rank == 0 && !code) {
+        sn_sums_mean(&c->sums, &ad->est);
+        int flat = 0;
+        head[0] = sn_adaptive_plan_round(ad, &ad->est, ad->segments, r->sample_offset, ad->plan, &flat, msg, sizeof msg);
+        head[1] = (uint64_t)flat;
+        if (head[0] == UINT64_MAX) code = SN_EXIT_SYSTEM;
+    }
+    if ((code = agree(job, code, msg, 0))) return code;
+    if (MPI_Ibcast(head, 2, MPI_UINT64_T, 0, MPI_COMM_WORLD, &req) != MPI_SUCCESS) abandon(job, "sharing the plan");
+    wait_for(job, &req, "sharing the plan");
+    if (MPI_Ibcast(ad->plan, (int)npix, MPI_UINT32_T, 0, MPI_COMM_WORLD, &req) != MPI_SUCCESS)
+        abandon(job, "sharing the plan");
+    wait_for(job, &req, "sharing the plan");
+    sn_adaptive_begin_round(ad, r, ad->plan, head[0], (int)head[1]);
+    return 0;
 }
 
 /* ---- the rank's render ------------------------------------------------------------------- */
@@ -348,13 +433,17 @@ static int rank_pass(void *user, SnRenderer *r, double elapsed, int stop, uint64
     const Job *job = x->job;
     const SnRenderArgs *a = x->a;
     int snap = job->rank == 0 && a->snapshot_every > 0 && sn_now() - x->last_snap >= a->snapshot_every;
-    /* failed, SIGINT, SIGTERM, SIGHUP, out of time, samples left, spp, snapshot due */
-    uint64_t v[8] = {(uint64_t)(stop == SN_STOP_FAILED || x->write_failed), (uint64_t)(sn_interrupted == SIGINT),
+    /* failed, SIGINT, SIGTERM, SIGHUP, out of time, samples left, spp (adaptive: samples), snapshot
+     * due, waiting for the next adaptive round */
+    SnAdaptive *ad = x->c->ad;
+    uint64_t v[9] = {(uint64_t)(stop == SN_STOP_FAILED || x->write_failed), (uint64_t)(sn_interrupted == SIGINT),
                      (uint64_t)(sn_interrupted == SIGTERM), (uint64_t)(sn_interrupted == SIGHUP),
-                     (uint64_t)(a->seconds > 0 && elapsed >= a->seconds), (uint64_t)(r->spp_done < x->mine),
-                     r->spp_done, (uint64_t)snap};
-    sum_u64(job, v, 8, "exchanging the ranks' progress");
-    *shown = x->job_spp = v[6];
+                     (uint64_t)(a->seconds > 0 && elapsed >= a->seconds),
+                     (uint64_t)(ad ? !sn_adaptive_done(ad, r) : r->spp_done < x->mine),
+                     ad ? r->samples_done : r->spp_done, (uint64_t)snap, (uint64_t)(ad && sn_adaptive_waiting(ad))};
+    sum_u64(job, v, 9, "exchanging the ranks' progress");
+    x->job_spp = v[6];
+    *shown = ad ? v[6] / ((uint64_t)r->width * (uint64_t)r->height) : v[6];
     if (v[0] || v[1] || v[2] || v[3] || v[4] || v[5] == 0) {
         /* every rank exits with the signal most ranks got (ties: SIGINT, SIGTERM, SIGHUP) */
         if (v[0]) return SN_STOP_FAILED;
@@ -364,6 +453,8 @@ static int rank_pass(void *user, SnRenderer *r, double elapsed, int stop, uint64
         }
         return v[4] ? SN_STOP_TIME : SN_STOP_SPP;
     }
+    if (v[8] == (uint64_t)job->size && (x->status = plan_job(x->c))) /* every rank at the round's end */
+        return SN_STOP_FAILED;
     if (v[7]) { /* a snapshot: the image so far, combined; a failed write stops the job */
         if ((x->status = combine(x->c))) return SN_STOP_FAILED;
         if (job->rank == 0 && v[6] && write_combined(x->c, x->set, a, x->out, elapsed, x->msg, x->msglen))
@@ -456,6 +547,13 @@ int sn_cmd_render_mpi(int argc, char **argv)
             code = SN_EXIT_SYSTEM;
         }
     }
+    SnAdaptive ad;
+    if (!code && a.adaptive) { /* each rank renders every sample of its own rows; the job plans */
+        if (sn_adaptive_init(&ad, &r, a.seconds > 0 && !a.spp ? 0 : s->spp, job.rank, job.size, msg, sizeof msg))
+            code = SN_EXIT_SYSTEM;
+        else
+            c.ad = &ad;
+    }
     status = agree(&job, code, msg, 0);
 
     /* This rank's samples, by the render loop with the ranks' agreement as its hook. */
@@ -464,7 +562,10 @@ int sn_cmd_render_mpi(int argc, char **argv)
     if (!status) {
         uint64_t total = a.seconds > 0 && !a.spp ? 0 : s->spp;
         uint64_t n = (uint64_t)job.size, rank = (uint64_t)job.rank;
-        if (total) {
+        if (c.ad) { /* every rank from the first sample index, each its own pixels */
+            x.mine = 0;
+            r.sample_offset = a.sample_offset;
+        } else if (total) {
             uint64_t q = total / n, rem = total % n;
             x.mine = q + (rank < rem);
             r.sample_offset = a.sample_offset + rank * q + (rank < rem ? rank : rem);
@@ -480,7 +581,8 @@ int sn_cmd_render_mpi(int argc, char **argv)
         sn_catch_signals(job.rank == 0 ? note : NULL);
         SnLoop loop = sn_loop_for(&r, &set, &a);
         loop.open_ended = 0; /* with --seconds alone every rank's block of sample indices is its target */
-        loop.target = x.mine;
+        loop.target = c.ad ? total : x.mine; /* adaptive: the mean spp, the rounds' own end */
+        loop.adaptive = c.ad;
         loop.progress = job.rank == 0 && !a.quiet;
         loop.progress_target = total;
         loop.hook = rank_pass;
@@ -519,12 +621,17 @@ int sn_cmd_render_mpi(int argc, char **argv)
             st->ranks = job.size;
             st->threads_per_rank = threads;
             if (!a.quiet) {
-                double ms = (double)r.width * r.height * (double)st->spp / (end.seconds > 0 ? end.seconds : 1e-9) / 1e6;
-                char est[128] = "";
+                double ms = (double)st->samples / (end.seconds > 0 ? end.seconds : 1e-9) / 1e6;
+                char est[128] = "", spp[96];
                 if (st->has_est) snprintf(est, sizeof est, ", est. RMSE %.4g relMSE %.4g", e.rmse, e.relmse);
-                fprintf(stderr, "%s %llu spp at %dx%d on %d rank%s in %.2f s (%.2f Msamples/s, kernel build %.2f s%s) "
+                if (c.ad)
+                    snprintf(spp, sizeof spp, "%.1f spp a pixel on average (adaptive, at most %llu)",
+                             (double)st->samples / ((double)r.width * r.height), (unsigned long long)st->spp);
+                else
+                    snprintf(spp, sizeof spp, "%llu spp", (unsigned long long)st->spp);
+                fprintf(stderr, "%s %s at %dx%d on %d rank%s in %.2f s (%.2f Msamples/s, kernel build %.2f s%s) "
                                 "-> %s%s%s\n",
-                        x.interrupted ? "interrupted after" : "rendered", (unsigned long long)st->spp, r.width, r.height,
+                        x.interrupted ? "interrupted after" : "rendered", spp, r.width, r.height,
                         job.size, job.size == 1 ? "" : "s", end.seconds, ms, r.build_seconds, est, out,
                         a.png ? ", " : "", a.png ? a.png : "");
                 if (c.n_ranges > 1)
@@ -537,6 +644,7 @@ int sn_cmd_render_mpi(int argc, char **argv)
                         (unsigned long long)st->nonfinite);
         }
     }
+    if (c.ad) sn_adaptive_free(c.ad);
     if (have_r) {
         sn_renderer_free(&r);
         sn_cl_close(&cl);

@@ -254,8 +254,10 @@ void sn_render_usage(FILE *f)
             "\n"
             "Under mpirun (Open MPI), every rank renders a disjoint range of the sample indices on its\n"
             "own OpenCL device and rank 0 writes the combined image: --spp is the job's total, split\n"
-            "into contiguous blocks; with --seconds alone every rank renders for the time. A rank that\n"
-            "fails makes every rank exit non-zero, and no image is written (docs/clusters.md).\n"
+            "into contiguous blocks; with --seconds alone every rank renders for the time. With\n"
+            "--adaptive each rank renders its own rows and rank 0 plans every round: the image is the\n"
+            "one-process one, bit for bit. A rank that fails makes every rank exit non-zero, and no\n"
+            "image is written (docs/clusters.md).\n"
             "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130/143/129 stopped by\n"
             "SIGINT/SIGTERM/SIGHUP\n",
             SN_TARGET_MIN_SPP, SN_ADAPTIVE_START_SPP, SN_MAX_IMAGE_SIDE, SN_MAX_DEPTH);
@@ -440,7 +442,7 @@ SnLoop sn_loop_for(SnRenderer *r, const SnSettings *set, const SnRenderArgs *a)
 {
     int open_ended = (a->seconds > 0 || a->target_error > 0) && !a->spp;
     uint64_t target = open_ended ? 0 : set->scene.spp;
-    return (SnLoop){r, set, a, open_ended, target, NULL, NULL, !a->quiet, target, NULL, NULL};
+    return (SnLoop){r, set, a, open_ended, target, NULL, NULL, !a->quiet, target, NULL, NULL, NULL};
 }
 
 uint32_t sn_next_samples(const SnRenderer *r, uint64_t target, double limit, double elapsed, double per_sample,
@@ -485,9 +487,9 @@ int sn_render_loop(const SnLoop *l, SnLoopEnd *end, char *err, size_t errlen)
     const SnRenderArgs *a = l->a;
     *end = (SnLoopEnd){SN_STOP_SPP, 0, 0, 0, 0};
     int estimating = l->img && l->img->var;
-    SnAdaptive ad, *adaptive = NULL;
-    if (r->pixel_spp) { /* adaptive sampling: rounds of per-pixel counts, the target a mean */
-        if (sn_adaptive_init(&ad, r, l->open_ended ? 0 : l->target, err, errlen)) return -1;
+    SnAdaptive ad, *adaptive = l->adaptive; /* an MPI rank's, planned by the job */
+    if (r->pixel_spp && !adaptive) { /* adaptive sampling: rounds of per-pixel counts, the target a mean */
+        if (sn_adaptive_init(&ad, r, l->open_ended ? 0 : l->target, 0, 1, err, errlen)) return -1;
         adaptive = &ad;
     }
     /* the target's checks: at fixed spp, or at the end of each adaptive round */
@@ -575,7 +577,7 @@ int sn_render_loop(const SnLoop *l, SnLoopEnd *end, char *err, size_t errlen)
     }
     sn_progress_end(&prog);
     end->seconds = sn_now() - t0;
-    if (adaptive) sn_adaptive_free(adaptive);
+    if (adaptive && adaptive != l->adaptive) sn_adaptive_free(adaptive);
     return status;
 }
 

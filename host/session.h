@@ -128,6 +128,8 @@ int sn_open_renderer(const SnRenderArgs *a, const SnSettings *set, SnCl *cl, SnR
 
 /* ---- the render loop -------------------------------------------------------------------- */
 
+struct SnAdaptive; /* adaptive.h */
+
 /* Why a render loop stopped (SN_STOP_HOOK: for a reason of the hook's own, a reference's failed
  * snapshot); SN_GO_ON: it has not. */
 enum { SN_GO_ON = -1, SN_STOP_SPP, SN_STOP_TIME, SN_STOP_TARGET, SN_STOP_SIGNAL, SN_STOP_HOOK, SN_STOP_FAILED };
@@ -151,6 +153,8 @@ typedef struct {
     uint64_t progress_target; /* the spp it counts to (0: by time) */
     SnPassHook hook;        /* NULL: stop when this process would */
     void *user;
+    struct SnAdaptive *adaptive; /* with per-pixel counts: the caller's (an MPI rank's, whose
+                                    hook plans the rounds); NULL: the loop's own */
 } SnLoop;
 
 /* What a loop ends with: why it stopped, its seconds and its last estimate (has_est 0: none). */

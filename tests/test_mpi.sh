@@ -5,7 +5,8 @@
 # rank and records the disjoint ranges; a rank without a device, or a killed rank, fails the job
 # with a message from rank 0 and no image; Ctrl-C saves the image so far. Runs as root in CI, so
 # Open MPI is told that is intended; --oversubscribe lets 3 ranks share 2 cores. "quick" (the
-# ASan build, several times slower) keeps the equality, merge and no-device checks only.
+# ASan build, several times slower) keeps the equality, merge and no-device checks only. Adaptive
+# sampling: N ranks give one process's image bit for bit.
 scenes=$(realpath "$3") mpiexec=$4 quick=${5:-}
 . "$(dirname "$0")/preamble.sh"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
@@ -47,6 +48,25 @@ mpi 2 "$snell" render "$scene" "${opts[@]}" --spp 8 --sample-offset 8 -o upper.e
 "$snell" render "$scene" "${opts[@]}" --spp 8 -o lower.exr
 "$snell" merge lower.exr upper.exr -o merged16.exr -q && pass || fail "merge of an MPI piece: exit $?"
 within merged16.exr one16.exr 1e-5
+
+# issue 14: adaptive sampling under mpirun: each rank renders every sample of its own rows and
+# rank 0 plans each round from the job's sums, which are one process's: the image, its variance
+# and its per-pixel counts are one process's bit for bit (hash), on 2 ranks and on 3 (rows split
+# unevenly; a scene whose first plan is flat, which stays uniform, too)
+ra="$scenes/refraction.json"
+"$snell" render "$ra" -q --width 48 --height 36 --spp 40 --adaptive -o ad1.exr
+mpi 2 "$snell" render "$ra" -q --width 48 --height 36 --spp 40 --adaptive -o ad2.exr; rc=$?
+[ $rc -eq 0 ] && [ -n "$(field ad1.exr hash)" ] && [ "$(field ad2.exr hash)" = "$(field ad1.exr hash)" ] &&
+    [ "$(field ad2.exr spp_max)" = "$(field ad1.exr spp_max)" ] && [ "$(field ad2.exr spp_mean)" = 40.000000 ] && pass ||
+    fail "adaptive on 2 ranks (exit $rc) is not one process's: $("$probe" ad2.exr 2>&1 | sed -n 3p) against $("$probe" ad1.exr | sed -n 3p)"
+if [ -z "$quick" ]; then
+for sc in refraction cornell; do
+    "$snell" render "$scenes/$sc.json" -q --width 50 --height 37 --spp 50 --adaptive -o ad1.exr
+    mpi 3 "$snell" render "$scenes/$sc.json" -q --width 50 --height 37 --spp 50 --adaptive -o ad3.exr; rc=$?
+    [ $rc -eq 0 ] && [ "$(field ad3.exr hash)" = "$(field ad1.exr hash)" ] && pass ||
+        fail "adaptive $sc on 3 ranks (exit $rc): $("$probe" ad3.exr 2>&1 | sed -n 3p) against $("$probe" ad1.exr | sed -n 3p)"
+done
+fi
 
 # --target-error needs the job's estimate on every rank: refused under mpirun, once, exit 2
 mpi 2 "$snell" render "$scene" "${opts[@]}" --target-error 0.1 -o t.exr 2> err.txt; rc=$?
