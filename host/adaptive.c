@@ -37,8 +37,12 @@
 #include "estimate.h"
 #include "metrics.h"
 
+/* The weights' bounds, times their mean. The cap: 4 gained the most at equal time on the
+ * refraction scene (320x240: 1.22 against 1.14 with 8, 1.27 with 3; at 48x36, where its caustic is
+ * a few pixels, equal spp 1.33 against 1.29 with 8), showcase alike for 3-8 (its weights rarely
+ * reach it). */
 #define SN_ADAPTIVE_FLOOR 0.1
-#define SN_ADAPTIVE_CEIL 8.0
+#define SN_ADAPTIVE_CEIL 4.0
 /* A plan whose weights would gain less than this (mean(w^2)/mean(w)^2) is made uniform: adapting
  * has a cost of its own, above all in the packet kernel, where the pixels given more samples
  * (edges, corners) make packets of unlike paths: on the evenly lit cornell scene the same
