@@ -304,8 +304,7 @@ static int plan_round(SnAdaptive *ad, SnRenderer *r, char *err, size_t errlen)
         return 0;
     }
     int flat = 0;
-    if (sn_renderer_read(r, &ad->est, err, errlen)) return -1;
-    if (sn_renderer_read_segments(r, ad->segments, err, errlen)) return -1;
+    if (sn_renderer_read_costed(r, &ad->est, ad->segments, err, errlen)) return -1;
     uint64_t planned = sn_adaptive_plan_round(ad, &ad->est, ad->segments, r->sample_offset, ad->plan, &flat, err, errlen);
     if (planned == UINT64_MAX) return -1;
     sn_adaptive_begin_round(ad, r, ad->plan, planned, flat);

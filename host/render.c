@@ -433,7 +433,7 @@ int sn_renderer_read_sums(SnRenderer *r, size_t first, size_t count, double *out
 
 /* Calls fn on the sums (and, with `squares`, the sums of squares) of each strip of pixels in turn
  * (a bounded staging buffer). */
-static int for_each_strip(SnRenderer *r, int squares,
+static int for_each_strip(SnRenderer *r, int squares, float *segments,
                           void (*fn)(void *user, size_t first, size_t n, const double *sums, const double *sq),
                           void *user, char *err, size_t errlen)
 {
@@ -449,7 +449,11 @@ static int for_each_strip(SnRenderer *r, int squares,
     int rc = 0;
     for (size_t first = 0; first < npix && rc == 0; first += strip) {
         size_t n = npix - first < strip ? npix - first : strip;
-        rc = sn_renderer_read_moments(r, first, n, sums, sq, err, errlen);
+        cl_int got = read_acc(r, first, n, sums, sq, segments ? segments + first : NULL);
+        if (got != CL_SUCCESS) {
+            snprintf(err, errlen, "cannot read the image back from %s: %s", r->cl->name, sn_cl_error_name(got));
+            rc = -1;
+        }
         if (rc == 0) fn(user, first, n, sums, sq);
     }
     free(sums);
@@ -481,7 +485,17 @@ static void strip_to_mean(void *user, size_t first, size_t n, const double *sums
 int sn_renderer_read(SnRenderer *r, SnImage *img, char *err, size_t errlen)
 {
     MeanOut m = {img->rgb, img->var, img->spp, r->spp_done, r->pixel_spp};
-    return for_each_strip(r, img->var != NULL, strip_to_mean, &m, err, errlen);
+    return for_each_strip(r, img->var != NULL, NULL, strip_to_mean, &m, err, errlen);
+}
+
+int sn_renderer_read_costed(SnRenderer *r, SnImage *img, float *segments, char *err, size_t errlen)
+{
+    if (!r->pixel_spp) {
+        snprintf(err, errlen, "per-pixel segment counts need a renderer built for per-pixel counts");
+        return -1;
+    }
+    MeanOut m = {img->rgb, img->var, img->spp, r->spp_done, r->pixel_spp};
+    return for_each_strip(r, img->var != NULL, segments, strip_to_mean, &m, err, errlen);
 }
 
 static void strip_to_sums(void *user, size_t first, size_t n, const double *sums, const double *sq)
@@ -501,7 +515,7 @@ int sn_renderer_add_to_sums(SnRenderer *r, SnSums *s, char *err, size_t errlen)
         snprintf(err, errlen, "out of memory for the per-pixel sample counts");
         return -1;
     }
-    if (for_each_strip(r, 1, strip_to_sums, s, err, errlen)) return -1;
+    if (for_each_strip(r, 1, NULL, strip_to_sums, s, err, errlen)) return -1;
     if (s->n)
         for (size_t p = 0; p < npix; ++p) s->n[p] += r->pixel_spp ? r->pixel_spp[p] : r->spp_done;
     s->spp += r->spp_done;

@@ -68,6 +68,9 @@ int sn_renderer_pass_counts(SnRenderer *r, const uint32_t *add, const uint32_t *
  * when img->var is allocated too, it gets each pixel's variance of the mean (sn_var_of_mean);
  * when img->spp is, each pixel's count. */
 int sn_renderer_read(SnRenderer *r, SnImage *img, char *err, size_t errlen);
+/* As sn_renderer_read, and each pixel's path segments into `segments` (width*height floats) in the
+ * same read-back (a renderer with per-pixel counts: adaptive sampling's plan). */
+int sn_renderer_read_costed(SnRenderer *r, SnImage *img, float *segments, char *err, size_t errlen);
 /* The raw sums of the samples so far (not the mean) for pixels [first, first + count) in
  * row-major order: out gets 3*count doubles, R, G, B, each the device's sum plus its
  * compensation term. Combining renders adds these; the mean is their total over the spp. */
