@@ -49,24 +49,38 @@ inline luint scene_prim_index(Scene sc, Nearest h)
     return b;
 }
 
-inline Nearest scene_nearest(Scene sc, vec3 o, vec3 d)
+/* No hit yet. */
+inline Nearest nearest_none(void)
 {
     Nearest best;
     best.t = SN_REAL_MAX;
     best.kind = SN_PRIM_NONE;
     best.index = 0u;
+    return best;
+}
+
+/* The nearest hits among the primitives other than spheres, into best. */
+inline void scene_nearest_besides_spheres(Scene sc, vec3 o, vec3 d, Nearest *best)
+{
+#ifdef SN_HAS_PLANE
+    plane_nearest(sc.geom + scene_base(sc, SN_PRIM_PLANE), sc.n_plane, o, d, best);
+#endif
+#ifdef SN_HAS_CYLINDER
+    cylinder_nearest(sc.geom + scene_base(sc, SN_PRIM_CYLINDER), sc.n_cylinder, o, d, best);
+#endif
+#ifdef SN_HAS_FRUSTUM
+    frustum_nearest(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM), sc.n_frustum, o, d, best);
+#endif
+    (void)sc; (void)o; (void)d; (void)best;
+}
+
+inline Nearest scene_nearest(Scene sc, vec3 o, vec3 d)
+{
+    Nearest best = nearest_none();
 #ifdef SN_HAS_SPHERE
     sphere_nearest(sc.geom, sc.n_sphere, o, d, &best);
 #endif
-#ifdef SN_HAS_PLANE
-    plane_nearest(sc.geom + scene_base(sc, SN_PRIM_PLANE), sc.n_plane, o, d, &best);
-#endif
-#ifdef SN_HAS_CYLINDER
-    cylinder_nearest(sc.geom + scene_base(sc, SN_PRIM_CYLINDER), sc.n_cylinder, o, d, &best);
-#endif
-#ifdef SN_HAS_FRUSTUM
-    frustum_nearest(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM), sc.n_frustum, o, d, &best);
-#endif
+    scene_nearest_besides_spheres(sc, o, d, &best);
     return best;
 }
 
@@ -75,26 +89,14 @@ inline Nearest scene_nearest(Scene sc, vec3 o, vec3 d)
  * (bits of `inside`, sphere.cl) left out; lanes outside `want` need not be right. */
 inline Nearest scene_nearest_shadow(Scene sc, vec3 o, vec3 d, luint inside, lmask want)
 {
+    Nearest best = nearest_none();
 #ifdef SN_HAS_SPHERE
-    Nearest best;
-    best.t = SN_REAL_MAX;
-    best.kind = SN_PRIM_NONE;
-    best.index = 0u;
     sphere_nearest_shadow(sc.geom, sc.n_sphere, o, d, inside, want, &best);
-#ifdef SN_HAS_PLANE
-    plane_nearest(sc.geom + scene_base(sc, SN_PRIM_PLANE), sc.n_plane, o, d, &best);
-#endif
-#ifdef SN_HAS_CYLINDER
-    cylinder_nearest(sc.geom + scene_base(sc, SN_PRIM_CYLINDER), sc.n_cylinder, o, d, &best);
-#endif
-#ifdef SN_HAS_FRUSTUM
-    frustum_nearest(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM), sc.n_frustum, o, d, &best);
-#endif
-    return best;
 #else
     (void)inside; (void)want;
-    return scene_nearest(sc, o, d);
 #endif
+    scene_nearest_besides_spheres(sc, o, d, &best);
+    return best;
 }
 #endif
 

@@ -8,6 +8,10 @@
  * Record: layout.h SN_SPHERE_*. */
 #ifdef SN_HAS_SPHERE
 
+/* X(0) .. X(15): a loop over a baked-in count unrolled by hand (host/feature_set.h bakes at most
+ * SN_FIXED_COUNT_MAX = 16) */
+#define SN_FOR_16(X) X(0) X(1) X(2) X(3) X(4) X(5) X(6) X(7) X(8) X(9) X(10) X(11) X(12) X(13) X(14) X(15)
+
 /* A solve's state: the re-centring shift, the root tl after it, and o + shift d - c as a
  * float-float pair (fh, fl). */
 typedef struct { lreal shift, tl; vec3 fh, fl; } SphereRoot;
@@ -51,9 +55,7 @@ inline void sphere_nearest(__global const real *g, uint n, vec3 o, vec3 d, Neare
      * spheres' solves overlap (LLVM keeps the 9-sphere loop rolled, and PoCL's front end refuses
      * a #pragma unroll: SmallptGPU scene 0.73 -> 0.66 s, smallpt 0.95x) */
 #define SN_SPHERE_AT(i) if (i < n) sphere_solve_into(g, i, o, d, best);
-    SN_SPHERE_AT(0) SN_SPHERE_AT(1) SN_SPHERE_AT(2) SN_SPHERE_AT(3) SN_SPHERE_AT(4) SN_SPHERE_AT(5)
-    SN_SPHERE_AT(6) SN_SPHERE_AT(7) SN_SPHERE_AT(8) SN_SPHERE_AT(9) SN_SPHERE_AT(10) SN_SPHERE_AT(11)
-    SN_SPHERE_AT(12) SN_SPHERE_AT(13) SN_SPHERE_AT(14) SN_SPHERE_AT(15)
+    SN_FOR_16(SN_SPHERE_AT)
 #undef SN_SPHERE_AT
 #else
     for (uint i = 0; i < n; ++i) sphere_solve_into(g, i, o, d, best);
@@ -86,9 +88,7 @@ inline void sphere_nearest_shadow(__global const real *g, uint n, vec3 o, vec3 d
     }
 #if defined(SN_N_SPHERE) && SN_N_SPHERE <= 16
 #define SN_SPHERE_AT(i) if (i < n) sphere_solve_unless(g, i, o, d, inside, want, best);
-    SN_SPHERE_AT(0) SN_SPHERE_AT(1) SN_SPHERE_AT(2) SN_SPHERE_AT(3) SN_SPHERE_AT(4) SN_SPHERE_AT(5)
-    SN_SPHERE_AT(6) SN_SPHERE_AT(7) SN_SPHERE_AT(8) SN_SPHERE_AT(9) SN_SPHERE_AT(10) SN_SPHERE_AT(11)
-    SN_SPHERE_AT(12) SN_SPHERE_AT(13) SN_SPHERE_AT(14) SN_SPHERE_AT(15)
+    SN_FOR_16(SN_SPHERE_AT)
 #undef SN_SPHERE_AT
 #else
     for (uint i = 0; i < n; ++i) {
