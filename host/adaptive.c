@@ -263,9 +263,8 @@ void sn_adaptive_begin_round(SnAdaptive *ad, const SnRenderer *r, const uint32_t
 {
     ad->waiting = 0;
     if (planned == 0) { /* nothing left to give: the render is at its end */
-        ad->job_target = ad->job_end;
+        ad->job_target = ad->job_end; /* (never 0: the uniform start is in it) */
         ad->round_end = r->samples_done;
-        if (!ad->job_target) ad->job_target = ad->job_end = 1; /* (an empty job: done, not open) */
         return;
     }
     uint64_t next = job_next(ad);
