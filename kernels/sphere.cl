@@ -65,7 +65,7 @@ inline void sphere_nearest(__global const real *g, uint n, vec3 o, vec3 d, Neare
 #ifdef SN_HAS_NEE
 /* A shadow ray's search of the spheres: as sphere_nearest, but in each lane sphere i is left out
  * when bit i of the lane's `inside` is set (its light lies inside sphere i: host/lights.c) and
- * the ray starts inside or on sphere i (|o - c|^2 <= r^2 (1 + 2^-22), within the float rounding of
+ * the ray starts inside or on sphere i (|o - c|^2 <= r^2 (1 + 2 eps), within the rounding of
  * a point on it), since it cannot then hide the light; its solve is skipped when that holds in
  * every lane of `want`. A lane's result does not depend on the others'. */
 inline void sphere_solve_unless(__global const real *g, uint i, vec3 o, vec3 d, luint inside, lmask want,
@@ -74,7 +74,7 @@ inline void sphere_solve_unless(__global const real *g, uint i, vec3 o, vec3 d, 
     vec3 c = vload_u(g + SN_SPHERE_STRIDE * i + SN_SPHERE_CENTER);
     lreal rad = (lreal)g[SN_SPHERE_STRIDE * i + SN_SPHERE_RADIUS];
     vec3 f = vsub(o, c);
-    lmask skip = I2M((inside & (1u << i)) != 0u) & (vdot(f, f) <= rad * rad * (R(1.0) + R(0x1.0p-22)));
+    lmask skip = I2M((inside & (1u << i)) != 0u) & (vdot(f, f) <= rad * rad * (R(1.0) + R(2.0) * SN_EPS));
     if (!LANY(want & !skip)) return;
     nearest_update(best, LSEL(sphere_solve(o, d, c, rad, 0), R(-1.0), skip), SN_PRIM_SPHERE, i);
 }
