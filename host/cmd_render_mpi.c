@@ -190,10 +190,6 @@ static int parse_args(const Job *job, int argc, char **argv, SnRenderArgs *a)
     int rc = sn_parse_command_line(argc, argv, "render", SN_CMD_RENDER, NULL, 0, NULL, NULL, a, NULL) ? SN_EXIT_USAGE
                                                                                                      : 0;
     if (rc == 0 && a->help) sn_render_usage(stdout);
-    if (rc == 0 && !a->help && a->target_error > 0) { /* the ranks would each need the job's estimate after each check */
-        fprintf(stderr, "snell render: --target-error is not supported under mpirun (yet): give --spp or --seconds\n");
-        rc = SN_EXIT_USAGE;
-    }
     if (rc == 0 && !a->help) {
         char out[4096];
         sn_output_path(a, ".exr", out, sizeof out);
@@ -369,7 +365,7 @@ static int write_combined(Combine *c, const SnSettings *set, const SnRenderArgs 
  * and segments to rank 0 (each pixel is one rank's: the sums are one process's, bit for bit),
  * which plans as one process would; the plan to every rank, which starts its rows' share.
  * Every rank calls it. Returns the agreed status. */
-static int plan_job(Combine *c)
+static int plan_job(Combine *c, double target_error, int *reached)
 {
     const Job *job = c->job;
     SnRenderer *r = c->r;
@@ -387,21 +383,47 @@ static int plan_job(Combine *c)
                     MPI_COMM_WORLD, &req) != MPI_SUCCESS)
         abandon(job, "adding up the ranks' segment counts");
     wait_for(job, &req, "adding up the ranks' segment counts");
-    uint64_t head[2] = {0, 0}; /* planned, flat */
+    uint64_t head[3] = {0, 0, 0}; /* planned, flat, at the target error */
     if (job->rank == 0 && !code) {
         sn_sums_mean(&c->sums, &ad->est);
+        SnEstimate e;
+        uint64_t samples = 0;
+        for (size_t p = 0; p < npix; ++p) samples += ad->est.spp[p];
+        head[2] = target_error > 0 && samples >= SN_TARGET_MIN_SPP * npix && sn_estimate(&ad->est, &e) == 0 &&
+                  e.relmse <= target_error;
         int flat = 0;
         head[0] = sn_adaptive_plan_round(ad, &ad->est, ad->segments, r->sample_offset, ad->plan, &flat, msg, sizeof msg);
         head[1] = (uint64_t)flat;
         if (head[0] == UINT64_MAX) code = SN_EXIT_SYSTEM;
     }
     if ((code = agree(job, code, msg, 0))) return code;
-    if (MPI_Ibcast(head, 2, MPI_UINT64_T, 0, MPI_COMM_WORLD, &req) != MPI_SUCCESS) abandon(job, "sharing the plan");
+    if (MPI_Ibcast(head, 3, MPI_UINT64_T, 0, MPI_COMM_WORLD, &req) != MPI_SUCCESS) abandon(job, "sharing the plan");
     wait_for(job, &req, "sharing the plan");
     if (MPI_Ibcast(ad->plan, (int)npix, MPI_UINT32_T, 0, MPI_COMM_WORLD, &req) != MPI_SUCCESS)
         abandon(job, "sharing the plan");
     wait_for(job, &req, "sharing the plan");
     sn_adaptive_begin_round(ad, r, ad->plan, head[0], (int)head[1]);
+    *reached = head[2] != 0;
+    return 0;
+}
+
+/* --target-error without adaptive sampling: the job's image so far to rank 0, whose estimate
+ * says for every rank whether it is at the target. Every rank calls it. Returns the agreed status. */
+static int check_target(Combine *c, double target_error, int *reached)
+{
+    const Job *job = c->job;
+    int code = combine(c);
+    if (code) return code;
+    uint64_t at = 0;
+    if (job->rank == 0) {
+        SnEstimate e;
+        sn_sums_mean(&c->sums, &c->img);
+        at = c->sums.spp >= SN_TARGET_MIN_SPP && sn_estimate(&c->img, &e) == 0 && e.relmse <= target_error;
+    }
+    MPI_Request req;
+    if (MPI_Ibcast(&at, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD, &req) != MPI_SUCCESS) abandon(job, "sharing the estimate");
+    wait_for(job, &req, "sharing the estimate");
+    *reached = at != 0;
     return 0;
 }
 
@@ -423,6 +445,7 @@ typedef struct {
     int status;        /* a snapshot's combination failed: the agreed status */
     int interrupted;   /* the signal most ranks got */
     uint64_t job_spp;  /* the ranks' spp, summed */
+    uint64_t next_check; /* --target-error without --adaptive: the job's spp of the next check */
     char *msg;
     size_t msglen;
 } RankLoop;
@@ -453,8 +476,16 @@ static int rank_pass(void *user, SnRenderer *r, double elapsed, int stop, uint64
         }
         return v[4] ? SN_STOP_TIME : SN_STOP_SPP;
     }
-    if (v[8] == (uint64_t)job->size && (x->status = plan_job(x->c))) /* every rank at the round's end */
-        return SN_STOP_FAILED;
+    int reached = 0;
+    if (v[8] == (uint64_t)job->size) { /* every rank at the round's end: the job plans (and checks) */
+        if ((x->status = plan_job(x->c, a->target_error, &reached))) return SN_STOP_FAILED;
+        if (reached) return SN_STOP_TARGET;
+    }
+    if (!ad && a->target_error > 0 && v[6] >= x->next_check) { /* the first pass at or past a check */
+        if ((x->status = check_target(x->c, a->target_error, &reached))) return SN_STOP_FAILED;
+        x->next_check = sn_target_next_check(v[6]);
+        if (reached) return SN_STOP_TARGET;
+    }
     if (v[7]) { /* a snapshot: the image so far, combined; a failed write stops the job */
         if ((x->status = combine(x->c))) return SN_STOP_FAILED;
         if (job->rank == 0 && v[6] && write_combined(x->c, x->set, a, x->out, elapsed, x->msg, x->msglen))
@@ -549,7 +580,8 @@ int sn_cmd_render_mpi(int argc, char **argv)
     }
     SnAdaptive ad;
     if (!code && a.adaptive) { /* each rank renders every sample of its own rows; the job plans */
-        if (sn_adaptive_init(&ad, &r, a.seconds > 0 && !a.spp ? 0 : s->spp, job.rank, job.size, msg, sizeof msg))
+        if (sn_adaptive_init(&ad, &r, (a.seconds > 0 || a.target_error > 0) && !a.spp ? 0 : s->spp, job.rank,
+                             job.size, msg, sizeof msg))
             code = SN_EXIT_SYSTEM;
         else
             c.ad = &ad;
@@ -557,10 +589,10 @@ int sn_cmd_render_mpi(int argc, char **argv)
     status = agree(&job, code, msg, 0);
 
     /* This rank's samples, by the render loop with the ranks' agreement as its hook. */
-    RankLoop x = {&job, &c, &set, &a, out, 0, 0, 0, 0, 0, 0, msg, sizeof msg};
+    RankLoop x = {&job, &c, &set, &a, out, 0, 0, 0, 0, 0, 0, 0, msg, sizeof msg};
     SnLoopEnd end = {SN_STOP_FAILED, 0, 0, 0, 0};
     if (!status) {
-        uint64_t total = a.seconds > 0 && !a.spp ? 0 : s->spp;
+        uint64_t total = (a.seconds > 0 || a.target_error > 0) && !a.spp ? 0 : s->spp; /* 0: open-ended */
         uint64_t n = (uint64_t)job.size, rank = (uint64_t)job.rank;
         if (c.ad) { /* every rank from the first sample index, each its own pixels */
             x.mine = 0;
@@ -588,6 +620,7 @@ int sn_cmd_render_mpi(int argc, char **argv)
         loop.hook = rank_pass;
         loop.user = &x;
         x.last_snap = sn_now();
+        x.next_check = sn_target_next_check(0);
         int failed = sn_render_loop(&loop, &end, msg, sizeof msg) != 0 || x.write_failed;
         status = x.status;
         if (!status) status = agree(&job, failed ? SN_EXIT_SYSTEM : 0, msg, 0);
@@ -629,11 +662,12 @@ int sn_cmd_render_mpi(int argc, char **argv)
                              (double)st->samples / ((double)r.width * r.height), (unsigned long long)st->spp);
                 else
                     snprintf(spp, sizeof spp, "%llu spp", (unsigned long long)st->spp);
-                fprintf(stderr, "%s %s at %dx%d on %d rank%s in %.2f s (%.2f Msamples/s, kernel build %.2f s%s) "
+                fprintf(stderr, "%s %s at %dx%d on %d rank%s in %.2f s (%.2f Msamples/s, kernel build %.2f s%s%s) "
                                 "-> %s%s%s\n",
                         x.interrupted ? "interrupted after" : "rendered", spp, r.width, r.height,
-                        job.size, job.size == 1 ? "" : "s", end.seconds, ms, r.build_seconds, est, out,
-                        a.png ? ", " : "", a.png ? a.png : "");
+                        job.size, job.size == 1 ? "" : "s", end.seconds, ms, r.build_seconds, est,
+                        end.stop == SN_STOP_TARGET ? "; stopped by target error" : "", out, a.png ? ", " : "",
+                        a.png ? a.png : "");
                 if (c.n_ranges > 1)
                     fprintf(stderr, "sample ranges: %d disjoint ranges (snell:sampleRanges in the header)\n",
                             c.n_ranges);

@@ -256,8 +256,8 @@ void sn_render_usage(FILE *f)
             "own OpenCL device and rank 0 writes the combined image: --spp is the job's total, split\n"
             "into contiguous blocks; with --seconds alone every rank renders for the time. With\n"
             "--adaptive each rank renders its own rows and rank 0 plans every round: the image is the\n"
-            "one-process one, bit for bit. A rank that fails makes every rank exit non-zero, and no\n"
-            "image is written (docs/clusters.md).\n"
+            "one-process one, bit for bit. --target-error: rank 0 estimates the job's image. A rank that\n"
+            "fails makes every rank exit non-zero, and no image is written (docs/clusters.md).\n"
             "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130/143/129 stopped by\n"
             "SIGINT/SIGTERM/SIGHUP\n",
             SN_TARGET_MIN_SPP, SN_ADAPTIVE_START_SPP, SN_MAX_IMAGE_SIDE, SN_MAX_DEPTH);

@@ -68,10 +68,17 @@ for sc in refraction cornell; do
 done
 fi
 
-# --target-error needs the job's estimate on every rank: refused under mpirun, once, exit 2
-mpi 2 "$snell" render "$scene" "${opts[@]}" --target-error 0.1 -o t.exr 2> err.txt; rc=$?
-[ $rc -eq 2 ] && [ "$(grep -c 'not supported under mpirun' err.txt)" = 1 ] && [ ! -e t.exr ] && pass ||
-    fail "--target-error under mpirun: exit $rc: $(cat err.txt)"
+# --target-error under mpirun: rank 0 estimates the job's image (at the first pass past each check,
+# or with --adaptive at each round's end, as one process does: the same image bit for bit) and
+# every rank stops; the estimate at the stop is at the target
+mpi 2 "$snell" render "$scene" --width 24 --height 18 --target-error 0.02 -o t.exr 2> err.txt; rc=$?
+rel=$(field t.exr est_relmse)
+[ $rc -eq 0 ] && grep -q "stopped by target error" err.txt && awk -v r="${rel:-1}" 'BEGIN { exit !(r <= 0.02) }' && pass ||
+    fail "--target-error under mpirun: exit $rc, est. relMSE ${rel:-none}: $(cat err.txt)"
+"$snell" render "$ra" -q --width 48 --height 36 --target-error 0.05 --adaptive -o ta1.exr
+mpi 2 "$snell" render "$ra" -q --width 48 --height 36 --target-error 0.05 --adaptive -o ta2.exr; rc=$?
+[ $rc -eq 0 ] && [ -n "$(field ta1.exr hash)" ] && [ "$(field ta2.exr hash)" = "$(field ta1.exr hash)" ] && pass ||
+    fail "adaptive --target-error on 2 ranks (exit $rc): $("$probe" ta2.exr 2>&1 | sed -n 3p) against $("$probe" ta1.exr | sed -n 3p)"
 
 # progress and the summary on rank 0 only; PoCL threads per rank: the node's cores shared
 # between its ranks
