@@ -47,7 +47,8 @@
  * has a cost of its own, above all in the packet kernel, where the pixels given more samples
  * (edges, corners) make packets of unlike paths: on the evenly lit cornell scene the same
  * segments took 20% longer, which a gain of 1.09 does not repay. The plans of evenly noisy
- * bundled scenes gain 1.04-1.11, those of uneven ones 1.5-3.2 (320x240). */
+ * bundled scenes gain 1.04-1.11, those of uneven ones 1.5-3.2 (320x240, 16-spp start, before the
+ * cost weighed in). */
 #define SN_ADAPTIVE_MIN_GAIN 1.25
 
 /* Pixel (x, y)'s per-sample relative variance, averaged over its channels, over b^2 + 0.01^2:

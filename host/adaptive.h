@@ -17,9 +17,10 @@
 #include "render.h"
 
 #ifndef SN_ADAPTIVE_START_SPP
-#define SN_ADAPTIVE_START_SPP 16
+#define SN_ADAPTIVE_START_SPP 24
 #endif
-/* the uniform start, a pixel: enough for a first variance */
+/* the uniform start, a pixel: enough for a first variance (16 gave a noisier first plan and one
+ * more round: refraction scene 1.21-1.22x at equal time against 1.29-1.41x with 24) */
 #define SN_ADAPTIVE_GROWTH 1.5   /* each round's mean spp over the last's */
 
 /* The plan of one round for an image of means, variances and counts (img->var and img->spp set)

@@ -13,7 +13,7 @@ relmse() { metric "$1" "$2" relmse; }
 size=(--width 48 --height 36)
 s="$scenes/refraction.json"
 
-# the same bits whatever the launches and lanes (rounds end at 16, 24, 36 and 40 spp)
+# the same bits whatever the launches and lanes (rounds end at 24, 36 and 40 spp)
 "$snell" render "$s" -q "${size[@]}" --adaptive --spp 40 -o a.exr || fail "adaptive render failed"
 h=$(field a.exr hash)
 for opts in "--samples-per-launch 1" "--samples-per-launch 7 --lanes 1" "--lanes 4" "--samples-per-launch 5 --lanes 8"; do
