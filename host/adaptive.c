@@ -305,7 +305,8 @@ static int plan_round(SnAdaptive *ad, SnRenderer *r, char *err, size_t errlen)
     }
     int flat = 0;
     if (sn_renderer_read_costed(r, &ad->est, ad->segments, err, errlen)) return -1;
-    uint64_t planned = sn_adaptive_plan_round(ad, &ad->est, ad->segments, r->sample_offset, ad->plan, &flat, err, errlen);
+    uint64_t planned =
+        sn_adaptive_plan_round(ad, &ad->est, ad->segments, r->sample_offset, ad->plan, &flat, err, errlen);
     if (planned == UINT64_MAX) return -1;
     sn_adaptive_begin_round(ad, r, ad->plan, planned, flat);
     return 0;
@@ -319,10 +320,16 @@ static int pass_level(SnAdaptive *ad, SnRenderer *r, uint32_t n, char *err, size
     return sn_renderer_pass_counts(r, ad->add, ad->own, n ? ad->mine : 0, err, errlen);
 }
 
+/* A launch of nothing (at the target, or waiting for the job's plan). */
+static int pass_idle(SnAdaptive *ad, SnRenderer *r, char *err, size_t errlen)
+{
+    return sn_renderer_pass_counts(r, ad->add, ad->own, 0, err, errlen);
+}
+
 int sn_adaptive_pass(SnAdaptive *ad, SnRenderer *r, uint32_t mean_spp, int *round_ended, char *err, size_t errlen)
 {
     if (round_ended) *round_ended = 0;
-    if (mean_spp == 0 || sn_adaptive_done(ad, r) || ad->waiting) return sn_renderer_pass_counts(r, ad->add, ad->own, 0, err, errlen);
+    if (mean_spp == 0 || sn_adaptive_done(ad, r) || ad->waiting) return pass_idle(ad, r, err, errlen);
     if (ad->rounds == 0 || ad->uniform) { /* the uniform start, or after a flat first plan: all alike */
         uint64_t end = ad->rounds == 0 ? ad->level_end : ad->job_target ? ad->job_target / ad->npix : UINT64_MAX;
         uint64_t left = end - ad->level;
@@ -351,11 +358,11 @@ int sn_adaptive_pass(SnAdaptive *ad, SnRenderer *r, uint32_t mean_spp, int *roun
     if (r->samples_done >= ad->round_end) {
         if (ad->ranks > 1) { /* the job plans the next round when every rank is here */
             ad->waiting = 1;
-            return sn_renderer_pass_counts(r, ad->add, ad->own, 0, err, errlen);
+            return pass_idle(ad, r, err, errlen);
         }
         if (plan_round(ad, r, err, errlen)) return -1;
         if (ad->uniform) return sn_adaptive_pass(ad, r, mean_spp, round_ended, err, errlen);
-        if (r->samples_done >= ad->round_end) return sn_renderer_pass(r, 0, err, errlen); /* at the target */
+        if (r->samples_done >= ad->round_end) return pass_idle(ad, r, err, errlen); /* at the target */
     }
     /* Each launch brings every pixel of the round to floor(plan x min(1, B / planned)) of its
      * plan, B the sum of the round's launch budgets so far: a launch is every pixel of the round

@@ -392,7 +392,8 @@ static int plan_job(Combine *c, double target_error, int *reached)
         head[2] = target_error > 0 && samples >= SN_TARGET_MIN_SPP * npix && sn_estimate(&ad->est, &e) == 0 &&
                   e.relmse <= target_error;
         int flat = 0;
-        head[0] = sn_adaptive_plan_round(ad, &ad->est, ad->segments, r->sample_offset, ad->plan, &flat, msg, sizeof msg);
+        head[0] =
+            sn_adaptive_plan_round(ad, &ad->est, ad->segments, r->sample_offset, ad->plan, &flat, msg, sizeof msg);
         head[1] = (uint64_t)flat;
         if (head[0] == UINT64_MAX) code = SN_EXIT_SYSTEM;
     }

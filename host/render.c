@@ -236,8 +236,8 @@ static unsigned count_bucket(uint32_t c)
 }
 
 /* Lays out each work-item's entries of a per-pixel list so that its lanes carry alike work: the
- * entries by count (to 1/8 octave), largest first, dealt to the lanes in a snake (0..15, 15..0, ...), each lane
- * its largest first so that its last items are small. In row-major order a lane's pixels are
+ * entries by count (to 1/8 octave), largest first, dealt to the lanes in a snake (0..15, 15..0,
+ * ...), each lane its largest first so that its last items are small. In row-major order a lane's pixels are
  * every 16th of the packet's, and an edge of a region given many samples puts 2 such pixels in
  * some lanes and 3 in others (refraction scene, adaptive: lane occupancy 79% against 97% uniform).
  * A pixel's samples stay with one lane and in order, so the bits do not change; the packet's
@@ -401,10 +401,11 @@ static cl_int read_acc(SnRenderer *r, size_t first, size_t count, double *sums, 
     return rc;
 }
 
-int sn_renderer_read_moments(SnRenderer *r, size_t first, size_t count, double *sums, double *squares, char *err,
-                             size_t errlen)
+/* read_acc, its failure worded into err: 0 or -1. */
+static int read_acc_or_say(SnRenderer *r, size_t first, size_t count, double *sums, double *squares, float *segments,
+                           char *err, size_t errlen)
 {
-    cl_int rc = read_acc(r, first, count, sums, squares, NULL);
+    cl_int rc = read_acc(r, first, count, sums, squares, segments);
     if (rc != CL_SUCCESS) {
         snprintf(err, errlen, "cannot read the image back from %s: %s", r->cl->name, sn_cl_error_name(rc));
         return -1;
@@ -412,18 +413,24 @@ int sn_renderer_read_moments(SnRenderer *r, size_t first, size_t count, double *
     return 0;
 }
 
+/* -1 with err unless r keeps per-pixel counts (and with them each pixel's segments). */
+static int need_per_pixel(const SnRenderer *r, char *err, size_t errlen)
+{
+    if (r->pixel_spp) return 0;
+    snprintf(err, errlen, "per-pixel segment counts need a renderer built for per-pixel counts");
+    return -1;
+}
+
+int sn_renderer_read_moments(SnRenderer *r, size_t first, size_t count, double *sums, double *squares, char *err,
+                             size_t errlen)
+{
+    return read_acc_or_say(r, first, count, sums, squares, NULL, err, errlen);
+}
+
 int sn_renderer_read_segments(SnRenderer *r, float *out, char *err, size_t errlen)
 {
-    if (!r->pixel_spp) {
-        snprintf(err, errlen, "per-pixel segment counts need a renderer built for per-pixel counts");
-        return -1;
-    }
-    cl_int rc = read_acc(r, 0, (size_t)r->width * (size_t)r->height, NULL, NULL, out);
-    if (rc != CL_SUCCESS) {
-        snprintf(err, errlen, "cannot read the segment counts back from %s: %s", r->cl->name, sn_cl_error_name(rc));
-        return -1;
-    }
-    return 0;
+    if (need_per_pixel(r, err, errlen)) return -1;
+    return read_acc_or_say(r, 0, (size_t)r->width * (size_t)r->height, NULL, NULL, out, err, errlen);
 }
 
 int sn_renderer_read_sums(SnRenderer *r, size_t first, size_t count, double *out, char *err, size_t errlen)
@@ -449,11 +456,7 @@ static int for_each_strip(SnRenderer *r, int squares, float *segments,
     int rc = 0;
     for (size_t first = 0; first < npix && rc == 0; first += strip) {
         size_t n = npix - first < strip ? npix - first : strip;
-        cl_int got = read_acc(r, first, n, sums, sq, segments ? segments + first : NULL);
-        if (got != CL_SUCCESS) {
-            snprintf(err, errlen, "cannot read the image back from %s: %s", r->cl->name, sn_cl_error_name(got));
-            rc = -1;
-        }
+        rc = read_acc_or_say(r, first, n, sums, sq, segments ? segments + first : NULL, err, errlen);
         if (rc == 0) fn(user, first, n, sums, sq);
     }
     free(sums);
@@ -490,10 +493,7 @@ int sn_renderer_read(SnRenderer *r, SnImage *img, char *err, size_t errlen)
 
 int sn_renderer_read_costed(SnRenderer *r, SnImage *img, float *segments, char *err, size_t errlen)
 {
-    if (!r->pixel_spp) {
-        snprintf(err, errlen, "per-pixel segment counts need a renderer built for per-pixel counts");
-        return -1;
-    }
+    if (need_per_pixel(r, err, errlen)) return -1;
     MeanOut m = {img->rgb, img->var, img->spp, r->spp_done, r->pixel_spp};
     return for_each_strip(r, img->var != NULL, segments, strip_to_mean, &m, err, errlen);
 }
