@@ -34,6 +34,33 @@ inline vec3 sphere_at(Scene sc, luint sp, lreal *radius)
     return vload_l(f + SN_SPHERE_CENTER);
 }
 
+/* The same for lights, whose sphere is every lane's when the scene has one light: then one load
+ * serves all lanes instead of a lookup over the spheres (bit for bit the same values). */
+inline vec3 light_sphere_at(Scene sc, Lights lt, luint sp, lreal *radius)
+{
+    if (lt.n == 1u) {
+        __global const real *g = sc.geom + SN_SPHERE_STRIDE * lt.lights[0].index;
+        *radius = (lreal)g[SN_SPHERE_RADIUS];
+        return vload_u(g + SN_SPHERE_CENTER);
+    }
+    return sphere_at(sc, sp, radius);
+}
+
+/* The emission of the primitive each lane's shadow ray reached (h: its light's); with one light,
+ * that light's material read once instead of two lookups a lane. */
+inline vec3 light_emission(Scene sc, Lights lt, Nearest h)
+{
+    if (lt.n == 1u) {
+        uint kind = lt.lights[0].kind, prim = lt.lights[0].index;
+        if (kind > SN_PRIM_SPHERE) prim += sc.n_sphere;
+        if (kind > SN_PRIM_PLANE) prim += sc.n_plane;
+        if (kind > SN_PRIM_CYLINDER) prim += sc.n_cylinder;
+        __global const float *m = (__global const float *)sc.mats + SN_MAT_WORDS * sc.prim_mat[prim];
+        return v3((lreal)(real)m[SN_MAT_EMISSION], (lreal)(real)m[SN_MAT_EMISSION + 1], (lreal)(real)m[SN_MAT_EMISSION + 2]);
+    }
+    return material_load(sc, scene_material(sc, h)).emission;
+}
+
 inline lreal power_heuristic(lreal pa, lreal pb)
 {
     lreal r = pb / pa;
@@ -142,7 +169,7 @@ inline lreal light_pdf(Lights lt, Scene sc, luint li, vec3 p, vec3 q, vec3 nq)
 #ifdef SN_HAS_SPHERE
     if (LANY(sph)) {
         lreal r;
-        vec3 c = sphere_at(sc, ISEL(0u, index, sph), &r);
+        vec3 c = light_sphere_at(sc, lt, ISEL(0u, index, sph), &r);
         lreal omc = sphere_cone(p, c, r);
         pdf = LSEL(pdf, prob / (SN_TWO_PI * omc), I2M(sph) & (omc > R(0.0)));
     }
@@ -221,7 +248,7 @@ inline vec3 nee_sample(Scene sc, Lights lt, Surf s, vec3 nf, vec3 background, Ra
 #ifdef SN_HAS_SPHERE
         if (LANY(sph)) {
             lreal r;
-            vec3 c = sphere_at(sc, ISEL(0u, index, M2I(sph)), &r);
+            vec3 c = light_sphere_at(sc, lt, ISEL(0u, index, M2I(sph)), &r);
             lreal omc = sphere_cone(s.p, c, r);
             sph = sph & (omc != R(0.0));
             lreal omct = u.y * omc; /* 1 - cos(theta), sampled uniformly in the cone's solid angle */
@@ -278,7 +305,7 @@ inline vec3 nee_sample(Scene sc, Lights lt, Surf s, vec3 nf, vec3 background, Ra
     if (!LANY(ok)) return v3s(R(0.0));
     vec3 le = background;
     lit = lit & ok;
-    if (LANY(lit)) le = vsel(le, material_load(sc, scene_material(sc, h)).emission, lit);
+    if (LANY(lit)) le = vsel(le, light_emission(sc, lt, h), lit);
     lreal pdf_b = cosv * SN_INV_PI;
     return vsel(v3s(R(0.0)), vscale(pdf_b * power_heuristic(pdf_l, pdf_b) / pdf_l, le), ok);
 }
