@@ -7,6 +7,7 @@ typedef struct {
     lreal t;     /* nearest hit so far */
     luint kind;  /* SN_PRIM_* */
     luint index; /* index within its type */
+    lreal tl;    /* a sphere's root after its solve's shift (sphere.cl), kept by the nearest-hit search */
 } Nearest;
 
 typedef struct {

@@ -56,6 +56,7 @@ inline Nearest nearest_none(void)
     best.t = SN_REAL_MAX;
     best.kind = SN_PRIM_NONE;
     best.index = 0u;
+    best.tl = R(0.0);
     return best;
 }
 
@@ -78,7 +79,7 @@ inline Nearest scene_nearest(Scene sc, vec3 o, vec3 d)
 {
     Nearest best = nearest_none();
 #ifdef SN_HAS_SPHERE
-    sphere_nearest(sc.geom, sc.n_sphere, o, d, &best);
+    sphere_nearest(sc.geom, sc.n_sphere, o, d, &best, true);
 #endif
     scene_nearest_besides_spheres(sc, o, d, &best);
     return best;
@@ -108,7 +109,7 @@ inline Surf scene_surface(Scene sc, Nearest h, vec3 o, vec3 d)
     lmask is;
 #ifdef SN_HAS_SPHERE
     is = I2M(h.kind == SN_PRIM_SPHERE);
-    if (LANY(is)) s = surf_sel(s, sphere_surface(sc.geom, sc.n_sphere, nearest_index_of(h, SN_PRIM_SPHERE), o, d), is);
+    if (LANY(is)) s = surf_sel(s, sphere_surface(sc.geom, sc.n_sphere, nearest_index_of(h, SN_PRIM_SPHERE), h.tl, o, d), is);
 #endif
 #ifdef SN_HAS_PLANE
     is = I2M(h.kind == SN_PRIM_PLANE);

@@ -16,14 +16,21 @@
  * float-float pair (fh, fl). */
 typedef struct { lreal shift, tl; vec3 fh, fl; } SphereRoot;
 
-/* Nearest root t > 0 (in the caller's ray parameter) in each lane, or -1. Fills r when non-null. */
-inline lreal sphere_solve(vec3 o, vec3 d, vec3 c, lreal rad, SphereRoot *root)
+/* The re-centring shift of the ray and o + shift d - c as a float-float pair (fh, fl): the start
+ * of a solve, shared with the surface so that both see the same numbers. */
+inline lreal sphere_recentre(vec3 o, vec3 d, vec3 c, lreal rad, vec3 *fh, vec3 *fl)
 {
     lreal ahead = -vdot(vsub(o, c), d) - rad;
     lreal shift = LSEL(R(0.0), ahead, ahead > R(0.0));
-    vec3 o2 = vmad(o, shift, d);
-    vec3 fl;
-    vec3 fh = vtwo_diff(o2, c, &fl);
+    *fh = vtwo_diff(vmad(o, shift, d), c, fl);
+    return shift;
+}
+
+/* Nearest root t > 0 (in the caller's ray parameter) in each lane, or -1. Fills r when non-null. */
+inline lreal sphere_solve(vec3 o, vec3 d, vec3 c, lreal rad, SphereRoot *root)
+{
+    vec3 fh, fl;
+    lreal shift = sphere_recentre(o, d, c, rad, &fh, &fl);
     lreal b = vdot(fh, d) + vdot(fl, d);
     vec3 l = vadd(vsub(fh, vscale(b, d)), fl);
     lreal disc = rad * rad - vdot(l, l);
@@ -40,25 +47,28 @@ inline lreal sphere_solve(vec3 o, vec3 d, vec3 c, lreal rad, SphereRoot *root)
     return LSEL(R(-1.0), shift + tl, ok);
 }
 
-inline void sphere_solve_into(__global const real *g, uint i, vec3 o, vec3 d, Nearest *best)
+/* Sphere i into each lane's nearest hit; with keep_root (a constant) its root after the shift
+ * too, from which sphere_surface rebuilds the hit without solving again. */
+inline void sphere_solve_into(__global const real *g, uint i, vec3 o, vec3 d, Nearest *best, bool keep_root)
 {
-    nearest_update(best,
-                   sphere_solve(o, d, vload_u(g + SN_SPHERE_STRIDE * i + SN_SPHERE_CENTER),
-                                (lreal)g[SN_SPHERE_STRIDE * i + SN_SPHERE_RADIUS], 0),
-                   SN_PRIM_SPHERE, i);
+    SphereRoot r;
+    lreal t = sphere_solve(o, d, vload_u(g + SN_SPHERE_STRIDE * i + SN_SPHERE_CENTER),
+                           (lreal)g[SN_SPHERE_STRIDE * i + SN_SPHERE_RADIUS], &r);
+    if (keep_root) best->tl = LSEL(best->tl, r.tl, (t > R(0.0)) & (t < best->t));
+    nearest_update(best, t, SN_PRIM_SPHERE, i);
 }
 
-inline void sphere_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best)
+inline void sphere_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best, bool keep_root)
 {
 #if defined(SN_N_SPHERE) && SN_N_SPHERE <= 16 /* host/feature_set.h: SN_FIXED_COUNT_MAX */
     /* the count baked in: unrolled by hand, so that the long sqrt-divide chains of several
      * spheres' solves overlap (LLVM keeps the 9-sphere loop rolled, and PoCL's front end refuses
      * a #pragma unroll: SmallptGPU scene 0.73 -> 0.66 s, smallpt 0.95x) */
-#define SN_SPHERE_AT(i) if (i < n) sphere_solve_into(g, i, o, d, best);
+#define SN_SPHERE_AT(i) if (i < n) sphere_solve_into(g, i, o, d, best, keep_root);
     SN_FOR_16(SN_SPHERE_AT)
 #undef SN_SPHERE_AT
 #else
-    for (uint i = 0; i < n; ++i) sphere_solve_into(g, i, o, d, best);
+    for (uint i = 0; i < n; ++i) sphere_solve_into(g, i, o, d, best, keep_root);
 #endif
 }
 
@@ -83,7 +93,7 @@ inline void sphere_nearest_shadow(__global const real *g, uint n, vec3 o, vec3 d
                                   Nearest *best)
 {
     if (!LANY(want & I2M(inside != 0u))) {
-        sphere_nearest(g, n, o, d, best);
+        sphere_nearest(g, n, o, d, best, false);
         return;
     }
 #if defined(SN_N_SPHERE) && SN_N_SPHERE <= 16
@@ -93,25 +103,26 @@ inline void sphere_nearest_shadow(__global const real *g, uint n, vec3 o, vec3 d
 #else
     for (uint i = 0; i < n; ++i) {
         if (i < 32u) sphere_solve_unless(g, i, o, d, inside, want, best);
-        else sphere_solve_into(g, i, o, d, best);
+        else sphere_solve_into(g, i, o, d, best, false);
     }
 #endif
 }
 #endif
 
-/* The surface of each lane's sphere i (its hit found by sphere_nearest: the same solve again). */
-inline Surf sphere_surface(__global const real *g, uint n, luint i, vec3 o, vec3 d)
+/* The surface of each lane's sphere i, its hit found by sphere_nearest with its root tl kept:
+ * the solve's start again, not the whole solve. */
+inline Surf sphere_surface(__global const real *g, uint n, luint i, lreal tl, vec3 o, vec3 d)
 {
     lreal f[SN_SPHERE_STRIDE];
     table_real(g, SN_SPHERE_STRIDE, n, i, f, SN_SPHERE_STRIDE);
     lreal rad = f[SN_SPHERE_RADIUS];
-    SphereRoot r;
-    sphere_solve(o, d, vload_l(f + SN_SPHERE_CENTER), rad, &r);
+    vec3 fh, fl;
+    lreal shift = sphere_recentre(o, d, vload_l(f + SN_SPHERE_CENTER), rad, &fh, &fl);
     Surf out;
-    vec3 rel = vadd(vmad(r.fh, r.tl, d), r.fl); /* p - c, from the float-float origin */
+    vec3 rel = vadd(vmad(fh, tl, d), fl); /* p - c, from the float-float origin */
     out.n = vnormalize(vscale(R(1.0) / rad, rel)); /* scaled to about unit length first: no underflow */
-    out.p = vmad(vmad(o, r.shift, d), r.tl, d);
-    out.err = SN_EPS * (vmax_abs(out.p) + fabs(r.tl));
+    out.p = vmad(vmad(o, shift, d), tl, d);
+    out.err = SN_EPS * (vmax_abs(out.p) + fabs(tl));
     return out;
 }
 #endif
