@@ -190,7 +190,8 @@ int sn_adaptive_init(SnAdaptive *ad, const SnRenderer *r, uint64_t spp_target, i
     ad->given = malloc(ad->npix * sizeof *ad->given);
     ad->add = malloc(ad->npix * sizeof *ad->add);
     ad->segments = malloc(ad->npix * sizeof *ad->segments);
-    int bad = !ad->plan || !ad->list || !ad->own || !ad->given || !ad->add || !ad->segments ||
+    ad->cost = malloc(ad->npix * sizeof *ad->cost);
+    int bad = !ad->plan || !ad->list || !ad->own || !ad->given || !ad->add || !ad->segments || !ad->cost ||
               sn_image_alloc(&ad->est, r->width, r->height) || sn_image_alloc_var(&ad->est) ||
               sn_image_alloc_spp(&ad->est);
     if (bad) {
@@ -219,6 +220,7 @@ void sn_adaptive_free(SnAdaptive *ad)
     free(ad->given);
     free(ad->add);
     free(ad->segments);
+    free(ad->cost);
     sn_image_free(&ad->est);
     memset(ad, 0, sizeof *ad);
 }
@@ -283,6 +285,7 @@ void sn_adaptive_begin_round(SnAdaptive *ad, const SnRenderer *r, const uint32_t
         uint32_t i = ad->own[e];
         if (!plan[i]) continue;
         ad->plan[i] = plan[i];
+        ad->cost[i] = r->pixel_spp[i] ? ad->segments[i] / (float)r->pixel_spp[i] : 1.0f;
         ad->list[listed++] = i;
         ad->given[i] = 0;
         mine += plan[i];
@@ -329,6 +332,7 @@ static int pass_idle(SnAdaptive *ad, SnRenderer *r, char *err, size_t errlen)
 int sn_adaptive_pass(SnAdaptive *ad, SnRenderer *r, uint32_t mean_spp, int *round_ended, char *err, size_t errlen)
 {
     if (round_ended) *round_ended = 0;
+    r->lane_cost = ad->rounds > 0 && !ad->uniform ? ad->cost : NULL;
     if (mean_spp == 0 || sn_adaptive_done(ad, r) || ad->waiting) return pass_idle(ad, r, err, errlen);
     if (ad->rounds == 0 || ad->uniform) { /* the uniform start, or after a flat first plan: all alike */
         uint64_t end = ad->rounds == 0 ? ad->level_end : ad->job_target ? ad->job_target / ad->npix : UINT64_MAX;

@@ -54,6 +54,8 @@ typedef struct SnAdaptive {
     uint32_t *given;      /* per pixel, the round's samples launched so far */
     uint32_t *add;        /* per pixel, the samples of the launch being made */
     float *segments;      /* per pixel, its path segments so far (the plan's costs) */
+    float *cost;          /* per pixel of the round, its segments a sample then: how the launches
+                             balance their lanes (no bit depends on it) */
     uint64_t planned;     /* this process's samples of the round */
     uint64_t offered;     /* the sum of the round's launch budgets so far */
     SnImage est;          /* the image a plan is made from */

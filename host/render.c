@@ -226,28 +226,42 @@ static size_t packet_entries(const SnRenderer *r, size_t items)
     return (size_t)r->lanes * pixels_per_lane(r, items);
 }
 
-/* A count's place in a descending order by about 1/8 octave (counts below 32 exactly): 255 for
- * the largest, so that 256 buckets sort a packet's entries in one pass. */
-static unsigned count_bucket(uint32_t c)
+/* A load's place in a descending order by about 1/8 octave (below 32 exactly): 255 for the
+ * largest, so that 256 buckets sort a packet's entries in one pass. */
+static unsigned load_bucket(uint32_t c)
 {
     if (c < 32) return 255u - c;
     unsigned hb = 31u - (unsigned)__builtin_clz(c); /* 5..31 */
     return 255u - (32u + (hb - 5u) * 8u + ((c >> (hb - 3u)) & 7u));
 }
 
-/* Lays out each work-item's entries of a per-pixel list so that its lanes carry alike work: the
- * entries by count (to 1/8 octave), largest first, dealt to the lanes in a snake (0..15, 15..0,
- * ...), each lane its largest first so that its last items are small. In row-major order a lane's pixels are
- * every 16th of the packet's, and an edge of a region given many samples puts 2 such pixels in
- * some lanes and 3 in others (refraction scene, adaptive: lane occupancy 79% against 97% uniform).
- * A pixel's samples stay with one lane and in order, so the bits do not change; the packet's
- * pixels stay its own (neighbours, a row or two). */
-#define SN_MAX_PACKET_ENTRIES (16 * SN_PIXELS_PER_LANE_MAX)
+/* Lays out each work-item's entries of a per-pixel list so that its lanes carry alike work. An
+ * entry's load is its count times its pixel's cost a sample (r->lane_cost: path segments; NULL:
+ * the count alone). The entries are sorted by load (to 1/8 octave), largest first, and each slot
+ * of 16 (the kernel gives lane k entry slot * 16 + k) goes to the lanes least loaded so far, the
+ * largest entry to the least loaded lane: each lane's last items are small, and long paths
+ * (glass) do not pile up in one lane. In row-major order a lane's pixels are every 16th of the
+ * packet's, and an edge of a region given many samples put 2 such pixels in some lanes and 3 in
+ * others (refraction scene, adaptive: lane occupancy 79% against 97% uniform; by count in a fixed
+ * snake 93%; by count x cost to the least loaded 95.7%, showcase 91.4% -> 94.6%). A pixel's
+ * samples stay with one lane and in order, so the bits do not change; the packet's pixels stay
+ * its own (neighbours, a row or two). */
+#define SN_MAX_LANES 16
+#define SN_MAX_PACKET_ENTRIES (SN_MAX_LANES * SN_PIXELS_PER_LANE_MAX)
+/* An entry's load: its count, times its pixel's cost a sample when known (in eighths) */
+static uint32_t entry_load(const SnRenderer *r, uint32_t pixel, uint32_t count)
+{
+    if (!r->lane_cost) return count;
+    double k = (double)count * (double)r->lane_cost[pixel] * 8.0;
+    return k < 1.0 ? 1u : k > 2147483647.0 ? 2147483647u : (uint32_t)k;
+}
+
 static void balance_lanes(const SnRenderer *r, uint32_t *pixels, uint32_t *begins, uint32_t *counts, size_t m)
 {
     size_t lanes = (size_t)r->lanes, per = packet_entries(r, m);
-    if (lanes < 2 || per > SN_MAX_PACKET_ENTRIES) return;
+    if (lanes < 2 || lanes > SN_MAX_LANES || per > SN_MAX_PACKET_ENTRIES) return;
     uint16_t order[SN_MAX_PACKET_ENTRIES];
+    uint8_t key[SN_MAX_PACKET_ENTRIES];
     uint32_t tp[SN_MAX_PACKET_ENTRIES], tb[SN_MAX_PACKET_ENTRIES], tc[SN_MAX_PACKET_ENTRIES];
     size_t start[257];
     for (size_t b0 = 0; b0 < m; b0 += per) {
@@ -255,16 +269,29 @@ static void balance_lanes(const SnRenderer *r, uint32_t *pixels, uint32_t *begin
         for (size_t e = 1; e < nb && alike; ++e) alike = counts[b0 + e] == counts[b0];
         if (alike) continue; /* a uniform pass: nothing to balance */
         memset(start, 0, sizeof start); /* a stable counting sort by bucket */
-        for (size_t e = 0; e < nb; ++e) start[count_bucket(counts[b0 + e]) + 1]++;
+        for (size_t e = 0; e < nb; ++e) {
+            key[e] = (uint8_t)load_bucket(entry_load(r, pixels[b0 + e], counts[b0 + e]));
+            start[key[e] + 1]++;
+        }
         for (size_t k = 1; k <= 256; ++k) start[k] += start[k - 1];
-        for (size_t e = 0; e < nb; ++e) order[start[count_bucket(counts[b0 + e])]++] = (uint16_t)e;
-        for (size_t s = 0; s < nb; ++s) {
-            size_t e = order[s], slot = s / lanes, k = s % lanes;
-            int full = (slot + 1) * lanes <= nb; /* a short last slot fills lanes 0.. in order */
-            size_t pos = slot * lanes + (full && (slot & 1) ? lanes - 1 - k : k);
-            tp[pos] = pixels[b0 + e];
-            tb[pos] = begins[b0 + e];
-            tc[pos] = counts[b0 + e];
+        for (size_t e = 0; e < nb; ++e) order[start[key[e]]++] = (uint16_t)e;
+        /* slot by slot, the slot's entries (largest first) to the lanes least loaded so far */
+        double load[SN_MAX_LANES] = {0};
+        for (size_t s0 = 0; s0 < nb; s0 += lanes) {
+            size_t in = nb - s0 < lanes ? nb - s0 : lanes; /* a short last slot: lanes 0 .. in - 1 */
+            unsigned rank[SN_MAX_LANES];
+            for (size_t k = 0; k < in; ++k) {
+                size_t j = k;
+                for (; j > 0 && load[rank[j - 1]] > load[k]; --j) rank[j] = rank[j - 1];
+                rank[j] = (unsigned)k;
+            }
+            for (size_t j = 0; j < in; ++j) {
+                size_t e = order[s0 + j], k = rank[j], pos = s0 + k;
+                tp[pos] = pixels[b0 + e];
+                tb[pos] = begins[b0 + e];
+                tc[pos] = counts[b0 + e];
+                load[k] += r->lane_cost ? (double)counts[b0 + e] * r->lane_cost[pixels[b0 + e]] : counts[b0 + e];
+            }
         }
         memcpy(pixels + b0, tp, nb * sizeof *tp);
         memcpy(begins + b0, tb, nb * sizeof *tb);

@@ -36,6 +36,9 @@ typedef struct {
      * the buffers of the launch's per-pixel first sample index and count. NULL otherwise. */
     uint32_t *pixel_spp;
     uint32_t *staging;      /* a launch's list: pixels, first sample indices, counts */
+    const float *lane_cost; /* per pixel, what a sample costs (path segments): a per-pixel launch
+                               deals its lanes alike work by count x cost; NULL: by count. The
+                               caller's (adaptive.c), set before each launch */
     cl_mem pixel_list, pixel_begin, pixel_count;
     uint64_t samples_done;  /* samples accumulated so far, all pixels together */
     double kernel_seconds;  /* wall time spent in launches */
