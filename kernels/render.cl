@@ -152,6 +152,26 @@ inline lmask path_step(Path *p, lmask alive, Scene sc, Lights lights, RngKey key
     return alive;
 }
 
+/* Each lane's pixel column and row, exactly, without a division a lane (a vector's integer
+ * division is 16 scalar ones, ~4% of the kernel): a float quotient, which is within 48 / width + 1
+ * of the true one for images of at most 2^28 pixels, then corrected (once or twice for widths of
+ * 64 and more). */
+inline void pixel_xy(luint pix, uint width, luint *px, luint *py)
+{
+#if SN_LANES == 1
+    *px = pix % width;
+    *py = pix / width;
+#else
+    lint w = (lint)(int)width;
+    lint q = TO_LINT(SN_PASTE(convert_float, SN_LANES)(pix) * (1.0f / (float)width));
+    lint r = TO_LINT(pix) - q * w;
+    for (lint lo = r < 0; LANY(I2M(lo)); lo = r < 0) { q += lo; r -= lo * w; } /* true is -1 */
+    for (lint hi = r >= w; LANY(I2M(hi)); hi = r >= w) { q -= hi; r += hi * w; }
+    *px = SN_PASTE(convert_uint, SN_LANES)(r);
+    *py = SN_PASTE(convert_uint, SN_LANES)(q);
+#endif
+}
+
 /* A 64-bit counter as two uints (low, high) in the stats buffer: the low word's wrap-around is
  * seen by exactly one adder (atomic_add returns the old value), which carries into the high word.
  * One add per work-item and launch, so counting costs nothing measurable. */
@@ -220,7 +240,8 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
 #else
     luint pix = ISEL(0u, first, valid), begin = sample_begin, count = sample_count;
 #endif
-    luint px = pix % width, py = pix / width;
+    luint px, py;
+    pixel_xy(pix, width, &px, &py);
     Scene sc = scene_make(geom, prim_mat, mats, n_materials, n_sphere, n_plane, n_cylinder, n_frustum);
 #ifdef SN_HAS_NEE
     Lights lights = {light_list, prim_light, n_lights, (real)bg_prob};
@@ -304,8 +325,7 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
 #else
             pix = ISEL(pix, item, more);
 #endif
-            px = pix % width;
-            py = pix / width;
+            pixel_xy(pix, width, &px, &py);
             key.pixel = pix;
             at = SN_ACC_STRIDE * pix;
             p.sample = ISEL(p.sample, 0u, done);
