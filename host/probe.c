@@ -35,7 +35,8 @@ typedef struct {
  * back into out as doubles. */
 #define MAX_ARGS 16
 _Static_assert(SN_PROBE_ARG_OUT == SN_PROBE_ARGS - 1 && SN_PROBE_DIEL_ARG_OUT == SN_PROBE_DIEL_ARGS - 1
-                   && SN_PROBE_ARGS <= MAX_ARGS && SN_PROBE_DIEL_ARGS <= MAX_ARGS,
+                   && SN_PROBE_PIX_ARG_OUT == SN_PROBE_PIX_ARGS - 1 && SN_PROBE_ARGS <= MAX_ARGS
+                   && SN_PROBE_DIEL_ARGS <= MAX_ARGS && SN_PROBE_PIX_ARGS <= MAX_ARGS,
                "each probe kernel's output is its last parameter");
 static int run(SnCl *cl, const char *options, const char *name, const Arg *args, cl_uint nargs, size_t n, int lanes,
                int use_double, size_t out_reals, double *out, char *err, size_t errlen)
@@ -134,6 +135,23 @@ int sn_probe_run_opts(SnCl *cl, const SnScene *s, int use_double, const char *ex
     sn_pack_free(&p);
     free(rr);
     return rc;
+}
+
+int sn_probe_pixel(SnCl *cl, int use_double, const uint32_t *pix, size_t n, uint32_t width, double *out, char *err,
+                   size_t errlen)
+{
+    char options[256];
+    SnFeatures auto_lanes = {0};
+    int lanes = sn_render_lanes(&auto_lanes, cl->is_cpu, use_double);
+    snprintf(options, sizeof options, "-cl-std=CL1.2 -DSN_PROBE -DSN_LANES=%d%s", lanes,
+             use_double ? " -DSN_DOUBLE" : "");
+    cl_uint nn = (cl_uint)n, w = width;
+    Arg args[SN_PROBE_PIX_ARGS] = {
+        [SN_PROBE_PIX_ARG_IN] = {pix, (n ? n : 1) * sizeof(uint32_t), 1},
+        [SN_PROBE_PIX_ARG_WIDTH] = {&w, sizeof w, 0},
+        [SN_PROBE_PIX_ARG_N] = {&nn, sizeof nn, 0},
+    };
+    return run(cl, options, "sn_probe_pixel", args, SN_PROBE_PIX_ARGS, n, lanes, use_double, 2 * n, out, err, errlen);
 }
 
 int sn_probe_dielectric(SnCl *cl, int use_double, const double *in, size_t n, double *out, char *err, size_t errlen)

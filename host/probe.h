@@ -4,6 +4,7 @@
 #define SNELL_PROBE_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "../kernels/layout.h" /* SN_PROBE_IN, SN_PROBE_OUT and their fields */
 #include "cl_device.h"
@@ -21,6 +22,10 @@ int sn_probe_run_opts(SnCl *cl, const SnScene *scene, int use_double, const char
 
 /* Single dielectric interactions in the kernel's precision: in and out n * SN_PROBE_DIELECTRIC_REALS
  * doubles (layout.h SN_PROBE_DIEL_*). */
+/* camera.cl's pixel_xy on n pixel indices of an image `width` wide, at the device's lane width:
+ * out[2i], out[2i + 1] the column and row of pix[i] (exact as reals below 2^24). */
+int sn_probe_pixel(SnCl *cl, int use_double, const uint32_t *pix, size_t n, uint32_t width, double *out, char *err,
+                   size_t errlen);
 int sn_probe_dielectric(SnCl *cl, int use_double, const double *in, size_t n, double *out, char *err, size_t errlen);
 
 #endif

@@ -172,6 +172,8 @@ enum {
     SN_PROBE_ARGS
 };
 enum { SN_PROBE_DIEL_ARG_IN, SN_PROBE_DIEL_ARG_N, SN_PROBE_DIEL_ARG_OUT, SN_PROBE_DIEL_ARGS };
+/* sn_probe_pixel: pixel indices in, per index its column and row out (as reals) */
+enum { SN_PROBE_PIX_ARG_IN, SN_PROBE_PIX_ARG_WIDTH, SN_PROBE_PIX_ARG_N, SN_PROBE_PIX_ARG_OUT, SN_PROBE_PIX_ARGS };
 
 /* Checked by both compilers, the host's and the device's: each record's fields fit its stride, and
  * the structs are laid out as their word numbers say. One condition each (OpenCL C's clang warns

@@ -41,6 +41,19 @@ __kernel void sn_probe(__global const real *rays, __global const real *geom, __g
     }
 }
 
+/* Each pixel index's column and row in an image `width` wide (camera.cl's pixel_xy): out x, y. */
+__kernel void sn_probe_pixel(__global const uint *pix, const uint width, const uint n, __global real *out)
+{
+    luint i = (luint)(get_global_id(0) * SN_LANES) + LANE_ID;
+    lint valid = i < n;
+    if (!LANY(valid)) return;
+    i = ISEL(0u, i, valid);
+    luint px, py;
+    pixel_xy(gather_uint(pix, i), width, &px, &py);
+    scatter_real(out, 2u * i, TO_LREAL(px), valid);
+    scatter_real(out, 2u * i + 1u, TO_LREAL(py), valid);
+}
+
 #ifdef SN_HAS_DIELECTRIC
 /* One dielectric interaction per input (d.xyz, n.xyz, ior): out F, reflected.xyz, refracted.xyz. */
 __kernel void sn_probe_dielectric(__global const real *in, const uint n, __global real *out)

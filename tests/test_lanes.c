@@ -3,11 +3,14 @@
  * once, whatever the pixels each lane traces in turn and however the samples are split into
  * launches; in double precision for 1 and 8 lanes. Lane slots prove each width really ran: with one
  * lane every slot is a path segment, with more some slots idle and their count is a multiple of the
- * width. */
+ * width. Also: the packets' pixel column and row (camera.cl's pixel_xy, a float quotient and a
+ * correction) are pix % width and pix / width exactly, up to images of 2^28 pixels. */
 #include <stdlib.h>
 #include <string.h>
 
 #include "harness.h"
+#include "probe.h"
+#include "random.h"
 
 typedef struct {
     int lanes, use_double;
@@ -90,6 +93,48 @@ static void check_scene(const char *path, const char *name, int with_double)
     }
 }
 
+/* pixel_xy against integer division: every index of the first rows and at each row's end, and
+ * random ones up to the largest image (16384 x 16384, or 2^28 pixels for narrow ones), for widths
+ * where the float quotient is exact, inexact, and far off (width 1, indices near 2^24 and 2^28);
+ * rows below 2^24 so that the float read-back is exact. */
+static void check_pixel_xy(SnCl *cl, int use_double)
+{
+    static const uint32_t widths[] = {1, 2, 3, 7, 16, 63, 64, 97, 333, 640, 1920, 4097, 16383, 16384};
+    enum { N = 4096 };
+    uint32_t *pix = malloc(N * sizeof *pix);
+    double *out = malloc(2 * N * sizeof *out);
+    uint64_t rng = 0x5eed;
+    char err[512];
+    REQUIRE(pix && out, "out of memory");
+    for (size_t k = 0; k < sizeof widths / sizeof *widths; ++k) {
+        uint32_t w = widths[k];
+        uint64_t npix = w >= 16 ? (uint64_t)w * 16384u : (1u << 24) - 1u; /* rows below 2^24 */
+        if (npix > (1u << 28)) npix = 1u << 28;
+        size_t n = 0;
+        for (uint32_t p = 0; p < 3 * w + 5 && n < 1024; ++p) pix[n++] = p;
+        for (uint32_t y = 1; y < 64 && n + 2 < 2048; ++y) { /* around each row's first pixel */
+            pix[n++] = y * w - 1;
+            pix[n++] = y * w;
+        }
+        pix[n++] = (uint32_t)(npix - 1);
+        pix[n++] = (uint32_t)(npix - w);
+        while (n < N) pix[n++] = (uint32_t)(th_splitmix(&rng) * (double)npix);
+        REQUIRE(!sn_probe_pixel(cl, use_double, pix, n, w, out, err, sizeof err), "%s", err);
+        size_t bad = 0;
+        for (size_t i = 0; i < n; ++i)
+            if (out[2 * i] != (double)(pix[i] % w) || out[2 * i + 1] != (double)(pix[i] / w)) {
+                if (!bad)
+                    fprintf(stderr, "  pixel %u of width %u: (%.0f, %.0f), expected (%u, %u)\n", pix[i], w, out[2 * i],
+                            out[2 * i + 1], pix[i] % w, pix[i] / w);
+                ++bad;
+            }
+        CHECK(bad == 0, "pixel_xy (%s): %zu of %zu indices wrong at width %u", use_double ? "double" : "float", bad, n,
+              w);
+    }
+    free(pix);
+    free(out);
+}
+
 static void scene(const char *path, const char *name, void *user)
 {
     (void)user;
@@ -102,6 +147,9 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: test_lanes SCENES_DIR BENCH_SCENES_DIR\n");
         return 2;
     }
+    SnCl *cl = th_cl();
+    check_pixel_xy(cl, 0);
+    if (cl->has_fp64) check_pixel_xy(cl, 1);
     int count = th_for_each_scene(argv[1], scene, NULL) + th_for_each_scene(argv[2], scene, NULL);
     CHECK(count >= 9, "found only %d scenes", count);
     return th_exit_status();
