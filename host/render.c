@@ -299,6 +299,16 @@ static void balance_lanes(const SnRenderer *r, uint32_t *pixels, uint32_t *begin
     }
 }
 
+/* The work-group size of every launch: the whole image's, also for a per-pixel list of fewer
+ * entries. PoCL compiles the kernel anew for each work-group size, at its first launch: the
+ * warm-up's single packet and an adaptive round's short lists each cost a ~1.5 s compile in the
+ * middle of a render (`snell converge --compare-adaptive` timed one into its first pass). */
+static size_t launch_local(const SnRenderer *r)
+{
+    size_t img = (size_t)r->width * (size_t)r->height, per = packet_entries(r, img);
+    return local_size_for(r, (img + per - 1) / per);
+}
+
 /* One launch over `items` pixels (or list entries) with the sample arguments set (uniform, or the
  * per-pixel buffers written). */
 static int launch(SnRenderer *r, cl_int rc, size_t items, char *err, size_t errlen)
@@ -306,7 +316,7 @@ static int launch(SnRenderer *r, cl_int rc, size_t items, char *err, size_t errl
     size_t npix = items;
     cl_uint ppl = pixels_per_lane(r, npix);
     size_t per_item = packet_entries(r, npix);
-    size_t packets = (npix + per_item - 1) / per_item, local = local_size_for(r, packets);
+    size_t packets = (npix + per_item - 1) / per_item, local = launch_local(r);
     if (rc == CL_SUCCESS) rc = clSetKernelArg(r->kernel, ARG_PIXELS_PER_LANE, sizeof ppl, &ppl);
     size_t global = (packets + local - 1) / local * local;
     double t0 = sn_now();
