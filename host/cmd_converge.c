@@ -409,52 +409,70 @@ static int fill_plot(void *user, const char *tmp, char *err, size_t errlen)
     }
     static const char *const colours[2] = {"#1f77b4", "#d62728"};
     const char *xname = a->spp ? "samples per pixel" : "seconds of rendering";
-    fprintf(gp, "set encoding utf8\nset terminal pngcairo size 900,600 enhanced font 'sans,11'\nset output ");
+    fprintf(gp, "set encoding utf8\nset terminal pngcairo size 1500,600 enhanced font 'sans,11'\nset output ");
     gp_string(gp, tmp);
-    fprintf(gp, "\nset logscale xy\nset format x '10^{%%L}'\nset format y '10^{%%L}'\n"
-                "set grid xtics ytics mxtics mytics lc rgb '#dddddd'\nset key top right box opaque\n"
-                "set xlabel '%s'\nset ylabel '%s'\nset title ", xname,
-            have_ref ? "RMSE: against the reference (solid), estimated (dotted)" : "estimated RMSE");
     char title[4300];
     snprintf(title, sizeof title, "%s (%dx%d, %s): error against %s", sn_file_name(a->r.scene),
              runs[0].width, runs[0].height, integrator, a->spp ? "samples" : "time");
+    fprintf(gp, "\nset multiplot layout 1,2 title ");
     gp_string(gp, title);
-    fprintf(gp, " noenhanced\n");
-    for (int k = 0; k < nruns; ++k) { /* x, true rmse, estimated rmse ('?' where not known: gnuplot skips it) */
+    fprintf(gp, " noenhanced\nset logscale xy\nset format x '10^{%%L}'\nset format y '10^{%%L}'\n"
+                "set grid xtics ytics mxtics mytics lc rgb '#dddddd'\nset key top right box opaque\n"
+                "set xlabel '%s'\n", xname);
+    /* x, true rmse, estimated rmse, true relmse, estimated relmse ('?' where not known: gnuplot
+     * skips it) */
+    for (int k = 0; k < nruns; ++k) {
         fprintf(gp, "$d%d << EOD\n", k);
         for (size_t i = 0; i < runs[k].n; ++i) {
             const Point *p = &runs[k].p[i];
+            double v[4] = {p->rmse, p->est_rmse, p->relmse, p->est_relmse};
             fprintf(gp, "%.9g", a->spp ? (double)p->spp : p->seconds);
-            if (isfinite(p->rmse)) fprintf(gp, " %.9g", p->rmse); else fprintf(gp, " ?");
-            if (isfinite(p->est_rmse)) fprintf(gp, " %.9g\n", p->est_rmse); else fprintf(gp, " ?\n");
+            for (int c = 0; c < 4; ++c)
+                if (isfinite(v[c])) fprintf(gp, " %.9g", v[c]); else fprintf(gp, " ?");
+            fprintf(gp, "\n");
         }
         fprintf(gp, "EOD\n");
     }
-    fprintf(gp, "plot ");
-    for (int k = 0; k < nruns; ++k) {
-        const Run *run = &runs[k];
-        char label[160];
-        if (run->fit_ok)
-            snprintf(label, sizeof label, "%s: slope %.3f, r² %.4f", run->name, run->fit.slope, run->fit.r2);
-        else
-            snprintf(label, sizeof label, "%s", run->name);
-        if (have_ref)
-            fprintf(gp, "%s$d%d using 1:2 with linespoints lw 2 pt 7 ps 0.7 lc rgb '%s' title '%s' noenhanced",
-                    k ? ", " : "", k, colours[k], label);
-        fprintf(gp, "%s$d%d using 1:3 with linespoints dt 3 lw 2 pt 6 ps 0.7 lc rgb '%s' title '%s%s' noenhanced",
-                have_ref || k ? ", " : "", k, colours[k], have_ref ? "estimated, " : "", have_ref ? run->name : label);
-        size_t i0 = 0; /* the first checkpoint of the fitted curve */
-        while (i0 < run->n && !isfinite(have_ref ? run->p[i0].rmse : run->p[i0].est_rmse)) ++i0;
-        char ideal[80];
-        snprintf(ideal, sizeof ideal, "ideal slope -1/2 (%s)", run->name);
-        if (i0 < run->n) {
-            double x0 = a->spp ? (double)run->p[i0].spp : run->p[i0].seconds,
-                   y0 = have_ref ? run->p[i0].rmse : run->p[i0].est_rmse;
-            if (x0 > 0 && y0 > 0 && isfinite(y0))
-                fprintf(gp, ", %.9g*(x/%.9g)**-0.5 with lines dt 2 lw 1.5 lc rgb '%s' title '%s' noenhanced", y0, x0,
-                        colours[k], nruns > 1 ? ideal : "ideal slope -1/2 through the first checkpoint");
+    /* left RMSE (Monte Carlo's slope -1/2), right relMSE (slope -1), each with the ideal slope
+     * through the first checkpoint of each curve */
+    for (int panel = 0; panel < 2; ++panel) {
+        int col = panel ? 4 : 2;
+        double slope = panel ? -1.0 : -0.5;
+        fprintf(gp, "set ylabel '%s%s'\nplot ", panel ? "relMSE" : "RMSE",
+                have_ref ? ": against the reference (solid), estimated (dotted)" : ", estimated");
+        for (int k = 0; k < nruns; ++k) {
+            const Run *run = &runs[k];
+            char label[160];
+            if (run->fit_ok && !panel)
+                snprintf(label, sizeof label, "%s: slope %.3f, r² %.4f", run->name, run->fit.slope, run->fit.r2);
+            else
+                snprintf(label, sizeof label, "%s", run->name);
+            if (have_ref)
+                fprintf(gp, "%s$d%d using 1:%d with linespoints lw 2 pt 7 ps 0.7 lc rgb '%s' title '%s' noenhanced",
+                        k ? ", " : "", k, col, colours[k], label);
+            fprintf(gp, "%s$d%d using 1:%d with linespoints dt 3 lw 2 pt 6 ps 0.7 lc rgb '%s' title '%s%s' noenhanced",
+                    have_ref || k ? ", " : "", k, col + 1, colours[k], have_ref ? "estimated, " : "",
+                    have_ref ? run->name : label);
+            size_t i0 = 0; /* the first checkpoint of the curve */
+            while (i0 < run->n && !isfinite(have_ref ? (panel ? run->p[i0].relmse : run->p[i0].rmse)
+                                                     : (panel ? run->p[i0].est_relmse : run->p[i0].est_rmse)))
+                ++i0;
+            char ideal[80];
+            snprintf(ideal, sizeof ideal, "ideal slope %s (%s)", panel ? "-1" : "-1/2", run->name);
+            if (i0 < run->n) {
+                const Point *p = &run->p[i0];
+                double x0 = a->spp ? (double)p->spp : p->seconds,
+                       y0 = have_ref ? (panel ? p->relmse : p->rmse) : (panel ? p->est_relmse : p->est_rmse);
+                if (x0 > 0 && y0 > 0 && isfinite(y0))
+                    fprintf(gp, ", %.9g*(x/%.9g)**%g with lines dt 2 lw 1.5 lc rgb '%s' title '%s' noenhanced", y0,
+                            x0, slope, colours[k],
+                            nruns > 1 ? ideal : panel ? "ideal slope -1 through the first checkpoint"
+                                                      : "ideal slope -1/2 through the first checkpoint");
+            }
         }
+        fprintf(gp, "\n");
     }
+    fprintf(gp, "unset multiplot\n");
     fprintf(gp, "\nset output\n");
     int st = pclose(gp);
     if (st != 0) {
