@@ -290,7 +290,7 @@ static void balance_lanes(const SnRenderer *r, uint32_t *pixels, uint32_t *begin
                 tp[pos] = pixels[b0 + e];
                 tb[pos] = begins[b0 + e];
                 tc[pos] = counts[b0 + e];
-                load[k] += r->lane_cost ? (double)counts[b0 + e] * r->lane_cost[pixels[b0 + e]] : counts[b0 + e];
+                load[k] += entry_load(r, pixels[b0 + e], counts[b0 + e]);
             }
         }
         memcpy(pixels + b0, tp, nb * sizeof *tp);

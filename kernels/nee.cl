@@ -51,10 +51,7 @@ inline vec3 light_sphere_at(Scene sc, Lights lt, luint sp, lreal *radius)
 inline vec3 light_emission(Scene sc, Lights lt, Nearest h)
 {
     if (lt.n == 1u) {
-        uint kind = lt.lights[0].kind, prim = lt.lights[0].index;
-        if (kind > SN_PRIM_SPHERE) prim += sc.n_sphere;
-        if (kind > SN_PRIM_PLANE) prim += sc.n_plane;
-        if (kind > SN_PRIM_CYLINDER) prim += sc.n_cylinder;
+        uint prim = scene_prim_index_of(sc, lt.lights[0].kind, lt.lights[0].index);
         __global const float *m = (__global const float *)sc.mats + SN_MAT_WORDS * sc.prim_mat[prim];
         return v3((lreal)(real)m[SN_MAT_EMISSION], (lreal)(real)m[SN_MAT_EMISSION + 1], (lreal)(real)m[SN_MAT_EMISSION + 2]);
     }

@@ -49,6 +49,15 @@ inline luint scene_prim_index(Scene sc, Nearest h)
     return b;
 }
 
+/* The same for primitive `index` of type `kind` in every lane. */
+inline uint scene_prim_index_of(Scene sc, uint kind, uint index)
+{
+    if (kind > SN_PRIM_SPHERE) index += sc.n_sphere;
+    if (kind > SN_PRIM_PLANE) index += sc.n_plane;
+    if (kind > SN_PRIM_CYLINDER) index += sc.n_cylinder;
+    return index;
+}
+
 /* No hit yet. */
 inline Nearest nearest_none(void)
 {
