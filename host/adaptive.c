@@ -6,7 +6,8 @@
  * minimises it (Lagrange), a gain of mean(q)/mean(sqrt q)^2 over uniform sampling. For a fixed
  * time, with c_i the cost of a sample of pixel i, n_i proportional to sqrt(q_i / c_i) does; the
  * cost is the pixel's path segments a sample (the kernel counts them beside its sums), which
- * misses what a packet's divergence adds (refraction scene: +22% segments, 1.15x a segment).
+ * misses what a packet's divergence adds (refraction scene at 1024 spp: +13% segments, 1.20x a
+ * lane slot; showcase at 128 spp: +8.5%, 1.12x).
  *
  * Unbiased: pixel i's weight is estimated from its 8 neighbours' samples, never its own. A count
  * chosen from a pixel's own samples biases its mean: a pixel that met a firefly early gets many
@@ -40,7 +41,7 @@
 /* The weights' bounds, times their mean. The cap: 4 gained the most at equal time on the
  * refraction scene (320x240: 1.22 against 1.14 with 8, 1.27 with 3; at 48x36, where its caustic is
  * a few pixels, equal spp 1.33 against 1.29 with 8), showcase alike for 3-8 (its weights rarely
- * reach it). */
+ * reach it); re-tried with the balanced lanes, 3 and 4 are within the noise of each other. */
 #define SN_ADAPTIVE_FLOOR 0.1
 #define SN_ADAPTIVE_CEIL 4.0
 /* A plan whose weights would gain less than this (mean(w^2)/mean(w)^2) is made uniform: adapting

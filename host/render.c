@@ -262,6 +262,7 @@ static void balance_lanes(const SnRenderer *r, uint32_t *pixels, uint32_t *begin
     if (lanes < 2 || lanes > SN_MAX_LANES || per > SN_MAX_PACKET_ENTRIES) return;
     uint16_t order[SN_MAX_PACKET_ENTRIES];
     uint8_t key[SN_MAX_PACKET_ENTRIES];
+    uint32_t load_of[SN_MAX_PACKET_ENTRIES];
     uint32_t tp[SN_MAX_PACKET_ENTRIES], tb[SN_MAX_PACKET_ENTRIES], tc[SN_MAX_PACKET_ENTRIES];
     size_t start[257];
     for (size_t b0 = 0; b0 < m; b0 += per) {
@@ -270,7 +271,8 @@ static void balance_lanes(const SnRenderer *r, uint32_t *pixels, uint32_t *begin
         if (alike) continue; /* a uniform pass: nothing to balance */
         memset(start, 0, sizeof start); /* a stable counting sort by bucket */
         for (size_t e = 0; e < nb; ++e) {
-            key[e] = (uint8_t)load_bucket(entry_load(r, pixels[b0 + e], counts[b0 + e]));
+            load_of[e] = entry_load(r, pixels[b0 + e], counts[b0 + e]);
+            key[e] = (uint8_t)load_bucket(load_of[e]);
             start[key[e] + 1]++;
         }
         for (size_t k = 1; k <= 256; ++k) start[k] += start[k - 1];
@@ -290,7 +292,7 @@ static void balance_lanes(const SnRenderer *r, uint32_t *pixels, uint32_t *begin
                 tp[pos] = pixels[b0 + e];
                 tb[pos] = begins[b0 + e];
                 tc[pos] = counts[b0 + e];
-                load[k] += entry_load(r, pixels[b0 + e], counts[b0 + e]);
+                load[k] += load_of[e];
             }
         }
         memcpy(pixels + b0, tp, nb * sizeof *tp);
@@ -522,17 +524,22 @@ static void strip_to_mean(void *user, size_t first, size_t n, const double *sums
     }
 }
 
-int sn_renderer_read(SnRenderer *r, SnImage *img, char *err, size_t errlen)
+/* The image into img and, when segments is non-null, each pixel's path segments. */
+static int read_image(SnRenderer *r, SnImage *img, float *segments, char *err, size_t errlen)
 {
     MeanOut m = {img->rgb, img->var, img->spp, r->spp_done, r->pixel_spp};
-    return for_each_strip(r, img->var != NULL, NULL, strip_to_mean, &m, err, errlen);
+    return for_each_strip(r, img->var != NULL, segments, strip_to_mean, &m, err, errlen);
+}
+
+int sn_renderer_read(SnRenderer *r, SnImage *img, char *err, size_t errlen)
+{
+    return read_image(r, img, NULL, err, errlen);
 }
 
 int sn_renderer_read_costed(SnRenderer *r, SnImage *img, float *segments, char *err, size_t errlen)
 {
     if (need_per_pixel(r, err, errlen)) return -1;
-    MeanOut m = {img->rgb, img->var, img->spp, r->spp_done, r->pixel_spp};
-    return for_each_strip(r, img->var != NULL, segments, strip_to_mean, &m, err, errlen);
+    return read_image(r, img, segments, err, errlen);
 }
 
 static void strip_to_sums(void *user, size_t first, size_t n, const double *sums, const double *sq)

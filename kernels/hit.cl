@@ -23,13 +23,14 @@ inline Surf surf_sel(Surf a, Surf b, lmask m)
 }
 
 /* Records t as the nearest hit (of primitive `index` of type `kind`) in the lanes where it is a
- * hit (t > 0) nearer than the best so far; a tie keeps the earlier primitive. */
-inline void nearest_update(Nearest *best, lreal t, uint kind, uint index)
+ * hit (t > 0) nearer than the best so far; a tie keeps the earlier primitive. Returns those lanes. */
+inline lmask nearest_update(Nearest *best, lreal t, uint kind, uint index)
 {
     lmask m = (t > R(0.0)) & (t < best->t);
     best->t = LSEL(best->t, t, m);
     best->kind = USEL(best->kind, kind, m);
     best->index = USEL(best->index, index, m);
+    return m;
 }
 
 /* The index of each lane's hit where it is of type `kind`, else 0 (a valid index to load). */

@@ -12,10 +12,6 @@
  * SN_FIXED_COUNT_MAX = 16) */
 #define SN_FOR_16(X) X(0) X(1) X(2) X(3) X(4) X(5) X(6) X(7) X(8) X(9) X(10) X(11) X(12) X(13) X(14) X(15)
 
-/* A solve's state: the re-centring shift, the root tl after it, and o + shift d - c as a
- * float-float pair (fh, fl). */
-typedef struct { lreal shift, tl; vec3 fh, fl; } SphereRoot;
-
 /* The re-centring shift of the ray and o + shift d - c as a float-float pair (fh, fl): the start
  * of a solve, shared with the surface so that both see the same numbers. */
 inline lreal sphere_recentre(vec3 o, vec3 d, vec3 c, lreal rad, vec3 *fh, vec3 *fl)
@@ -26,8 +22,9 @@ inline lreal sphere_recentre(vec3 o, vec3 d, vec3 c, lreal rad, vec3 *fh, vec3 *
     return shift;
 }
 
-/* Nearest root t > 0 (in the caller's ray parameter) in each lane, or -1. Fills r when non-null. */
-inline lreal sphere_solve(vec3 o, vec3 d, vec3 c, lreal rad, SphereRoot *root)
+/* Nearest root t > 0 (in the caller's ray parameter) in each lane, or -1; its root after the
+ * shift into *tl when tl is non-null. */
+inline lreal sphere_solve(vec3 o, vec3 d, vec3 c, lreal rad, lreal *tl_out)
 {
     vec3 fh, fl;
     lreal shift = sphere_recentre(o, d, c, rad, &fh, &fl);
@@ -43,7 +40,7 @@ inline lreal sphere_solve(vec3 o, vec3 d, vec3 c, lreal rad, SphereRoot *root)
     lreal tn = LSEL(t1, t0, lt), tf = LSEL(t0, t1, lt);
     lreal tl = LSEL(tf, tn, shift + tn > R(0.0));
     ok = ok & (shift + tl > R(0.0));
-    if (root) { root->shift = shift; root->tl = tl; root->fh = fh; root->fl = fl; }
+    if (tl_out) *tl_out = tl;
     return LSEL(R(-1.0), shift + tl, ok);
 }
 
@@ -51,11 +48,11 @@ inline lreal sphere_solve(vec3 o, vec3 d, vec3 c, lreal rad, SphereRoot *root)
  * too, from which sphere_surface rebuilds the hit without solving again. */
 inline void sphere_solve_into(__global const real *g, uint i, vec3 o, vec3 d, Nearest *best, bool keep_root)
 {
-    SphereRoot r;
+    lreal tl;
     lreal t = sphere_solve(o, d, vload_u(g + SN_SPHERE_STRIDE * i + SN_SPHERE_CENTER),
-                           (lreal)g[SN_SPHERE_STRIDE * i + SN_SPHERE_RADIUS], &r);
-    if (keep_root) best->tl = LSEL(best->tl, r.tl, (t > R(0.0)) & (t < best->t));
-    nearest_update(best, t, SN_PRIM_SPHERE, i);
+                           (lreal)g[SN_SPHERE_STRIDE * i + SN_SPHERE_RADIUS], &tl);
+    lmask m = nearest_update(best, t, SN_PRIM_SPHERE, i);
+    if (keep_root) best->tl = LSEL(best->tl, tl, m);
 }
 
 inline void sphere_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best, bool keep_root)
