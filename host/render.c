@@ -405,8 +405,27 @@ int sn_renderer_pass_counts(SnRenderer *r, const uint32_t *add, const uint32_t *
 
 /* Reads the accumulators back in strips of at most SN_READ_STRIP pixels, so host memory for an
  * image stays the image itself plus a bounded staging buffer (an 8192x8192 double render would
- * otherwise stage 4 GiB). */
-#define SN_READ_STRIP ((size_t)1 << 20)
+ * otherwise stage 4 GiB; a strip stages 28 MiB in float, 44 MiB in double). */
+#define SN_READ_STRIP ((size_t)1 << 18)
+
+/* The staging of a strip: the device's words, or the per-pixel sums and squares (3 doubles a
+ * pixel each); allocated once, at the first read, for the largest strip of the image. NULL when
+ * out of memory. */
+static unsigned char *staging_raw(SnRenderer *r)
+{
+    size_t npix = (size_t)r->width * (size_t)r->height, strip = npix < SN_READ_STRIP ? npix : SN_READ_STRIP;
+    size_t rs = r->use_double ? sizeof(double) : sizeof(float);
+    if (!r->readback_raw) r->readback_raw = malloc(strip * SN_ACC_STRIDE * rs + 1);
+    return r->readback_raw;
+}
+
+static int staging_moments(SnRenderer *r, int squares)
+{
+    size_t npix = (size_t)r->width * (size_t)r->height, strip = npix < SN_READ_STRIP ? npix : SN_READ_STRIP;
+    if (!r->readback_sums) r->readback_sums = malloc(strip * 3 * sizeof(double) + 1);
+    if (squares && !r->readback_sq) r->readback_sq = malloc(strip * 3 * sizeof(double) + 1);
+    return r->readback_sums && (!squares || r->readback_sq) ? 0 : -1;
+}
 
 /* Per pixel of [first, first + count) the sums and, when asked, the sums of squares (each the
  * device's value plus its compensation), 3 doubles a pixel each. */
@@ -414,7 +433,7 @@ static cl_int read_acc(SnRenderer *r, size_t first, size_t count, double *sums, 
 {
     size_t rs = r->use_double ? sizeof(double) : sizeof(float);
     size_t strip = count < SN_READ_STRIP ? count : SN_READ_STRIP;
-    unsigned char *buf = malloc(strip * SN_ACC_STRIDE * rs + 1);
+    unsigned char *buf = staging_raw(r);
     cl_int rc = buf ? CL_SUCCESS : CL_OUT_OF_HOST_MEMORY;
     for (size_t done = 0; done < count && rc == CL_SUCCESS; done += strip) {
         size_t n = count - done < strip ? count - done : strip;
@@ -436,7 +455,6 @@ static cl_int read_acc(SnRenderer *r, size_t first, size_t count, double *sums, 
                                                : (double)f[k + SN_ACC_SQ] + (double)f[k + SN_ACC_SQ_COMP];
             }
     }
-    free(buf);
     return rc;
 }
 
@@ -485,21 +503,17 @@ static int for_each_strip(SnRenderer *r, int squares, float *segments,
 {
     size_t npix = (size_t)r->width * (size_t)r->height;
     size_t strip = npix < SN_READ_STRIP ? npix : SN_READ_STRIP;
-    double *sums = malloc(strip * 3 * sizeof *sums + 1), *sq = squares ? malloc(strip * 3 * sizeof *sq + 1) : NULL;
-    if (!sums || (squares && !sq)) {
-        free(sums);
-        free(sq);
+    if (staging_moments(r, squares)) {
         snprintf(err, errlen, "out of memory reading the image back");
         return -1;
     }
+    double *sums = r->readback_sums, *sq = squares ? r->readback_sq : NULL;
     int rc = 0;
     for (size_t first = 0; first < npix && rc == 0; first += strip) {
         size_t n = npix - first < strip ? npix - first : strip;
         rc = read_acc_or_say(r, first, n, sums, sq, segments ? segments + first : NULL, err, errlen);
         if (rc == 0) fn(user, first, n, sums, sq);
     }
-    free(sums);
-    free(sq);
     return rc;
 }
 
@@ -610,6 +624,9 @@ void sn_renderer_free(SnRenderer *r)
                       &r->lights, &r->prim_light, &r->pixel_list, &r->pixel_begin, &r->pixel_count};
     free(r->pixel_spp);
     free(r->staging);
+    free(r->readback_raw);
+    free(r->readback_sums);
+    free(r->readback_sq);
     for (size_t i = 0; i < sizeof bufs / sizeof *bufs; ++i)
         if (*bufs[i]) clReleaseMemObject(*bufs[i]);
     if (r->kernel) clReleaseKernel(r->kernel);

@@ -40,6 +40,10 @@ typedef struct {
                                deals its lanes alike work by count x cost; NULL: by count. The
                                caller's (adaptive.c), set before each launch */
     cl_mem pixel_list, pixel_begin, pixel_count;
+    /* read-back staging (render.c), allocated at the first read and kept: an adaptive render reads
+     * the image every round, and fresh buffers cost their page faults each time */
+    unsigned char *readback_raw;
+    double *readback_sums, *readback_sq;
     uint64_t samples_done;  /* samples accumulated so far, all pixels together */
     double kernel_seconds;  /* wall time spent in launches */
     double build_seconds;
