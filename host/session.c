@@ -243,7 +243,8 @@ void sn_render_usage(FILE *f)
             "                            the image is the same for every N\n"
             "      --stats               print render statistics (non-finite samples, timings, rays, lanes,\n"
             "                            memory); --stats=json: the same as one JSON object on one line\n"
-            "      --samples-per-launch N  fix the samples per launch (default: tuned to ~100 ms)\n"
+            "      --samples-per-launch N  fix the samples per launch (default: tuned to ~100 ms;\n"
+            "                            400 ms with --adaptive)\n"
             "      --kernels DIR         load kernel sources from DIR instead of the built-in copies\n"
             "  -q, --quiet               no progress and no summary\n"
             "  -h, --help                this help\n"
@@ -445,11 +446,19 @@ SnLoop sn_loop_for(SnRenderer *r, const SnSettings *set, const SnRenderArgs *a)
     return (SnLoop){r, set, a, open_ended, target, NULL, NULL, !a->quiet, target, NULL, NULL, NULL};
 }
 
+/* A launch's work: short, for the progress bar and a prompt stop on a signal; an adaptive
+ * render's longer, since each of its launches balances the round's whole list of pixels anew
+ * (render.c) and ends in a tail where the last, heaviest work-groups run alone: with 0.1 s, a
+ * round of the showcase scene at 320x240 took ~4 launches, and 0.4 s (one) cut its time 3%. */
+#define SN_LAUNCH_SECONDS 0.1
+#define SN_ADAPTIVE_LAUNCH_SECONDS 0.4
+
 uint32_t sn_next_samples(const SnRenderer *r, uint64_t target, double limit, double elapsed, double per_sample,
                          uint32_t fixed)
 {
     uint64_t done = sn_renderer_spp(r); /* per-pixel counts: the mean */
-    double n = fixed ? fixed : (per_sample > 0 ? 0.1 / per_sample : 1);
+    double launch = r->pixel_spp ? SN_ADAPTIVE_LAUNCH_SECONDS : SN_LAUNCH_SECONDS;
+    double n = fixed ? fixed : (per_sample > 0 ? launch / per_sample : 1);
     if (!fixed && n > 2.0 * (double)done + 1) n = 2.0 * (double)done + 1;
     if (limit > 0 && per_sample > 0 && !fixed) {
         double left = (limit - elapsed) / per_sample;
