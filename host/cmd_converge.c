@@ -167,6 +167,15 @@ static int parse(int argc, char **argv, Args *a)
 
 /* ---- one run ------------------------------------------------------------------------------ */
 
+/* One error column of the table: "-" where there is none (no reference; an estimate before 2 spp). */
+static void print_error(double v)
+{
+    if (isfinite(v))
+        printf(" %12.6g", v);
+    else
+        printf(" %12s", "-");
+}
+
 typedef struct {
     SnRenderer *r;
     SnAdaptive *ad;     /* adaptive sampling's rounds (NULL: uniform) */
@@ -199,8 +208,12 @@ static int add_point(Ctx *x, char *err, size_t errlen)
     p->samples_per_s = x->clock > 0 ? (double)x->r->samples_done / x->clock : 0;
     run->overhead_seconds += sn_now() - t0;
     if (!x->quiet) {
-        printf("%10.4f %10llu %12.6g %12.6g %12.6g %12.6g %11.3f\n", p->seconds, (unsigned long long)p->spp, p->rmse,
-               p->relmse, p->est_rmse, p->est_relmse, p->samples_per_s / 1e6);
+        printf("%10.4f %10llu", p->seconds, (unsigned long long)p->spp);
+        print_error(p->rmse);
+        print_error(p->relmse);
+        print_error(p->est_rmse);
+        print_error(p->est_relmse);
+        printf(" %11.3f\n", p->samples_per_s / 1e6);
         fflush(stdout);
     }
     return 0;
