@@ -77,6 +77,7 @@ inline lmask path_step(Path *p, lmask alive, Scene sc, Lights lights, RngKey key
     if (!LANY(alive)) return alive;
     Surf s = scene_surface(sc, h, o, d);
     Mat m = material_load(sc, scene_material(sc, h));
+    (void)m; /* a program with no material (the probes') reads none of it */
 #ifdef SN_HAS_EMISSION
     vec3 le = m.emission;
 #ifdef SN_HAS_NEE

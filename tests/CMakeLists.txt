@@ -140,6 +140,17 @@ add_test(NAME fuzz_scene_loader COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/r
 # Already ASan+UBSan-instrumented; running it again in the sanitizer build would only double the time.
 set_tests_properties(fuzz_scene_loader PROPERTIES SKIP_RETURN_CODE 77 LABELS no-asan TIMEOUT 300)
 
+# The kernel program as GPUs' OpenCL compilers see it (there is no GPU here): clang to SPIR, PTX and
+# GCN at one lane, float and double, warnings as errors; skipped (77) without clang's GPU back ends.
+# It does not depend on the host build, so the sanitizer build leaves it out.
+find_program(SNELL_CL_CLANG NAMES clang clang-14 clang-15 clang-16)
+if(NOT SNELL_CL_CLANG)
+  set(SNELL_CL_CLANG clang)
+endif()
+add_test(NAME kernels_compile_for_gpus COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_gpu_compile.sh" "${SNELL_CL_CLANG}"
+         ${SNELL_KERNEL_PATHS})
+set_tests_properties(kernels_compile_for_gpus PROPERTIES SKIP_RETURN_CODE 77 LABELS "no-asan;portability")
+
 add_executable(test_stability stability/test_stability.c)
 target_link_libraries(test_stability PRIVATE snell_test_harness)
 add_test(NAME stability_suite COMMAND test_stability "${CMAKE_SOURCE_DIR}/scenes" $<TARGET_FILE:snell>)
@@ -176,8 +187,8 @@ add_test(NAME lights_inside COMMAND test_lights)
 
 # Labels: `ctest -L unit` is the fast tier for the edit-compile-test loop (host code only, no
 # OpenCL device, a few seconds); `device` renders through PoCL; `slow` runs a minute or so; `mpi`
-# needs mpirun; `fuzz` is the fuzzer. The whole suite stays the CI gate. A test added without a
-# label here is still run by `ctest`.
+# needs mpirun; `fuzz` is the fuzzer; `portability` compiles the kernels for GPU back ends. The
+# whole suite stays the CI gate. A test added without a label here is still run by `ctest`.
 set_property(TEST test_image test_metrics test_reference cmd_helpers test_merge compare fit fuzz_regressions
              adaptive_plan lights_inside APPEND PROPERTY LABELS unit)
 foreach(t render_properties cli merge_cli fresnel_snell materials specialized_equals_all_features
