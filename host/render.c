@@ -408,22 +408,28 @@ int sn_renderer_pass_counts(SnRenderer *r, const uint32_t *add, const uint32_t *
  * otherwise stage 4 GiB; a strip stages 28 MiB in float, 44 MiB in double). */
 #define SN_READ_STRIP ((size_t)1 << 18)
 
-/* The staging of a strip: the device's words, or the per-pixel sums and squares (3 doubles a
- * pixel each); allocated once, at the first read, for the largest strip of the image. NULL when
- * out of memory. */
+/* The image's largest strip, in pixels. */
+static size_t strip_pixels(const SnRenderer *r)
+{
+    size_t npix = (size_t)r->width * (size_t)r->height;
+    return npix < SN_READ_STRIP ? npix : SN_READ_STRIP;
+}
+
+/* The staging of a strip, allocated once, at the first read, for the largest strip: the device's
+ * words (NULL when out of memory), and the per-pixel sums and squares, 3 doubles a pixel each
+ * (-1 when out of memory). */
 static unsigned char *staging_raw(SnRenderer *r)
 {
-    size_t npix = (size_t)r->width * (size_t)r->height, strip = npix < SN_READ_STRIP ? npix : SN_READ_STRIP;
     size_t rs = r->use_double ? sizeof(double) : sizeof(float);
-    if (!r->readback_raw) r->readback_raw = malloc(strip * SN_ACC_STRIDE * rs + 1);
+    if (!r->readback_raw) r->readback_raw = malloc(strip_pixels(r) * SN_ACC_STRIDE * rs + 1);
     return r->readback_raw;
 }
 
 static int staging_moments(SnRenderer *r, int squares)
 {
-    size_t npix = (size_t)r->width * (size_t)r->height, strip = npix < SN_READ_STRIP ? npix : SN_READ_STRIP;
-    if (!r->readback_sums) r->readback_sums = malloc(strip * 3 * sizeof(double) + 1);
-    if (squares && !r->readback_sq) r->readback_sq = malloc(strip * 3 * sizeof(double) + 1);
+    size_t bytes = strip_pixels(r) * 3 * sizeof(double) + 1;
+    if (!r->readback_sums) r->readback_sums = malloc(bytes);
+    if (squares && !r->readback_sq) r->readback_sq = malloc(bytes);
     return r->readback_sums && (!squares || r->readback_sq) ? 0 : -1;
 }
 
@@ -501,8 +507,7 @@ static int for_each_strip(SnRenderer *r, int squares, float *segments,
                           void (*fn)(void *user, size_t first, size_t n, const double *sums, const double *sq),
                           void *user, char *err, size_t errlen)
 {
-    size_t npix = (size_t)r->width * (size_t)r->height;
-    size_t strip = npix < SN_READ_STRIP ? npix : SN_READ_STRIP;
+    size_t npix = (size_t)r->width * (size_t)r->height, strip = strip_pixels(r);
     if (staging_moments(r, squares)) {
         snprintf(err, errlen, "out of memory reading the image back");
         return -1;

@@ -168,9 +168,10 @@ typedef struct {
 /* The loop of a one-process render of set: the scene's spp (none when --seconds or --target-error
  * is given without --spp), progress unless --quiet, no output, image or hook. */
 SnLoop sn_loop_for(SnRenderer *r, const SnSettings *set, const SnRenderArgs *a);
-/* Samples for the next launch: ~0.1 s (adaptive: 0.4 s) from the measured time per sample (1 before any), growing
- * at most 2x a launch, never past the spp target (0: none) or the time limit (0: none); `fixed`
- * (--samples-per-launch, 0: tuned) replaces the tuning, the target still caps it. At most 65536. */
+/* Samples for the next launch: ~0.1 s (per-pixel counts: ~0.4 s) from the measured time per sample
+ * (1 before any), growing at most 2x a launch, never past the spp target (0: none) or the time
+ * limit (0: none); `fixed` (--samples-per-launch, 0: tuned) replaces the tuning, the target still
+ * caps it. At most 65536. */
 uint32_t sn_next_samples(const SnRenderer *r, uint64_t target, double limit, double elapsed, double per_sample,
                          uint32_t fixed);
 /* Runs passes until the spp target, the time limit, the target error, a signal or the hook says
