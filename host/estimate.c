@@ -21,8 +21,13 @@
 
 #include "metrics.h"
 
-/* The relative standard error below which a pixel's own mean is its relMSE's denominator. */
-#define SN_EST_TRUST 0.25
+/* The relative standard error below which a pixel's own mean is its relMSE's denominator. Between
+ * 0.15 and 0.25 the own mean still moves with v (the samples that raise one raise the other), and
+ * dark pixels near glass looked converged: with 0.25 the estimate was 0.80-0.82x the true relMSE
+ * on showcase at 256 spp (48x36 and 160x120), 0.88-0.91x on SmallptGPU's box, and `--target-error
+ * 0.01` stopped showcase at 1.40x E; with 0.15, 0.92-0.99x, while the evenly lit scenes moved by at
+ * most 0.05 (8 seeds each at 16, 64, 256 spp; docs/validation.md). */
+#define SN_EST_TRUST 0.15
 
 double sn_var_of_mean(double sum, double sq, uint64_t n)
 {

@@ -82,12 +82,14 @@ static void check_scene(const char *path, const char *name, void *user)
                (unsigned long long)k_spp[k], sqrt(t_mse / SEEDS), sqrt(e_mse / SEEDS), r_rmse, t_rel / SEEDS,
                e_rel / SEEDS, r_rel, n_rel / t_rel);
         fflush(stdout);
-        /* RMSE everywhere; relMSE from 64 spp on, and at 16 spp not low (it overestimates there:
-         * dark pixels beside bright ones, whose neighbours' mean is their denominator) */
+        /* RMSE everywhere; relMSE from 64 spp on within [0.85, 1.25] (0.92-1.15 measured; showcase
+         * at 256 spp was 0.78 when means of relative error up to 1/4 were trusted), and at 16 spp
+         * not low (it overestimates there: dark pixels beside bright ones, whose neighbours' mean
+         * is their denominator) */
         CHECK(r_rmse >= 0.8 && r_rmse <= 1.25, "%s: %llu spp: estimated RMSE / true RMSE = %.3f, not in [0.8, 1.25]",
               name, (unsigned long long)k_spp[k], r_rmse);
         if (k_spp[k] >= 64)
-            CHECK(r_rel >= 0.75 && r_rel <= 1.3, "%s: %llu spp: estimated relMSE / true = %.3f, not in [0.75, 1.3]",
+            CHECK(r_rel >= 0.85 && r_rel <= 1.25, "%s: %llu spp: estimated relMSE / true = %.3f, not in [0.85, 1.25]",
                   name, (unsigned long long)k_spp[k], r_rel);
         else
             CHECK(r_rel >= 0.75 && r_rel <= 2.5, "%s: %llu spp: estimated relMSE / true = %.3f, not in [0.75, 2.5]",

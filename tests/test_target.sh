@@ -2,16 +2,17 @@
 # test_target.sh SNELL EXR_PROBE SCENES_DIR — issue 14's render to a target error: `snell render
 # --target-error E` stops when the estimated relMSE is <= E, and then the true relMSE (against a
 # converged reference, less the reference's own estimated relMSE) is within 1.3x of E on an evenly
-# lit box, the glass sphere's caustic and SmallptGPU's glass-sphere box; the stop is deterministic
-# (the checks fall at fixed spp, whatever the launches); with --spp or --seconds, whichever first,
-# and the summary names the limit that stopped it.
+# lit box, the glass sphere's caustic, showcase (dark pixels beside glass: 1.40x E at 0.01 when
+# the estimate trusted means of relative error up to 1/4) and SmallptGPU's glass-sphere box; the
+# stop is deterministic (the checks fall at fixed spp, whatever the launches); with --spp or
+# --seconds, whichever first, and the summary names the limit that stopped it.
 scenes=$(realpath "$3")
 . "$(dirname "$0")/preamble.sh"
 size=(--width 48 --height 36)
 
 echo "| scene | E | spp at the stop | est. relMSE | true relMSE | true / E |"
 echo "|---|---|---|---|---|---|"
-for sc in cornell.json refraction.json bench/smallptgpu-cornell.json; do
+for sc in cornell.json refraction.json showcase.json bench/smallptgpu-cornell.json; do
     name=$(basename "$sc" .json)
     "$snell" render "$scenes/$sc" -q "${size[@]}" --spp 4096 --seed 99 -o "ref-$name.exr"
     ref_rel=$(field "ref-$name.exr" est_relmse)
