@@ -38,26 +38,21 @@ backends=(
     "amdgcn-amd-amdhsa -mcpu=gfx1030 -nogpulib"
 )
 fails=0 passes=0
+# compile BACKEND PROGRAM: one build, counted; __OPENCL_VERSION__ is the device's, defined by each
+# OpenCL implementation, not by clang
+compile() {
+    # shellcheck disable=SC2086
+    if "$clang" -x cl -cl-std=CL1.2 -D__OPENCL_VERSION__=120 -Xclang -finclude-default-header -Wall -Werror \
+        -O1 -target $1 $2 -S "$work/program.cl" -o "$work/out" 2> "$work/err"; then
+        passes=$((passes + 1))
+    else
+        echo "FAIL: $1 with $(echo $2): $(head -c 800 "$work/err")"
+        fails=$((fails + 1))
+    fi
+}
 for b in "${backends[@]}"; do
-    for p in "${programs[@]}"; do
-        # __OPENCL_VERSION__ is the device's, defined by each OpenCL implementation, not by clang
-        # shellcheck disable=SC2086
-        if "$clang" -x cl -cl-std=CL1.2 -D__OPENCL_VERSION__=120 -Xclang -finclude-default-header -Wall -Werror \
-            -O1 -target $b $p -S "$work/program.cl" -o "$work/out" 2> "$work/err"; then
-            passes=$((passes + 1))
-        else
-            echo "FAIL: $b with $(echo $p): $(head -c 800 "$work/err")"
-            fails=$((fails + 1))
-        fi
-    done
+    for p in "${programs[@]}"; do compile "$b" "$p"; done
 done
-# shellcheck disable=SC2086
-if "$clang" -x cl -cl-std=CL1.2 -D__OPENCL_VERSION__=120 -Xclang -finclude-default-header -Wall -Werror -O1 \
-    -target spir64 -emit-llvm -DSN_LANES=16 $all -S "$work/program.cl" -o "$work/out" 2> "$work/err"; then
-    passes=$((passes + 1))
-else
-    echo "FAIL: spir64 at 16 lanes: $(head -c 800 "$work/err")"
-    fails=$((fails + 1))
-fi
+compile "spir64 -emit-llvm" "-DSN_LANES=16 $all"
 echo "$passes passed, $fails failed"
 [ "$fails" -eq 0 ]
