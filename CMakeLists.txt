@@ -51,6 +51,7 @@ set(SNELL_KERNELS
   kernels/capped.cl
   kernels/cylinder.cl
   kernels/frustum.cl
+  kernels/bvh.cl
   kernels/scene.cl
   kernels/diffuse.cl
   kernels/mirror.cl
@@ -72,6 +73,7 @@ add_library(snell_core STATIC
   host/scene.c
   host/feature_set.c
   host/pack.c
+  host/bvh.c
   host/lights.c
   host/cl_device.c
   host/render.c

@@ -4,6 +4,8 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "bvh.h"
+
 const SnFeatureInfo sn_feature_info[SN_FEAT_COUNT] = {
     [SN_FEAT_SPHERE] = {"sphere", "SN_HAS_SPHERE"},
     [SN_FEAT_PLANE] = {"plane", "SN_HAS_PLANE"},
@@ -16,6 +18,7 @@ const SnFeatureInfo sn_feature_info[SN_FEAT_COUNT] = {
     [SN_FEAT_EMISSION] = {"emission", "SN_HAS_EMISSION"},
     [SN_FEAT_BACKGROUND] = {"background", "SN_HAS_BACKGROUND"},
     [SN_FEAT_NEE] = {"nee", "SN_HAS_NEE"},
+    [SN_FEAT_BVH] = {"bvh", "SN_HAS_BVH"},
 };
 
 static const SnFeature object_feature[SN_SCENE_OBJ_TYPES] = {
@@ -52,6 +55,7 @@ void sn_features_of_scene(const SnScene *s, SnFeatures *f)
         if (s->objects[i].type != SN_SCENE_PLANE && (e[0] > 0 || e[1] > 0 || e[2] > 0)) prim_light = 1;
     }
     f->on[SN_FEAT_NEE] = f->on[SN_FEAT_DIFFUSE] && (prim_light || f->on[SN_FEAT_BACKGROUND]);
+    f->on[SN_FEAT_BVH] = f->count[SN_SCENE_SPHERE] + f->count[SN_SCENE_CYLINDER] + f->count[SN_SCENE_FRUSTUM] >= SN_BVH_MIN_PRIMS;
     for (int t = 0; t < SN_SCENE_OBJ_TYPES; ++t)
         if (f->count[t] > SN_FIXED_COUNT_MAX) f->count[t] = -1;
 }

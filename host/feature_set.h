@@ -20,6 +20,7 @@ typedef enum {
     SN_FEAT_EMISSION, /* some material emits */
     SN_FEAT_BACKGROUND, /* the background is not black */
     SN_FEAT_NEE,        /* next-event estimation: lights to sample and diffuse surfaces to light */
+    SN_FEAT_BVH,        /* rays traverse a BVH over the bounded primitives instead of testing each */
     SN_FEAT_COUNT
 } SnFeature;
 

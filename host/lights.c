@@ -72,17 +72,15 @@ static double bounding_sphere(const SnSceneObject *o, double c[3])
  * inside or on a sphere to a point inside it stays inside it (a ball is convex), so such a sphere
  * cannot hide the light from a point inside or on it: the shadow search leaves it out there
  * (SmallptGPU's box is inside its six radius-1e4 wall spheres, as is its light). */
-static sn_uint spheres_around(const SnScene *s, const SnSceneObject *o)
+static sn_uint spheres_around(const SnSceneObject *const first32[32], int n32, const SnSceneObject *o)
 {
     double c[3], r = bounding_sphere(o, c);
     sn_uint mask = 0;
-    for (int i = 0, j = 0; i < s->n_objects && j < 32; ++i) {
-        const SnSceneObject *w = &s->objects[i];
-        if (w->type != SN_SCENE_SPHERE) continue;
+    for (int j = 0; j < n32; ++j) {
+        const SnSceneObject *w = first32[j];
         double d2 = 0;
         for (int k = 0; k < 3; ++k) d2 += (c[k] - w->a[k]) * (c[k] - w->a[k]);
         if (w != o && sqrt(d2) + r < w->r0 * (1 - 1e-6)) mask |= (sn_uint)1 << j;
-        ++j;
     }
     return mask;
 }
@@ -117,6 +115,11 @@ int sn_lights_build(const SnScene *s, SnLightSet *ls)
         sn_lights_free(ls);
         return -1;
     }
+    /* the first 32 spheres, once: a light's mask is then 32 tests, not a scan of the objects */
+    const SnSceneObject *first32[32];
+    int n32 = 0;
+    for (int i = 0; i < s->n_objects && n32 < 32; ++i)
+        if (s->objects[i].type == SN_SCENE_SPHERE) first32[n32++] = &s->objects[i];
     double total = 0;
     int k = 0;
     for (int i = 0; i < s->n_objects; ++i) {
@@ -139,7 +142,7 @@ int sn_lights_build(const SnScene *s, SnLightSet *ls)
         ls->lights[k].area = (float)area;
         ls->lights[k].p_from = (float)(cap_from / area);
         ls->lights[k].p_to = (float)(cap_to / area);
-        ls->lights[k].inside = spheres_around(s, o);
+        ls->lights[k].inside = spheres_around(first32, n32, o);
         ls->prim_light[prim] = (sn_uint)k;
         ++k;
     }

@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "bvh.h"
 #include "feature_set.h"
 #include "pack.h"
 #include "render.h"
@@ -103,6 +104,10 @@ int sn_probe_run_opts(SnCl *cl, const SnScene *s, int use_double, const char *ex
 {
     SnFeatures f;
     sn_features_of_scene(s, &f);
+    /* SN_TEST_ACCEL=bvh|flat: the tests' way to run every probe through either form */
+    const char *accel = getenv("SN_TEST_ACCEL");
+    if (accel && strcmp(accel, "bvh") == 0) f.on[SN_FEAT_BVH] = 1;
+    if (accel && strcmp(accel, "flat") == 0) f.on[SN_FEAT_BVH] = 0;
     char options[1024];
     /* the renderer's lane count for this device: rays run in packets as paths do */
     int lanes = sn_render_lanes(&f, cl->is_cpu, use_double);
@@ -120,6 +125,14 @@ int sn_probe_run_opts(SnCl *cl, const SnScene *s, int use_double, const char *ex
         free(rr);
         return -1;
     }
+    SnBvh bvh;
+    memset(&bvh, 0, sizeof bvh);
+    if (f.on[SN_FEAT_BVH] && sn_bvh_build(&p, &bvh, err, errlen)) {
+        sn_pack_free(&p);
+        free(rr);
+        return -1;
+    }
+    static const sn_uint placeholder[8];
     cl_uint nn = (cl_uint)n;
     Arg args[SN_PROBE_ARGS] = {
         [SN_PROBE_ARG_RAYS] = {rr, (n ? n : 1) * SN_PROBE_IN * rs, 1},
@@ -129,9 +142,14 @@ int sn_probe_run_opts(SnCl *cl, const SnScene *s, int use_double, const char *ex
         [SN_PROBE_ARG_N_PLANE] = {&p.n_plane, sizeof(cl_uint), 0},
         [SN_PROBE_ARG_N_CYLINDER] = {&p.n_cylinder, sizeof(cl_uint), 0},
         [SN_PROBE_ARG_N_FRUSTUM] = {&p.n_frustum, sizeof(cl_uint), 0},
+        [SN_PROBE_ARG_BVH_NODES] = {bvh.nodes ? (const void *)bvh.nodes : placeholder,
+                                    bvh.nodes ? bvh.n_nodes * sizeof(SnBvhNode) : sizeof placeholder, 1},
+        [SN_PROBE_ARG_BVH_REFS] = {bvh.refs ? (const void *)bvh.refs : placeholder,
+                                   bvh.refs ? bvh.n_refs * sizeof(sn_uint) : sizeof placeholder, 1},
         [SN_PROBE_ARG_N] = {&nn, sizeof nn, 0},
     };
     int rc = run(cl, options, "sn_probe", args, SN_PROBE_ARGS, n, lanes, use_double, n * SN_PROBE_OUT, out, err, errlen);
+    sn_bvh_free(&bvh);
     sn_pack_free(&p);
     free(rr);
     return rc;

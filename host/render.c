@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "bvh.h"
 #include "estimate.h"
 #include "util.h"
 
@@ -52,6 +53,7 @@ enum {
     ARG_SEED, ARG_SAMPLE_BEGIN, ARG_SAMPLE_COUNT, ARG_MAX_DEPTH, ARG_BACKGROUND,
     ARG_STATS, ARG_LIGHTS, ARG_N_LIGHTS, ARG_BG_PROB, ARG_PRIM_LIGHT, ARG_PIXELS_PER_LANE,
     ARG_N_MATERIALS, ARG_PIXEL_LIST, ARG_N_LISTED, ARG_PIXEL_BEGIN, ARG_PIXEL_COUNT,
+    ARG_BVH_NODES, ARG_BVH_REFS,
     ARG_COUNT
 };
 
@@ -140,6 +142,23 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
             sn_lights_free(&ls);
         }
     }
+    if (!bad) { /* the BVH (else unread, the smallest buffers) */
+        SnBvh bvh;
+        memset(&bvh, 0, sizeof bvh);
+        if (f->on[SN_FEAT_BVH] && sn_bvh_build(&p, &bvh, err, errlen)) bad = 1;
+        if (!bad) {
+            r->bvh_nodes_n = bvh.n_nodes;
+            r->bvh_depth = bvh.depth;
+            r->bvh_leaves = bvh.leaves;
+            r->bvh_sah = bvh.sah_cost;
+            r->bvh_build_seconds = bvh.build_seconds;
+            bad = !(r->bvh_nodes = make_buffer(r, CL_MEM_READ_ONLY, bvh.n_nodes * sizeof(SnBvhNode), bvh.nodes, "BVH node",
+                                               err, errlen))
+                  || !(r->bvh_refs = make_buffer(r, CL_MEM_READ_ONLY, bvh.n_nodes ? bvh.n_refs * sizeof(sn_uint) : 0,
+                                                 bvh.refs, "BVH reference", err, errlen));
+        }
+        sn_bvh_free(&bvh);
+    }
     if (!bad) { /* per-pixel counts: written before each launch (else unread, the smallest buffers) */
         size_t count_bytes = f->per_pixel_counts ? npix * sizeof(cl_uint) : 0;
         bad = !(r->pixel_list = make_buffer(r, CL_MEM_READ_ONLY, count_bytes, NULL, "pixel list", err, errlen))
@@ -194,6 +213,8 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     rc |= clSetKernelArg(r->kernel, ARG_N_LISTED, sizeof(cl_uint), &none);
     rc |= clSetKernelArg(r->kernel, ARG_PIXEL_BEGIN, sizeof(cl_mem), &r->pixel_begin);
     rc |= clSetKernelArg(r->kernel, ARG_PIXEL_COUNT, sizeof(cl_mem), &r->pixel_count);
+    rc |= clSetKernelArg(r->kernel, ARG_BVH_NODES, sizeof(cl_mem), &r->bvh_nodes);
+    rc |= clSetKernelArg(r->kernel, ARG_BVH_REFS, sizeof(cl_mem), &r->bvh_refs);
     cl_uint n_args = 0; /* the enum above against the kernel's own list */
     if (clGetKernelInfo(r->kernel, CL_KERNEL_NUM_ARGS, sizeof n_args, &n_args, NULL) != CL_SUCCESS || n_args != ARG_COUNT)
         rc |= CL_INVALID_KERNEL_ARGS;
@@ -615,6 +636,17 @@ int sn_renderer_rays(SnRenderer *r, uint64_t *segments, uint64_t *shadow, char *
     return 0;
 }
 
+int sn_renderer_traversal(SnRenderer *r, uint64_t *nodes, uint64_t *node_lanes, uint64_t *prims, char *err,
+                          size_t errlen)
+{
+    cl_uint stats[SN_STAT_COUNT];
+    if (read_stats(r, stats, err, errlen)) return -1;
+    *nodes = stat64(stats, SN_STAT_NODES);
+    *node_lanes = stat64(stats, SN_STAT_NODE_LANES);
+    *prims = stat64(stats, SN_STAT_PRIM_TESTS);
+    return 0;
+}
+
 int sn_renderer_lane_slots(SnRenderer *r, uint64_t *slots, char *err, size_t errlen)
 {
     cl_uint stats[SN_STAT_COUNT];
@@ -626,7 +658,8 @@ int sn_renderer_lane_slots(SnRenderer *r, uint64_t *slots, char *err, size_t err
 void sn_renderer_free(SnRenderer *r)
 {
     cl_mem *bufs[] = {&r->accum, &r->geom, &r->prim_mat, &r->materials, &r->camera, &r->stats,
-                      &r->lights, &r->prim_light, &r->pixel_list, &r->pixel_begin, &r->pixel_count};
+                      &r->lights, &r->prim_light, &r->pixel_list, &r->pixel_begin, &r->pixel_count,
+                      &r->bvh_nodes, &r->bvh_refs};
     free(r->pixel_spp);
     free(r->staging);
     free(r->readback_raw);

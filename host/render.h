@@ -20,6 +20,10 @@ typedef struct {
     cl_kernel kernel;
     cl_mem accum, geom, prim_mat, materials, camera, stats;
     cl_mem lights, prim_light; /* next-event estimation (NULL without it) */
+    cl_mem bvh_nodes, bvh_refs; /* the BVH (16-byte placeholders without it) */
+    size_t bvh_nodes_n, bvh_leaves; /* 0 without a BVH */
+    int bvh_depth;
+    double bvh_sah, bvh_build_seconds;
     int n_lights;
     float bg_prob;
     int width, height;
@@ -102,6 +106,10 @@ int sn_renderer_nonfinite(SnRenderer *r, uint64_t *count, char *err, size_t errl
 /* Rays the kernel traced so far: path segments (camera rays and rays leaving scattering events)
  * and shadow rays of next-event estimation. */
 int sn_renderer_rays(SnRenderer *r, uint64_t *segments, uint64_t *shadow, char *err, size_t errlen);
+/* BVH traversal so far: node visits by packets, visits x the lanes wanting them, leaf primitive
+ * solves (all 0 without a BVH). */
+int sn_renderer_traversal(SnRenderer *r, uint64_t *nodes, uint64_t *node_lanes, uint64_t *prims, char *err,
+                          size_t errlen);
 /* Lane slots of the bounce loop so far (steps times lanes): segments / slots is the share of lanes
  * that did useful work. */
 int sn_renderer_lane_slots(SnRenderer *r, uint64_t *slots, char *err, size_t errlen);

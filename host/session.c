@@ -10,6 +10,7 @@
 #include <sys/resource.h>
 
 #include "adaptive.h"
+#include "bvh.h"
 #include "estimate.h"
 #include "progress.h"
 #include "util.h"
@@ -30,7 +31,7 @@ enum {
 enum {
     OPT_OUTPUT, OPT_PNG, OPT_EXPOSURE, OPT_SPP, OPT_SECONDS, OPT_WIDTH, OPT_HEIGHT, OPT_SEED, OPT_MAX_DEPTH,
     OPT_DEVICE, OPT_SNAPSHOT_EVERY, OPT_PRECISION, OPT_NO_SPECIALIZE, OPT_STATS, OPT_SAMPLES_PER_LAUNCH,
-    OPT_KERNELS, OPT_INTEGRATOR, OPT_SAMPLE_OFFSET, OPT_LANES, OPT_TARGET_ERROR, OPT_ADAPTIVE, OPT_QUIET, OPT_HELP,
+    OPT_KERNELS, OPT_INTEGRATOR, OPT_SAMPLE_OFFSET, OPT_LANES, OPT_TARGET_ERROR, OPT_ADAPTIVE, OPT_ACCEL, OPT_QUIET, OPT_HELP,
     OPT_COUNT
 };
 
@@ -65,6 +66,7 @@ static const struct {
     [OPT_LANES] = {"lanes", required_argument, 0, RENDERS, 1, 16, 1},
     [OPT_TARGET_ERROR] = {"target-error", required_argument, 0, R | I, 1e-12, 1e6, 0},
     [OPT_ADAPTIVE] = {"adaptive", no_argument, 0, R | C | I, 0, 0, 0},
+    [OPT_ACCEL] = {"accel", required_argument, 0, RENDERS, 0, 0, 0},
     [OPT_QUIET] = {"quiet", no_argument, 'q', RENDERS | M, 0, 0, 0},
     [OPT_HELP] = {"help", no_argument, 'h', RENDERS | M | P, 0, 0, 0},
 };
@@ -81,7 +83,8 @@ static int option_choice(const char *command, const char *name, const char *valu
 /* Applies table option `id` with its value (NULL for flags): 0, or -1 after a usage message. */
 static int apply_option(const char *command, int id, const char *value, SnRenderArgs *a)
 {
-    static const char *const precisions[2] = {"float", "double"}, *const integrators[2] = {"path", "nee"};
+    static const char *const precisions[2] = {"float", "double"}, *const integrators[2] = {"path", "nee"},
+                             *const accels[2] = {"flat", "bvh"};
     const char *name = k_options[id].name;
     double v = 0;
     if (k_options[id].hi > k_options[id].lo &&
@@ -120,6 +123,11 @@ static int apply_option(const char *command, int id, const char *value, SnRender
     case OPT_PRECISION:
         if ((k = option_choice(command, name, value, precisions)) < 0) return -1;
         a->use_double = k;
+        break;
+    case OPT_ACCEL:
+        if (strcmp(value, "auto") == 0) a->accel = SN_ACCEL_AUTO;
+        else if ((k = option_choice(command, name, value, accels)) < 0) return -1;
+        else a->accel = k == 0 ? SN_ACCEL_FLAT : SN_ACCEL_BVH;
         break;
     case OPT_INTEGRATOR:
         if ((k = option_choice(command, name, value, integrators)) < 0) return -1;
@@ -238,6 +246,8 @@ void sn_render_usage(FILE *f)
             "      --integrator I        path (BSDF sampling only) or nee (next-event estimation with MIS;\n"
             "                            the default wherever the scene has a light to sample)\n"
             "      --no-specialize       build the all-features kernel instead of the scene's own\n"
+            "      --accel auto|bvh|flat a BVH over the spheres, cylinders and frustums, or every ray testing\n"
+            "                            every primitive (auto: a BVH from %d bounded primitives; the same bits)\n"
             "      --lanes N             paths a work-item traces at once in SIMD lanes: 1, 4, 8 or 16\n"
             "                            (default 16 on a CPU device, 8 there with double, 1 on a GPU);\n"
             "                            the image is the same for every N\n"
@@ -261,7 +271,7 @@ void sn_render_usage(FILE *f)
             "fails makes every rank exit non-zero, and no image is written (docs/clusters.md).\n"
             "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130/143/129 stopped by\n"
             "SIGINT/SIGTERM/SIGHUP\n",
-            SN_TARGET_MIN_SPP, SN_ADAPTIVE_START_SPP, SN_MAX_IMAGE_SIDE, SN_MAX_DEPTH);
+            SN_TARGET_MIN_SPP, SN_ADAPTIVE_START_SPP, SN_MAX_IMAGE_SIDE, SN_MAX_DEPTH, SN_BVH_MIN_PRIMS);
 }
 
 /* ---- the settings in effect ------------------------------------------------------------- */
@@ -282,6 +292,7 @@ int sn_settings_load(const SnRenderArgs *a, SnSettings *set, char *err, size_t e
     else
         sn_features_of_scene(s, f);
     if (a->integrator == SN_INTEGRATOR_PATH) f->on[SN_FEAT_NEE] = 0;
+    if (a->accel != SN_ACCEL_AUTO) f->on[SN_FEAT_BVH] = a->accel == SN_ACCEL_BVH;
     f->lanes = a->lanes;
     f->per_pixel_counts = a->adaptive;
     set->use_double = a->use_double;

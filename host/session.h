@@ -30,6 +30,7 @@ enum {
 };
 
 enum { SN_INTEGRATOR_AUTO, SN_INTEGRATOR_PATH, SN_INTEGRATOR_NEE };
+enum { SN_ACCEL_AUTO, SN_ACCEL_FLAT, SN_ACCEL_BVH }; /* --accel */
 enum { SN_STATS_OFF, SN_STATS_TEXT, SN_STATS_JSON }; /* --stats, --stats=json */
 
 typedef struct {
@@ -47,6 +48,7 @@ typedef struct {
     int integrator;              /* SN_INTEGRATOR_* */
     uint64_t sample_offset;      /* --sample-offset: the first sample index (default 0) */
     int lanes;                   /* --lanes: SN_LANES (0: by device) */
+    int accel;                   /* --accel: SN_ACCEL_* */
     double target_error;         /* --target-error: stop at this estimated relMSE (0: none) */
     int adaptive;                /* --adaptive: per-pixel sample counts by estimated error */
     int help;                    /* -h, --help was given: print the command's help, nothing else */

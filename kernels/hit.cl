@@ -33,6 +33,18 @@ inline lmask nearest_update(Nearest *best, lreal t, uint kind, uint index)
     return m;
 }
 
+/* As nearest_update, but a tie goes to the smaller (kind, index), whatever the order of the tests
+ * (a BVH packet's order depends on its other lanes: kernels/bvh.cl). kind and index may differ per lane. */
+inline lmask nearest_update_ordered(Nearest *best, lreal t, luint kind, luint index)
+{
+    luint key = (kind << SN_BVH_REF_SHIFT) | index, best_key = (best->kind << SN_BVH_REF_SHIFT) | best->index;
+    lmask m = (t > R(0.0)) & ((t < best->t) | ((t == best->t) & I2M(key < best_key)));
+    best->t = LSEL(best->t, t, m);
+    best->kind = USEL(best->kind, kind, m);
+    best->index = USEL(best->index, index, m);
+    return m;
+}
+
 /* The index of each lane's hit where it is of type `kind`, else 0 (a valid index to load). */
 inline luint nearest_index_of(Nearest h, uint kind) { return ISEL(0u, h.index, h.kind == kind); }
 

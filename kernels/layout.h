@@ -126,6 +126,25 @@ typedef struct {
 #define SN_LIGHT_INSIDE 7u
 #define SN_NO_LIGHT 0xffffffffu
 
+/* The bounding volume hierarchy over the bounded primitives (spheres, cylinders, frustums; planes
+ * stay a flat list beside it), built on the host (host/bvh.c) and flattened depth-first: a node's
+ * first child is the next node, its second child node `link`. A leaf lists `count` primitive
+ * references from `link` on, each SN_BVH_REF(kind, index). Bounds are floats in either precision,
+ * padded and rounded outward, so a box never culls a primitive the exact solve would hit. */
+typedef struct {
+    sn_float lo[3];
+    sn_uint link;       /* interior: the second child's node; leaf: its first reference */
+    sn_float hi[3];
+    sn_uint count_axis; /* leaf: count << 2 (count >= 1); interior: its split axis (0..2) */
+} SnBvhNode;            /* 32 bytes */
+#define SN_BVH_REF_SHIFT 28u
+#define SN_BVH_REF(kind, index) (((kind) << SN_BVH_REF_SHIFT) | (index))
+#define SN_BVH_REF_INDEX_MASK ((1u << SN_BVH_REF_SHIFT) - 1u)
+/* A traversal's stack holds at most one entry a level: the builder keeps every leaf within this
+ * depth (host/bvh.c), so the stack never overflows. */
+#define SN_BVH_STACK 64
+#define SN_BVH_MAX_DEPTH (SN_BVH_STACK - 1)
+
 /* Counters the kernel increments (atomically) in the stats buffer. */
 #define SN_STAT_NONFINITE 0 /* samples whose radiance was NaN or Inf (dropped, and reported) */
 #define SN_STAT_SEGMENTS 2    /* path segments traced (rays from the camera or a scattering event):
@@ -133,7 +152,10 @@ typedef struct {
 #define SN_STAT_SHADOW_RAYS 4 /* shadow rays of next-event estimation (64 bits, likewise) */
 #define SN_STAT_LANE_SLOTS 6  /* lane slots of bounce steps: steps x lanes; segments over slots is the
                                  share of lanes that did useful work (64 bits, likewise) */
-#define SN_STAT_COUNT 8
+#define SN_STAT_NODES 8       /* BVH nodes visited by packets (64 bits, likewise) */
+#define SN_STAT_NODE_LANES 10 /* the same, times the lanes active at each visit (64 bits, likewise) */
+#define SN_STAT_PRIM_TESTS 12 /* primitive solves in BVH leaves (64 bits, likewise) */
+#define SN_STAT_COUNT 14
 
 /* The test probes (kernels/probe.cl, built with -DSN_PROBE; host/probe.c). sn_probe reads
  * SN_PROBE_IN reals a ray and writes SN_PROBE_OUT reals a ray (-1 where there is no hit). */
@@ -167,6 +189,8 @@ enum {
     SN_PROBE_ARG_N_PLANE,
     SN_PROBE_ARG_N_CYLINDER,
     SN_PROBE_ARG_N_FRUSTUM,
+    SN_PROBE_ARG_BVH_NODES, /* a BVH when the program is built with one (a placeholder else) */
+    SN_PROBE_ARG_BVH_REFS,
     SN_PROBE_ARG_N,
     SN_PROBE_ARG_OUT,
     SN_PROBE_ARGS
@@ -193,7 +217,9 @@ SN_LAYOUT_CHECK(SN_FRUSTUM_BOUND + 1 == SN_FRUSTUM_STRIDE)
 SN_LAYOUT_CHECK(SN_CAM_TY < SN_CAM_SIZE)
 SN_LAYOUT_CHECK(SN_ACC_SQ_COMP + 3 <= SN_ACC_STRIDE)
 SN_LAYOUT_CHECK(SN_ACC_SUM + 3 == SN_ACC_SEGMENTS && SN_ACC_SEGMENTS < SN_ACC_COMP)
-SN_LAYOUT_CHECK(SN_STAT_LANE_SLOTS + 2 == SN_STAT_COUNT)
+SN_LAYOUT_CHECK(SN_STAT_PRIM_TESTS + 2 == SN_STAT_COUNT)
+SN_LAYOUT_CHECK(sizeof(SnBvhNode) == 32)
+SN_LAYOUT_CHECK(SN_OFFSETOF(SnBvhNode, hi) == 16)
 SN_LAYOUT_CHECK(sizeof(SnMaterial) == 4 * SN_MAT_WORDS)
 SN_LAYOUT_CHECK(SN_OFFSETOF(SnMaterial, color) == 4 * SN_MAT_COLOR)
 SN_LAYOUT_CHECK(SN_OFFSETOF(SnMaterial, emission) == 4 * SN_MAT_EMISSION)

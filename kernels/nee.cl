@@ -209,6 +209,22 @@ inline lreal light_pdf(Lights lt, Scene sc, luint li, vec3 p, vec3 q, vec3 nq)
 inline luint light_pick(Lights lt, lreal x)
 {
     luint li = 0u;
+#if !defined(SN_N_LIGHT_MAX) || SN_N_LIGHT_MAX > SN_TABLE_BLEND_MAX
+    if (lt.n > SN_TABLE_BLEND_MAX) {
+        /* many lights: each lane's count by binary search over the nondecreasing cdf (the same
+         * count as the loop below), ceil(log2 n) steps of one gather each */
+        luint lo = 0u, hi = lt.n - 1u; /* the count lies in [lo, hi] */
+        __global const float *cdf = (__global const float *)lt.lights + SN_LIGHT_CDF;
+        for (uint span = lt.n - 1u; span > 0u; span >>= 1) {
+            luint mid = (lo + hi) >> 1;
+            lint live = lo < hi;
+            lint up = live & M2I(x >= gather_float(cdf, mid * SN_LIGHT_WORDS));
+            lo = ISEL(lo, mid + 1u, up);
+            hi = ISEL(hi, mid, live & !up);
+        }
+        return lo;
+    }
+#endif
 #ifdef SN_N_LIGHT_MAX
     for (uint k = 0; k + 1 < SN_N_LIGHT_MAX; ++k)
         if (k + 1 < lt.n) li += LCOUNT(x >= (real)lt.lights[k].cdf);
@@ -217,6 +233,44 @@ inline luint light_pick(Lights lt, lreal x)
 #endif
     return li;
 }
+
+#ifdef SN_HAS_BVH
+/* A shadow ray's search through the hierarchy, with the nearest hit that nee_sample judges the
+ * same in every lane of `want` as scene_nearest_shadow's: each lane's light (target_kind, target)
+ * is solved first, then the planes and the hierarchy look only for something that beats it (a
+ * lane leaves as soon as something does, or at once where its light is missed or nearer than
+ * `reach`); a background sample (target_kind SN_PRIM_NONE) for anything at all. */
+inline Nearest shadow_nearest_bvh(Scene sc, vec3 o, vec3 d, luint inside, lmask want, luint target_kind, luint target,
+                                  lreal reach)
+{
+    Nearest h = nearest_none();
+    lreal t = R(-1.0);
+#ifdef SN_HAS_SPHERE
+    lmask sph = want & I2M(target_kind == SN_PRIM_SPHERE);
+    if (LANY(sph)) {
+        lreal r;
+        vec3 c = sphere_at(sc, ISEL(0u, target, M2I(sph)), &r);
+        t = LSEL(t, sphere_solve(o, d, c, r, 0), sph);
+    }
+#endif
+#if defined(SN_HAS_CYLINDER) || defined(SN_HAS_FRUSTUM)
+    lmask cap = want & I2M((target_kind == SN_PRIM_CYLINDER) | (target_kind == SN_PRIM_FRUSTUM));
+    if (LANY(cap)) t = LSEL(t, capped_solve(capped_at(sc, target_kind, target, cap), o, d, 0), cap);
+#endif
+    lint to_light = target_kind != SN_PRIM_NONE;
+    nearest_update_ordered(&h, LSEL(R(-1.0), t, I2M(to_light)), target_kind, target);
+    want = want & I2M(!to_light | ((h.kind == target_kind) & (h.index == target))) & (I2M(!to_light) | (h.t >= reach));
+#ifdef SN_HAS_PLANE
+    if (LANY(want)) {
+        plane_nearest(sc.geom + scene_base(sc, SN_PRIM_PLANE), sc.n_plane, o, d, &h, true);
+        want = want & I2M((h.kind == target_kind) & (h.index == USEL(0u, target, to_light)));
+    }
+#endif
+    bvh_nearest(sc.bvh, o, d, want, &h, false, true, inside, sc.count);
+    (void)inside;
+    return h;
+}
+#endif
 
 /* The MIS-weighted light contribution at a diffuse vertex s (normal nf on the incident side) in
  * the lanes of `want`, to be multiplied by the throughput and the albedo: Le * (cos/pi) * w / pdf;
@@ -294,8 +348,13 @@ inline vec3 nee_sample(Scene sc, Lights lt, Surf s, vec3 nf, vec3 background, Ra
      * must be that hit itself, not a nearer point of its own primitive (SN_LIGHT_REACH_TOL).
      * Spheres around the light leave the search where the ray starts inside them (sphere.cl):
      * SmallptGPU's six wall spheres, ~12% of its kernel time. */
-    Nearest h = scene_nearest_shadow(sc, spawn_origin(s, wl), wl, inside, ok);
+    vec3 so = spawn_origin(s, wl);
     lint to_light = target_kind != SN_PRIM_NONE;
+#ifdef SN_HAS_BVH
+    Nearest h = shadow_nearest_bvh(sc, so, wl, inside, ok, target_kind, target, reach);
+#else
+    Nearest h = scene_nearest_shadow(sc, so, wl, inside, ok);
+#endif
     lint seen = (to_light & (h.kind == target_kind) & (h.index == target) & M2I(h.t >= reach))
                 | (!to_light & (h.kind == SN_PRIM_NONE));
     ok = ok & I2M(seen);

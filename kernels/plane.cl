@@ -3,13 +3,22 @@
  * Record: layout.h SN_PLANE_*. */
 #ifdef SN_HAS_PLANE
 
-inline void plane_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best)
+/* ordered (a constant): ties by (kind, index) whatever was tested before (bvh.cl) */
+inline void plane_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best, bool ordered)
 {
     for (uint i = 0; i < n; ++i) {
         vec3 pn = vload_u(g + SN_PLANE_STRIDE * i + SN_PLANE_NORMAL);
         lreal dn = vdot(pn, d);
         lreal t = (g[SN_PLANE_STRIDE * i + SN_PLANE_OFFSET] - vdot(pn, o)) / dn;
-        nearest_update(best, LSEL(R(-1.0), t, dn != R(0.0)), SN_PRIM_PLANE, i);
+        t = LSEL(R(-1.0), t, dn != R(0.0));
+#ifdef SN_HAS_BVH
+        if (ordered) {
+            nearest_update_ordered(best, t, SN_PRIM_PLANE, i);
+            continue;
+        }
+#endif
+        (void)ordered;
+        nearest_update(best, t, SN_PRIM_PLANE, i);
     }
 }
 

@@ -10,21 +10,27 @@
 
 __kernel void sn_probe(__global const real *rays, __global const real *geom, __global const uint *prim_mat,
                        const uint n_sphere, const uint n_plane, const uint n_cylinder, const uint n_frustum,
-                       const uint n, __global real *out)
+                       __global const SnBvhNode *bvh_nodes, __global const uint *bvh_refs, const uint n,
+                       __global real *out)
 {
     luint i = (luint)(get_global_id(0) * SN_LANES) + LANE_ID;
     lint valid = i < n;
     if (!LANY(valid)) return;
     i = ISEL(0u, i, valid);
-    Scene sc = scene_make(geom, prim_mat, 0, 0u, n_sphere, n_plane, n_cylinder, n_frustum);
+#ifdef SN_HAS_BVH
+    BvhCount count = {0u, 0u, (luint)0u};
+    Scene sc = scene_make(geom, prim_mat, 0, 0u, n_sphere, n_plane, n_cylinder, n_frustum, bvh_nodes, bvh_refs, &count);
+#else
+    Scene sc = scene_make(geom, prim_mat, 0, 0u, n_sphere, n_plane, n_cylinder, n_frustum, bvh_nodes, bvh_refs, 0);
+#endif
     luint r = i * SN_PROBE_IN, o = i * SN_PROBE_OUT;
     vec3 org = vgather(rays, r + SN_PROBE_IN_ORIGIN), d = vgather(rays, r + SN_PROBE_IN_DIR);
     vec3 w = vgather(rays, r + SN_PROBE_IN_W);
-    Nearest h = scene_nearest(sc, org, d);
+    Nearest h = scene_nearest(sc, org, d, I2M(valid));
     lmask hit = I2M(h.kind != SN_PRIM_NONE);
     Surf s = scene_surface(sc, h, org, d);
     vec3 wo = vsel(vneg(w), w, vdot(w, s.n) >= R(0.0));
-    Nearest h2 = scene_nearest(sc, spawn_origin(s, wo), wo);
+    Nearest h2 = scene_nearest(sc, spawn_origin(s, wo), wo, I2M(valid) & hit);
     lmask hit2 = hit & I2M(h2.kind != SN_PRIM_NONE);
     lreal f[SN_PROBE_OUT];
     f[SN_PROBE_T] = h.t;

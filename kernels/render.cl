@@ -61,7 +61,7 @@ inline lmask path_step(Path *p, lmask alive, Scene sc, Lights lights, RngKey key
     (void)shadow_rays;
 #endif
     vec3 o = p->o, d = p->d;
-    Nearest h = scene_nearest(sc, o, d);
+    Nearest h = scene_nearest(sc, o, d, alive);
     lmask miss = alive & I2M(h.kind == SN_PRIM_NONE);
 #ifdef SN_HAS_BACKGROUND
     if (LANY(miss)) {
@@ -190,7 +190,8 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
                         __global uint *stats, __global const SnLight *light_list, const uint n_lights,
                         const float bg_prob, __global const uint *prim_light, const uint pixels_per_lane,
                         const uint n_materials, __global const uint *pixel_list, const uint n_listed,
-                        __global const uint *pixel_begin, __global const uint *pixel_count)
+                        __global const uint *pixel_begin, __global const uint *pixel_count,
+                        __global const SnBvhNode *bvh_nodes, __global const uint *bvh_refs)
 {
     /* A lane's items: its pixels, or with per-pixel counts (adaptive sampling) the entries of the
      * host's list, each a pixel, its first sample index and its count this launch, in the host's
@@ -223,7 +224,15 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
 #endif
     luint px, py;
     pixel_xy(pix, width, &px, &py);
-    Scene sc = scene_make(geom, prim_mat, mats, n_materials, n_sphere, n_plane, n_cylinder, n_frustum);
+#ifdef SN_HAS_BVH
+    BvhCount bvh_count = {0u, 0u, (luint)0u};
+#define SN_BVH_COUNT &bvh_count
+#else
+#define SN_BVH_COUNT 0
+#endif
+    Scene sc = scene_make(geom, prim_mat, mats, n_materials, n_sphere, n_plane, n_cylinder, n_frustum, bvh_nodes,
+                          bvh_refs, SN_BVH_COUNT);
+#undef SN_BVH_COUNT
 #ifdef SN_HAS_NEE
     Lights lights = {light_list, prim_light, n_lights, (real)bg_prob};
 #else
@@ -330,4 +339,9 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
     stat_add64(stats + SN_STAT_SEGMENTS, lsum_u(segments));
     stat_add64(stats + SN_STAT_SHADOW_RAYS, lsum_u(shadow_rays));
     stat_add64(stats + SN_STAT_LANE_SLOTS, steps * SN_LANES);
+#ifdef SN_HAS_BVH
+    stat_add64(stats + SN_STAT_NODES, bvh_count.nodes);
+    stat_add64(stats + SN_STAT_NODE_LANES, lsum_u(bvh_count.lanes));
+    stat_add64(stats + SN_STAT_PRIM_TESTS, bvh_count.prims);
+#endif
 }

@@ -6,13 +6,27 @@ typedef struct {
     __global const uint *prim_mat; /* material index per primitive, same order */
     __global const SnMaterial *mats;
     uint n_sphere, n_plane, n_cylinder, n_frustum, n_material;
+#ifdef SN_HAS_BVH
+    Bvh bvh;         /* over the spheres, cylinders and frustums; the planes stay a flat list */
+    BvhCount *count; /* the work-item's traversal counts */
+#endif
 } Scene;
+
+inline uint scene_base(Scene sc, uint kind)
+{
+    uint b = 0;
+    if (kind > SN_PRIM_SPHERE) b += sc.n_sphere * SN_SPHERE_STRIDE;
+    if (kind > SN_PRIM_PLANE) b += sc.n_plane * SN_PLANE_STRIDE;
+    if (kind > SN_PRIM_CYLINDER) b += sc.n_cylinder * SN_CYLINDER_STRIDE;
+    return b;
+}
 
 /* The scene with the counts the program was built with (-DSN_N_SPHERE=9, ... from
  * host/feature_set.c for small counts): constants, so the loops over primitives unroll. The host
  * passes the same counts as arguments; the all-features program uses those. */
 inline Scene scene_make(__global const real *geom, __global const uint *prim_mat, __global const SnMaterial *mats,
-                        uint n_material, uint n_sphere, uint n_plane, uint n_cylinder, uint n_frustum)
+                        uint n_material, uint n_sphere, uint n_plane, uint n_cylinder, uint n_frustum,
+                        __global const SnBvhNode *nodes, __global const uint *refs, void *count)
 {
 #ifdef SN_N_SPHERE
     n_sphere = SN_N_SPHERE;
@@ -26,17 +40,26 @@ inline Scene scene_make(__global const real *geom, __global const uint *prim_mat
 #ifdef SN_N_FRUSTUM
     n_frustum = SN_N_FRUSTUM;
 #endif
-    Scene sc = {geom, prim_mat, mats, n_sphere, n_plane, n_cylinder, n_frustum, n_material};
+    Scene sc;
+    sc.geom = geom;
+    sc.prim_mat = prim_mat;
+    sc.mats = mats;
+    sc.n_sphere = n_sphere;
+    sc.n_plane = n_plane;
+    sc.n_cylinder = n_cylinder;
+    sc.n_frustum = n_frustum;
+    sc.n_material = n_material;
+#ifdef SN_HAS_BVH
+    sc.bvh.nodes = nodes;
+    sc.bvh.refs = refs;
+    sc.bvh.spheres = geom;
+    sc.bvh.cylinders = geom + scene_base(sc, SN_PRIM_CYLINDER);
+    sc.bvh.frustums = geom + scene_base(sc, SN_PRIM_FRUSTUM);
+    sc.count = (BvhCount *)count;
+#else
+    (void)nodes; (void)refs; (void)count;
+#endif
     return sc;
-}
-
-inline uint scene_base(Scene sc, uint kind)
-{
-    uint b = 0;
-    if (kind > SN_PRIM_SPHERE) b += sc.n_sphere * SN_SPHERE_STRIDE;
-    if (kind > SN_PRIM_PLANE) b += sc.n_plane * SN_PLANE_STRIDE;
-    if (kind > SN_PRIM_CYLINDER) b += sc.n_cylinder * SN_CYLINDER_STRIDE;
-    return b;
 }
 
 /* Each lane's index into the per-primitive arrays (prim_mat): its type's offset plus its index. */
@@ -73,7 +96,7 @@ inline Nearest nearest_none(void)
 inline void scene_nearest_besides_spheres(Scene sc, vec3 o, vec3 d, Nearest *best)
 {
 #ifdef SN_HAS_PLANE
-    plane_nearest(sc.geom + scene_base(sc, SN_PRIM_PLANE), sc.n_plane, o, d, best);
+    plane_nearest(sc.geom + scene_base(sc, SN_PRIM_PLANE), sc.n_plane, o, d, best, false);
 #endif
 #ifdef SN_HAS_CYLINDER
     cylinder_nearest(sc.geom + scene_base(sc, SN_PRIM_CYLINDER), sc.n_cylinder, o, d, best);
@@ -84,9 +107,18 @@ inline void scene_nearest_besides_spheres(Scene sc, vec3 o, vec3 d, Nearest *bes
     (void)sc; (void)o; (void)d; (void)best;
 }
 
-inline Nearest scene_nearest(Scene sc, vec3 o, vec3 d)
+/* Each lane's nearest hit; lanes outside `want` need not be right. */
+inline Nearest scene_nearest(Scene sc, vec3 o, vec3 d, lmask want)
 {
     Nearest best = nearest_none();
+#ifdef SN_HAS_BVH
+#ifdef SN_HAS_PLANE
+    plane_nearest(sc.geom + scene_base(sc, SN_PRIM_PLANE), sc.n_plane, o, d, &best, true);
+#endif
+    bvh_nearest(sc.bvh, o, d, want, &best, true, false, 0u, sc.count);
+    return best;
+#endif
+    (void)want;
 #ifdef SN_HAS_SPHERE
     sphere_nearest(sc.geom, sc.n_sphere, o, d, &best, true);
 #endif

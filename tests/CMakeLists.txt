@@ -60,6 +60,10 @@ snell_test(test_specialize)
 add_test(NAME specialized_equals_all_features COMMAND test_specialize "${CMAKE_SOURCE_DIR}/scenes")
 snell_test(test_lanes)
 add_test(NAME lanes_equal_scalar COMMAND test_lanes "${CMAKE_SOURCE_DIR}/scenes" "${CMAKE_SOURCE_DIR}/scenes/bench")
+# Issue 25: the BVH gives the flat loops' bits (bundled and generated scenes, 1/16 lanes, double)
+snell_test(test_bvh)
+add_test(NAME bvh_equals_flat COMMAND test_bvh "${CMAKE_SOURCE_DIR}/scenes" "${CMAKE_SOURCE_DIR}/scenes/bench")
+set_tests_properties(bvh_equals_flat PROPERTIES TIMEOUT 600)
 
 # Issue 6: float against double on every bundled scene; compare/reference/converge end to end.
 snell_test(test_precision)
@@ -74,6 +78,9 @@ add_test(NAME analysis_cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_analys
 
 snell_test(test_intersect)
 add_test(NAME intersect_vs_reference COMMAND test_intersect)
+# the same tables through the BVH: a box never culls what the exact solve hits
+add_test(NAME intersect_vs_reference_bvh COMMAND test_intersect)
+set_tests_properties(intersect_vs_reference_bvh PROPERTIES ENVIRONMENT SN_TEST_ACCEL=bvh TIMEOUT 600)
 
 snell_test(test_nee)
 add_test(NAME nee_unbiased COMMAND test_nee "${CMAKE_SOURCE_DIR}/scenes")
@@ -154,6 +161,8 @@ set_tests_properties(kernels_compile_for_gpus PROPERTIES SKIP_RETURN_CODE 77 LAB
 add_executable(test_stability stability/test_stability.c)
 target_link_libraries(test_stability PRIVATE snell_test_harness)
 add_test(NAME stability_suite COMMAND test_stability "${CMAKE_SOURCE_DIR}/scenes" $<TARGET_FILE:snell>)
+add_test(NAME stability_suite_bvh COMMAND test_stability "${CMAKE_SOURCE_DIR}/scenes")
+set_tests_properties(stability_suite_bvh PROPERTIES ENVIRONMENT SN_TEST_ACCEL=bvh TIMEOUT 900)
 # The suite's own check: with every render failing and the binary's stderr (its --stats) lost, each
 # case must fail its row instead of leaving the table.
 add_test(NAME stability_self_check COMMAND test_stability --self-check "${CMAKE_SOURCE_DIR}/scenes"
@@ -194,12 +203,13 @@ set_property(TEST test_image test_metrics test_reference cmd_helpers test_merge 
 foreach(t render_properties cli merge_cli fresnel_snell materials specialized_equals_all_features
           lanes_equal_scalar float_vs_double analysis_cli intersect_vs_reference nee_unbiased stability_suite
           stability_self_check hostile_scenes no_fp64_device estimate_vs_truth target_error nee_shapes nee_inside
-          nee_disk_irradiance adaptive_render)
+          nee_disk_irradiance adaptive_render bvh_equals_flat intersect_vs_reference_bvh stability_suite_bvh)
   if(TEST ${t})
     set_property(TEST ${t} APPEND PROPERTY LABELS device)
   endif()
 endforeach()
-set_property(TEST lanes_equal_scalar intersect_vs_reference stability_suite hostile_scenes APPEND PROPERTY LABELS slow)
+set_property(TEST lanes_equal_scalar intersect_vs_reference stability_suite hostile_scenes intersect_vs_reference_bvh
+             stability_suite_bvh APPEND PROPERTY LABELS slow)
 set_property(TEST fuzz_scene_loader APPEND PROPERTY LABELS fuzz slow)
 if(TEST mpi_render)
   set_property(TEST mpi_render APPEND PROPERTY LABELS mpi device)

@@ -101,6 +101,11 @@ int th_render_file(const char *path, const TestRender *opt, SnImage *img, uint64
     else
         sn_features_of_scene(&s, &f);
     if (opt->path_only) f.on[SN_FEAT_NEE] = 0;
+    /* SN_TEST_ACCEL=bvh|flat runs a whole test through either form (host/probe.c reads it too) */
+    const char *accel = getenv("SN_TEST_ACCEL");
+    if (accel && strcmp(accel, "bvh") == 0) f.on[SN_FEAT_BVH] = 1;
+    if (accel && strcmp(accel, "flat") == 0) f.on[SN_FEAT_BVH] = 0;
+    if (opt->accel) f.on[SN_FEAT_BVH] = opt->accel == 2;
     f.lanes = opt->lanes;
     SnRenderer r;
     if (sn_renderer_init(&r, th_cl(), &s, &f, opt->use_double, NULL, err, sizeof err)) {

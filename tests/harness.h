@@ -25,9 +25,10 @@ typedef struct {
     uint64_t *segments, *slots;  /* when set: path segments traced and lane slots used */
     double **squares;            /* when set: the raw per-pixel sums of squares (likewise) */
     int variance;                /* img gets its variance plane (img->var) */
+    int accel;                   /* 0: the scene's choice; 1: flat loops; 2: the BVH */
 } TestRender;
 
-#define TEST_RENDER_DEFAULTS {0, 0, 0, 0, -1, 0, 0, NULL, 0, 0, 0, NULL, NULL, NULL, NULL, 0}
+#define TEST_RENDER_DEFAULTS {0, 0, 0, 0, -1, 0, 0, NULL, 0, 0, 0, NULL, NULL, NULL, NULL, 0, 0}
 
 /* OpenCL device 0, opened once for every render of the test (REQUIRE). */
 SnCl *th_cl(void);

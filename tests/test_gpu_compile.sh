@@ -31,6 +31,9 @@ programs=(
     "-DSN_LANES=1 -DSN_PROBE"
     "-DSN_LANES=1 -DSN_PROBE -DSN_HAS_DIELECTRIC -DSN_DOUBLE"
     "-DSN_LANES=1 -DSN_PROBE $all"
+    "-DSN_LANES=1 $all -DSN_HAS_BVH"
+    "-DSN_LANES=1 -DSN_DOUBLE $all -DSN_HAS_BVH"
+    "-DSN_LANES=1 -DSN_PROBE $all -DSN_HAS_BVH"
 )
 backends=(
     "spir64 -emit-llvm"
@@ -54,5 +57,6 @@ for b in "${backends[@]}"; do
     for p in "${programs[@]}"; do compile "$b" "$p"; done
 done
 compile "spir64 -emit-llvm" "-DSN_LANES=16 $all"
+compile "spir64 -emit-llvm" "-DSN_LANES=16 $all -DSN_HAS_BVH"
 echo "$passes passed, $fails failed"
 [ "$fails" -eq 0 ]
