@@ -200,15 +200,19 @@ static int get_number(const Ctx *c, const char *path, json_t *obj, const char *k
         *out = def;
         return 0;
     }
-    describe(v, got, sizeof got);
+    /* the value is described only for a message: formatting every number of a 10^6-object scene
+       took more time than parsing it */
     const char *what = rule == POSITIVE ? "a finite number > 0"
                        : rule == NONNEGATIVE ? "a finite number >= 0" : "a finite number";
-    if (!json_is_number(v)) return fail(c, p, "must be %s, got %s", what, got);
-    double x = json_number_value(v);
-    if (!isfinite(x) || (rule == POSITIVE && !(x > 0)) || (rule == NONNEGATIVE && !(x >= 0)))
+    double x = json_is_number(v) ? json_number_value(v) : NAN;
+    if (!json_is_number(v) || !isfinite(x) || (rule == POSITIVE && !(x > 0)) || (rule == NONNEGATIVE && !(x >= 0))) {
+        describe(v, got, sizeof got);
         return fail(c, p, "must be %s, got %s", what, got);
-    if (fabs(x) > SN_MAX_MAGNITUDE)
+    }
+    if (fabs(x) > SN_MAX_MAGNITUDE) {
+        describe(v, got, sizeof got);
         return fail(c, p, "magnitude %s exceeds snell's limit of %g", got, SN_MAX_MAGNITUDE);
+    }
     *out = x;
     return 0;
 }
@@ -244,23 +248,24 @@ static int get_vec3(const Ctx *c, const char *path, json_t *obj, const char *key
         memcpy(out, def, 3 * sizeof(double));
         return 0;
     }
-    describe(v, got, sizeof got);
     if (!json_is_array(v) || json_array_size(v) != 3) {
         if (json_is_array(v))
             return fail(c, p, "must be an array of 3 numbers, got %zu elements", json_array_size(v));
+        describe(v, got, sizeof got);
         return fail(c, p, "must be an array of 3 numbers, got %s", got);
     }
     for (int i = 0; i < 3; ++i) {
-        char pi[272];
-        snprintf(pi, sizeof pi, "%s[%d]", p, i);
         json_t *e = json_array_get(v, (size_t)i);
-        describe(e, got, sizeof got);
         const char *what = rule == NONNEGATIVE ? "a finite number >= 0" : "a finite number";
         double x = json_is_number(e) ? json_number_value(e) : NAN;
-        if (!json_is_number(e) || !isfinite(x) || (rule == NONNEGATIVE && !(x >= 0)))
-            return fail(c, pi, "must be %s, got %s", what, got);
-        if (fabs(x) > SN_MAX_MAGNITUDE)
+        int bad = !json_is_number(e) || !isfinite(x) || (rule == NONNEGATIVE && !(x >= 0));
+        if (bad || fabs(x) > SN_MAX_MAGNITUDE) { /* the path and the value are formatted only for a message */
+            char pi[272];
+            snprintf(pi, sizeof pi, "%s[%d]", p, i);
+            describe(e, got, sizeof got);
+            if (bad) return fail(c, pi, "must be %s, got %s", what, got);
             return fail(c, pi, "magnitude %s exceeds snell's limit of %g", got, SN_MAX_MAGNITUDE);
+        }
         out[i] = x;
     }
     return 0;
