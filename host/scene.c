@@ -548,8 +548,7 @@ static int load_objects(const Ctx *c, json_t *root, SnScene *s)
     }
     size_t n = json_array_size(objs);
     if (n > SN_MAX_OBJECTS)
-        return fail(c, "objects", "%zu objects exceed snell's limit of %d (there is no acceleration structure yet)",
-                    n, SN_MAX_OBJECTS);
+        return fail(c, "objects", "%zu objects exceed snell's limit of %d", n, SN_MAX_OBJECTS);
     s->objects = calloc(n ? n : 1, sizeof *s->objects);
     const SnSceneMaterial **by_name = malloc((s->n_materials ? (size_t)s->n_materials : 1) * sizeof *by_name);
     if (!s->objects || !by_name) {
@@ -605,9 +604,9 @@ static uint64_t content_hash(const SnScene *s)
 }
 
 /* jansson's allocations while a scene is parsed and checked are counted against a budget, so that
- * no input can make the loader's memory grow without bound: a file of 10^6 objects (only 65536
- * are allowed) or 4 million empty objects is parsed in full before its length can be checked,
- * at up to ~100 bytes of parser memory per byte of input. Swapped in for one load at a time (the
+ * no input can make the loader's memory grow without bound: the whole file is parsed before its
+ * length can be checked, at up to ~100 bytes of parser memory per byte of input (an object of a
+ * scene takes 1250-1600 bytes of it, docs/scene-format.md#limits). Swapped in for one load at a time (the
  * host is single-threaded; every value allocated in the window is freed in it). */
 typedef union {
     size_t size;
@@ -682,9 +681,9 @@ int sn_scene_load_buffer(const char *name, const char *text, size_t len, SnScene
         char line[1024];
         if (budget_exceeded)
             snprintf(line, sizeof line,
-                     "%s: too large: parsing it needs more than %d MiB of memory, snell's limit (the largest valid "
-                     "scenes, %d objects and %d materials, need less than half of it)",
-                     name, (int)(SN_MAX_PARSE_BYTES >> 20), SN_MAX_OBJECTS, SN_MAX_MATERIALS);
+                     "%s: too large: parsing it needs more than %d MiB of memory, snell's limit (enough for about "
+                     "%d million objects)",
+                     name, (int)(SN_MAX_PARSE_BYTES >> 20), SN_MAX_JSON_MOBJECTS);
         else if (json_error_code(&je) == json_error_stack_overflow)
             snprintf(line, sizeof line, "%s:%d:%d: arrays and objects nested more than %d deep (the parser's limit)",
                      name, je.line, je.column, JSON_PARSER_MAX_DEPTH);

@@ -15,11 +15,18 @@ enum { SN_SCENE_SPHERE, SN_SCENE_PLANE, SN_SCENE_CYLINDER, SN_SCENE_FRUSTUM, SN_
 #define SN_LAST_SAMPLE_INDEX 0xffffffffull
 #define SN_MAX_SPP ((double)SN_LAST_SAMPLE_INDEX)
 #define SN_MAX_DEPTH 65536
-#define SN_MAX_OBJECTS 65536     /* no acceleration structure: every ray tests every object */
+/* Objects: 2^24 (issue 25's scale). Through a JSON file the file and parser bounds below are met
+ * first, at about 2 million objects (SN_MAX_JSON_MOBJECTS): jansson holds the whole tree. */
+#define SN_MAX_OBJECTS (1 << 24)
 #define SN_MAX_MATERIALS 65536
 #define SN_MAX_MAGNITUDE 1e15    /* |coordinate|, color, emission: squares stay finite in float */
-#define SN_MAX_SCENE_BYTES ((size_t)64 << 20)  /* a scene file (the largest valid ones: ~48 MB) */
-#define SN_MAX_PARSE_BYTES ((size_t)512 << 20) /* the JSON parser's memory while a scene loads */
+/* A scene file: 2 million objects one a line as tools/gen_scene writes them (spheres ~98 bytes,
+ * frustums ~126) fit; a 10^6-object file is 89-126 MB. */
+#define SN_MAX_SCENE_BYTES ((size_t)256 << 20)
+/* The JSON parser's memory while a scene loads: jansson takes ~1250 bytes an object for a sphere,
+ * ~1570 for a cylinder or frustum (measured at 10^6), so 2 million objects of any type fit. */
+#define SN_MAX_PARSE_BYTES ((size_t)3 << 30)
+#define SN_MAX_JSON_MOBJECTS 2 /* millions of objects a JSON scene may have within those bounds */
 
 typedef struct {
     char *name;

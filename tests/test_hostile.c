@@ -4,15 +4,16 @@
  * a 20 s limit, measuring its peak RSS (wait4) and wall time. A bad input must exit 1 with one line
  * on stderr, "snell: FILE..." in valid UTF-8, that says what is wrong, within the time and memory
  * bounds, and leave no output file behind; never a crash, a hang, or exit 0 with garbage. Inputs
- * that are valid after all (a BOM, a 30 MB material name, 65536 objects) must render.
+ * that are valid after all (a BOM, a 30 MB material name, 65536 objects) must render; a file of 10^6
+ * objects must load (its last object's error is found).
  *
  * Then a sweep: every value in a scene that uses every key of the format, replaced in turn by
  * each of null, true, "x", [], {}, 1e308 and -1. Every variant must fail with a message naming the
  * file and the replaced value's JSON path (or a path inside it), except the few that are valid
  * (-1 as a coordinate, an empty object list), which must render.
  *
- * Memory bound: a scene file is at most 64 MiB (SN_MAX_SCENE_BYTES) and the JSON parser's memory
- * at most 512 MiB (SN_MAX_PARSE_BYTES), so no input may take snell past RSS_BOUND_MB. */
+ * Memory bound: a scene file is at most 256 MiB (SN_MAX_SCENE_BYTES) and the JSON parser's memory
+ * at most 3 GiB (SN_MAX_PARSE_BYTES), so no input may take snell past RSS_BOUND_MB. */
 #define _DEFAULT_SOURCE /* wait4 */
 #include <dirent.h>
 #include <errno.h>
@@ -29,7 +30,7 @@
 #include <unistd.h>
 
 #define TIME_LIMIT_S 20.0
-#define RSS_BOUND_MB 800 /* 64 MiB file + 512 MiB parser budget + allocator overhead + the binary */
+#define RSS_BOUND_MB 4608 /* 256 MiB file + 3 GiB parser budget + allocator overhead + the binary */
 
 static const char *snell;
 static int sanitized; /* ASan+UBSan build: its shadow memory and quarantine void the RSS bound */
@@ -272,12 +273,18 @@ static void hostile_cases(void)
     char p[512], text[4096];
     const char *mat = "{\"m\": {\"type\": \"diffuse\", \"color\": [0.5, 0.5, 0.5]}}";
 
-    write_objects(p, sizeof p, "million.json", mat, SPHERE, 1000000);
-    expect_bad("10^6 objects (62 MB)", p, "too large: parsing it needs more than 512 MiB");
-    write_objects(p, sizeof p, "empties.json", mat, "{}", 4000000);
-    expect_bad("4*10^6 empty objects (12 MB)", p, "too large");
-    write_objects(p, sizeof p, "over.json", mat, SPHERE, 65537);
-    expect_bad("65537 objects", p, "objects: 65537 objects exceed snell's limit of 65536");
+    {
+        FILE *f = create(p, sizeof p, "million.json");
+        fprintf(f, "{%s, \"materials\": %s, \"objects\": [", HEAD, mat);
+        for (long i = 0; i < 999999; ++i) fprintf(f, "%s,", SPHERE);
+        fputs("{\"type\":\"sphere\",\"center\":[0,0,0],\"radius\":1,\"material\":\"none\"}]}", f);
+        fclose(f);
+        expect_bad("10^6 objects (62 MB), the last one wrong", p, "objects[999999].material: unknown material \"none\"");
+    }
+    write_objects(p, sizeof p, "empties.json", mat, "{}", 16000000);
+    expect_bad("16*10^6 empty objects (48 MB)", p, "too large: parsing it needs more than 3072 MiB");
+    write_objects(p, sizeof p, "over.json", mat, "0", (1L << 24) + 1);
+    expect_bad("2^24 + 1 objects (34 MB)", p, "objects: 16777217 objects exceed snell's limit of 16777216");
     {
         FILE *f = create(p, sizeof p, "max.json");
         fprintf(f, "{%s, \"materials\": {", HEAD);
@@ -302,10 +309,10 @@ static void hostile_cases(void)
     write_nested(p, sizeof p, "deep_objects.json", 100000, 1);
     expect_bad("objects nested 100000 deep", p, "nested more than 2048 deep");
 
-    write_big_string(p, sizeof p, "name100.json", 100000000, 1);
-    expect_bad("100 MB material name", p, "bytes exceed snell's limit of 64 MiB for a scene file");
-    write_big_string(p, sizeof p, "value100.json", 100000000, 0);
-    expect_bad("100 MB string value", p, "bytes exceed snell's limit of 64 MiB for a scene file");
+    write_big_string(p, sizeof p, "name150.json", 150000000, 1);
+    expect_bad("150 MB material name (300 MB file)", p, "bytes exceed snell's limit of 256 MiB for a scene file");
+    write_big_string(p, sizeof p, "value300.json", 300000000, 0);
+    expect_bad("300 MB string value", p, "bytes exceed snell's limit of 256 MiB for a scene file");
     write_big_string(p, sizeof p, "name30.json", 30000000, 1);
     expect_render("30 MB material name, used (60 MB file)", p);
     write_big_string(p, sizeof p, "value30.json", 30000000, 0);
