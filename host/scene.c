@@ -200,15 +200,19 @@ static int get_number(const Ctx *c, const char *path, json_t *obj, const char *k
         *out = def;
         return 0;
     }
-    describe(v, got, sizeof got);
+    /* the value is described only for a message: formatting every number of a 10^6-object scene
+       took more time than parsing it */
     const char *what = rule == POSITIVE ? "a finite number > 0"
                        : rule == NONNEGATIVE ? "a finite number >= 0" : "a finite number";
-    if (!json_is_number(v)) return fail(c, p, "must be %s, got %s", what, got);
-    double x = json_number_value(v);
-    if (!isfinite(x) || (rule == POSITIVE && !(x > 0)) || (rule == NONNEGATIVE && !(x >= 0)))
+    double x = json_is_number(v) ? json_number_value(v) : NAN;
+    if (!json_is_number(v) || !isfinite(x) || (rule == POSITIVE && !(x > 0)) || (rule == NONNEGATIVE && !(x >= 0))) {
+        describe(v, got, sizeof got);
         return fail(c, p, "must be %s, got %s", what, got);
-    if (fabs(x) > SN_MAX_MAGNITUDE)
+    }
+    if (fabs(x) > SN_MAX_MAGNITUDE) {
+        describe(v, got, sizeof got);
         return fail(c, p, "magnitude %s exceeds snell's limit of %g", got, SN_MAX_MAGNITUDE);
+    }
     *out = x;
     return 0;
 }
@@ -244,23 +248,24 @@ static int get_vec3(const Ctx *c, const char *path, json_t *obj, const char *key
         memcpy(out, def, 3 * sizeof(double));
         return 0;
     }
-    describe(v, got, sizeof got);
     if (!json_is_array(v) || json_array_size(v) != 3) {
         if (json_is_array(v))
             return fail(c, p, "must be an array of 3 numbers, got %zu elements", json_array_size(v));
+        describe(v, got, sizeof got);
         return fail(c, p, "must be an array of 3 numbers, got %s", got);
     }
     for (int i = 0; i < 3; ++i) {
-        char pi[272];
-        snprintf(pi, sizeof pi, "%s[%d]", p, i);
         json_t *e = json_array_get(v, (size_t)i);
-        describe(e, got, sizeof got);
         const char *what = rule == NONNEGATIVE ? "a finite number >= 0" : "a finite number";
         double x = json_is_number(e) ? json_number_value(e) : NAN;
-        if (!json_is_number(e) || !isfinite(x) || (rule == NONNEGATIVE && !(x >= 0)))
-            return fail(c, pi, "must be %s, got %s", what, got);
-        if (fabs(x) > SN_MAX_MAGNITUDE)
+        int bad = !json_is_number(e) || !isfinite(x) || (rule == NONNEGATIVE && !(x >= 0));
+        if (bad || fabs(x) > SN_MAX_MAGNITUDE) { /* the path and the value are formatted only for a message */
+            char pi[272];
+            snprintf(pi, sizeof pi, "%s[%d]", p, i);
+            describe(e, got, sizeof got);
+            if (bad) return fail(c, pi, "must be %s, got %s", what, got);
             return fail(c, pi, "magnitude %s exceeds snell's limit of %g", got, SN_MAX_MAGNITUDE);
+        }
         out[i] = x;
     }
     return 0;
@@ -543,8 +548,7 @@ static int load_objects(const Ctx *c, json_t *root, SnScene *s)
     }
     size_t n = json_array_size(objs);
     if (n > SN_MAX_OBJECTS)
-        return fail(c, "objects", "%zu objects exceed snell's limit of %d (there is no acceleration structure yet)",
-                    n, SN_MAX_OBJECTS);
+        return fail(c, "objects", "%zu objects exceed snell's limit of %d", n, SN_MAX_OBJECTS);
     s->objects = calloc(n ? n : 1, sizeof *s->objects);
     const SnSceneMaterial **by_name = malloc((s->n_materials ? (size_t)s->n_materials : 1) * sizeof *by_name);
     if (!s->objects || !by_name) {
@@ -600,9 +604,9 @@ static uint64_t content_hash(const SnScene *s)
 }
 
 /* jansson's allocations while a scene is parsed and checked are counted against a budget, so that
- * no input can make the loader's memory grow without bound: a file of 10^6 objects (only 65536
- * are allowed) or 4 million empty objects is parsed in full before its length can be checked,
- * at up to ~100 bytes of parser memory per byte of input. Swapped in for one load at a time (the
+ * no input can make the loader's memory grow without bound: the whole file is parsed before its
+ * length can be checked, at up to ~100 bytes of parser memory per byte of input (an object of a
+ * scene takes 1250-1600 bytes of it, docs/scene-format.md#limits). Swapped in for one load at a time (the
  * host is single-threaded; every value allocated in the window is freed in it). */
 typedef union {
     size_t size;
@@ -677,9 +681,9 @@ int sn_scene_load_buffer(const char *name, const char *text, size_t len, SnScene
         char line[1024];
         if (budget_exceeded)
             snprintf(line, sizeof line,
-                     "%s: too large: parsing it needs more than %d MiB of memory, snell's limit (the largest valid "
-                     "scenes, %d objects and %d materials, need less than half of it)",
-                     name, (int)(SN_MAX_PARSE_BYTES >> 20), SN_MAX_OBJECTS, SN_MAX_MATERIALS);
+                     "%s: too large: parsing it needs more than %d MiB of memory, snell's limit (enough for about "
+                     "%d million objects)",
+                     name, (int)(SN_MAX_PARSE_BYTES >> 20), SN_MAX_JSON_MOBJECTS);
         else if (json_error_code(&je) == json_error_stack_overflow)
             snprintf(line, sizeof line, "%s:%d:%d: arrays and objects nested more than %d deep (the parser's limit)",
                      name, je.line, je.column, JSON_PARSER_MAX_DEPTH);
