@@ -294,8 +294,7 @@ int sn_bvh_build(const SnPacked *p, SnBvh *out, char *err, size_t errlen)
         return -1;
     }
     size_t k = 0;
-    size_t cyl_base = (size_t)p->n_sphere * SN_SPHERE_STRIDE + (size_t)p->n_plane * SN_PLANE_STRIDE;
-    size_t fru_base = cyl_base + (size_t)p->n_cylinder * SN_CYLINDER_STRIDE;
+    size_t cyl_base = p->map.geom_first[SN_PRIM_CYLINDER], fru_base = p->map.geom_first[SN_PRIM_FRUSTUM];
     for (sn_uint i = 0; i < p->n_sphere; ++i, ++k) {
         sphere_box(p, (size_t)i * SN_SPHERE_STRIDE, &B.box[k]);
         B.ref[k] = SN_BVH_REF(SN_PRIM_SPHERE, i);

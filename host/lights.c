@@ -15,6 +15,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "pack.h"
+
 static double luminance(const double c[3]) { return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]; }
 
 /* Radius of a sphere bounding every finite object (planes are unbounded and left out). */
@@ -85,32 +87,25 @@ static sn_uint spheres_around(const SnSceneObject *const first32[32], int n32, c
     return mask;
 }
 
-static const sn_uint prim_kind[SN_SCENE_OBJ_TYPES] = {
-    [SN_SCENE_SPHERE] = SN_PRIM_SPHERE,
-    [SN_SCENE_PLANE] = SN_PRIM_PLANE,
-    [SN_SCENE_CYLINDER] = SN_PRIM_CYLINDER,
-    [SN_SCENE_FRUSTUM] = SN_PRIM_FRUSTUM,
-};
-
 int sn_lights_build(const SnScene *s, SnLightSet *ls)
 {
     memset(ls, 0, sizeof *ls);
-    int n_light = 0, diffuse = 0, count[SN_SCENE_OBJ_TYPES] = {0};
+    int n_light = 0, diffuse = 0;
     for (int i = 0; i < s->n_objects; ++i) {
         const SnSceneObject *o = &s->objects[i];
         diffuse |= s->materials[o->material].type == SN_SCENE_DIFFUSE;
         n_light += o->type != SN_SCENE_PLANE && luminance(s->materials[o->material].emission) > 0;
-        ++count[o->type];
     }
-    /* pack order (host/pack.c): grouped by type, each type in scene order; planes, never sampled,
-     * are left out of the map (kernels/nee.cl: light_of_hit) */
-    int base[SN_SCENE_OBJ_TYPES], next[SN_SCENE_OBJ_TYPES] = {0};
-    for (int t = 0, b = 0; t < SN_SCENE_OBJ_TYPES; b += t == SN_SCENE_PLANE ? 0 : count[t], ++t) base[t] = b;
-    ls->n_prim = s->n_objects - count[SN_SCENE_PLANE];
+    /* the map is over every primitive in pack order (host/pack.c), as the materials' is */
+    SnPackMap map;
+    size_t *slot = malloc((s->n_objects ? (size_t)s->n_objects : 1) * sizeof *slot);
+    if (slot) sn_pack_map(s, &map, slot);
+    ls->n_prim = s->n_objects;
     ls->lights = calloc(n_light ? (size_t)n_light : 1, sizeof *ls->lights);
-    ls->prim_light = calloc(ls->n_prim ? (size_t)ls->n_prim : 1, sizeof *ls->prim_light);
+    ls->prim_light = malloc((ls->n_prim ? (size_t)ls->n_prim : 1) * sizeof *ls->prim_light);
     double *power = calloc(n_light ? (size_t)n_light : 1, sizeof *power);
-    if (!ls->lights || !ls->prim_light || !power) {
+    if (!slot || !ls->lights || !ls->prim_light || !power) {
+        free(slot);
         free(power);
         sn_lights_free(ls);
         return -1;
@@ -124,10 +119,11 @@ int sn_lights_build(const SnScene *s, SnLightSet *ls)
     int k = 0;
     for (int i = 0; i < s->n_objects; ++i) {
         const SnSceneObject *o = &s->objects[i];
-        int in_type = next[o->type]++, prim = base[o->type] + in_type;
+        size_t prim = slot[i];
+        sn_uint kind = sn_pack_kind(o->type);
+        ls->prim_light[prim] = SN_NO_LIGHT;
         if (o->type == SN_SCENE_PLANE) continue;
         double lum = luminance(s->materials[o->material].emission), trunk, cap_from, cap_to;
-        ls->prim_light[prim] = SN_NO_LIGHT;
         if (!(lum > 0 && diffuse)) continue;
         sn_object_areas(o, &trunk, &cap_from, &cap_to);
         double area = trunk + cap_from + cap_to;
@@ -137,8 +133,8 @@ int sn_lights_build(const SnScene *s, SnLightSet *ls)
         if (!(area >= (double)FLT_MIN && (float)area <= FLT_MAX)) continue;
         power[k] = M_PI * lum * area;
         total += power[k];
-        ls->lights[k].kind = prim_kind[o->type];
-        ls->lights[k].index = (sn_uint)in_type;
+        ls->lights[k].kind = kind;
+        ls->lights[k].index = (sn_uint)(prim - map.first[kind]);
         ls->lights[k].area = (float)area;
         ls->lights[k].p_from = (float)(cap_from / area);
         ls->lights[k].p_to = (float)(cap_to / area);
@@ -165,6 +161,7 @@ int sn_lights_build(const SnScene *s, SnLightSet *ls)
         if (k) ls->lights[k - 1].cdf = 1.0f; /* no gap from rounding at the top */
     }
     free(power);
+    free(slot);
     return 0;
 }
 

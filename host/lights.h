@@ -11,8 +11,8 @@ typedef struct {
     SnLight *lights;     /* emissive primitives, cumulative probabilities in order */
     int n;
     float bg_prob;       /* probability of sampling the background instead */
-    sn_uint *prim_light; /* per sampleable primitive, in pack order without the planes (spheres,
-                            cylinders, frustums): its light index or SN_NO_LIGHT */
+    sn_uint *prim_light; /* per primitive in pack order (host/pack.h's map): its light index or
+                            SN_NO_LIGHT (planes are never sampled) */
     int n_prim;
 } SnLightSet;
 

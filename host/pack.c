@@ -55,22 +55,43 @@ static void pack_camera(const SnScene *s, double cam[SN_CAM_SIZE])
     cam[SN_CAM_TX] = t * (double)s->width / (double)s->height;
 }
 
+static const size_t k_stride[SN_PRIM_KINDS] = {
+    [SN_PRIM_SPHERE] = SN_SPHERE_STRIDE, [SN_PRIM_PLANE] = SN_PLANE_STRIDE,
+    [SN_PRIM_CYLINDER] = SN_CYLINDER_STRIDE, [SN_PRIM_FRUSTUM] = SN_FRUSTUM_STRIDE};
+
+sn_uint sn_pack_kind(int type)
+{
+    static const sn_uint kind[SN_SCENE_OBJ_TYPES] = {
+        [SN_SCENE_SPHERE] = SN_PRIM_SPHERE, [SN_SCENE_PLANE] = SN_PRIM_PLANE,
+        [SN_SCENE_CYLINDER] = SN_PRIM_CYLINDER, [SN_SCENE_FRUSTUM] = SN_PRIM_FRUSTUM};
+    return kind[type];
+}
+
+void sn_pack_map(const SnScene *s, SnPackMap *m, size_t *slot)
+{
+    memset(m, 0, sizeof *m);
+    for (int i = 0; i < s->n_objects; ++i) ++m->count[sn_pack_kind(s->objects[i].type)];
+    for (size_t k = 1; k <= SN_PRIM_KINDS; ++k) {
+        size_t prev = k - 1;
+        m->first[k] = m->first[prev] + (prev ? m->count[prev] : 0);
+        m->geom_first[k] = m->geom_first[prev] + (prev ? m->count[prev] * k_stride[prev] : 0);
+    }
+    if (!slot) return;
+    size_t next[SN_PRIM_KINDS] = {0};
+    for (int i = 0; i < s->n_objects; ++i) {
+        sn_uint k = sn_pack_kind(s->objects[i].type);
+        slot[i] = m->first[k] + next[k]++;
+    }
+}
+
 int sn_pack(const SnScene *s, int use_double, SnPacked *p, char *err, size_t errlen)
 {
-    static const size_t stride[SN_SCENE_OBJ_TYPES] = {SN_SPHERE_STRIDE, SN_PLANE_STRIDE, SN_CYLINDER_STRIDE,
-                                                      SN_FRUSTUM_STRIDE};
     memset(p, 0, sizeof *p);
     p->use_double = use_double;
     p->real_size = use_double ? sizeof(double) : sizeof(float);
-    size_t count[SN_SCENE_OBJ_TYPES] = {0}, base[SN_SCENE_OBJ_TYPES], pbase[SN_SCENE_OBJ_TYPES];
-    for (int i = 0; i < s->n_objects; ++i) ++count[s->objects[i].type];
-    size_t reals = 0, prims = 0;
-    for (int t = 0; t < SN_SCENE_OBJ_TYPES; ++t) {
-        base[t] = reals;
-        pbase[t] = prims;
-        reals += count[t] * stride[t];
-        prims += count[t];
-    }
+    SnPackMap *map = &p->map;
+    sn_pack_map(s, map, NULL);
+    size_t reals = map->geom_first[SN_PRIM_KINDS], prims = map->first[SN_PRIM_KINDS];
     p->geom_reals = reals;
     p->n_prims = prims;
     p->geom = calloc(reals ? reals : 1, p->real_size);
@@ -81,12 +102,13 @@ int sn_pack(const SnScene *s, int use_double, SnPacked *p, char *err, size_t err
         snprintf(err, errlen, "out of memory packing the scene");
         return -1;
     }
-    size_t next[SN_SCENE_OBJ_TYPES] = {0};
+    size_t next[SN_PRIM_KINDS] = {0};
     for (int i = 0; i < s->n_objects; ++i) {
         const SnSceneObject *o = &s->objects[i];
-        size_t k = next[o->type]++;
-        size_t g = base[o->type] + k * stride[o->type];
-        p->prim_mat[pbase[o->type] + k] = (sn_uint)o->material;
+        sn_uint kind = sn_pack_kind(o->type);
+        size_t k = next[kind]++;
+        size_t g = map->geom_first[kind] + k * k_stride[kind];
+        p->prim_mat[map->first[kind] + k] = (sn_uint)o->material;
         double n[3];
         switch (o->type) {
         case SN_SCENE_SPHERE:
@@ -124,10 +146,10 @@ int sn_pack(const SnScene *s, int use_double, SnPacked *p, char *err, size_t err
         }
         }
     }
-    p->n_sphere = (sn_uint)count[SN_SCENE_SPHERE];
-    p->n_plane = (sn_uint)count[SN_SCENE_PLANE];
-    p->n_cylinder = (sn_uint)count[SN_SCENE_CYLINDER];
-    p->n_frustum = (sn_uint)count[SN_SCENE_FRUSTUM];
+    p->n_sphere = (sn_uint)map->count[SN_PRIM_SPHERE];
+    p->n_plane = (sn_uint)map->count[SN_PRIM_PLANE];
+    p->n_cylinder = (sn_uint)map->count[SN_PRIM_CYLINDER];
+    p->n_frustum = (sn_uint)map->count[SN_PRIM_FRUSTUM];
     p->n_materials = s->n_materials;
     for (int i = 0; i < s->n_materials; ++i) {
         const SnSceneMaterial *m = &s->materials[i];

@@ -9,7 +9,7 @@
 
 typedef struct {
     __global const SnLight *lights;
-    __global const uint *prim_light; /* per sphere, cylinder, frustum (light_of_hit): its light, or SN_NO_LIGHT */
+    __global const uint *prim_light; /* per primitive in pack order (light_of_hit): its light, or SN_NO_LIGHT */
     uint n;
     real bg_prob;
 } Lights;
@@ -142,17 +142,12 @@ inline vec3 capped_sample(Capped c, lreal p_from, lreal p_to, lreal u0, lreal u1
 #define SN_LIGHT_REACH_TOL R(1e-3)
 #endif
 
-/* Each lane's light where its hit is a sampled light, else SN_NO_LIGHT: the map is over the
- * primitives in pack order without the planes (never sampled), so its length is the sphere count
- * in a scene lit by spheres among planes. */
+/* Each lane's light where its hit is a sampled light, else SN_NO_LIGHT (planes, and primitives
+ * that emit nothing, have SN_NO_LIGHT in the map, which is over every primitive in pack order). */
 inline luint light_of_hit(Lights lt, Scene sc, Nearest h)
 {
-    luint i = h.index;
-    i += ISEL(0u, sc.n_sphere, h.kind > SN_PRIM_SPHERE);
-    i += ISEL(0u, sc.n_cylinder, h.kind > SN_PRIM_CYLINDER);
-    lint sampled = (h.kind != SN_PRIM_PLANE) & (h.kind != SN_PRIM_NONE);
-    uint n = sc.n_sphere + sc.n_cylinder + sc.n_frustum;
-    return ISEL(SN_NO_LIGHT, table_uint(lt.prim_light, 1u, n, ISEL(0u, i, sampled)), sampled);
+    lint hit = h.kind != SN_PRIM_NONE;
+    return ISEL(SN_NO_LIGHT, table_uint(lt.prim_light, 1u, scene_prim_count(sc), ISEL(0u, scene_prim_index(sc, h), hit)), hit);
 }
 
 /* Solid-angle pdf of sampling each lane's light li from p for a point q (normal nq) where the ray

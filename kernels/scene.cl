@@ -12,6 +12,7 @@ typedef struct {
 #endif
 } Scene;
 
+/* Where kind's records begin in the geometry buffer (reals): the same map, in strides. */
 inline uint scene_base(Scene sc, uint kind)
 {
     uint b = 0;
@@ -62,7 +63,21 @@ inline Scene scene_make(__global const real *geom, __global const uint *prim_mat
     return sc;
 }
 
-/* Each lane's index into the per-primitive arrays (prim_mat): its type's offset plus its index. */
+/* The packed-index map (host/pack.h, SnPackMap): primitive i of kind k is entry
+ * scene_first(sc, k) + i of the per-primitive arrays (materials, lights). */
+inline uint scene_first(Scene sc, uint kind)
+{
+    uint b = 0;
+    if (kind > SN_PRIM_SPHERE) b += sc.n_sphere;
+    if (kind > SN_PRIM_PLANE) b += sc.n_plane;
+    if (kind > SN_PRIM_CYLINDER) b += sc.n_cylinder;
+    return b;
+}
+
+/* The same for primitive `index` of type `kind` in every lane. */
+inline uint scene_prim_index_of(Scene sc, uint kind, uint index) { return scene_first(sc, kind) + index; }
+
+/* Each lane's entry for its hit h (scene_first of each lane's kind, by selects). */
 inline luint scene_prim_index(Scene sc, Nearest h)
 {
     luint b = h.index;
@@ -70,15 +85,6 @@ inline luint scene_prim_index(Scene sc, Nearest h)
     b += ISEL(0u, sc.n_plane, h.kind > SN_PRIM_PLANE);
     b += ISEL(0u, sc.n_cylinder, h.kind > SN_PRIM_CYLINDER);
     return b;
-}
-
-/* The same for primitive `index` of type `kind` in every lane. */
-inline uint scene_prim_index_of(Scene sc, uint kind, uint index)
-{
-    if (kind > SN_PRIM_SPHERE) index += sc.n_sphere;
-    if (kind > SN_PRIM_PLANE) index += sc.n_plane;
-    if (kind > SN_PRIM_CYLINDER) index += sc.n_cylinder;
-    return index;
 }
 
 /* No hit yet. */
