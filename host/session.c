@@ -634,6 +634,14 @@ void sn_stats_of(SnRenderer *r, const SnCl *cl, const SnLoopEnd *end, SnStats *s
     if (sn_renderer_nonfinite(r, &st->nonfinite, err, sizeof err)) st->nonfinite = 0;
     if (sn_renderer_rays(r, &st->segments, &st->shadow, err, sizeof err)) st->segments = st->shadow = 0;
     if (sn_renderer_lane_slots(r, &st->lane_slots, err, sizeof err)) st->lane_slots = 0;
+    st->bvh = r->bvh_nodes_n > 0;
+    st->bvh_nodes = r->bvh_nodes_n;
+    st->bvh_leaves = r->bvh_leaves;
+    st->bvh_depth = r->bvh_depth;
+    st->bvh_sah = r->bvh_sah;
+    st->bvh_build_seconds = r->bvh_build_seconds;
+    if (sn_renderer_traversal(r, &st->node_visits, &st->node_lanes, &st->prim_tests, err, sizeof err))
+        st->node_visits = st->node_lanes = st->prim_tests = 0;
     st->has_est = end->has_est;
     st->est_rmse = end->est_rmse;
     st->est_relmse = end->est_relmse;
@@ -683,6 +691,15 @@ void sn_stats_print(const SnStats *st, int format)
         json_object_set_new(o, "ranks", json_integer(st->ranks));
         json_object_set_new(o, "opencl_threads_per_rank",
                             st->threads_per_rank > 0 ? json_integer(st->threads_per_rank) : json_null());
+        json_object_set_new(o, "accel", json_string(st->bvh ? "bvh" : "flat"));
+        json_object_set_new(o, "bvh_nodes", json_integer((json_int_t)st->bvh_nodes));
+        json_object_set_new(o, "bvh_leaves", json_integer((json_int_t)st->bvh_leaves));
+        json_object_set_new(o, "bvh_depth", json_integer(st->bvh_depth));
+        json_object_set_new(o, "bvh_sah_cost", json_real(st->bvh_sah));
+        json_object_set_new(o, "bvh_build_seconds", json_real(st->bvh_build_seconds));
+        json_object_set_new(o, "node_visits", json_integer((json_int_t)st->node_visits));
+        json_object_set_new(o, "node_visit_lanes", json_integer((json_int_t)st->node_lanes));
+        json_object_set_new(o, "bvh_prim_tests", json_integer((json_int_t)st->prim_tests));
         char *text = json_dumps(o, JSON_COMPACT | JSON_PRESERVE_ORDER);
         json_decref(o);
         if (text) fprintf(stderr, "%s\n", text);
@@ -696,6 +713,15 @@ void sn_stats_print(const SnStats *st, int format)
             (unsigned long long)st->segments, (unsigned long long)st->shadow, rays / 1e6, all_rays / 1e6);
     fprintf(stderr, "lanes: %d wide, %llu slots, occupancy %.1f%%\n", st->lanes, (unsigned long long)st->lane_slots,
             st->lane_slots ? 100.0 * (double)st->segments / (double)st->lane_slots : 0.0);
+    if (st->bvh) {
+        double traced = (double)(st->segments + st->shadow);
+        fprintf(stderr, "bvh: %zu nodes, %zu leaves, depth %d, SAH cost %.1f, built in %.3f s; %llu node visits (%.1f a "
+                "ray), %.1f%% of the lanes wanting each, %.1f primitive solves a ray\n", st->bvh_nodes, st->bvh_leaves,
+                st->bvh_depth, st->bvh_sah, st->bvh_build_seconds, (unsigned long long)st->node_visits,
+                traced > 0 ? (double)st->node_visits / traced * st->lanes : 0.0,
+                st->node_visits ? 100.0 * (double)st->node_lanes / ((double)st->node_visits * st->lanes) : 0.0,
+                traced > 0 ? (double)st->prim_tests / traced * st->lanes : 0.0);
+    }
     if (st->has_est)
         fprintf(stderr, "estimate: RMSE %.6g, relMSE %.6g (sample variance of each pixel's mean; relMSE over "
                 "the neighbours' mean)\n", st->est_rmse, st->est_relmse);

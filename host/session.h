@@ -203,6 +203,11 @@ typedef struct {
     double peak_rss_bytes;                /* the largest rank's peak host RSS */
     int ranks;                            /* 1: one process */
     long threads_per_rank;                /* OpenCL threads a rank (0: not set) */
+    int bvh;                              /* rays traverse a BVH (else every ray tests every primitive) */
+    size_t bvh_nodes, bvh_leaves;
+    int bvh_depth;
+    double bvh_sah, bvh_build_seconds;
+    uint64_t node_visits, node_lanes, prim_tests; /* traversal: packet visits, x lanes wanting them, leaf solves */
 } SnStats;
 
 /* The figures of a one-process render that ran on r (rays and lanes read from the device; a

@@ -64,6 +64,10 @@ add_test(NAME lanes_equal_scalar COMMAND test_lanes "${CMAKE_SOURCE_DIR}/scenes"
 snell_test(test_bvh)
 add_test(NAME bvh_equals_flat COMMAND test_bvh "${CMAKE_SOURCE_DIR}/scenes" "${CMAKE_SOURCE_DIR}/scenes/bench")
 set_tests_properties(bvh_equals_flat PROPERTIES TIMEOUT 600)
+# tools/gen_scene (every family loads, counts, determinism) and bench_scale / mitsuba_peer's parts
+add_test(NAME scale_tools COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_scale.sh" $<TARGET_FILE:snell>
+         $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/tools")
+set_tests_properties(scale_tools PROPERTIES TIMEOUT 300)
 
 # Issue 6: float against double on every bundled scene; compare/reference/converge end to end.
 snell_test(test_precision)
