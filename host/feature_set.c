@@ -62,6 +62,7 @@ void sn_features_of_scene(const SnScene *s, SnFeatures *f)
 
 void sn_features_all(SnFeatures *f)
 {
+    memset(f, 0, sizeof *f);
     for (int i = 0; i < SN_FEAT_COUNT; ++i) f->on[i] = 1;
     for (int t = 0; t < SN_SCENE_OBJ_TYPES; ++t) f->count[t] = -1;
 }

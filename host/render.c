@@ -44,6 +44,10 @@ void sn_render_build_options(const SnFeatures *f, int use_double, int lanes, cha
     snprintf(buf, n, "-cl-std=CL1.2%s -DSN_LANES=%d%s", use_double ? " -DSN_DOUBLE" : "", lanes,
              f->per_pixel_counts ? " -DSN_PER_PIXEL_COUNTS" : "");
     sn_features_options(f, buf, n);
+    if (f->extra_options) {
+        size_t len = strlen(buf);
+        snprintf(buf + len, n > len ? n - len : 0, " %s", f->extra_options);
+    }
 }
 
 /* sn_render's arguments (kernels/render.cl), in order. */

@@ -106,7 +106,7 @@ int sn_renderer_nonfinite(SnRenderer *r, uint64_t *count, char *err, size_t errl
 /* Rays the kernel traced so far: path segments (camera rays and rays leaving scattering events)
  * and shadow rays of next-event estimation. */
 int sn_renderer_rays(SnRenderer *r, uint64_t *segments, uint64_t *shadow, char *err, size_t errlen);
-/* BVH traversal so far: node visits by packets, visits x the lanes wanting them, leaf primitive
+/* BVH traversal so far: node visits by packets, visits x the lanes whose rays entered, leaf primitive
  * solves (all 0 without a BVH). */
 int sn_renderer_traversal(SnRenderer *r, uint64_t *nodes, uint64_t *node_lanes, uint64_t *prims, char *err,
                           size_t errlen);

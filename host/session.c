@@ -716,7 +716,7 @@ void sn_stats_print(const SnStats *st, int format)
     if (st->bvh) {
         double traced = (double)(st->segments + st->shadow);
         fprintf(stderr, "bvh: %zu nodes, %zu leaves, depth %d, SAH cost %.1f, built in %.3f s; %llu node visits (%.1f a "
-                "ray), %.1f%% of the lanes wanting each, %.1f primitive solves a ray\n", st->bvh_nodes, st->bvh_leaves,
+                "ray), %.1f%% of the lanes entering each, %.1f primitive solves a ray\n", st->bvh_nodes, st->bvh_leaves,
                 st->bvh_depth, st->bvh_sah, st->bvh_build_seconds, (unsigned long long)st->node_visits,
                 traced > 0 ? (double)st->node_visits / traced * st->lanes : 0.0,
                 st->node_visits ? 100.0 * (double)st->node_lanes / ((double)st->node_visits * st->lanes) : 0.0,

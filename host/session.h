@@ -207,7 +207,7 @@ typedef struct {
     size_t bvh_nodes, bvh_leaves;
     int bvh_depth;
     double bvh_sah, bvh_build_seconds;
-    uint64_t node_visits, node_lanes, prim_tests; /* traversal: packet visits, x lanes wanting them, leaf solves */
+    uint64_t node_visits, node_lanes, prim_tests; /* traversal: packet visits, x lanes entering them, leaf solves */
 } SnStats;
 
 /* The figures of a one-process render that ran on r (rays and lanes read from the device; a

@@ -19,8 +19,8 @@ typedef struct {
     __global const real *spheres, *cylinders, *frustums; /* each kind's records (layout.h) */
 } Bvh;
 
-/* What a traversal costs, summed over a work-item's calls: node visits, visits x the lanes that
- * wanted them, leaf primitive solves. */
+/* What a traversal costs, summed over a work-item's calls: node visits, visits x the lanes whose
+ * rays entered the node's box (the packet's useful share), leaf primitive solves. */
 typedef struct {
     uint nodes, prims;
     luint lanes;
@@ -130,9 +130,9 @@ inline void bvh_nearest(Bvh b, vec3 o, vec3 d, lmask want, Nearest *best, bool k
     uint sp = 0, node = 0;
     for (;;) {
         __global const SnBvhNode *nd = b.nodes + node;
-        ++cnt->nodes;
-        cnt->lanes += LCOUNT(want);
         lmask in = want & bvh_box(nd, o, inv, best->t * SN_BVH_T_SLACK);
+        ++cnt->nodes;
+        cnt->lanes += LCOUNT(in);
         if (LANY(in)) {
             uint ca = nd->count_axis, count = ca >> 2;
             if (count) {
@@ -154,4 +154,146 @@ inline void bvh_nearest(Bvh b, vec3 o, vec3 d, lmask want, Nearest *best, bool k
         node = stack[--sp];
     }
 }
+
+#if SN_LANES > 1
+/* Each lane's own primitive reference `ref` (lanes of m) into its nearest hit: the leaf test of
+ * bvh_nearest_lanes, whose lanes stand in different leaves. The same solves on the same fields
+ * (gathered per lane) as bvh_leaf, so the same roots. */
+inline void bvh_ref_lanes(Bvh b, luint ref, lint m, vec3 o, vec3 d, Nearest *best, bool keep_root, bool shadow,
+                          luint inside)
+{
+    luint kind = ref >> SN_BVH_REF_SHIFT, i = ref & SN_BVH_REF_INDEX_MASK;
+#ifdef SN_HAS_SPHERE
+    lint sph = m & (kind == SN_PRIM_SPHERE);
+    if (LANY(sph)) {
+        luint at = ISEL(0u, i, sph) * SN_SPHERE_STRIDE;
+        vec3 c = vgather(b.spheres, at + SN_SPHERE_CENTER);
+        lreal rad = gather_real(b.spheres, at + SN_SPHERE_RADIUS);
+        lreal tl;
+        lreal t = LSEL(R(-1.0), sphere_solve(o, d, c, rad, &tl), I2M(sph));
+        if (shadow) {
+            vec3 f = vsub(o, c);
+            lint bit = (i < 32u) & (((inside >> (i & 31u)) & 1u) != 0u);
+            lmask skip = I2M(bit) & (vdot(f, f) <= rad * rad * (R(1.0) + R(2.0) * SN_EPS));
+            t = LSEL(t, R(-1.0), skip);
+        }
+        lmask won = nearest_update_ordered(best, t, (luint)SN_PRIM_SPHERE, i);
+        if (keep_root) best->tl = LSEL(best->tl, tl, won);
+    }
+#endif
+#ifdef SN_HAS_CYLINDER
+    lint cyl = m & (kind == SN_PRIM_CYLINDER);
+    if (LANY(cyl)) {
+        luint at = ISEL(0u, i, cyl) * SN_CYLINDER_STRIDE;
+        lreal f[SN_CYLINDER_STRIDE];
+        for (uint k = 0; k < SN_CYLINDER_STRIDE; ++k) f[k] = gather_real(b.cylinders, at + k);
+        nearest_update_ordered(best, LSEL(R(-1.0), capped_solve(cylinder_from(f), o, d, 0), I2M(cyl)),
+                               (luint)SN_PRIM_CYLINDER, i);
+    }
+#endif
+#ifdef SN_HAS_FRUSTUM
+    lint fru = m & (kind == SN_PRIM_FRUSTUM);
+    if (LANY(fru)) {
+        luint at = ISEL(0u, i, fru) * SN_FRUSTUM_STRIDE;
+        lreal f[SN_FRUSTUM_STRIDE];
+        for (uint k = 0; k < SN_FRUSTUM_STRIDE; ++k) f[k] = gather_real(b.frustums, at + k);
+        nearest_update_ordered(best, LSEL(R(-1.0), capped_solve(frustum_from(f), o, d, 0), I2M(fru)),
+                               (luint)SN_PRIM_FRUSTUM, i);
+    }
+#endif
+    (void)kind; (void)i; (void)m; (void)o; (void)d; (void)best; (void)keep_root; (void)shadow; (void)inside;
+}
+
+/* The same search as bvh_nearest, each lane traversing on its own (its own node and stack, loads
+ * gathered per lane): for incoherent rays, whose packet would visit the union of every lane's
+ * nodes with a few lanes entering each. Each step moves every lane one node on; a lane that
+ * reaches a leaf waits with it until half the lanes still searching have one (or all do), and
+ * then their leaves are solved together (Aila and Laine's while-while order). */
+inline void bvh_nearest_lanes(Bvh b, vec3 o, vec3 d, lmask want, Nearest *best, bool keep_root, bool shadow,
+                              luint inside, BvhCount *cnt)
+{
+    luint target_kind = best->kind, target = best->index;
+    vec3 inv = v3(R(1.0) / (d.x + R(0.0)), R(1.0) / (d.y + R(0.0)), R(1.0) / (d.z + R(0.0)));
+    lint neg_x = M2I(d.x < R(0.0)), neg_y = M2I(d.y < R(0.0)), neg_z = M2I(d.z < R(0.0));
+    uint stack[SN_BVH_STACK * SN_LANES]; /* lane k's entry j at j * SN_LANES + k */
+    luint sp = 0u, node = 0u, leaf_first = 0u, leaf_count = 0u;
+    lint live = M2I(want); /* still searching */
+    __global const float *nf = (__global const float *)b.nodes;
+    __global const uint *nu = (__global const uint *)b.nodes;
+    while (LANY(live)) {
+        lint walk = live & (leaf_count == 0u);
+        if (LANY(walk)) {
+            luint at = ISEL(0u, node, walk) * 8u; /* SnBvhNode: 8 words */
+            vec3 lo = v3(gather_float(nf, at), gather_float(nf, at + 1u), gather_float(nf, at + 2u));
+            vec3 hi = v3(gather_float(nf, at + 4u), gather_float(nf, at + 5u), gather_float(nf, at + 6u));
+            luint link = gather_uint(nu, at + 3u), ca = gather_uint(nu, at + 7u);
+            /* bvh_box's slab test, each lane its own box */
+            lreal tlo = R(0.0), thi = best->t * SN_BVH_T_SLACK;
+#define SN_SLAB(C)                                                                                       \
+    {                                                                                                    \
+        lreal a = (lo.C - o.C) * inv.C, c = (hi.C - o.C) * inv.C;                                          \
+        lmask sw = a > c;                                                                                \
+        lreal tn = LSEL(a, c, sw), tf = LSEL(c, a, sw) * SN_BVH_TFAR_SCALE;                              \
+        tlo = LSEL(tlo, tn, tn > tlo);                                                                   \
+        thi = LSEL(thi, tf, tf < thi);                                                                   \
+    }
+            SN_SLAB(x)
+            SN_SLAB(y)
+            SN_SLAB(z)
+#undef SN_SLAB
+            lint in = walk & M2I(tlo <= thi);
+            ++cnt->nodes; /* a step of the lanes walking */
+            cnt->lanes += LCOUNT(in);
+            luint count = ca >> 2, axis = ca & 3u;
+            lint inner = in & (count == 0u), leaf = in & (count != 0u);
+            /* inner: on to the nearer child by the lane's own direction, the other pushed */
+            lint neg = select(select(neg_z, neg_y, axis == 1u), neg_x, axis == 0u);
+            luint first = node + 1u, second = link;
+            luint far = ISEL(second, first, neg), near = ISEL(first, second, neg);
+#define SN_PUSH_LANE(S)                                                                                  \
+    if ((inner)S) stack[(sp)S * SN_LANES + (LANE_ID)S] = (far)S;
+            SN_FOR_LANES(SN_PUSH_LANE)
+#undef SN_PUSH_LANE
+            sp += ISEL(0u, 1u, inner);
+            node = ISEL(node, near, inner);
+            leaf_first = ISEL(leaf_first, link, leaf);
+            leaf_count = ISEL(leaf_count, count, leaf);
+            /* a leaf taken or a box missed: the next node from the stack, or done */
+            lint pop = walk & !inner;
+            lint done = pop & (sp == 0u);
+            live = live & !(done & (leaf_count == 0u));
+            lint take = pop & (sp != 0u);
+            sp -= ISEL(0u, 1u, take);
+#define SN_POP_LANE(S)                                                                                   \
+    if ((take)S) (node)S = stack[(sp)S * SN_LANES + (LANE_ID)S];
+            SN_FOR_LANES(SN_POP_LANE)
+#undef SN_POP_LANE
+            /* a lane whose stack ran out with a leaf in hand searches no more after it */
+            leaf_count = ISEL(leaf_count, leaf_count | 0x80000000u, done & (leaf_count != 0u));
+        }
+        lint pending = live & (leaf_count != 0u);
+        uint n_pending = lsum_u(LCOUNT(pending)), n_walking = lsum_u(LCOUNT(live & (leaf_count == 0u)));
+        if (n_pending == 0u || (n_walking != 0u && 2u * n_pending < n_pending + n_walking)) continue;
+        luint cnt_l = leaf_count & 0x7fffffffu;
+        for (uint k = 0; LANY(pending & (k < cnt_l)); ++k) {
+            lint m = pending & (k < cnt_l);
+            cnt->prims += lsum_u(LCOUNT(m));
+            bvh_ref_lanes(b, gather_uint(b.refs, ISEL(0u, leaf_first + k, m)), m, o, d, best, keep_root, shadow, inside);
+        }
+        live = live & !(pending & ((leaf_count & 0x80000000u) != 0u));
+        leaf_count = ISEL(leaf_count, 0u, pending);
+        if (shadow) live = live & ((best->kind == target_kind) & (best->index == target));
+    }
+}
+#endif
+
+/* The traversal rays take: the packet's (at one lane, a GPU's, the single-ray traversal). The
+ * per-lane one (-DSN_BVH_LANES) measured 2.5-3.3x slower on an AVX2 CPU, its node and leaf loads
+ * gathered per lane, although a packet's visit finds only 6-9% of its lanes entering the node
+ * (docs/performance.md). */
+#if SN_LANES > 1 && defined(SN_BVH_LANES)
+#define bvh_search bvh_nearest_lanes
+#else
+#define bvh_search bvh_nearest
+#endif
 #endif

@@ -153,7 +153,7 @@ typedef struct {
 #define SN_STAT_LANE_SLOTS 6  /* lane slots of bounce steps: steps x lanes; segments over slots is the
                                  share of lanes that did useful work (64 bits, likewise) */
 #define SN_STAT_NODES 8       /* BVH nodes visited by packets (64 bits, likewise) */
-#define SN_STAT_NODE_LANES 10 /* the same, times the lanes active at each visit (64 bits, likewise) */
+#define SN_STAT_NODE_LANES 10 /* the same, times the lanes whose rays enter the box (64 bits, likewise) */
 #define SN_STAT_PRIM_TESTS 12 /* primitive solves in BVH leaves (64 bits, likewise) */
 #define SN_STAT_COUNT 14
 

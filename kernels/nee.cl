@@ -261,7 +261,7 @@ inline Nearest shadow_nearest_bvh(Scene sc, vec3 o, vec3 d, luint inside, lmask 
         want = want & I2M((h.kind == target_kind) & (h.index == USEL(0u, target, to_light)));
     }
 #endif
-    bvh_nearest(sc.bvh, o, d, want, &h, false, true, inside, sc.count);
+    bvh_search(sc.bvh, o, d, want, &h, false, true, inside, sc.count);
     (void)inside;
     return h;
 }

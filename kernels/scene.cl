@@ -121,7 +121,7 @@ inline Nearest scene_nearest(Scene sc, vec3 o, vec3 d, lmask want)
 #ifdef SN_HAS_PLANE
     plane_nearest(sc.geom + scene_base(sc, SN_PRIM_PLANE), sc.n_plane, o, d, &best, true);
 #endif
-    bvh_nearest(sc.bvh, o, d, want, &best, true, false, 0u, sc.count);
+    bvh_search(sc.bvh, o, d, want, &best, true, false, 0u, sc.count);
     return best;
 #endif
     (void)want;

@@ -106,6 +106,7 @@ int th_render_file(const char *path, const TestRender *opt, SnImage *img, uint64
     if (accel && strcmp(accel, "bvh") == 0) f.on[SN_FEAT_BVH] = 1;
     if (accel && strcmp(accel, "flat") == 0) f.on[SN_FEAT_BVH] = 0;
     if (opt->accel) f.on[SN_FEAT_BVH] = opt->accel == 2;
+    f.extra_options = opt->kernel_options;
     f.lanes = opt->lanes;
     SnRenderer r;
     if (sn_renderer_init(&r, th_cl(), &s, &f, opt->use_double, NULL, err, sizeof err)) {

@@ -3,7 +3,7 @@
  * spheres joined by cylinders, a tree of frustums and cones with sphere joints, many small lights
  * among them), renders to the same bits (per-pixel sums and sums of squares) through the BVH as
  * through the flat loops, at 1 and 16 lanes in float and at 8 lanes in double (the bundled scenes
- * in the all-features program, the generated ones in their own). The generated
+ * in the all-features program, the generated ones in their own, and the per-lane traversal too). The generated
  * scenes cover what the bundled ones cannot: ties between primitives found in another order,
  * shadow rays that leave the traversal early, light choice by binary search (over 16 lights). */
 #include <math.h>
@@ -148,9 +148,11 @@ static char *tree(void)
 
 typedef struct {
     int lanes, use_double;
+    const char *options; /* extra build options */
 } Variant;
 
-static const Variant k_variants[] = {{1, 0}, {16, 0}, {8, 1}};
+/* -DSN_BVH_LANES: the per-lane traversal, measured and kept as the alternative (bvh.cl) */
+static const Variant k_variants[] = {{1, 0, NULL}, {16, 0, NULL}, {8, 1, NULL}, {16, 0, "-DSN_BVH_LANES"}};
 
 /* Renders the scene (a file, or JSON text) flat and through the BVH in each variant and requires
  * the same sums and squares. */
@@ -158,7 +160,7 @@ static void check(const char *name, const char *path, const char *json, int with
 {
     for (size_t v = 0; v < sizeof k_variants / sizeof *k_variants; ++v) {
         const Variant *var = &k_variants[v];
-        if (var->use_double && !with_double) continue;
+        if ((var->use_double || var->options) && !with_double) continue;
         double *sums[2] = {NULL, NULL}, *sq[2] = {NULL, NULL};
         int w = 0, h = 0;
         for (int a = 0; a < 2; ++a) {
@@ -170,6 +172,7 @@ static void check(const char *name, const char *path, const char *json, int with
             o.use_double = var->use_double;
             o.accel = a + 1;
             o.all_features = all_features;
+            o.kernel_options = var->options;
             o.sums = &sums[a];
             o.squares = &sq[a];
             SnImage img;
@@ -188,8 +191,8 @@ static void check(const char *name, const char *path, const char *json, int with
         CHECK(diff == 0, "%s (%d lanes, %s): %zu of %zu values differ between the flat loops and the BVH", name,
               var->lanes, var->use_double ? "double" : "float", diff, n);
         CHECK(sum > 0, "%s: a black image proves nothing", name);
-        printf("%-22s %2d lanes %-6s flat == bvh: %s (mean %.4g)\n", name, var->lanes, var->use_double ? "double" : "float",
-               diff ? "DIFFERENT" : "identical bits", sum / (double)n / 4);
+        printf("%-22s %2d lanes %-6s%s flat == bvh: %s (mean %.4g)\n", name, var->lanes, var->use_double ? "double" : "float",
+               var->options ? " (per-lane traversal)" : "", diff ? "DIFFERENT" : "identical bits", sum / (double)n / 4);
         for (int a = 0; a < 2; ++a) {
             free(sums[a]);
             free(sq[a]);
@@ -217,7 +220,7 @@ int main(int argc, char **argv)
     const char *names[3] = {"field (2300 spheres)", "lattice (2368)", "tree (2186)"};
     for (int i = 0; i < 3; ++i) {
         char *json = gen[i]();
-        check(names[i], NULL, json, i == 0, 0);
+        check(names[i], NULL, json, 1, 0);
         free(json);
     }
     return th_exit_status();
