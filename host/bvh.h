@@ -25,9 +25,12 @@ typedef struct {
     double build_seconds;
 } SnBvh;
 
-/* Whether a BVH is built over n bounded primitives when the scene's own kernel is built: below
- * this count the flat loops (unrolled with baked counts) are faster (docs/performance.md). */
-#define SN_BVH_MIN_PRIMS 24
+/* The scene's own kernel traverses a BVH where spheres + SN_BVH_CAPPED_WEIGHT x (cylinders +
+ * frustums) >= SN_BVH_MIN_WEIGHT: below, the flat loops (unrolled with baked counts) were faster,
+ * measured on an AVX2 CPU (docs/performance.md: a capped solve costs ~4 sphere solves, and the
+ * bundled sphere scenes of 9 and fewer, whose walls' boxes hold everything, stay flat). */
+#define SN_BVH_MIN_WEIGHT 16
+#define SN_BVH_CAPPED_WEIGHT 4
 
 /* Builds the hierarchy over p's spheres, cylinders and frustums. An empty scene gets one empty
  * leaf. 0, or -1 with err (out of memory). */

@@ -3,6 +3,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "bvh.h"
 #include "commands.h"
 #include "session.h"
 #include "util.h"
@@ -44,6 +45,13 @@ int sn_cmd_info(int argc, char **argv)
     printf(")\nmaterials: %d (", s->n_materials);
     for (int t = 0; t < SN_SCENE_MAT_TYPES; ++t) printf("%s%d %s", t ? ", " : "", mats[t], sn_scene_material_names[t]);
     printf(")\n");
+    int bounded = objs[SN_SCENE_SPHERE] + objs[SN_SCENE_CYLINDER] + objs[SN_SCENE_FRUSTUM];
+    if (f->on[SN_FEAT_BVH])
+        printf("intersection: a BVH over the %d spheres, cylinders and frustums (planes: a flat list of %d)\n", bounded,
+               objs[SN_SCENE_PLANE]);
+    else
+        printf("intersection: flat, every ray tests each of the %d primitives (a BVH where spheres + %d x capped >= %d, "
+               "or --accel bvh)\n", s->n_objects, SN_BVH_CAPPED_WEIGHT, SN_BVH_MIN_WEIGHT);
     printf("features:");
     for (int i = 0; i < SN_FEAT_COUNT; ++i)
         if (f->on[i]) printf(" %s", sn_feature_info[i].name);

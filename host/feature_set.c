@@ -55,7 +55,8 @@ void sn_features_of_scene(const SnScene *s, SnFeatures *f)
         if (s->objects[i].type != SN_SCENE_PLANE && (e[0] > 0 || e[1] > 0 || e[2] > 0)) prim_light = 1;
     }
     f->on[SN_FEAT_NEE] = f->on[SN_FEAT_DIFFUSE] && (prim_light || f->on[SN_FEAT_BACKGROUND]);
-    f->on[SN_FEAT_BVH] = f->count[SN_SCENE_SPHERE] + f->count[SN_SCENE_CYLINDER] + f->count[SN_SCENE_FRUSTUM] >= SN_BVH_MIN_PRIMS;
+    f->on[SN_FEAT_BVH] = f->count[SN_SCENE_SPHERE] + SN_BVH_CAPPED_WEIGHT * (f->count[SN_SCENE_CYLINDER] + f->count[SN_SCENE_FRUSTUM])
+                         >= SN_BVH_MIN_WEIGHT;
     for (int t = 0; t < SN_SCENE_OBJ_TYPES; ++t)
         if (f->count[t] > SN_FIXED_COUNT_MAX) f->count[t] = -1;
 }

@@ -247,7 +247,8 @@ void sn_render_usage(FILE *f)
             "                            the default wherever the scene has a light to sample)\n"
             "      --no-specialize       build the all-features kernel instead of the scene's own\n"
             "      --accel auto|bvh|flat a BVH over the spheres, cylinders and frustums, or every ray testing\n"
-            "                            every primitive (auto: a BVH from %d bounded primitives; the same bits)\n"
+            "                            every primitive (auto: a BVH where spheres + %d x cylinders and\n"
+            "                            frustums >= %d; the image is the same either way)\n"
             "      --lanes N             paths a work-item traces at once in SIMD lanes: 1, 4, 8 or 16\n"
             "                            (default 16 on a CPU device, 8 there with double, 1 on a GPU);\n"
             "                            the image is the same for every N\n"
@@ -271,7 +272,7 @@ void sn_render_usage(FILE *f)
             "fails makes every rank exit non-zero, and no image is written (docs/clusters.md).\n"
             "exit status: 0 ok, 1 bad input, 2 usage, 3 OpenCL or system failure, 130/143/129 stopped by\n"
             "SIGINT/SIGTERM/SIGHUP\n",
-            SN_TARGET_MIN_SPP, SN_ADAPTIVE_START_SPP, SN_MAX_IMAGE_SIDE, SN_MAX_DEPTH, SN_BVH_MIN_PRIMS);
+            SN_TARGET_MIN_SPP, SN_ADAPTIVE_START_SPP, SN_MAX_IMAGE_SIDE, SN_MAX_DEPTH, SN_BVH_CAPPED_WEIGHT, SN_BVH_MIN_WEIGHT);
 }
 
 /* ---- the settings in effect ------------------------------------------------------------- */
