@@ -1,6 +1,7 @@
 /* render.c — device buffers and kernel launches for progressive rendering. */
 #include "render.h"
 
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -60,6 +61,22 @@ enum {
     ARG_BVH_NODES, ARG_BVH_REFS,
     ARG_COUNT
 };
+
+/* The kernel's buffer arguments: each one's parameter and where the renderer keeps it (set once at
+ * init, released at free). A new buffer is one row here, one in the enum and its allocation. */
+static const struct {
+    int arg;
+    size_t at; /* offsetof(SnRenderer, the cl_mem) */
+} k_buffers[] = {
+    {ARG_ACCUM, offsetof(SnRenderer, accum)},         {ARG_GEOM, offsetof(SnRenderer, geom)},
+    {ARG_PRIM_MAT, offsetof(SnRenderer, prim_mat)},   {ARG_MATERIALS, offsetof(SnRenderer, materials)},
+    {ARG_CAMERA, offsetof(SnRenderer, camera)},       {ARG_STATS, offsetof(SnRenderer, stats)},
+    {ARG_LIGHTS, offsetof(SnRenderer, lights)},       {ARG_PRIM_LIGHT, offsetof(SnRenderer, prim_light)},
+    {ARG_PIXEL_LIST, offsetof(SnRenderer, pixel_list)}, {ARG_PIXEL_BEGIN, offsetof(SnRenderer, pixel_begin)},
+    {ARG_PIXEL_COUNT, offsetof(SnRenderer, pixel_count)}, {ARG_BVH_NODES, offsetof(SnRenderer, bvh_nodes)},
+    {ARG_BVH_REFS, offsetof(SnRenderer, bvh_refs)},
+};
+#define SN_BUFFER_OF(r, i) ((cl_mem *)((char *)(r) + k_buffers[i].at))
 
 /* Work-items a work-group, within the kernel's limit, and smaller for small images so that every
  * thread gets groups: on a CPU device, where a work-item is a packet of paths, 4 (measured against
@@ -192,11 +209,9 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
         return -1;
     }
     cl_float4 bg = {{(float)s->background[0], (float)s->background[1], (float)s->background[2], 0.0f}};
-    rc = clSetKernelArg(r->kernel, ARG_ACCUM, sizeof(cl_mem), &r->accum);
-    rc |= clSetKernelArg(r->kernel, ARG_GEOM, sizeof(cl_mem), &r->geom);
-    rc |= clSetKernelArg(r->kernel, ARG_PRIM_MAT, sizeof(cl_mem), &r->prim_mat);
-    rc |= clSetKernelArg(r->kernel, ARG_MATERIALS, sizeof(cl_mem), &r->materials);
-    rc |= clSetKernelArg(r->kernel, ARG_CAMERA, sizeof(cl_mem), &r->camera);
+    rc = CL_SUCCESS;
+    for (size_t i = 0; i < sizeof k_buffers / sizeof *k_buffers; ++i)
+        rc |= clSetKernelArg(r->kernel, (cl_uint)k_buffers[i].arg, sizeof(cl_mem), SN_BUFFER_OF(r, i));
     for (cl_uint i = 0; i < sizeof args / sizeof *args; ++i)
         rc |= clSetKernelArg(r->kernel, ARG_N_SPHERE + i, sizeof(cl_uint), &args[i]);
     cl_uint seed = r->seed;
@@ -206,19 +221,11 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     rc |= clSetKernelArg(r->kernel, ARG_SAMPLE_COUNT, sizeof(cl_uint), &none);
     rc |= clSetKernelArg(r->kernel, ARG_MAX_DEPTH, sizeof(cl_uint), &r->max_depth);
     rc |= clSetKernelArg(r->kernel, ARG_BACKGROUND, sizeof(cl_float4), &bg);
-    rc |= clSetKernelArg(r->kernel, ARG_STATS, sizeof(cl_mem), &r->stats);
     cl_uint n_lights = (cl_uint)r->n_lights;
-    rc |= clSetKernelArg(r->kernel, ARG_LIGHTS, sizeof(cl_mem), &r->lights);
     rc |= clSetKernelArg(r->kernel, ARG_N_LIGHTS, sizeof(cl_uint), &n_lights);
     rc |= clSetKernelArg(r->kernel, ARG_BG_PROB, sizeof(cl_float), &r->bg_prob);
-    rc |= clSetKernelArg(r->kernel, ARG_PRIM_LIGHT, sizeof(cl_mem), &r->prim_light);
     rc |= clSetKernelArg(r->kernel, ARG_N_MATERIALS, sizeof(cl_uint), &n_materials);
-    rc |= clSetKernelArg(r->kernel, ARG_PIXEL_LIST, sizeof(cl_mem), &r->pixel_list);
     rc |= clSetKernelArg(r->kernel, ARG_N_LISTED, sizeof(cl_uint), &none);
-    rc |= clSetKernelArg(r->kernel, ARG_PIXEL_BEGIN, sizeof(cl_mem), &r->pixel_begin);
-    rc |= clSetKernelArg(r->kernel, ARG_PIXEL_COUNT, sizeof(cl_mem), &r->pixel_count);
-    rc |= clSetKernelArg(r->kernel, ARG_BVH_NODES, sizeof(cl_mem), &r->bvh_nodes);
-    rc |= clSetKernelArg(r->kernel, ARG_BVH_REFS, sizeof(cl_mem), &r->bvh_refs);
     cl_uint n_args = 0; /* the enum above against the kernel's own list */
     if (clGetKernelInfo(r->kernel, CL_KERNEL_NUM_ARGS, sizeof n_args, &n_args, NULL) != CL_SUCCESS || n_args != ARG_COUNT)
         rc |= CL_INVALID_KERNEL_ARGS;
@@ -661,16 +668,13 @@ int sn_renderer_lane_slots(SnRenderer *r, uint64_t *slots, char *err, size_t err
 
 void sn_renderer_free(SnRenderer *r)
 {
-    cl_mem *bufs[] = {&r->accum, &r->geom, &r->prim_mat, &r->materials, &r->camera, &r->stats,
-                      &r->lights, &r->prim_light, &r->pixel_list, &r->pixel_begin, &r->pixel_count,
-                      &r->bvh_nodes, &r->bvh_refs};
     free(r->pixel_spp);
     free(r->staging);
     free(r->readback_raw);
     free(r->readback_sums);
     free(r->readback_sq);
-    for (size_t i = 0; i < sizeof bufs / sizeof *bufs; ++i)
-        if (*bufs[i]) clReleaseMemObject(*bufs[i]);
+    for (size_t i = 0; i < sizeof k_buffers / sizeof *k_buffers; ++i)
+        if (*SN_BUFFER_OF(r, i)) clReleaseMemObject(*SN_BUFFER_OF(r, i));
     if (r->kernel) clReleaseKernel(r->kernel);
     if (r->program) clReleaseProgram(r->program);
     SnCl *cl = r->cl;
