@@ -177,6 +177,52 @@ inline void compensated_add(lreal *sum, lreal *comp, lreal x)
     *sum = t;
 }
 
+/* A lane's pixel accumulators (layout.h SN_ACC_*): the sum of its samples and of their squares,
+ * each RGB with its compensation; with per-pixel counts also its path segments. */
+typedef struct {
+    vec3 sum, comp, sq, sq_comp;
+#ifdef SN_PER_PIXEL_COUNTS
+    lreal segments;
+#endif
+} Acc;
+
+/* Each lane's pixel accumulators at real `at` of accum (a line a pixel in float). */
+inline Acc acc_load(__global const real *accum, luint at)
+{
+    Acc a;
+    a.sum = vgather(accum, at + SN_ACC_SUM);
+    a.comp = vgather(accum, at + SN_ACC_COMP);
+    a.sq = vgather(accum, at + SN_ACC_SQ);
+    a.sq_comp = vgather(accum, at + SN_ACC_SQ_COMP);
+#ifdef SN_PER_PIXEL_COUNTS
+    a.segments = gather_real(accum, at + SN_ACC_SEGMENTS);
+#endif
+    return a;
+}
+
+inline Acc acc_sel(Acc a, Acc b, lmask m)
+{
+    a.sum = vsel(a.sum, b.sum, m);
+    a.comp = vsel(a.comp, b.comp, m);
+    a.sq = vsel(a.sq, b.sq, m);
+    a.sq_comp = vsel(a.sq_comp, b.sq_comp, m);
+#ifdef SN_PER_PIXEL_COUNTS
+    a.segments = LSEL(a.segments, b.segments, m);
+#endif
+    return a;
+}
+
+/* A sample's radiance L into each lane's sums (+0 leaves a lane's as they are). */
+inline void acc_add(Acc *a, vec3 L)
+{
+    compensated_add(&a->sum.x, &a->comp.x, L.x);
+    compensated_add(&a->sum.y, &a->comp.y, L.y);
+    compensated_add(&a->sum.z, &a->comp.z, L.z);
+    compensated_add(&a->sq.x, &a->sq_comp.x, L.x * L.x); /* the squares, for the pixel's variance */
+    compensated_add(&a->sq.y, &a->sq_comp.y, L.y * L.y);
+    compensated_add(&a->sq.z, &a->sq_comp.z, L.z * L.z);
+}
+
 #pragma clang attribute pop /* real.cl: the helpers end here */
 
 __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: sum, its compensation, sum
@@ -243,16 +289,8 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
     background.x = (real)background_f.x; background.y = (real)background_f.y; background.z = (real)background_f.z;
     /* one pixel's accumulators share a cache line (float; two in double), read when a lane moves to
      * the pixel and written when it leaves: a launch touches one line a pixel, not four */
-    __global real *acc = accum + SN_ACC_SUM, *cmp = accum + SN_ACC_COMP, *acq = accum + SN_ACC_SQ,
-                  *cmq = accum + SN_ACC_SQ_COMP;
     luint at = SN_ACC_STRIDE * pix;
-    lreal sr = gather_real(acc, at), sg = gather_real(acc, at + 1u), sb = gather_real(acc, at + 2u);
-    lreal cr = gather_real(cmp, at), cg = gather_real(cmp, at + 1u), cb = gather_real(cmp, at + 2u);
-    lreal qr = gather_real(acq, at), qg = gather_real(acq, at + 1u), qb = gather_real(acq, at + 2u);
-    lreal kr = gather_real(cmq, at), kg = gather_real(cmq, at + 1u), kb = gather_real(cmq, at + 2u);
-#ifdef SN_PER_PIXEL_COUNTS
-    lreal sp = gather_real(acc, at + (SN_ACC_SEGMENTS - SN_ACC_SUM)); /* the pixel's path segments so far */
-#endif
+    Acc acc = acc_load(accum, at);
     luint nonfinite = 0u, segments = 0u, shadow_rays = 0u;
     uint steps = 0;
     Path p;
@@ -269,7 +307,7 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
         ++steps;
         segments += LCOUNT(active);
 #ifdef SN_PER_PIXEL_COUNTS
-        sp += LSEL(R(0.0), R(1.0), active);
+        acc.segments += LSEL(R(0.0), R(1.0), active);
 #endif
         lmask alive = path_step(&p, active, sc, lights, key, max_depth, background, &shadow_rays);
         lmask ended = active & !alive;
@@ -278,12 +316,7 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
         lmask bad = ended & !(isfinite(L.x) & isfinite(L.y) & isfinite(L.z));
         nonfinite += LCOUNT(bad);
         L = vsel(v3s(R(0.0)), L, ended & !bad); /* what each lane adds: +0 unless its path ended */
-        compensated_add(&sr, &cr, L.x);
-        compensated_add(&sg, &cg, L.y);
-        compensated_add(&sb, &cb, L.z);
-        compensated_add(&qr, &kr, L.x * L.x); /* the squares, for the pixel's variance */
-        compensated_add(&qg, &kg, L.y * L.y);
-        compensated_add(&qb, &kb, L.z * L.z);
+        acc_add(&acc, L);
         p.sample += LCOUNT(ended);
         lint done = M2I(ended) & (p.sample == count); /* the pixel has its samples: on to the next */
         if (LANY(done)) {
@@ -292,14 +325,15 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
 #define SN_STORE_LANE(S)                                                                                 \
     if ((done)S) {                                                                                       \
         __global real *q_ = accum + (at)S;                                                               \
-        q_[SN_ACC_SUM] = (sr)S; q_[SN_ACC_SUM + 1] = (sg)S; q_[SN_ACC_SUM + 2] = (sb)S;                  \
-        q_[SN_ACC_COMP] = (cr)S; q_[SN_ACC_COMP + 1] = (cg)S; q_[SN_ACC_COMP + 2] = (cb)S;               \
-        q_[SN_ACC_SQ] = (qr)S; q_[SN_ACC_SQ + 1] = (qg)S; q_[SN_ACC_SQ + 2] = (qb)S;                     \
-        q_[SN_ACC_SQ_COMP] = (kr)S; q_[SN_ACC_SQ_COMP + 1] = (kg)S; q_[SN_ACC_SQ_COMP + 2] = (kb)S;      \
+        q_[SN_ACC_SUM] = acc.sum.x S; q_[SN_ACC_SUM + 1] = acc.sum.y S; q_[SN_ACC_SUM + 2] = acc.sum.z S;    \
+        q_[SN_ACC_COMP] = acc.comp.x S; q_[SN_ACC_COMP + 1] = acc.comp.y S; q_[SN_ACC_COMP + 2] = acc.comp.z S; \
+        q_[SN_ACC_SQ] = acc.sq.x S; q_[SN_ACC_SQ + 1] = acc.sq.y S; q_[SN_ACC_SQ + 2] = acc.sq.z S;          \
+        q_[SN_ACC_SQ_COMP] = acc.sq_comp.x S; q_[SN_ACC_SQ_COMP + 1] = acc.sq_comp.y S;                   \
+        q_[SN_ACC_SQ_COMP + 2] = acc.sq_comp.z S;                                                        \
         SN_STORE_SEGMENTS(S)                                                                             \
     }
 #ifdef SN_PER_PIXEL_COUNTS
-#define SN_STORE_SEGMENTS(S) q_[SN_ACC_SEGMENTS] = (sp)S;
+#define SN_STORE_SEGMENTS(S) q_[SN_ACC_SEGMENTS] = acc.segments S;
 #else
 #define SN_STORE_SEGMENTS(S)
 #endif
@@ -319,15 +353,7 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
             key.pixel = pix;
             at = SN_ACC_STRIDE * pix;
             p.sample = ISEL(p.sample, 0u, done);
-            sr = LSEL(sr, gather_real(acc, at), I2M(more)); sg = LSEL(sg, gather_real(acc, at + 1u), I2M(more));
-            sb = LSEL(sb, gather_real(acc, at + 2u), I2M(more)); cr = LSEL(cr, gather_real(cmp, at), I2M(more));
-            cg = LSEL(cg, gather_real(cmp, at + 1u), I2M(more)); cb = LSEL(cb, gather_real(cmp, at + 2u), I2M(more));
-            qr = LSEL(qr, gather_real(acq, at), I2M(more)); qg = LSEL(qg, gather_real(acq, at + 1u), I2M(more));
-            qb = LSEL(qb, gather_real(acq, at + 2u), I2M(more)); kr = LSEL(kr, gather_real(cmq, at), I2M(more));
-            kg = LSEL(kg, gather_real(cmq, at + 1u), I2M(more)); kb = LSEL(kb, gather_real(cmq, at + 2u), I2M(more));
-#ifdef SN_PER_PIXEL_COUNTS
-            sp = LSEL(sp, gather_real(acc, at + (SN_ACC_SEGMENTS - SN_ACC_SUM)), I2M(more));
-#endif
+            acc = acc_sel(acc, acc_load(accum, at), I2M(more));
         }
         lmask next = ended & I2M(valid & (p.sample < count));
         active = (active & !ended) | next;
