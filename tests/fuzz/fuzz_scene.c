@@ -144,10 +144,15 @@ static void check_lights(const SnScene *s)
         PROMISE(l->p_from >= 0 && l->p_to >= 0 && l->p_from + l->p_to <= 1.0f + 1e-6f, "light cap shares");
         last = l->cdf;
     }
-    int n_plane = 0;
-    for (int o = 0; o < s->n_objects; ++o) n_plane += s->objects[o].type == SN_SCENE_PLANE;
-    PROMISE(ls.n_prim == s->n_objects - n_plane, "primitive light count");
-    for (int i = 0; i < ls.n_prim; ++i) PROMISE(ls.prim_light[i] == SN_NO_LIGHT || (int)ls.prim_light[i] < ls.n, "");
+    /* the light map is over every primitive in pack order (host/pack.h), a plane never a light */
+    PROMISE(ls.n_prim == s->n_objects, "primitive light count");
+    SnPackMap map;
+    sn_pack_map(s, &map, NULL);
+    for (int i = 0; i < ls.n_prim; ++i) {
+        PROMISE(ls.prim_light[i] == SN_NO_LIGHT || (int)ls.prim_light[i] < ls.n, "");
+        int plane = (size_t)i >= map.first[SN_PRIM_PLANE] && (size_t)i < map.first[SN_PRIM_PLANE + 1];
+        PROMISE(!plane || ls.prim_light[i] == SN_NO_LIGHT, "a plane is never a light");
+    }
     sn_lights_free(&ls);
 }
 
