@@ -154,6 +154,9 @@ int sn_cl_open(int index, SnCl *cl, char *err, size_t errlen)
     clGetDeviceInfo(cl->device, CL_DEVICE_GLOBAL_MEM_SIZE, sizeof global, &global, NULL);
     clGetDeviceInfo(cl->device, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof max_alloc, &max_alloc, NULL);
     cl->is_cpu = (type & CL_DEVICE_TYPE_CPU) != 0;
+    cl_uint width = 0;
+    clGetDeviceInfo(cl->device, CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT, sizeof width, &width, NULL);
+    cl->native_float = width;
     cl->global_mem = global;
     cl->max_alloc = max_alloc;
     cl_uint cu = 1;

@@ -17,6 +17,7 @@ typedef struct {
     int has_fp64;
     int is_cpu;                        /* a CPU device: its buffers are this process's memory, and packets
                                           of paths in SIMD lanes pay there (render.c) */
+    unsigned native_float;             /* CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT: 8 on AVX2, 16 on AVX-512 */
     unsigned compute_units;
     unsigned long long global_mem;     /* CL_DEVICE_GLOBAL_MEM_SIZE */
     unsigned long long max_alloc;      /* CL_DEVICE_MAX_MEM_ALLOC_SIZE: the largest buffer */

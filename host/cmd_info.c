@@ -57,8 +57,11 @@ int sn_cmd_info(int argc, char **argv)
         if (f->on[i]) printf(" %s", sn_feature_info[i].name);
     char options[1024];
     /* as built for a CPU device (PoCL); a GPU gets -DSN_LANES=1 unless --lanes says */
-    sn_render_build_options(f, a.use_double, sn_render_lanes(f, 1, a.use_double), options, sizeof options);
-    printf("\nbuild options: %s%s\n", options, f->lanes ? "" : " (on a CPU device; other devices: -DSN_LANES=1)");
+    sn_render_build_options(f, a.use_double, sn_render_lanes(f, 1, 16, a.use_double), options, sizeof options);
+    printf("\nbuild options: %s%s\n", options,
+           f->lanes ? ""
+           : f->on[SN_FEAT_BVH] && !a.use_double ? " (on an AVX-512 CPU device; AVX2: -DSN_LANES=8; other devices: -DSN_LANES=1)"
+                                                 : " (on a CPU device; other devices: -DSN_LANES=1)");
     printf("left out:");
     int none = 1;
     for (int i = 0; i < SN_FEAT_COUNT; ++i)

@@ -110,7 +110,7 @@ int sn_probe_run_opts(SnCl *cl, const SnScene *s, int use_double, const char *ex
     if (accel && strcmp(accel, "flat") == 0) f.on[SN_FEAT_BVH] = 0;
     char options[1024];
     /* the renderer's lane count for this device: rays run in packets as paths do */
-    int lanes = sn_render_lanes(&f, cl->is_cpu, use_double);
+    int lanes = sn_render_lanes(&f, cl->is_cpu, cl->native_float, use_double);
     snprintf(options, sizeof options, "-cl-std=CL1.2 -DSN_PROBE -DSN_LANES=%d%s %s", lanes, use_double ? " -DSN_DOUBLE" : "",
              extra);
     sn_features_options(&f, options, sizeof options);
@@ -160,7 +160,7 @@ int sn_probe_pixel(SnCl *cl, int use_double, const uint32_t *pix, size_t n, uint
 {
     char options[256];
     SnFeatures auto_lanes = {0};
-    int lanes = sn_render_lanes(&auto_lanes, cl->is_cpu, use_double);
+    int lanes = sn_render_lanes(&auto_lanes, cl->is_cpu, cl->native_float, use_double);
     snprintf(options, sizeof options, "-cl-std=CL1.2 -DSN_PROBE -DSN_LANES=%d%s", lanes,
              use_double ? " -DSN_DOUBLE" : "");
     cl_uint nn = (cl_uint)n, w = width;
@@ -176,7 +176,7 @@ int sn_probe_dielectric(SnCl *cl, int use_double, const double *in, size_t n, do
 {
     char options[256];
     SnFeatures auto_lanes = {0};
-    int lanes = sn_render_lanes(&auto_lanes, cl->is_cpu, use_double);
+    int lanes = sn_render_lanes(&auto_lanes, cl->is_cpu, cl->native_float, use_double);
     snprintf(options, sizeof options, "-cl-std=CL1.2 -DSN_PROBE -DSN_HAS_DIELECTRIC -DSN_LANES=%d%s", lanes,
              use_double ? " -DSN_DOUBLE" : "");
     size_t reals = n * SN_PROBE_DIELECTRIC_REALS;

@@ -34,10 +34,15 @@ static cl_mem make_buffer(SnRenderer *r, cl_mem_flags flags, size_t size, const 
     return m;
 }
 
-int sn_render_lanes(const SnFeatures *f, int is_cpu, int use_double)
+int sn_render_lanes(const SnFeatures *f, int is_cpu, unsigned native_float, int use_double)
 {
     if (f->lanes) return f->lanes;
-    return is_cpu ? (use_double ? 8 : 16) : 1;
+    if (!is_cpu) return 1;
+    if (use_double) return 8;
+    /* a BVH's packets on 8-wide SIMD: 8 lanes visit fewer nodes than 16 and cost the same a lane
+     * (AVX2: lattice of 10^4 1.23x, sphere field 1.05-1.1x; the flat loops keep 16, 0.95x at 8) */
+    if (f->on[SN_FEAT_BVH] && native_float == 8) return 8;
+    return 16;
 }
 
 void sn_render_build_options(const SnFeatures *f, int use_double, int lanes, char *buf, size_t n)
@@ -106,7 +111,7 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
         snprintf(err, errlen, "device %s has no double precision (cl_khr_fp64); use --precision float", cl->name);
         return -1;
     }
-    r->lanes = sn_render_lanes(f, cl->is_cpu, use_double);
+    r->lanes = sn_render_lanes(f, cl->is_cpu, cl->native_float, use_double);
     sn_render_build_options(f, use_double, r->lanes, r->options, sizeof r->options);
     if (sn_cl_build(cl, kernel_dir, r->options, &r->program, &r->build_seconds, err, errlen)) return -1;
     cl_int rc;

@@ -56,9 +56,10 @@ typedef struct {
 } SnRenderer;
 
 /* Paths a work-item traces at once: f->lanes when set, else 16 float or 8 double lanes (one
- * AVX-512 register) on a CPU device, whose compiler does not vectorise across work-items, and 1 on
- * other devices, whose hardware runs work-items in SIMD already. */
-int sn_render_lanes(const SnFeatures *f, int is_cpu, int use_double);
+ * AVX-512 register) on a CPU device, whose compiler does not vectorise across work-items (8 float
+ * lanes for a BVH where the device's native float vector is 8 wide: AVX2), and 1 on other
+ * devices, whose hardware runs work-items in SIMD already. */
+int sn_render_lanes(const SnFeatures *f, int is_cpu, unsigned native_float, int use_double);
 /* The program's build options for a feature set, precision and lane count (what `snell info`
  * prints). */
 void sn_render_build_options(const SnFeatures *f, int use_double, int lanes, char *buf, size_t n);
