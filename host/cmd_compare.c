@@ -175,6 +175,7 @@ static int own_option(void *user, int which, const char *value)
 
 int sn_cmd_compare(int argc, char **argv)
 {
+    sn_catch_signals_fatal(); /* a signal ends it at once, leaving no temporary file */
     CompareArgs c = {0, 0, 0, 0, 0, NULL};
     SnRenderArgs ra;
     int first = 0;

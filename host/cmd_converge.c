@@ -315,6 +315,7 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *features, const
                "spp", "rmse", "relmse", "est.rmse", "est.relmse", "Msamples/s");
         fflush(stdout);
     }
+    if (!rc) sn_announce("render");
     if (!rc) rc = a->spp ? run_spp(&x, a->spp, a->per_decade, err, errlen)
                          : run_time(&x, a->seconds, a->per_decade, err, errlen);
     /* interrupted: one last checkpoint at where the render stopped */
@@ -518,6 +519,7 @@ static void print_summary(const Args *a, const Run *run, FILE *f)
 
 int sn_cmd_converge(int argc, char **argv)
 {
+    sn_catch_signals(SN_STARTUP_NOTE); /* first: a signal during start-up stops it with a message */
     Args a;
     if (parse(argc, argv, &a)) return SN_EXIT_USAGE;
     if (a.r.help) {
@@ -628,8 +630,7 @@ int sn_cmd_converge(int argc, char **argv)
         status = SN_EXIT_SYSTEM;
         goto done;
     }
-    sn_interrupted = 0;
-    sn_catch_signals("stopping after the pass in flight: a last checkpoint, then the results (the same signal "
+    sn_signal_note("stopping after the pass in flight: a last checkpoint, then the results (the same signal "
                      "again stops at once)");
     for (int k = 0; k < nprec && !sn_interrupted; ++k) {
         int use_double = a.compare_precision ? k : a.r.use_double, adaptive = a.compare_adaptive ? k : a.r.adaptive;

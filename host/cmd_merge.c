@@ -60,6 +60,7 @@ static int parse(int argc, char **argv, SnRenderArgs *a, int *first_input)
 
 int sn_cmd_merge(int argc, char **argv)
 {
+    sn_catch_signals_fatal(); /* a signal ends it at once, leaving no temporary file */
     SnRenderArgs a;
     int first = 0;
     if (parse(argc, argv, &a, &first)) return SN_EXIT_USAGE;

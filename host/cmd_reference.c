@@ -159,6 +159,7 @@ static int check_resumable(const char *out, const SnImage *img, const SnImageMet
 
 int sn_cmd_reference(int argc, char **argv)
 {
+    sn_catch_signals(SN_STARTUP_NOTE); /* first: a signal during start-up stops it with a message */
     SnRenderArgs a;
     if (parse(argc, argv, &a)) return SN_EXIT_USAGE;
     if (a.help) {
@@ -219,18 +220,21 @@ int sn_cmd_reference(int argc, char **argv)
     }
     SnCl cl;
     SnRenderer r;
+    if (sn_interrupted) { /* during start-up: no kernel to build */
+        status = SN_EXIT_SIGNAL(sn_interrupted);
+        goto done_scene;
+    }
     if (sn_open_renderer(&a, &set, &cl, &r, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
-        status = SN_EXIT_SYSTEM;
+        status = sn_interrupted ? SN_EXIT_SIGNAL(sn_interrupted) : SN_EXIT_SYSTEM;
         goto done_scene;
     }
     r.sample_offset = first;
     RefCtx x = {&set, &a, out, have_prev ? &prev : NULL, &prev_meta, sn_now(), 0, "", &img, &sums};
-    sn_interrupted = 0;
     char note[4400];
     snprintf(note, sizeof note, "finishing the pass in flight, then writing %s, still resumable (the same signal again "
              "stops at once)", out);
-    sn_catch_signals(note);
+    sn_signal_note(note);
     /* the loop renders the samples still missing, or for the time alone; snapshots by the hook */
     SnLoop loop = sn_loop_for(&r, &set, &a);
     loop.open_ended = !target;

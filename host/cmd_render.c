@@ -2,6 +2,7 @@
  * an MPI launcher main.c runs cmd_render_mpi.c instead. */
 #include <stdio.h>
 
+#include "cmd_util.h"
 #include "commands.h"
 #include "launcher.h"
 #include "session.h"
@@ -17,6 +18,9 @@ int sn_cmd_render(int argc, char **argv)
         return SN_EXIT_SYSTEM;
     }
 #endif
+    /* the handlers first: a signal during start-up (the scene, the device, the kernel build) stops
+     * the command with a message, and one the process started ignoring stays ignored */
+    sn_catch_signals(SN_STARTUP_NOTE);
     SnRenderArgs a;
     if (sn_parse_command_line(argc, argv, "render", SN_CMD_RENDER, NULL, 0, NULL, NULL, &a, NULL)) return SN_EXIT_USAGE;
     if (a.help) {
@@ -48,9 +52,13 @@ int sn_cmd_render(int argc, char **argv)
         fprintf(stderr, "snell: %s\n", err);
         goto done;
     }
+    if (sn_interrupted) { /* during start-up: no kernel to build */
+        status = SN_EXIT_SIGNAL(sn_interrupted);
+        goto done;
+    }
     if (sn_open_renderer(&a, set, &cl, &r, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
-        status = SN_EXIT_SYSTEM;
+        status = sn_interrupted ? SN_EXIT_SIGNAL(sn_interrupted) : SN_EXIT_SYSTEM;
         goto done;
     }
     have_r = 1;
@@ -58,7 +66,7 @@ int sn_cmd_render(int argc, char **argv)
     char note[8400];
     snprintf(note, sizeof note, "finishing the pass in flight, then writing %s%s%s (the same signal again stops at once)",
              out, a.png ? " and " : "", a.png ? a.png : "");
-    sn_catch_signals(note);
+    sn_signal_note(note);
     SnLoop loop = sn_loop_for(&r, set, &a);
     loop.out = out;
     loop.img = &img;

@@ -509,6 +509,8 @@ int sn_cmd_render_mpi(int argc, char **argv)
     if (gethostname(job.host, sizeof job.host)) snprintf(job.host, sizeof job.host, "?");
     job.host[sizeof job.host - 1] = '\0';
     long threads = limit_opencl_threads();
+    /* the handlers before the set-up: a signal during it stops the job (the loop's first agreement) */
+    sn_catch_signals(job.rank == 0 ? SN_STARTUP_NOTE : NULL);
 
     /* The command line: --help on any rank ends the job (rank 0 printed it); a usage error too. */
     SnRenderArgs a;
@@ -611,7 +613,7 @@ int sn_cmd_render_mpi(int argc, char **argv)
         char note[8400];
         snprintf(note, sizeof note, "finishing the pass in flight on every rank, then writing %s%s%s (the same signal "
                  "again stops at once)", out, a.png ? " and " : "", a.png ? a.png : "");
-        sn_catch_signals(job.rank == 0 ? note : NULL);
+        sn_signal_note(job.rank == 0 ? note : NULL);
         SnLoop loop = sn_loop_for(&r, &set, &a);
         loop.open_ended = 0; /* with --seconds alone every rank's block of sample indices is its target */
         loop.target = c.ad ? total : x.mine; /* adaptive: the mean spp, the rounds' own end */

@@ -47,8 +47,14 @@ int sn_opt_number(const char *command, const char *name, const char *text, doubl
 static const int k_signals[3] = {SIGINT, SIGTERM, SIGHUP};
 static struct timespec signal_at[3];
 static volatile sig_atomic_t signal_seen[3];
-static char note_line[4400];
-static size_t note_len;
+/* the note the handler prints: two buffers, note_which the one in effect (sn_signal_note fills
+ * the other, then switches), so a handler never reads a half-written note */
+static char note_lines[2][4400];
+static size_t note_lens[2];
+static volatile sig_atomic_t note_which;
+static volatile sig_atomic_t fatal_mode;
+/* what the process started with: a signal ignored then stays ignored (nohup, background jobs) */
+static int start_read, ignored_at_start[3];
 
 const char *sn_signal_name(int sig)
 {
@@ -64,7 +70,9 @@ static void say(const char *s)
 static void on_signal(int sig)
 {
     int k = sig == SIGINT ? 0 : sig == SIGTERM ? 1 : 2;
-    if (signal_seen[k] && sn_interrupted) { /* the same signal again: stop now, leaving no temporary file */
+    if (fatal_mode || (signal_seen[k] && sn_interrupted)) {
+        /* a command without a render to finish, or the same signal again: stop now, leaving no
+         * temporary file */
         sn_temp_remove_in_flight();
         signal(sig, SIG_DFL);
         raise(sig); /* delivered when the handler returns */
@@ -74,7 +82,8 @@ static void on_signal(int sig)
     signal_seen[k] = 1;
     if (sn_interrupted) return;
     sn_interrupted = sig;
-    if (!note_len) return;
+    int w = note_which;
+    if (!note_lens[w]) return;
     if (sn_progress_on_line) {
         say("\n");
         sn_progress_on_line = 0;
@@ -82,24 +91,60 @@ static void on_signal(int sig)
     say("snell: interrupted (");
     say(sn_signal_name(sig));
     say("): ");
-    ssize_t rc = write(2, note_line, note_len);
+    ssize_t rc = write(2, note_lines[w], note_lens[w]);
     (void)rc;
 }
 
-void sn_catch_signals(const char *note)
+int sn_signal_ignored_at_start(int sig)
 {
-    note_len = 0;
-    if (note) {
-        snprintf(note_line, sizeof note_line, "%s\n", note);
-        note_len = strlen(note_line);
+    if (!start_read) {
+        for (int k = 0; k < 3; ++k) {
+            struct sigaction old;
+            ignored_at_start[k] = sigaction(k_signals[k], NULL, &old) == 0 && old.sa_handler == SIG_IGN;
+        }
+        start_read = 1;
     }
+    for (int k = 0; k < 3; ++k)
+        if (k_signals[k] == sig) return ignored_at_start[k];
+    return 0;
+}
+
+static void install(int fatal)
+{
+    sn_signal_ignored_at_start(SIGINT); /* read before the first handler replaces them */
+    fatal_mode = fatal;
     for (int k = 0; k < 3; ++k) signal_seen[k] = 0;
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
     sa.sa_handler = on_signal;
     sigemptyset(&sa.sa_mask);
     for (int k = 0; k < 3; ++k) sigaddset(&sa.sa_mask, k_signals[k]);
-    for (int k = 0; k < 3; ++k) sigaction(k_signals[k], &sa, NULL);
+    for (int k = 0; k < 3; ++k)
+        if (!ignored_at_start[k]) sigaction(k_signals[k], &sa, NULL);
+}
+
+void sn_signal_note(const char *note)
+{
+    int w = !note_which;
+    note_lens[w] = 0;
+    if (note) {
+        snprintf(note_lines[w], sizeof note_lines[w], "%s\n", note);
+        note_lens[w] = strlen(note_lines[w]);
+    }
+    note_which = w;
+}
+
+void sn_catch_signals(const char *note)
+{
+    sn_signal_note(note);
+    install(0);
+    sn_announce("signals");
+}
+
+void sn_catch_signals_fatal(void)
+{
+    sn_signal_note(NULL);
+    install(1);
 }
 
 double sn_seconds_since_signal(int sig)

@@ -18,9 +18,22 @@ int sn_opt_number(const char *command, const char *name, const char *text, doubl
  * prints at once "snell: interrupted (SIGINT): NOTE" when `note` is not NULL. The same signal again
  * ends the process at once, by that signal, after removing the temporary file being written
  * (tempfiles.h): the output keeps its previous complete version, if any. Another of the three after
- * the first is only recorded (mpirun follows a Ctrl-C with SIGTERM). */
+ * the first is only recorded (mpirun follows a Ctrl-C with SIGTERM). A signal the process started
+ * with ignored (SIG_IGN: nohup's SIGHUP, SIGINT in a background job of a shell) stays ignored.
+ * A rendering command calls it first thing, with a note for its start-up, and changes the note
+ * with sn_signal_note once the render is about to start. */
 extern volatile sig_atomic_t sn_interrupted;
+/* The start-up note of the rendering commands. */
+#define SN_STARTUP_NOTE "stopping before the render starts, writing nothing (the same signal again stops at once)"
 void sn_catch_signals(const char *note);
+/* The note a first signal prints from now on (NULL: none). */
+void sn_signal_note(const char *note);
+/* For a command with no render to finish (merge, compare, info, devices): the three signals end
+ * the process at once, by that signal, after removing the temporary file being written; those
+ * ignored at start stay ignored. */
+void sn_catch_signals_fatal(void);
+/* Whether sig (one of the three) was ignored (SIG_IGN) when the process started. */
+int sn_signal_ignored_at_start(int sig);
 /* Seconds since `sig` (one of the three) first arrived, or -1 if it has not. */
 double sn_seconds_since_signal(int sig);
 /* "SIGINT", "SIGTERM", "SIGHUP" or "a signal". */

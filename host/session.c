@@ -506,7 +506,7 @@ int sn_render_loop(const SnLoop *l, SnLoopEnd *end, char *err, size_t errlen)
     SnProgress prog;
     sn_progress_start(&prog, l->progress, l->progress_target, a->seconds, (double)r->width * r->height);
     double t0 = sn_now(), last_snap = t0, last_est = t0, est_cost = 0, per_sample = 0;
-    int status = 0;
+    int status = 0, announced = 0;
     for (;;) {
         /* (1) this process's own stop */
         double elapsed = sn_now() - t0;
@@ -524,6 +524,10 @@ int sn_render_loop(const SnLoop *l, SnLoopEnd *end, char *err, size_t errlen)
             uint32_t n = sn_next_samples(r, l->open_ended ? 0 : l->target, a->seconds, elapsed, per_sample,
                                          a->samples_per_launch);
             if (next_check && n > next_check - r->spp_done) n = (uint32_t)(next_check - r->spp_done);
+            if (!announced) {
+                sn_announce("render");
+                announced = 1;
+            }
             double p0 = sn_now();
             uint64_t before = r->samples_done;
             int round_ended = 0;

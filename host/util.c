@@ -2,12 +2,14 @@
 #include "util.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <time.h>
+#include <unistd.h>
 
 double sn_now(void)
 {
@@ -116,4 +118,19 @@ const char *sn_file_kind(unsigned mode)
     if (S_ISBLK(mode)) return "a block device";
     if (S_ISSOCK(mode)) return "a socket";
     return "an unknown kind of file";
+}
+
+void sn_announce(const char *stage)
+{
+    const char *path = getenv("SNELL_READY_FILE");
+    if (!path || !*path) return;
+    int fd = open(path, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    if (fd < 0) return;
+    char line[4400];
+    int n = snprintf(line, sizeof line, "%s\n", stage);
+    if (n > 0 && (size_t)n < sizeof line) {
+        ssize_t rc = write(fd, line, (size_t)n); /* one write: whole lines, even from several ranks */
+        (void)rc;
+    }
+    close(fd);
 }

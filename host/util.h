@@ -23,6 +23,12 @@ char *sn_read_file(const char *path, size_t *size, char *err, size_t errlen);
  * any other vector is copied unchanged. */
 void sn_vec3_unsubnormal(const double v[3], double out[3]);
 
+/* With SNELL_READY_FILE set, appends the line `stage` to that file (created if need be): a sign
+ * for scripts and tests to wait for instead of a sleep. The stages: "signals" (a rendering
+ * command's handlers are in place, first thing), "render" (the first pass is about to be
+ * launched), "write PATH" (an output's temporary file beside PATH is about to be written). */
+void sn_announce(const char *stage);
+
 /* "a FIFO", "a character device", ... for a file that is not regular (st_mode from stat). */
 const char *sn_file_kind(unsigned mode);
 /* v in the fewest significant digits that read back as v (-0.1, not -0.10000000000000001). */
