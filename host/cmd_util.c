@@ -256,13 +256,15 @@ int sn_check_distinct_files(const SnNamedPath *inputs, int n_in, const SnNamedPa
 
 int sn_check_writable(const char *path, char *err, size_t errlen)
 {
-    struct stat st; /* the probe beside a directory would succeed, and the final rename fail */
-    if (stat(path, &st) == 0 && S_ISDIR(st.st_mode)) {
-        snprintf(err, errlen, "cannot write %s: %s", path, strerror(EISDIR));
+    /* the target through symbolic links; only a regular file (with no other hard link) is replaced */
+    char target[4200], tmp[4400];
+    struct stat st;
+    if (sn_output_target(path, target, sizeof target) != 0) {
+        snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
         return -1;
     }
-    char tmp[4200];
-    if (sn_temp_begin(path, ".probe", tmp, sizeof tmp)) {
+    if (sn_output_replaceable(path, target, &st, err, errlen) < 0) return -1;
+    if (sn_temp_begin(target, ".probe", tmp, sizeof tmp)) {
         snprintf(err, errlen, "cannot write %s: the path is too long", path);
         return -1;
     }
@@ -278,9 +280,11 @@ int sn_check_writable(const char *path, char *err, size_t errlen)
     return 0;
 }
 
-/* The directory an output will be created in, for statvfs. */
-static void dir_of(const char *path, char *dir, size_t n)
+/* The directory an output will be created in (its target's, through symbolic links), for statvfs. */
+static void dir_of(const char *output, char *dir, size_t n)
 {
+    char path[4200];
+    if (sn_output_target(output, path, sizeof path) != 0) snprintf(path, sizeof path, "%s", output);
     const char *slash = strrchr(path, '/');
     if (!slash)
         snprintf(dir, n, ".");

@@ -6,6 +6,7 @@
 #define SNELL_TEMPFILES_H
 
 #include <stddef.h>
+#include <sys/stat.h>
 
 /* Builds PATH.tmp.<pid><suffix> (suffix "" or e.g. ".png") into tmp, removes the stale temporary
  * files of PATH, and records tmp as the file in flight. -1 when it does not fit in n bytes. */
@@ -14,11 +15,21 @@ int sn_temp_begin(const char *path, const char *suffix, char *tmp, size_t n);
 void sn_temp_end(void);
 /* Removes the file in flight, if any; async-signal-safe (for signal handlers). */
 void sn_temp_remove_in_flight(void);
+/* The file an output PATH names: PATH with its symbolic links followed (each relative one from its
+ * own directory, at most 40) to their last target, which need not exist. 0, or -1 with errno. */
+int sn_output_target(const char *path, char *out, size_t n);
+/* Whether an output's target (sn_output_target of path) may be replaced by a new regular file:
+ * 0 when there is none yet, 1 when it is a regular file with one link (its stat in *st), -1 with
+ * "cannot write PATH: reason" in err for a directory, a device, a FIFO or a socket (outputs
+ * replace only regular files) and a file with more hard links (replacing it would break them). */
+int sn_output_replaceable(const char *path, const char *target, struct stat *st, char *err, size_t errlen);
 /* Writes PATH atomically: fill(user, tmp, ...) writes the whole file under the temporary name tmp
- * (PATH.tmp.PID<suffix>, in flight meanwhile), which is then fsynced and renamed over PATH; on any
- * failure it is removed and PATH keeps its previous version. fill returns 0, or -1 with a message
- * in err (naming PATH). 0, or -1 with err ("cannot write PATH: reason"). The writer of every
- * output but the images, whose writers (image.c) do the same on their own descriptor. */
+ * (TARGET.tmp.PID<suffix> beside PATH's target, through its symbolic links; in flight meanwhile),
+ * which is then fsynced, given the mode (and, where allowed, the owner) of the file it replaces
+ * and renamed over the target; on any failure it is removed and PATH keeps its previous version.
+ * What sn_output_replaceable refuses is refused here too. fill returns 0, or -1 with a message in
+ * err (naming PATH). 0, or -1 with err ("cannot write PATH: reason"). The writer of every output,
+ * the images included (image.c's fill functions write tmp on their own descriptor). */
 int sn_atomic_write(const char *path, const char *suffix, int (*fill)(void *user, const char *tmp, char *err,
                     size_t errlen), void *user, char *err, size_t errlen);
 /* Removes PATH.tmp.PID, PATH.tmp.PID.png and PATH.tmp.PID.probe (regular files, PID all digits)
