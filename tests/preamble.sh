@@ -7,7 +7,21 @@ set -u
 snell=$(realpath "$1") probe=$(realpath "$2")
 work=$(mktemp -d "/tmp/snell-$(basename "$0" .sh | sed 's/^test_//')-XXXXXX")
 cleanup() { :; }
-trap 'cleanup; rm -rf "$work"' EXIT
+# Every process a test starts in the background goes through spawn, and whatever of them still
+# runs when the script exits (a failure, a timeout's signal) is killed with its children.
+spawned=()
+reap() {
+    local p
+    for p in "${spawned[@]}"; do
+        kill -0 "$p" 2> /dev/null || continue
+        pkill -KILL -P "$p" 2> /dev/null
+        kill -KILL "$p" 2> /dev/null
+    done
+}
+trap 'reap; cleanup; rm -rf "$work"' EXIT
+trap 'exit 129' HUP
+trap 'exit 130' INT
+trap 'exit 143' TERM
 cd "$work" || exit 1
 fails=0 passes=0
 fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
@@ -36,4 +50,47 @@ within() {
     local d; d=$(metric "$1" "$2" max_abs)
     echo "max |$1 - $2| = ${d:-?}"
     if awk -v d="${d:-1}" -v l="$3" 'BEGIN { exit !(d <= l) }'; then pass; else fail "$1 vs $2: max_abs ${d:-?} > $3"; fi
+}
+# spawn COMMAND...: runs it in the background ($pid) with the default dispositions of the signals
+# a test sends (a background job of a script starts with SIGINT and SIGQUIT ignored, and snell
+# keeps a signal ignored at start ignored); redirections go on the spawn line.
+spawn() {
+    env --default-signal=HUP,INT,QUIT,TERM "$@" &
+    pid=$!
+    spawned+=("$pid")
+}
+# wait_stage FILE STAGE PID [SECONDS]: waits until FILE (snell's SNELL_READY_FILE) has the line
+# STAGE ("signals", "render", "write PATH"): 0; 1 (and a failure) when PID ends first or SECONDS
+# (default 120) pass.
+wait_stage() {
+    local file=$1 stage=$2 p=$3 limit=${4:-120} n=0
+    while ! grep -qxF -- "$stage" "$file" 2> /dev/null; do
+        if ! kill -0 "$p" 2> /dev/null; then
+            grep -qxF -- "$stage" "$file" 2> /dev/null && return 0
+            fail "process $p ended before '$stage' in $file"
+            return 1
+        fi
+        n=$((n + 1))
+        if [ $n -gt $((limit * 20)) ]; then
+            fail "no '$stage' in $file after $limit s"
+            return 1
+        fi
+        sleep 0.05
+    done
+}
+# reap_one PID [SECONDS]: waits for PID (started by spawn) at most SECONDS (default 120), killing
+# it after that; its exit status in $rc (137 when killed).
+reap_one() {
+    local p=$1 limit=${2:-120} n=0
+    while kill -0 "$p" 2> /dev/null && [ $n -lt $((limit * 20)) ]; do
+        sleep 0.05
+        n=$((n + 1))
+    done
+    if kill -0 "$p" 2> /dev/null; then
+        fail "process $p still running after $limit s: killed"
+        pkill -KILL -P "$p" 2> /dev/null
+        kill -KILL "$p" 2> /dev/null
+    fi
+    wait "$p"
+    rc=$?
 }

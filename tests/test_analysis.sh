@@ -97,20 +97,23 @@ wc -l < err.txt | grep -qx 1 && pass || fail "refusal is not one line: $(cat err
 check "reference unwritable" 1 "cannot write /nonexistent-dir/r.exr" "$snell" reference tiny.json --spp 8 -o /nonexistent-dir/r.exr
 
 # Ctrl-C saves a reference that resumes
-"$snell" reference tiny.json --spp 100000000 --width 64 --height 48 -o int.exr -q & pid=$!
-sleep 2
+# (spawn: default dispositions; the signal waits for the stage "render", see test_cli.sh)
+rm -f ready
+SNELL_READY_FILE=ready spawn "$snell" reference tiny.json --spp 100000000 --width 64 --height 48 -o int.exr -q 2> err.txt
+wait_stage ready render $pid
 kill -INT $pid
-wait $pid; rc=$?
+reap_one $pid
 got=$(field int.exr spp)
 if [ $rc -eq 130 ] && [ "${got:-0}" -gt 0 ] && [ "${got:-0}" -lt 100000000 ]; then pass; else fail "SIGINT: exit $rc, spp ${got:-none}"; fi
 check "resume after SIGINT" 0 "" "$snell" reference tiny.json --spp $((${got:-0} + 5)) --width 64 --height 48 -o int.exr -q
 [ "$(field int.exr spp)" = $((${got:-0} + 5)) ] && pass || fail "resumed after SIGINT: spp $(field int.exr spp)"
 # SIGTERM (a batch scheduler's stop) saves it the same way: exit 143, and it resumes
 before=$(field int.exr spp)
-"$snell" reference tiny.json --spp 100000000 --width 64 --height 48 -o int.exr -q 2> err.txt & pid=$!
-sleep 2
+rm -f ready
+SNELL_READY_FILE=ready spawn "$snell" reference tiny.json --spp 100000000 --width 64 --height 48 -o int.exr -q 2> err.txt
+wait_stage ready render $pid
 kill -TERM $pid
-wait $pid; rc=$?
+reap_one $pid
 got=$(field int.exr spp)
 if [ $rc -eq 143 ] && [ "${got:-0}" -gt "${before:-0}" ] && grep -q "^snell: interrupted (SIGTERM): finishing the pass in flight, then writing int.exr, still resumable" err.txt; then
     pass

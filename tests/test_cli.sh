@@ -191,6 +191,44 @@ expect_unwritable "-o an existing directory" "Is a directory" -o outdir
 expect_unwritable "--png an existing directory" "Is a directory" -o ok_dir.exr --png outdir
 expect_unwritable "-o under a regular file" "Not a directory" -o plainfile/x.exr
 ls ok_dir.exr* outdir/* > /dev/null 2>&1 && fail "unwritable outputs left files: $(ls)" || pass
+# Issue 24: outputs replace only regular files. A device, FIFO or socket is refused (exit 1, before
+# the render) and left as it is (as root, -o /dev/null used to replace the device node with an EXR);
+# a symbolic link is written through to its target (the link stays a link; a dangling one's target
+# is created); a file with other hard links is refused; a replaced file keeps its mode.
+for dev in /dev/null /dev/full; do
+    expect_unwritable "-o $dev" "it is a character device, not a regular file (outputs replace only regular files)" -o "$dev"
+    [ -c "$dev" ] && pass || fail "$dev is no longer a character device: $(ls -l "$dev")"
+done
+mkfifo fifo.exr fifo.png
+timeout 20 "$snell" render ok.json -q -o fifo.exr 2> err.txt; rc=$?
+[ $rc -eq 1 ] && grep -qx "snell: cannot write fifo.exr: it is a FIFO, not a regular file (outputs replace only regular files)" err.txt &&
+    [ -p fifo.exr ] && pass || fail "-o a FIFO: exit $rc: $(cat err.txt) $(ls -l fifo.exr)"
+expect_unwritable "--png a FIFO" "it is a FIFO, not a regular file (outputs replace only regular files)" -o fifo_ok.exr --png fifo.png
+rm -f fifo.exr fifo.png fifo_ok.exr
+python3 -c 'import socket, sys; s = socket.socket(socket.AF_UNIX); s.bind(sys.argv[1])' sock.exr 2> /dev/null &&
+    expect_unwritable "-o a socket" "it is a socket, not a regular file (outputs replace only regular files)" -o sock.exr
+rm -f sock.exr
+mkdir -p targets
+echo old > targets/real.exr
+ln -s targets/real.exr link.exr
+ln -s targets/new.png dangling.png
+"$snell" render ok.json -q -o link.exr --png dangling.png 2> err.txt; rc=$?
+if [ $rc -eq 0 ] && [ -L link.exr ] && [ "$(readlink link.exr)" = targets/real.exr ] && [ "$(field targets/real.exr spp)" = 2 ] &&
+    [ -L dangling.png ] && [ -s targets/new.png ] && ! ls targets/*.tmp.* ./*.tmp.* > /dev/null 2>&1; then
+    pass
+else
+    fail "outputs through symbolic links: exit $rc: $(cat err.txt) $(ls -l . targets)"
+fi
+echo old > linked.exr
+ln linked.exr other-name.exr
+expect_unwritable "-o a file with two hard links" "it has 2 hard links, which replacing it would break (remove it or choose another path)" -o linked.exr
+[ "$(cat other-name.exr)" = old ] && pass || fail "a refused hard-linked output changed"
+rm -f linked.exr other-name.exr
+echo old > private.exr
+chmod 600 private.exr
+"$snell" render ok.json -q -o private.exr 2> err.txt; rc=$?
+[ $rc -eq 0 ] && [ "$(stat -c %a private.exr)" = 600 ] && [ "$(field private.exr spp)" = 2 ] && pass ||
+    fail "a replaced file's mode: exit $rc, mode $(stat -c %a private.exr): $(cat err.txt)"
 # A read-only directory: root writes anywhere, so as root the render runs as nobody (setpriv).
 mkdir -p readonly
 chmod 555 readonly
@@ -224,10 +262,12 @@ if [ "$(id -u)" -eq 0 ] && mount -t tmpfs -o size=1m snell-test small 2> /dev/nu
     # room at the start, none at the end (the disk fills during the render): exit 3, the error,
     # no success summary, no temporary file
     umount small && mounts=() && mount -t tmpfs -o size=4m snell-test small && mounts+=("$work/small")
-    "$snell" render ok.json -o small/y.exr --png small/y.png --width 256 --height 256 --seconds 3 2> err.txt & pid=$!
-    sleep 1
+    rm -f ready
+    SNELL_READY_FILE=ready spawn "$snell" render ok.json -o small/y.exr --png small/y.png --width 256 --height 256 \
+        --seconds 3 2> err.txt
+    wait_stage ready render $pid
     dd if=/dev/zero of=small/fill bs=1M count=8 2> /dev/null
-    wait $pid; rc=$?
+    reap_one $pid
     if [ $rc -eq 3 ] && grep -q "^snell: cannot write small/y\.\(exr\|png\): No space left on device$" err.txt &&
         ! grep -q "^rendered\|^interrupted" err.txt && ! ls small/*.tmp.* > /dev/null 2>&1; then
         pass
@@ -290,13 +330,16 @@ ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left behind: $(ls)" || pa
 spp=$("$probe" timed.exr | sed -n 's/.*spp=\([0-9]*\) .*/\1/p')
 if [ $rc -eq 0 ] && [ "${spp:-0}" -gt 2 ]; then pass; else fail "--seconds: exit $rc, spp ${spp:-none}"; fi
 
-# Ctrl-C: finishes the pass, writes the image so far with its true spp, exits 130.
+# Ctrl-C: finishes the pass, writes the image so far with its true spp, exits 130. Each process
+# that gets a signal is started by spawn (default dispositions) with SNELL_READY_FILE, and the
+# signal waits for its stage "render" (the first pass about to be launched), not for a sleep.
 big=$(printf '%s' "$base" | sed 's/"width": 8, "height": 6/"width": 64, "height": 48/')
 printf '%s' "$big" > long.json
-"$snell" render long.json -q -o long.exr --spp 100000000 --snapshot-every 0.5 & pid=$!
-sleep 3
+rm -f ready
+SNELL_READY_FILE=ready spawn "$snell" render long.json -q -o long.exr --spp 100000000 --snapshot-every 0.5 2> err.txt
+wait_stage ready render $pid
 kill -INT $pid
-wait $pid; rc=$?
+reap_one $pid
 spp=$("$probe" long.exr 2>/dev/null | sed -n 's/.*spp=\([0-9]*\) .*/\1/p')
 if [ $rc -eq 130 ] && [ "${spp:-0}" -gt 0 ] && [ "${spp:-0}" -lt 100000000 ]; then pass; else fail "SIGINT: exit $rc, spp ${spp:-none}"; fi
 ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left after SIGINT: $(ls)" || pass
@@ -305,11 +348,11 @@ ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left after SIGINT: $(ls)"
 # its true spp, exit 128 + the signal's number.
 for sig in TERM HUP; do
     want=$((128 + $(kill -l $sig)))
-    rm -f sig.exr
-    "$snell" render long.json -q -o sig.exr --spp 100000000 2> err.txt & pid=$!
-    sleep 2
+    rm -f sig.exr ready
+    SNELL_READY_FILE=ready spawn "$snell" render long.json -q -o sig.exr --spp 100000000 2> err.txt
+    wait_stage ready render $pid
     kill -$sig $pid
-    wait $pid; rc=$?
+    reap_one $pid
     spp=$("$probe" sig.exr 2>/dev/null | sed -n 's/.*spp=\([0-9]*\) .*/\1/p')
     if [ $rc -eq $want ] && [ "${spp:-0}" -gt 0 ] && [ "${spp:-0}" -lt 100000000 ] &&
         grep -qx "snell: interrupted (SIG$sig): finishing the pass in flight, then writing sig.exr (the same signal again stops at once)" err.txt; then
@@ -322,49 +365,78 @@ ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left after SIGTERM/SIGHUP
 
 # The first signal is acknowledged at once, while the pass in flight (80000 samples of this small
 # image: seconds, even at the packet kernel's rate) still runs; the image then holds that whole pass.
-"$snell" render long.json -o ack.exr --spp 100000000 --samples-per-launch 80000 2> err.txt & pid=$!
-sleep 0.6
+rm -f ready
+SNELL_READY_FILE=ready spawn "$snell" render long.json -o ack.exr --spp 100000000 --samples-per-launch 80000 2> err.txt
+wait_stage ready render $pid
 kill -INT $pid
-sleep 0.4
+for _ in $(seq 100); do grep -q "^snell: interrupted (SIGINT)" err.txt && break; sleep 0.05; done
 if kill -0 $pid 2> /dev/null && grep -q "^snell: interrupted (SIGINT): finishing the pass in flight, then writing ack.exr" err.txt; then
     pass
 else
     fail "no acknowledgement while the pass runs: $(cat err.txt)"
 fi
-wait $pid; rc=$?
+reap_one $pid
 spp=$("$probe" ack.exr 2>/dev/null | sed -n 's/.*spp=\([0-9]*\) .*/\1/p')
 [ $rc -eq 130 ] && [ "${spp:-0}" -ge 8000 ] && grep -q "^interrupted after $spp spp" err.txt && pass ||
     fail "acknowledged SIGINT: exit $rc, spp ${spp:-none}: $(cat err.txt)"
 
 # A second Ctrl-C during the write ends the process at once, but leaves neither a truncated output
-# nor a temporary file: the write of a 2048x2048 EXR and PNG takes long enough to hit.
+# nor a temporary file: the second signal follows the stage "write sky.exr" (the temporary file
+# about to be written; a 2048x2048 EXR and PNG take a while).
 printf '%s' '{"camera": {"position": [0, 0, 4], "look_at": [0, 0, 0], "fov": 40},
  "image": {"width": 2048, "height": 2048}, "render": {"spp": 1}, "background": [0.5, 0.7, 1],
  "materials": {}, "objects": []}' > sky.json
-hit=0
-for attempt in 1 2 3; do
-    rm -f sky.exr sky.png
-    "$snell" render sky.json -o sky.exr --png sky.png --spp 100000000 2> err.txt & pid=$!
-    sleep 1.5
-    kill -INT $pid
-    seen=0
-    for _ in $(seq 2000); do
-        if [ -e sky.exr.tmp.$pid ] || [ -e sky.png.tmp.$pid ]; then seen=1; kill -INT $pid; break; fi
-        kill -0 $pid 2> /dev/null || break
-        sleep 0.002
-    done
-    wait $pid; rc=$?
-    [ $seen -eq 1 ] || continue
-    hit=1
-    if [ $rc -eq 130 ] && ! grep -q "^interrupted after" err.txt && ! ls ./*.tmp.* > /dev/null 2>&1 &&
-        { [ ! -e sky.exr ] || "$probe" sky.exr > /dev/null; }; then
+rm -f sky.exr sky.png ready
+SNELL_READY_FILE=ready spawn "$snell" render sky.json -o sky.exr --png sky.png --spp 100000000 2> err.txt
+wait_stage ready render $pid && kill -INT $pid
+wait_stage ready "write sky.exr" $pid && kill -INT $pid
+reap_one $pid
+if [ $rc -eq 130 ] && ! grep -q "^interrupted after" err.txt && ! ls ./*.tmp.* > /dev/null 2>&1 &&
+    { [ ! -e sky.exr ] || "$probe" sky.exr > /dev/null; }; then
+    pass
+else
+    fail "second SIGINT during the write: exit $rc, files $(ls sky.*): $(cat err.txt)"
+fi
+rm -f sky.exr sky.png
+
+# Issue 24: a signal the process started with ignored stays ignored: nohup's SIGHUP, and SIGINT and
+# SIGHUP ignored by the parent before exec. The ignored signals go first, then SIGTERM: exit 143
+# (a caught SIGHUP or SIGINT would have made it 129 or 130).
+# ignored NAME SIGNALS COMMAND...
+ignored() {
+    local name=$1 sigs=$2
+    shift 2
+    rm -f ready ign.exr
+    SNELL_READY_FILE=ready spawn "$@" render long.json -q -o ign.exr --spp 100000000 2> err.txt
+    wait_stage ready render $pid || return
+    for sig in $sigs; do kill -$sig $pid; done
+    kill -TERM $pid
+    reap_one $pid
+    if [ $rc -eq 143 ] && grep -qx "snell: interrupted (SIGTERM): finishing the pass in flight, then writing ign.exr (the same signal again stops at once)" err.txt &&
+        [ "$(field ign.exr spp)" -gt 0 ] 2> /dev/null; then
         pass
     else
-        fail "second SIGINT during the write: exit $rc, files $(ls sky.*): $(cat err.txt)"
+        fail "$name: exit $rc (want 143): $(cat err.txt)"
     fi
-    break
-done
-[ $hit -eq 1 ] || fail "the second SIGINT never met the write in 3 attempts"
+}
+ignored "nohup" HUP nohup "$snell"
+ignored "trap '' HUP INT; exec" "INT HUP" bash -c 'trap "" HUP INT; exec "$0" "$@"' "$snell"
+ignored "a background job's SIGINT and SIGQUIT" "INT QUIT" env --ignore-signal=INT,QUIT "$snell"
+
+# Issue 24: the handlers are installed first thing, so a SIGINT during start-up (here with a cold
+# kernel cache: the build takes seconds) stops the render with its message, exit 130, no output.
+rm -f ready early.exr
+SNELL_READY_FILE=ready POCL_CACHE_DIR="$work/cold-cache" spawn "$snell" render long.json -q -o early.exr --spp 100000000 2> err.txt
+wait_stage ready signals $pid && kill -INT $pid
+reap_one $pid
+if [ $rc -eq 130 ] && ! grep -qx render ready &&
+    grep -qx "snell: interrupted (SIGINT): stopping before the render starts, writing nothing (the same signal again stops at once)" err.txt &&
+    [ ! -e early.exr ] && ! ls ./*.tmp.* > /dev/null 2>&1; then
+    pass
+else
+    fail "SIGINT during start-up: exit $rc, stages $(tr '\n' ' ' < ready): $(cat err.txt)"
+fi
+rm -rf cold-cache
 
 # Temporary files of killed processes (PATH.tmp.PID) are removed by the next write of PATH when
 # their process is gone; nothing else is touched.

@@ -120,6 +120,10 @@ mpi 1 "$snell" render "$scene" "${opts[@]}" --spp 4 -o fail.exr : -np 1 "$snell"
     fail "ranks with other integrators: exit $rc: $(cat err.txt)"
 
 # a killed rank: the job ends (no hang), rank 0 says so, no image
+# mpirun's kill timeout (SIGTERM that long after Ctrl-C or a rank's death, SIGKILL as long again)
+# is 1 s by default: on 2 loaded cores a pass in flight outlasts it, and SIGKILL wins (no message,
+# no image). These two cases give the ranks 5 s.
+export OMPI_MCA_odls_base_sigkill_timeout=5
 rank_pid() { # MPIRUN_PID RANK: the pid of that rank (a child of mpirun)
     local p
     for p in $(pgrep -P "$1"); do
@@ -127,10 +131,12 @@ rank_pid() { # MPIRUN_PID RANK: the pid of that rank (a child of mpirun)
     done
 }
 long=(-q --width 64 --height 48 --spp 100000000)
-"$mpiexec" --oversubscribe -np 2 "$snell" render "$scene" "${long[@]}" -o killed.exr > out.txt 2> err.txt & mp=$!
-victim=""
-for _ in $(seq 50); do sleep 0.1; victim=$(rank_pid $mp 1); [ -n "$victim" ] && break; done
-sleep 1
+rm -f ready
+SNELL_READY_FILE=ready spawn "$mpiexec" --oversubscribe -np 2 "$snell" render "$scene" "${long[@]}" -o killed.exr > out.txt 2> err.txt
+mp=$pid
+# both ranks rendering (two "render" lines), then rank 1 is killed
+for _ in $(seq 2400); do [ "$(grep -cx render ready 2> /dev/null)" = 2 ] && break; kill -0 $mp 2> /dev/null || break; sleep 0.05; done
+victim=$(rank_pid $mp 1)
 [ -n "$victim" ] && kill -KILL "$victim"
 # no hang: the job must end within 30 s (polled, so no helper process outlives the test)
 for _ in $(seq 300); do kill -0 $mp 2> /dev/null || break; sleep 0.1; done
@@ -143,10 +149,12 @@ grep -q "^snell: rank 0 of 2: the MPI job is being terminated .* no image writte
 ls killed.exr* > /dev/null 2>&1 && fail "a killed job wrote $(ls killed.exr*)" || pass
 
 # ---- Ctrl-C (mpirun passes it to the ranks as SIGTERM): the image so far, its true spp
-"$mpiexec" --oversubscribe -np 2 "$snell" render "$scene" "${long[@]}" -o int.exr > out.txt 2> err.txt & mp=$!
-sleep 2
+rm -f ready
+SNELL_READY_FILE=ready spawn "$mpiexec" --oversubscribe -np 2 "$snell" render "$scene" "${long[@]}" -o int.exr > out.txt 2> err.txt
+mp=$pid
+for _ in $(seq 2400); do [ "$(grep -cx render ready 2> /dev/null)" = 2 ] && break; kill -0 $mp 2> /dev/null || break; sleep 0.05; done
 kill -INT $mp
-wait $mp
+reap_one $mp
 spp=$(field int.exr spp)
 [ "${spp:-0}" -gt 0 ] && [ "${spp:-0}" -lt 100000000 ] && pass || fail "Ctrl-C: spp ${spp:-none}: $(cat err.txt)"
 ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left: $(ls)" || pass
