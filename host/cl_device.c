@@ -275,7 +275,12 @@ int sn_cl_build(SnCl *cl, const char *kernel_dir, const char *options, cl_progra
         snprintf(err, errlen, "cannot create the kernel program: %s", sn_cl_error_name(rc));
         return -1;
     }
+    /* PoCL's compiler writes its diagnostics ("345 warnings generated.") to the process's stderr:
+     * caught in a temporary file and shown only when the build fails (all of it with POCL_DEBUG) */
+    SnCapture cap;
+    int capturing = !getenv("POCL_DEBUG") && sn_capture_stderr(&cap) == 0;
     rc = clBuildProgram(prog, 1, &cl->device, options, NULL, NULL);
+    if (capturing) sn_capture_end(&cap, rc != CL_SUCCESS);
     if (seconds) *seconds = sn_now() - t0;
     if (rc != CL_SUCCESS) {
         size_t loglen = 0;

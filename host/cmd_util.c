@@ -63,7 +63,7 @@ const char *sn_signal_name(int sig)
 
 static void say(const char *s)
 {
-    ssize_t rc = write(2, s, strlen(s)); /* async-signal-safe; nothing to do if it fails */
+    ssize_t rc = write(sn_stderr_fd, s, strlen(s)); /* async-signal-safe; nothing to do if it fails */
     (void)rc;
 }
 
@@ -91,7 +91,7 @@ static void on_signal(int sig)
     say("snell: interrupted (");
     say(sn_signal_name(sig));
     say("): ");
-    ssize_t rc = write(2, note_lines[w], note_lens[w]);
+    ssize_t rc = write(sn_stderr_fd, note_lines[w], note_lens[w]);
     (void)rc;
 }
 

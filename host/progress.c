@@ -19,11 +19,13 @@ void sn_progress_start(SnProgress *p, int enabled, uint64_t target_spp, double t
     p->has_est = 0;
 }
 
-void sn_progress_estimate(SnProgress *p, double rmse, double relmse)
+void sn_progress_estimate(SnProgress *p, double rmse, double relmse, uint64_t spp, double elapsed)
 {
     p->has_est = 1;
     p->est_rmse = rmse;
     p->est_relmse = relmse;
+    p->est_spp = spp;
+    p->est_at = elapsed;
 }
 
 static void format_time(double s, char *buf, size_t n)
@@ -48,8 +50,12 @@ void sn_progress_update(SnProgress *p, uint64_t spp, double elapsed)
     p->last_draw = elapsed;
     p->last_decile = decile;
     double rate = elapsed > 0 ? p->pixels * (double)spp / elapsed / 1e6 : 0;
-    char el[16], eta[16], tgt[32], est[64] = "";
-    if (p->has_est) snprintf(est, sizeof est, "  est. RMSE %.3g relMSE %.3g", p->est_rmse, p->est_relmse);
+    char el[16], eta[16], tgt[32], est[96] = "";
+    if (p->has_est && (elapsed - p->est_at <= SN_PROGRESS_FRESH || p->est_spp == spp))
+        snprintf(est, sizeof est, "  est. RMSE %.3g relMSE %.3g", p->est_rmse, p->est_relmse);
+    else if (p->has_est) /* an older estimate says when it was taken */
+        snprintf(est, sizeof est, "  est. RMSE %.3g relMSE %.3g at %llu spp", p->est_rmse, p->est_relmse,
+                 (unsigned long long)p->est_spp);
     format_time(elapsed, el, sizeof el);
     format_time(frac > 0 ? elapsed * (1 - frac) / frac : -1, eta, sizeof eta);
     if (p->target_spp)

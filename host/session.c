@@ -482,10 +482,13 @@ static int loop_estimate(SnRenderer *r, SnImage *img, SnEstimate *e, int *failed
     return sn_estimate(img, e);
 }
 
-/* The estimate is shown at most every 0.5 s, and at most 2% of the time: each costs a read-back
- * of the sums and a pass over the image (~30 ms at 640x480 on 2 cores). */
+/* The estimate the progress line shows: from SN_TARGET_MIN_SPP on (below it a few lucky samples
+ * make it look converged: the spp from which it is trusted to stop a render), taken every 0.5 s
+ * but at most 5% of the time: each costs a read-back of the sums and a pass over the image (~30 ms
+ * at 640x480 on 2 cores: every 0.6 s; ~1 s at 4096x4096: every 20 s). One older than a second is
+ * shown with the spp it was taken at (progress.h). */
 #define SN_ESTIMATE_EVERY 0.5
-#define SN_ESTIMATE_SHARE 0.02
+#define SN_ESTIMATE_SHARE 0.05
 
 /* One function with one pass a turn: (1) this process's own stop, (2) the pass and what it
  * learns (time per sample, the estimate, the target error), (3) the hook's word, (4) progress
@@ -514,7 +517,11 @@ int sn_render_loop(const SnLoop *l, SnLoopEnd *end, char *err, size_t errlen)
         if (sn_interrupted)
             stop = SN_STOP_SIGNAL;
         else if (adaptive ? sn_adaptive_done(adaptive, r) : !l->open_ended && r->spp_done >= l->target)
-            stop = SN_STOP_SPP; /* adaptive and open-ended: done only when no sample index is left */
+            /* adaptive and open-ended: done only when no sample index is left; short of the
+             * target's samples: a pixel's next ones would have passed the last index */
+            stop = adaptive == &ad && (l->open_ended || r->samples_done < l->target * (uint64_t)r->width * r->height)
+                       ? SN_STOP_INDICES
+                       : SN_STOP_SPP;
         else if (a->seconds > 0 && elapsed >= a->seconds)
             stop = SN_STOP_TIME;
         /* (2) a pass */
@@ -540,8 +547,8 @@ int sn_render_loop(const SnLoop *l, SnLoopEnd *end, char *err, size_t errlen)
             if (!failed && check && estimating) { /* the target's check: at a fixed spp, or a round's end */
                 have = loop_estimate(r, l->img, &e, &failed, err, errlen) == 0;
                 if (next_check) next_check = sn_target_next_check(r->spp_done);
-            } else if (!failed && estimating && (!a->quiet || a->stats) && sn_now() - last_est >= SN_ESTIMATE_EVERY &&
-                       sn_now() - last_est >= est_cost / SN_ESTIMATE_SHARE) {
+            } else if (!failed && estimating && (!a->quiet || a->stats) && sn_renderer_spp(r) >= SN_TARGET_MIN_SPP &&
+                       sn_now() - last_est >= SN_ESTIMATE_EVERY && sn_now() - last_est >= est_cost / SN_ESTIMATE_SHARE) {
                 double e0 = sn_now();
                 have = loop_estimate(r, l->img, &e, &failed, err, errlen) == 0;
                 est_cost = sn_now() - e0;
@@ -556,7 +563,8 @@ int sn_render_loop(const SnLoop *l, SnLoopEnd *end, char *err, size_t errlen)
                 end->has_est = 1;
                 end->est_rmse = e.rmse;
                 end->est_relmse = e.relmse;
-                sn_progress_estimate(&prog, e.rmse, e.relmse);
+                if (sn_renderer_spp(r) >= SN_TARGET_MIN_SPP)
+                    sn_progress_estimate(&prog, e.rmse, e.relmse, sn_renderer_spp(r), sn_now() - t0);
             }
             if (have && a->target_error > 0 && sn_renderer_spp(r) >= SN_TARGET_MIN_SPP && e.relmse <= a->target_error)
                 stop = SN_STOP_TARGET;
@@ -599,6 +607,7 @@ int sn_render_loop(const SnLoop *l, SnLoopEnd *end, char *err, size_t errlen)
 const char *sn_stop_name(int stop)
 {
     static const char *const names[] = {"spp", "time", "target error", "signal"};
+    if (stop == SN_STOP_INDICES) return "sample index limit";
     return stop >= 0 && stop < (int)(sizeof names / sizeof *names) ? names[stop] : NULL;
 }
 
@@ -656,6 +665,10 @@ void sn_stats_print(const SnStats *st, int format)
         json_object_set_new(o, "mean_spp", json_real((double)st->samples / px));
         json_object_set_new(o, "samples_per_s", json_real((double)st->samples / (st->seconds > 0 ? st->seconds : 1e-9)));
         json_object_set_new(o, "stopped_by", st->stop ? json_string(st->stop) : json_null());
+        if (st->has_exit) {
+            json_object_set_new(o, "exit_code", json_integer(st->exit_code));
+            json_object_set_new(o, "error", st->error && st->error[0] ? json_string(st->error) : json_null());
+        }
         json_object_set_new(o, "nonfinite", json_integer((json_int_t)st->nonfinite));
         json_object_set_new(o, "kernel_seconds", json_real(st->kernel_seconds));
         json_object_set_new(o, "build_seconds", json_real(st->build_seconds));
@@ -698,4 +711,16 @@ void sn_stats_print(const SnStats *st, int format)
         fprintf(stderr, "mpi: %d rank%s, %ld OpenCL threads per rank (kernel time, rays and lane slots summed over the "
                 "ranks; device memory a rank's, host RSS the largest rank's)\n", st->ranks, st->ranks == 1 ? "" : "s",
                 st->threads_per_rank);
+}
+
+void sn_stats_print_failure(int exit_code, const char *error)
+{
+    json_t *o = json_object();
+    json_object_set_new(o, "exit_code", json_integer(exit_code));
+    json_object_set_new(o, "error", json_string(error));
+    json_object_set_new(o, "stopped_by", json_null());
+    char *text = json_dumps(o, JSON_COMPACT | JSON_PRESERVE_ORDER);
+    json_decref(o);
+    if (text) fprintf(stderr, "%s\n", text);
+    free(text);
 }

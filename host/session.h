@@ -132,7 +132,10 @@ struct SnAdaptive; /* adaptive.h */
 
 /* Why a render loop stopped (SN_STOP_HOOK: for a reason of the hook's own, a reference's failed
  * snapshot); SN_GO_ON: it has not. */
-enum { SN_GO_ON = -1, SN_STOP_SPP, SN_STOP_TIME, SN_STOP_TARGET, SN_STOP_SIGNAL, SN_STOP_HOOK, SN_STOP_FAILED };
+enum { SN_GO_ON = -1, SN_STOP_SPP, SN_STOP_TIME, SN_STOP_TARGET, SN_STOP_SIGNAL, SN_STOP_HOOK, SN_STOP_FAILED,
+       SN_STOP_INDICES };
+/* SN_STOP_INDICES: an adaptive render (one process) ran out of sample indices below 2^32 - 1 (a
+ * large --sample-offset) before its mean spp reached the target, or, open-ended, at all. */
 
 /* Called after each pass, and after each check that found this process done (stop: why it
  * would stop, else SN_GO_ON). Returns why the loop stops, or SN_GO_ON to go on: a process whose
@@ -201,6 +204,8 @@ typedef struct {
     double peak_rss_bytes;                /* the largest rank's peak host RSS */
     int ranks;                            /* 1: one process */
     long threads_per_rank;                /* OpenCL threads a rank (0: not set) */
+    int has_exit, exit_code;              /* the command's exit status (has_exit 0: not reported) */
+    const char *error;                    /* with it, the failure's message (NULL: none) */
 } SnStats;
 
 /* The figures of a one-process render that ran on r (rays and lanes read from the device; a
@@ -208,10 +213,13 @@ typedef struct {
 void sn_stats_of(SnRenderer *r, const SnCl *cl, const SnLoopEnd *end, SnStats *st);
 /* This process's peak resident set, in bytes. */
 double sn_peak_rss_bytes(void);
-/* "spp", "time", "target error", "signal" (NULL for the others). */
+/* "spp", "time", "target error", "signal", "sample index limit" (NULL for the others). */
 const char *sn_stop_name(int stop);
 /* Prints --stats to stderr: SN_STATS_TEXT as lines, SN_STATS_JSON as one JSON object on one line
  * (the same figures, in seconds, bytes and counts). */
 void sn_stats_print(const SnStats *st, int format);
+/* --stats=json of a run that failed or stopped before its statistics: {"exit_code": N, "error":
+ * MESSAGE, "stopped_by": null}, one line on stderr. */
+void sn_stats_print_failure(int exit_code, const char *error);
 
 #endif

@@ -134,3 +134,37 @@ void sn_announce(const char *stage)
     }
     close(fd);
 }
+
+volatile int sn_stderr_fd = 2;
+
+int sn_capture_stderr(SnCapture *c)
+{
+    fflush(stderr);
+    FILE *f = tmpfile();
+    if (!f) return -1;
+    c->file = dup(fileno(f));
+    fclose(f);
+    c->saved = c->file >= 0 ? fcntl(2, F_DUPFD_CLOEXEC, 3) : -1;
+    if (c->saved < 0 || dup2(c->file, 2) < 0) {
+        if (c->saved >= 0) close(c->saved);
+        if (c->file >= 0) close(c->file);
+        return -1;
+    }
+    sn_stderr_fd = c->saved;
+    return 0;
+}
+
+void sn_capture_end(SnCapture *c, int show)
+{
+    fflush(stderr);
+    dup2(c->saved, 2);
+    sn_stderr_fd = 2;
+    close(c->saved);
+    if (show && lseek(c->file, 0, SEEK_SET) == 0) {
+        char buf[8192];
+        ssize_t n;
+        while ((n = read(c->file, buf, sizeof buf)) > 0)
+            if (write(2, buf, (size_t)n) != n) break;
+    }
+    close(c->file);
+}

@@ -29,6 +29,18 @@ void sn_vec3_unsubnormal(const double v[3], double out[3]);
  * launched), "write PATH" (an output's temporary file beside PATH is about to be written). */
 void sn_announce(const char *stage);
 
+/* Where a message must go while stderr is captured (a signal handler's line): the descriptor of
+ * the process's stderr, 2 or its copy meanwhile. */
+extern volatile int sn_stderr_fd;
+/* Catching what a library writes to fd 2 (PoCL's compiler), to show it only when needed. */
+typedef struct {
+    int saved, file;
+} SnCapture;
+/* Sends fd 2 to an unnamed temporary file: 0, or -1 (nothing changed) when it cannot. */
+int sn_capture_stderr(SnCapture *c);
+/* Restores fd 2 and, with show, copies to it what was caught; the file is closed. */
+void sn_capture_end(SnCapture *c, int show);
+
 /* "a FIFO", "a character device", ... for a file that is not regular (st_mode from stat). */
 const char *sn_file_kind(unsigned mode);
 /* v in the fewest significant digits that read back as v (-0.1, not -0.10000000000000001). */

@@ -469,4 +469,47 @@ case "$opts" in *SN_HAS_SPHERE*SN_HAS_DIFFUSE*) ;; *) ok=0 ;; esac
 if [ $rc -eq 0 ] && [ $ok -eq 1 ]; then pass; else fail "snell info: $(cat info.txt)"; fi
 "$snell" info spheres.json --no-specialize | grep -q "^left out: nothing" && pass || fail "info --no-specialize leaves something out"
 
+# Issue 24: --stats=json prints one object when the run fails before its statistics: the exit code
+# and the error (usage, an unwritable output, a missing device); with the statistics too.
+json_check() { # NAME WANT_RC JSON_PATTERN ARGS...
+    local name=$1 want=$2 pat=$3
+    shift 3
+    "$snell" render ok.json -q --stats=json "$@" > out.txt 2> err.txt; rc=$?
+    if [ $rc -eq "$want" ] && tail -1 err.txt | grep -q -- "$pat"; then pass; else fail "$name: exit $rc: $(cat err.txt)"; fi
+}
+json_check "--stats=json, unwritable -o" 1 '^{"exit_code":1,"error":"cannot write /nonexistent-dir/x.exr: No such file or directory","stopped_by":null}$' \
+    -o /nonexistent-dir/x.exr
+json_check "--stats=json, --device 5" 3 '^{"exit_code":3,"error":"no OpenCL device 5 .*","stopped_by":null}$' -o dev5.exr --device 5
+json_check "--stats=json, a usage error" 2 '^{"exit_code":2,"error":"usage error (its message is on the line above)","stopped_by":null}$' \
+    -o u.exr --spp 0
+json_check "--stats=json, a render" 0 '"stopped_by":"spp","exit_code":0,"error":null,' -o stats.exr
+
+# Issue 24: an adaptive render that runs out of sample indices (a large --sample-offset: a pixel may
+# take several times the mean spp) says so: stopped by the sample index limit, not by spp.
+"$snell" render "$scenes/refraction.json" --width 32 --height 24 --adaptive --sample-offset 4294967000 --spp 200 \
+    --stats=json -o adaptive-limit.exr 2> err.txt; rc=$?
+mean=$(tail -1 err.txt | sed -n 's/.*"mean_spp":\([0-9.]*\).*/\1/p')
+if awk -v m="${mean:-0}" 'BEGIN { exit !(m >= 200) }'; then
+    [ $rc -eq 0 ] && tail -1 err.txt | grep -q '"stopped_by":"spp"' && pass || fail "adaptive near the last index: exit $rc: $(cat err.txt)"
+else
+    [ $rc -eq 0 ] && tail -1 err.txt | grep -q '"stopped_by":"sample index limit"' && grep -q "stopped by sample index limit" err.txt &&
+        grep -q "^snell: warning: the adaptive rounds ran out of sample indices below 2^32 - 1 (--sample-offset 4294967000) at" err.txt &&
+        pass || fail "adaptive short of its spp (mean ${mean:-?}): exit $rc: $(cat err.txt)"
+fi
+echo "adaptive, --sample-offset 4294967000 --spp 200: mean spp ${mean:-?}"
+
+# Issue 24: a cold kernel build prints nothing of the compiler's (PoCL's clang: "N warnings
+# generated."); with -q stderr stays empty.
+POCL_CACHE_DIR="$work/cold-cache2" "$snell" render ok.json -q -o cold.exr 2> err.txt; rc=$?
+[ $rc -eq 0 ] && [ ! -s err.txt ] && pass || fail "a cold build's stderr: exit $rc: $(cat err.txt)"
+rm -rf cold-cache2
+
+# Issue 24: the progress line shows no estimate below the spp it is trusted from (16); one shown is
+# current, or says the spp it was taken at (never more than the line's own).
+"$snell" render ok.json -o progress.exr --width 384 --height 288 --spp 40 --samples-per-launch 1 2> err.txt; rc=$?
+bad=$(awk '/^progress:/ { spp = $3; sub("/.*", "", spp); if ($0 ~ /est\./ && spp + 0 < 16) print "below 16: " $0;
+    if (match($0, / at [0-9]+ spp/)) { at = substr($0, RSTART + 4) + 0; if (at > spp + 0) print "later: " $0 } }' err.txt)
+lines=$(grep -c "^progress:" err.txt)
+[ $rc -eq 0 ] && [ -z "$bad" ] && [ "$lines" -ge 3 ] && pass || fail "progress estimates: exit $rc, $lines lines: $bad $(cat err.txt)"
+
 finish
