@@ -47,7 +47,6 @@ if(SNELL_WITH_MPI)
   endif()
   add_test(NAME mpi_render COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_mpi.sh" $<TARGET_FILE:snell>
            $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes" "${MPIEXEC_EXECUTABLE}" ${mpi_mode})
-  set_tests_properties(mpi_render PROPERTIES TIMEOUT 180)
 endif()
 
 snell_test(test_fresnel)
@@ -138,7 +137,7 @@ endif()
 add_test(NAME fuzz_scene_loader COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.sh" "${SNELL_FUZZER}"
          "${CMAKE_CURRENT_SOURCE_DIR}/fuzz" "${CMAKE_CURRENT_BINARY_DIR}/fuzz-run")
 # Already ASan+UBSan-instrumented; running it again in the sanitizer build would only double the time.
-set_tests_properties(fuzz_scene_loader PROPERTIES SKIP_RETURN_CODE 77 LABELS no-asan TIMEOUT 300)
+set_tests_properties(fuzz_scene_loader PROPERTIES SKIP_RETURN_CODE 77 LABELS no-asan)
 
 # The kernel program as GPUs' OpenCL compilers see it (there is no GPU here): clang to SPIR, PTX and
 # GCN at one lane, float and double, warnings as errors; skipped (77) without clang's GPU back ends.
@@ -185,12 +184,16 @@ add_test(NAME adaptive_render COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_ada
 snell_test(test_lights)
 add_test(NAME lights_inside COMMAND test_lights)
 
+# Issue 24: no test without a TIMEOUT (tests/check_timeouts.cmake lists them with ctest).
+add_test(NAME timeouts_set COMMAND "${CMAKE_COMMAND}" -DCTEST=${CMAKE_CTEST_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR}
+         -P "${CMAKE_CURRENT_SOURCE_DIR}/check_timeouts.cmake")
+
 # Labels: `ctest -L unit` is the fast tier for the edit-compile-test loop (host code only, no
 # OpenCL device, a few seconds); `device` renders through PoCL; `slow` runs a minute or so; `mpi`
 # needs mpirun; `fuzz` is the fuzzer; `portability` compiles the kernels for GPU back ends. The
 # whole suite stays the CI gate. A test added without a label here is still run by `ctest`.
 set_property(TEST test_image test_metrics test_reference cmd_helpers test_merge compare fit fuzz_regressions
-             adaptive_plan lights_inside APPEND PROPERTY LABELS unit)
+             adaptive_plan lights_inside timeouts_set APPEND PROPERTY LABELS unit)
 foreach(t render_properties cli merge_cli fresnel_snell materials specialized_equals_all_features
           lanes_equal_scalar float_vs_double analysis_cli intersect_vs_reference nee_unbiased stability_suite
           stability_self_check hostile_scenes no_fp64_device estimate_vs_truth target_error nee_shapes nee_inside
@@ -204,3 +207,30 @@ set_property(TEST fuzz_scene_loader APPEND PROPERTY LABELS fuzz slow)
 if(TEST mpi_render)
   set_property(TEST mpi_render APPEND PROPERTY LABELS mpi device)
 endif()
+
+# Issue 24: every test has a TIMEOUT, about 5x its time in the release build on the project's 2
+# cores while other work shares them (docs/testing.md has the figures), at most 900 s; the
+# sanitizer build, slower, doubles it (still at most 900). timeouts_set fails when a test lacks
+# one, so a test added without it is caught: give it one here.
+function(snell_timeout seconds)
+  if(SNELL_SANITIZE)
+    math(EXPR seconds "${seconds} * 2")
+  endif()
+  if(seconds GREATER 900)
+    set(seconds 900)
+  endif()
+  foreach(t ${ARGN})
+    if(TEST ${t})
+      set_tests_properties(${t} PROPERTIES TIMEOUT ${seconds})
+    endif()
+  endforeach()
+endfunction()
+snell_timeout(30 test_image test_metrics cmd_helpers test_merge compare fit adaptive_plan lights_inside
+              fuzz_regressions timeouts_set)
+snell_timeout(60 test_reference host_layering kernels_compile_for_gpus no_fp64_device nee_disk_irradiance)
+snell_timeout(120 merge_cli analysis_cli fresnel_snell stability_self_check)
+snell_timeout(200 cli materials specialized_equals_all_features target_error adaptive_render nee_shapes
+              nee_inside)
+snell_timeout(300 render_properties mpi_render float_vs_double nee_unbiased intersect_vs_reference hostile_scenes
+              stability_suite fuzz_scene_loader estimate_vs_truth)
+snell_timeout(600 lanes_equal_scalar)
