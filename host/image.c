@@ -8,6 +8,8 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
+#include <pthread.h>
+#include <stddef.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -294,55 +296,148 @@ static exr_result_t guarded_compress(exr_encode_pipeline_t *enc)
     return rv;
 }
 
-/* One pipeline per chunk, set up afresh: simple, and no buffer sized for an earlier chunk. */
+/* One pipeline per chunk, set up afresh: simple, and no buffer sized for an earlier chunk. ZIP
+ * compression is most of a write's time (zlib, ~30 MB/s a core: a 4096x4096 image with its
+ * variance layer is 400 MB of floats), so the chunks are encoded in batches on up to
+ * SN_EXR_THREADS threads (one a core): each packs and compresses its chunks into their pipelines'
+ * buffers, and this thread then writes the batch in order, as the format's increasing-y line order
+ * requires. The file is the same bytes for any thread count. */
+#define SN_EXR_THREADS 8
+#define SN_EXR_BATCH 8 /* chunks per thread and batch: 16 lines each, ~12 MB a batch at 4096 wide */
+
+typedef struct {
+    exr_encode_pipeline_t enc;
+    ZipGuard guard;
+    exr_result_t rv;
+    int ready; /* initialised (enc to destroy) */
+} ExrChunk;
+
+/* Sets up chunk c's pipeline for the lines from y: the image's planes as its channels. */
+static exr_result_t chunk_setup(exr_context_t ctx, int part, const SnImage *img, int y, ExrChunk *c)
+{
+    const int32_t row_bytes = img->width * (int32_t)(3 * sizeof(float));
+    exr_chunk_info_t ci;
+    exr_encode_pipeline_t *enc = &c->enc;
+    *enc = (exr_encode_pipeline_t)EXR_ENCODE_PIPELINE_INITIALIZER;
+    exr_result_t rv = exr_write_scanline_chunk_info(ctx, part, y, &ci);
+    if (rv != EXR_ERR_SUCCESS) return rv;
+    rv = exr_encoding_initialize(ctx, part, &ci, enc);
+    if (rv != EXR_ERR_SUCCESS) return rv;
+    c->ready = 1;
+    for (int ch_i = 0; ch_i < enc->channel_count; ++ch_i) {
+        exr_coding_channel_info_t *ch = &enc->channels[ch_i];
+        int k = rgb_index(ch->channel_name);
+        if (k < 0 || (k == SN_SPP_CHANNEL && !img->spp) || (k >= 3 && k < SN_SPP_CHANNEL && !img->var))
+            return EXR_ERR_INVALID_ARGUMENT; /* cannot happen: we declared R,G,B (variance, spp) */
+        if (k == SN_SPP_CHANNEL) {
+            ch->encode_from_ptr = (const uint8_t *)(img->spp + (size_t)ci.start_y * (size_t)img->width);
+            ch->user_pixel_stride = (int32_t)sizeof(uint32_t);
+            ch->user_line_stride = img->width * (int32_t)sizeof(uint32_t);
+            ch->user_data_type = EXR_PIXEL_UINT;
+            ch->user_bytes_per_element = (int16_t)sizeof(uint32_t);
+            continue;
+        }
+        const float *plane = k < 3 ? img->rgb : img->var;
+        ch->encode_from_ptr = (const uint8_t *)(plane + ((size_t)ci.start_y * (size_t)img->width) * 3 + k % 3);
+        ch->user_pixel_stride = (int32_t)(3 * sizeof(float));
+        ch->user_line_stride = row_bytes;
+        ch->user_data_type = EXR_PIXEL_FLOAT;
+        ch->user_bytes_per_element = (int16_t)sizeof(float);
+    }
+    rv = exr_encoding_choose_default_routines(ctx, part, enc);
+    if (rv != EXR_ERR_SUCCESS) return rv;
+    c->guard.compress = enc->compress_fn;
+    if (enc->compress_fn) {
+        enc->encoding_user_data = &c->guard;
+        enc->compress_fn = guarded_compress;
+    }
+    return EXR_ERR_SUCCESS;
+}
+
+typedef struct {
+    exr_context_t ctx;
+    int part;
+    ExrChunk *chunks;
+    int n, stride, first; /* this worker's chunks: first, first + stride, ... below n */
+} ExrWorker;
+
+/* Packs and compresses a chunk, as exr_encoding_run does before its write: that function holds the
+ * write context's lock throughout and refuses a chunk before the last one is written, so the
+ * workers call the pipeline's steps themselves (the context's allocator: no lock). */
+static exr_result_t pack_and_compress(exr_encode_pipeline_t *enc)
+{
+    size_t bytes = (size_t)enc->chunk.unpacked_size;
+    enc->packed_buffer = malloc(bytes ? bytes : 1); /* freed by exr_encoding_destroy (free) */
+    if (!enc->packed_buffer) return EXR_ERR_OUT_OF_MEMORY;
+    enc->packed_alloc_size = bytes;
+    exr_result_t rv = enc->convert_and_pack_fn ? enc->convert_and_pack_fn(enc) : EXR_ERR_INVALID_ARGUMENT;
+    if (rv != EXR_ERR_SUCCESS) return rv;
+    if (enc->compress_fn) return enc->compress_fn(enc);
+    enc->compressed_buffer = enc->packed_buffer; /* uncompressed: not owned twice */
+    enc->compressed_bytes = enc->packed_bytes;
+    enc->compressed_alloc_size = 0;
+    return EXR_ERR_SUCCESS;
+}
+
+static void *encode_worker(void *arg)
+{
+    ExrWorker *w = arg;
+    for (int i = w->first; i < w->n; i += w->stride) w->chunks[i].rv = pack_and_compress(&w->chunks[i].enc);
+    return NULL;
+}
+
+static int exr_threads(void)
+{
+    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    const char *env = getenv("SNELL_EXR_THREADS"); /* for measuring the writer (docs/performance.md) */
+    if (env && atoi(env) > 0) n = atoi(env);
+    return n < 1 ? 1 : n > SN_EXR_THREADS ? SN_EXR_THREADS : (int)n;
+}
+
 static exr_result_t encode_scanlines(exr_context_t ctx, int part, const SnImage *img)
 {
     int32_t lines_per_chunk = 0;
     exr_result_t rv = exr_get_scanlines_per_chunk(ctx, part, &lines_per_chunk);
     if (rv != EXR_ERR_SUCCESS) return rv;
     if (lines_per_chunk <= 0) return EXR_ERR_INVALID_ARGUMENT;
-
-    const int32_t row_bytes = img->width * (int32_t)(3 * sizeof(float));
-    for (int y = 0; y < img->height && rv == EXR_ERR_SUCCESS; y += lines_per_chunk) {
-        exr_chunk_info_t ci;
-        exr_encode_pipeline_t enc = EXR_ENCODE_PIPELINE_INITIALIZER;
-        rv = exr_write_scanline_chunk_info(ctx, part, y, &ci);
-        if (rv != EXR_ERR_SUCCESS) break;
-        rv = exr_encoding_initialize(ctx, part, &ci, &enc);
-        if (rv != EXR_ERR_SUCCESS) break;
-        for (int c = 0; c < enc.channel_count; ++c) {
-            exr_coding_channel_info_t *ch = &enc.channels[c];
-            int k = rgb_index(ch->channel_name);
-            if (k < 0 || (k == SN_SPP_CHANNEL && !img->spp) || (k >= 3 && k < SN_SPP_CHANNEL && !img->var)) {
-                rv = EXR_ERR_INVALID_ARGUMENT; /* cannot happen: we declared R,G,B (variance, spp) */
-                break;
-            }
-            if (k == SN_SPP_CHANNEL) {
-                ch->encode_from_ptr = (const uint8_t *)(img->spp + (size_t)ci.start_y * (size_t)img->width);
-                ch->user_pixel_stride = (int32_t)sizeof(uint32_t);
-                ch->user_line_stride = img->width * (int32_t)sizeof(uint32_t);
-                ch->user_data_type = EXR_PIXEL_UINT;
-                ch->user_bytes_per_element = (int16_t)sizeof(uint32_t);
-                continue;
-            }
-            const float *plane = k < 3 ? img->rgb : img->var;
-            ch->encode_from_ptr =
-                (const uint8_t *)(plane + ((size_t)ci.start_y * (size_t)img->width) * 3 + k % 3);
-            ch->user_pixel_stride = (int32_t)(3 * sizeof(float));
-            ch->user_line_stride = row_bytes;
-            ch->user_data_type = EXR_PIXEL_FLOAT;
-            ch->user_bytes_per_element = (int16_t)sizeof(float);
+    int threads = exr_threads(), batch = threads * SN_EXR_BATCH;
+    ExrChunk *chunks = calloc((size_t)batch, sizeof *chunks);
+    if (!chunks) return EXR_ERR_OUT_OF_MEMORY;
+    for (int y0 = 0; y0 < img->height && rv == EXR_ERR_SUCCESS; y0 += batch * lines_per_chunk) {
+        int n = 0;
+        for (int y = y0; y < img->height && n < batch && rv == EXR_ERR_SUCCESS; y += lines_per_chunk) {
+            memset(&chunks[n], 0, sizeof chunks[n]);
+            rv = chunk_setup(ctx, part, img, y, &chunks[n++]);
         }
-        if (rv == EXR_ERR_SUCCESS) rv = exr_encoding_choose_default_routines(ctx, part, &enc);
-        ZipGuard guard = {enc.compress_fn};
-        if (rv == EXR_ERR_SUCCESS && enc.compress_fn) {
-            enc.encoding_user_data = &guard;
-            enc.compress_fn = guarded_compress;
+        if (rv == EXR_ERR_SUCCESS) { /* pack and compress: the batch's chunks across the threads */
+            ExrWorker w[SN_EXR_THREADS];
+            pthread_t tid[SN_EXR_THREADS];
+            int started[SN_EXR_THREADS] = {0}, nt = threads < n ? threads : n;
+            for (int t = 0; t < nt; ++t) {
+                w[t] = (ExrWorker){ctx, part, chunks, n, nt, t};
+                started[t] = t > 0 && pthread_create(&tid[t], NULL, encode_worker, &w[t]) == 0;
+            }
+            encode_worker(&w[0]);
+            for (int t = 1; t < nt; ++t) {
+                if (started[t])
+                    pthread_join(tid[t], NULL);
+                else
+                    encode_worker(&w[t]); /* no thread: this one does its share */
+            }
         }
-        if (rv == EXR_ERR_SUCCESS) rv = exr_encoding_run(ctx, part, &enc);
-        exr_result_t drv = exr_encoding_destroy(ctx, &enc);
-        if (rv == EXR_ERR_SUCCESS) rv = drv;
+        for (int i = 0; i < n; ++i) { /* in order: the format's line order */
+            ExrChunk *c = &chunks[i];
+            if (rv == EXR_ERR_SUCCESS) rv = c->rv;
+            if (rv == EXR_ERR_SUCCESS)
+                rv = exr_write_scanline_chunk(ctx, part, c->enc.chunk.start_y, c->enc.compressed_buffer,
+                                              c->enc.compressed_bytes);
+            if (c->ready) {
+                exr_result_t drv = exr_encoding_destroy(ctx, &c->enc);
+                if (rv == EXR_ERR_SUCCESS) rv = drv;
+            }
+        }
     }
+    free(chunks);
     return rv;
 }
 
