@@ -225,12 +225,18 @@ function(snell_timeout seconds)
     endif()
   endforeach()
 endfunction()
+# Release times (s) in one tools/setup test with two other engineers' suites on the machine:
+# lanes_equal_scalar 513, stability_suite 234, intersect_vs_reference 66, fuzz_scene_loader 63,
+# mpi_render 63, cli 62, estimate_vs_truth 60, kernels_compile_for_gpus 46, hostile_scenes 45,
+# nee_unbiased 29, target_error 26, adaptive_render 23, analysis_cli 15, merge_cli 13,
+# float_vs_double 12, the rest under 10 (render_properties 7 to 52).
 snell_timeout(30 test_image test_metrics cmd_helpers test_merge compare fit adaptive_plan lights_inside
               fuzz_regressions timeouts_set)
-snell_timeout(60 test_reference host_layering kernels_compile_for_gpus no_fp64_device nee_disk_irradiance)
-snell_timeout(120 merge_cli analysis_cli fresnel_snell stability_self_check)
-snell_timeout(200 cli materials specialized_equals_all_features target_error adaptive_render nee_shapes
-              nee_inside)
-snell_timeout(300 render_properties mpi_render float_vs_double nee_unbiased intersect_vs_reference hostile_scenes
-              stability_suite fuzz_scene_loader estimate_vs_truth)
-snell_timeout(600 lanes_equal_scalar)
+snell_timeout(60 test_reference host_layering no_fp64_device nee_disk_irradiance stability_self_check)
+snell_timeout(120 merge_cli analysis_cli fresnel_snell)
+snell_timeout(200 materials specialized_equals_all_features target_error adaptive_render nee_shapes nee_inside
+              nee_unbiased float_vs_double)
+snell_timeout(300 render_properties cli mpi_render hostile_scenes fuzz_scene_loader kernels_compile_for_gpus
+              estimate_vs_truth)
+snell_timeout(400 intersect_vs_reference)
+snell_timeout(900 lanes_equal_scalar stability_suite)
