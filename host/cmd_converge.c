@@ -296,7 +296,10 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *features, const
         snprintf(err, errlen, "out of memory");
         return -1;
     }
-    if (sn_renderer_init(&r, cl, s, f, use_double, a->r.kernels, err, errlen)) return -1;
+    if (sn_renderer_init(&r, cl, s, f, use_double, a->r.kernels, err, errlen)) {
+        sn_signals_reassert();
+        return -1;
+    }
     run->build_seconds = r.build_seconds;
     r.sample_offset = sample_offset;
     SnAdaptive ad;
@@ -309,6 +312,7 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *features, const
     }
     /* An empty launch first, off the clock: PoCL finishes compiling the kernel at its first launch. */
     if (!rc) rc = sn_renderer_pass(&r, 0, err, errlen);
+    sn_signals_reassert(); /* the compiler's own handlers (build, first launch) out again */
     if (!rc && !a->r.quiet) {
         printf("\n%s%s:\n%10s %10s %12s %12s %12s %12s %11s\n", run->name,
                a->compare_adaptive || adaptive ? " sampling" : " precision", "seconds",

@@ -123,6 +123,39 @@ static void install(int fatal)
         if (!ignored_at_start[k]) sigaction(k_signals[k], &sa, NULL);
 }
 
+int sn_signals_reassert(void)
+{
+    if (!start_read) return 0; /* never installed */
+    int replaced = 0;
+    for (int k = 0; k < 3; ++k) {
+        struct sigaction old;
+        if (sigaction(k_signals[k], NULL, &old) != 0) continue;
+        if (ignored_at_start[k] ? old.sa_handler != SIG_IGN : old.sa_handler != on_signal) {
+            ++replaced;
+            if (ignored_at_start[k]) {
+                struct sigaction ign;
+                memset(&ign, 0, sizeof ign);
+                ign.sa_handler = SIG_IGN;
+                sigemptyset(&ign.sa_mask);
+                sigaction(k_signals[k], &ign, NULL);
+            }
+        }
+    }
+    if (replaced) {
+        int fatal = fatal_mode;
+        /* the handlers again, signal_seen kept: install() would clear it */
+        struct sigaction sa;
+        memset(&sa, 0, sizeof sa);
+        sa.sa_handler = on_signal;
+        sigemptyset(&sa.sa_mask);
+        for (int k = 0; k < 3; ++k) sigaddset(&sa.sa_mask, k_signals[k]);
+        for (int k = 0; k < 3; ++k)
+            if (!ignored_at_start[k]) sigaction(k_signals[k], &sa, NULL);
+        fatal_mode = fatal;
+    }
+    return replaced;
+}
+
 void sn_signal_note(const char *note)
 {
     int w = !note_which;

@@ -26,6 +26,11 @@ extern volatile sig_atomic_t sn_interrupted;
 /* The start-up note of the rendering commands. */
 #define SN_STARTUP_NOTE "stopping before the render starts, writing nothing (the same signal again stops at once)"
 void sn_catch_signals(const char *note);
+/* Puts back the handlers (and SIG_IGN where the process started with it) that a library replaced:
+ * PoCL's LLVM installs its own handlers for SIGINT, SIGTERM and SIGHUP (over SIG_IGN too) on its
+ * first compile, and under ASan its handler crashed on a SIGTERM. Called after the kernel build and
+ * the first launch (which finishes the compile); returns how many were replaced. */
+int sn_signals_reassert(void);
 /* The note a first signal prints from now on (NULL: none). */
 void sn_signal_note(const char *note);
 /* For a command with no render to finish (merge, compare, info, devices): the three signals end

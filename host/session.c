@@ -430,7 +430,9 @@ int sn_write_render(SnRenderer *r, const SnSettings *set, const SnRenderArgs *a,
 int sn_open_renderer(const SnRenderArgs *a, const SnSettings *set, SnCl *cl, SnRenderer *r, char *err, size_t errlen)
 {
     if (sn_cl_open(a->device, cl, err, errlen)) return -1;
-    if (sn_renderer_init(r, cl, &set->scene, &set->features, set->use_double, a->kernels, err, errlen)) {
+    int rc = sn_renderer_init(r, cl, &set->scene, &set->features, set->use_double, a->kernels, err, errlen);
+    sn_signals_reassert(); /* the compiler's own handlers out again */
+    if (rc) {
         sn_cl_close(cl);
         return -1;
     }
@@ -540,6 +542,10 @@ int sn_render_loop(const SnLoop *l, SnLoopEnd *end, char *err, size_t errlen)
             int round_ended = 0;
             int failed = (adaptive ? sn_adaptive_pass(adaptive, r, n, &round_ended, err, errlen)
                                    : sn_renderer_pass(r, n, err, errlen)) != 0;
+            if (announced == 1) { /* the first launch finished the compile: its handlers out again */
+                sn_signals_reassert();
+                announced = 2;
+            }
             passed = 1;
             double traced = (double)(r->samples_done - before) / ((double)r->width * r->height); /* a pixel */
             if (!failed && traced > 0) per_sample = (sn_now() - p0) / traced;
