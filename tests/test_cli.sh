@@ -399,6 +399,21 @@ else
 fi
 rm -f sky.exr sky.png
 
+# Issue 24: a first signal during the final write (the render already complete) lets the write
+# finish, and the summary says the render and its image are complete (it said "interrupted after").
+rm -f sky.exr sky.png ready
+SNELL_READY_FILE=ready spawn "$snell" render sky.json -o sky.exr --png sky.png --spp 1 2> err.txt
+wait_stage ready "write sky.exr" $pid && kill -TERM $pid
+reap_one $pid
+if [ $rc -eq 143 ] && grep -q "^rendered 1 spp at 2048x2048" err.txt &&
+    grep -qx "snell: SIGTERM came during the write: the render was complete, and so is its image" err.txt &&
+    [ "$(field sky.exr spp)" = 1 ] && [ -s sky.png ]; then
+    pass
+else
+    fail "SIGTERM during the final write: exit $rc: $(cat err.txt)"
+fi
+rm -f sky.exr sky.png
+
 # Issue 24: a signal the process started with ignored stays ignored: nohup's SIGHUP, and SIGINT and
 # SIGHUP ignored by the parent before exec. The ignored signals go first, then SIGTERM: exit 143
 # (a caught SIGHUP or SIGINT would have made it 129 or 130).
