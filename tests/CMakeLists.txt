@@ -229,14 +229,16 @@ endfunction()
 # lanes_equal_scalar 513, stability_suite 234, intersect_vs_reference 66, fuzz_scene_loader 63,
 # mpi_render 63, cli 62, estimate_vs_truth 60, kernels_compile_for_gpus 46, hostile_scenes 45,
 # nee_unbiased 29, target_error 26, adaptive_render 23, analysis_cli 15, merge_cli 13,
-# float_vs_double 12, the rest under 10 (render_properties 7 to 52).
+# float_vs_double 12, the rest under 10 (render_properties 7 to 52). With a cold PoCL cache and two
+# busy loops besides, the kernel builds dominate: lanes_equal_scalar 685, materials 125,
+# float_vs_double past 200 (its old timeout), nee_inside 66, nee_shapes 58, nee_disk_irradiance 32.
 snell_timeout(30 test_image test_metrics cmd_helpers test_merge compare fit adaptive_plan lights_inside
               fuzz_regressions timeouts_set)
-snell_timeout(60 test_reference host_layering no_fp64_device nee_disk_irradiance stability_self_check)
-snell_timeout(120 merge_cli analysis_cli fresnel_snell)
-snell_timeout(200 materials specialized_equals_all_features target_error adaptive_render nee_shapes nee_inside
-              nee_unbiased float_vs_double)
-snell_timeout(300 render_properties cli mpi_render hostile_scenes fuzz_scene_loader kernels_compile_for_gpus
-              estimate_vs_truth)
-snell_timeout(400 intersect_vs_reference)
-snell_timeout(900 lanes_equal_scalar stability_suite)
+snell_timeout(60 test_reference host_layering no_fp64_device stability_self_check)
+snell_timeout(120 fresnel_snell)
+snell_timeout(200 target_error)
+snell_timeout(300 merge_cli analysis_cli adaptive_render render_properties cli mpi_render fuzz_scene_loader
+              kernels_compile_for_gpus estimate_vs_truth nee_shapes nee_inside nee_disk_irradiance)
+snell_timeout(400 intersect_vs_reference nee_unbiased)
+snell_timeout(600 materials specialized_equals_all_features hostile_scenes)
+snell_timeout(900 lanes_equal_scalar stability_suite float_vs_double)

@@ -1,7 +1,8 @@
 /* test_hostile.c SNELL — hostile scene files against the snell binary (issue 7, "Bad input").
  *
- * Each case writes a scene file and runs `snell render FILE -q -o out.exr` in a child process with
- * a 20 s limit, measuring its peak RSS (wait4) and wall time. A bad input must exit 1 with one line
+ * Each case writes a scene file and runs `snell render FILE -q -o out.exr` in a child process,
+ * killed as a hang after 120 s, measuring its peak RSS (wait4) and wall time; a refusal must come
+ * within 20 s. A bad input must exit 1 with one line
  * on stderr, "snell: FILE..." in valid UTF-8, that says what is wrong, within the time and memory
  * bounds, and leave no output file behind; never a crash, a hang, or exit 0 with garbage. Inputs
  * that are valid after all (a BOM, a 30 MB material name, 65536 objects) must render.
@@ -28,7 +29,10 @@
 #include <time.h>
 #include <unistd.h>
 
-#define TIME_LIMIT_S 20.0
+#define TIME_LIMIT_S 20.0 /* a refusal (exit 1): it builds no kernel */
+/* Killed as a hang past this: a scene that renders spends most of its time building the kernel,
+ * which with a cold PoCL cache on 2 loaded cores took past 20 s (issue 24). */
+#define HANG_LIMIT_S 120.0
 #define RSS_BOUND_MB 800 /* 64 MiB file + 512 MiB parser budget + allocator overhead + the binary */
 
 static const char *snell;
@@ -76,7 +80,7 @@ static Run run_render(const char *scene)
         pid_t got = wait4(pid, &status, WNOHANG, &ru);
         if (got == pid) break;
         if (got < 0 && errno != EINTR) break;
-        if (now() - t0 > TIME_LIMIT_S && !r.timed_out) {
+        if (now() - t0 > HANG_LIMIT_S && !r.timed_out) {
             r.timed_out = 1;
             kill(pid, SIGKILL);
         }
@@ -150,8 +154,9 @@ static void report(const char *label, const Run *r, const char *verdict)
 /* Common checks on any run: it ended by itself, in time and memory, with a documented code. */
 static int sane(const char *label, const Run *r)
 {
-    if (r->timed_out) FAILED("killed after %.0f s (a hang)", TIME_LIMIT_S);
+    if (r->timed_out) FAILED("killed after %.0f s (a hang)", HANG_LIMIT_S);
     else if (!r->exited) FAILED("killed by signal %d (a crash)", r->sig);
+    else if (r->code == 1 && r->seconds > TIME_LIMIT_S) FAILED("a refusal took %.1f s, over %.0f s", r->seconds, TIME_LIMIT_S);
     else if (!sanitized && r->rss_kb > RSS_BOUND_MB * 1024L) FAILED("peak RSS %ld MB exceeds %d MB", r->rss_kb / 1024, RSS_BOUND_MB);
     else return 1;
     return 0;
