@@ -296,7 +296,10 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *features, const
         snprintf(err, errlen, "out of memory");
         return -1;
     }
-    if (sn_renderer_init(&r, cl, s, f, use_double, a->r.kernels, err, errlen)) return -1;
+    if (sn_renderer_init(&r, cl, s, f, use_double, a->r.kernels, err, errlen)) {
+        sn_signals_reassert();
+        return -1;
+    }
     run->build_seconds = r.build_seconds;
     r.sample_offset = sample_offset;
     SnAdaptive ad;
@@ -309,12 +312,14 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *features, const
     }
     /* An empty launch first, off the clock: PoCL finishes compiling the kernel at its first launch. */
     if (!rc) rc = sn_renderer_pass(&r, 0, err, errlen);
+    sn_signals_reassert(); /* the compiler's own handlers (build, first launch) out again */
     if (!rc && !a->r.quiet) {
         printf("\n%s%s:\n%10s %10s %12s %12s %12s %12s %11s\n", run->name,
                a->compare_adaptive || adaptive ? " sampling" : " precision", "seconds",
                "spp", "rmse", "relmse", "est.rmse", "est.relmse", "Msamples/s");
         fflush(stdout);
     }
+    if (!rc) sn_announce("render");
     if (!rc) rc = a->spp ? run_spp(&x, a->spp, a->per_decade, err, errlen)
                          : run_time(&x, a->seconds, a->per_decade, err, errlen);
     /* interrupted: one last checkpoint at where the render stopped */
@@ -518,6 +523,7 @@ static void print_summary(const Args *a, const Run *run, FILE *f)
 
 int sn_cmd_converge(int argc, char **argv)
 {
+    sn_catch_signals(SN_STARTUP_NOTE); /* first: a signal during start-up stops it with a message */
     Args a;
     if (parse(argc, argv, &a)) return SN_EXIT_USAGE;
     if (a.r.help) {
@@ -628,8 +634,7 @@ int sn_cmd_converge(int argc, char **argv)
         status = SN_EXIT_SYSTEM;
         goto done;
     }
-    sn_interrupted = 0;
-    sn_catch_signals("stopping after the pass in flight: a last checkpoint, then the results (the same signal "
+    sn_signal_note("stopping after the pass in flight: a last checkpoint, then the results (the same signal "
                      "again stops at once)");
     for (int k = 0; k < nprec && !sn_interrupted; ++k) {
         int use_double = a.compare_precision ? k : a.r.use_double, adaptive = a.compare_adaptive ? k : a.r.adaptive;

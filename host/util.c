@@ -2,12 +2,14 @@
 #include "util.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <time.h>
+#include <unistd.h>
 
 double sn_now(void)
 {
@@ -116,4 +118,53 @@ const char *sn_file_kind(unsigned mode)
     if (S_ISBLK(mode)) return "a block device";
     if (S_ISSOCK(mode)) return "a socket";
     return "an unknown kind of file";
+}
+
+void sn_announce(const char *stage)
+{
+    const char *path = getenv("SNELL_READY_FILE");
+    if (!path || !*path) return;
+    int fd = open(path, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    if (fd < 0) return;
+    char line[4400];
+    int n = snprintf(line, sizeof line, "%s\n", stage);
+    if (n > 0 && (size_t)n < sizeof line) {
+        ssize_t rc = write(fd, line, (size_t)n); /* one write: whole lines, even from several ranks */
+        (void)rc;
+    }
+    close(fd);
+}
+
+volatile int sn_stderr_fd = 2;
+
+int sn_capture_stderr(SnCapture *c)
+{
+    fflush(stderr);
+    FILE *f = tmpfile();
+    if (!f) return -1;
+    c->file = dup(fileno(f));
+    fclose(f);
+    c->saved = c->file >= 0 ? fcntl(2, F_DUPFD_CLOEXEC, 3) : -1;
+    if (c->saved < 0 || dup2(c->file, 2) < 0) {
+        if (c->saved >= 0) close(c->saved);
+        if (c->file >= 0) close(c->file);
+        return -1;
+    }
+    sn_stderr_fd = c->saved;
+    return 0;
+}
+
+void sn_capture_end(SnCapture *c, int show)
+{
+    fflush(stderr);
+    dup2(c->saved, 2);
+    sn_stderr_fd = 2;
+    close(c->saved);
+    if (show && lseek(c->file, 0, SEEK_SET) == 0) {
+        char buf[8192];
+        ssize_t n;
+        while ((n = read(c->file, buf, sizeof buf)) > 0)
+            if (write(2, buf, (size_t)n) != n) break;
+    }
+    close(c->file);
 }

@@ -47,7 +47,6 @@ if(SNELL_WITH_MPI)
   endif()
   add_test(NAME mpi_render COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_mpi.sh" $<TARGET_FILE:snell>
            $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes" "${MPIEXEC_EXECUTABLE}" ${mpi_mode})
-  set_tests_properties(mpi_render PROPERTIES TIMEOUT 180)
 endif()
 
 snell_test(test_fresnel)
@@ -63,11 +62,9 @@ add_test(NAME lanes_equal_scalar COMMAND test_lanes "${CMAKE_SOURCE_DIR}/scenes"
 # Issue 25: the BVH gives the flat loops' bits (bundled and generated scenes, 1/16 lanes, double)
 snell_test(test_bvh)
 add_test(NAME bvh_equals_flat COMMAND test_bvh "${CMAKE_SOURCE_DIR}/scenes" "${CMAKE_SOURCE_DIR}/scenes/bench")
-set_tests_properties(bvh_equals_flat PROPERTIES TIMEOUT 600)
 # tools/gen_scene (every family loads, counts, determinism) and bench_scale / mitsuba_peer's parts
 add_test(NAME scale_tools COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_scale.sh" $<TARGET_FILE:snell>
          $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/tools")
-set_tests_properties(scale_tools PROPERTIES TIMEOUT 300)
 
 # Issue 6: float against double on every bundled scene; compare/reference/converge end to end.
 snell_test(test_precision)
@@ -84,7 +81,7 @@ snell_test(test_intersect)
 add_test(NAME intersect_vs_reference COMMAND test_intersect)
 # the same tables through the BVH: a box never culls what the exact solve hits
 add_test(NAME intersect_vs_reference_bvh COMMAND test_intersect)
-set_tests_properties(intersect_vs_reference_bvh PROPERTIES ENVIRONMENT SN_TEST_ACCEL=bvh TIMEOUT 600)
+set_tests_properties(intersect_vs_reference_bvh PROPERTIES ENVIRONMENT SN_TEST_ACCEL=bvh)
 
 snell_test(test_nee)
 add_test(NAME nee_unbiased COMMAND test_nee "${CMAKE_SOURCE_DIR}/scenes")
@@ -149,7 +146,7 @@ endif()
 add_test(NAME fuzz_scene_loader COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.sh" "${SNELL_FUZZER}"
          "${CMAKE_CURRENT_SOURCE_DIR}/fuzz" "${CMAKE_CURRENT_BINARY_DIR}/fuzz-run")
 # Already ASan+UBSan-instrumented; running it again in the sanitizer build would only double the time.
-set_tests_properties(fuzz_scene_loader PROPERTIES SKIP_RETURN_CODE 77 LABELS no-asan TIMEOUT 300)
+set_tests_properties(fuzz_scene_loader PROPERTIES SKIP_RETURN_CODE 77 LABELS no-asan)
 
 # The kernel program as GPUs' OpenCL compilers see it (there is no GPU here): clang to SPIR, PTX and
 # GCN at one lane, float and double, warnings as errors; skipped (77) without clang's GPU back ends.
@@ -166,7 +163,7 @@ add_executable(test_stability stability/test_stability.c)
 target_link_libraries(test_stability PRIVATE snell_test_harness)
 add_test(NAME stability_suite COMMAND test_stability "${CMAKE_SOURCE_DIR}/scenes" $<TARGET_FILE:snell>)
 add_test(NAME stability_suite_bvh COMMAND test_stability "${CMAKE_SOURCE_DIR}/scenes")
-set_tests_properties(stability_suite_bvh PROPERTIES ENVIRONMENT SN_TEST_ACCEL=bvh TIMEOUT 900)
+set_tests_properties(stability_suite_bvh PROPERTIES ENVIRONMENT SN_TEST_ACCEL=bvh)
 # The suite's own check: with every render failing and the binary's stderr (its --stats) lost, each
 # case must fail its row instead of leaving the table.
 add_test(NAME stability_self_check COMMAND test_stability --self-check "${CMAKE_SOURCE_DIR}/scenes"
@@ -198,12 +195,16 @@ add_test(NAME adaptive_render COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_ada
 snell_test(test_lights)
 add_test(NAME lights_inside COMMAND test_lights)
 
+# Issue 24: no test without a TIMEOUT (tests/check_timeouts.cmake lists them with ctest).
+add_test(NAME timeouts_set COMMAND "${CMAKE_COMMAND}" -DCTEST=${CMAKE_CTEST_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR}
+         -P "${CMAKE_CURRENT_SOURCE_DIR}/check_timeouts.cmake")
+
 # Labels: `ctest -L unit` is the fast tier for the edit-compile-test loop (host code only, no
 # OpenCL device, a few seconds); `device` renders through PoCL; `slow` runs a minute or so; `mpi`
 # needs mpirun; `fuzz` is the fuzzer; `portability` compiles the kernels for GPU back ends. The
 # whole suite stays the CI gate. A test added without a label here is still run by `ctest`.
 set_property(TEST test_image test_metrics test_reference cmd_helpers test_merge compare fit fuzz_regressions
-             adaptive_plan lights_inside APPEND PROPERTY LABELS unit)
+             adaptive_plan lights_inside timeouts_set APPEND PROPERTY LABELS unit)
 foreach(t render_properties cli merge_cli fresnel_snell materials specialized_equals_all_features
           lanes_equal_scalar float_vs_double analysis_cli intersect_vs_reference nee_unbiased stability_suite
           stability_self_check hostile_scenes no_fp64_device estimate_vs_truth target_error nee_shapes nee_inside
@@ -218,3 +219,39 @@ set_property(TEST fuzz_scene_loader APPEND PROPERTY LABELS fuzz slow)
 if(TEST mpi_render)
   set_property(TEST mpi_render APPEND PROPERTY LABELS mpi device)
 endif()
+
+# Issue 24: every test has a TIMEOUT, about 5x its time in the release build on the project's 2
+# cores while other work shares them (docs/testing.md has the figures), at most 900 s; the
+# sanitizer build, slower, doubles it (still at most 900). timeouts_set fails when a test lacks
+# one, so a test added without it is caught: give it one here.
+function(snell_timeout seconds)
+  if(SNELL_SANITIZE)
+    math(EXPR seconds "${seconds} * 2")
+  endif()
+  if(seconds GREATER 900)
+    set(seconds 900)
+  endif()
+  foreach(t ${ARGN})
+    if(TEST ${t})
+      set_tests_properties(${t} PROPERTIES TIMEOUT ${seconds})
+    endif()
+  endforeach()
+endfunction()
+# Release times (s) in one tools/setup test with two other engineers' suites on the machine:
+# lanes_equal_scalar 513, stability_suite 234, intersect_vs_reference 66, fuzz_scene_loader 63,
+# mpi_render 63, cli 62, estimate_vs_truth 60, kernels_compile_for_gpus 46, hostile_scenes 45,
+# nee_unbiased 29, target_error 26, adaptive_render 23, analysis_cli 15, merge_cli 13,
+# float_vs_double 12, the rest under 10 (render_properties 7 to 52). With a cold PoCL cache and two
+# busy loops besides, the kernel builds dominate: lanes_equal_scalar 685, materials 125,
+# float_vs_double past 200 (its old timeout), nee_inside 66, nee_shapes 58, nee_disk_irradiance 32.
+snell_timeout(30 test_image test_metrics cmd_helpers test_merge compare fit adaptive_plan lights_inside
+              fuzz_regressions timeouts_set)
+snell_timeout(60 test_reference host_layering no_fp64_device stability_self_check)
+snell_timeout(120 fresnel_snell)
+snell_timeout(200 target_error)
+snell_timeout(300 merge_cli analysis_cli adaptive_render render_properties cli mpi_render fuzz_scene_loader
+              kernels_compile_for_gpus estimate_vs_truth nee_shapes nee_inside nee_disk_irradiance scale_tools)
+snell_timeout(400 intersect_vs_reference nee_unbiased intersect_vs_reference_bvh)
+# bvh_equals_flat: 22 s warm, 167 s with a cold cache on loaded cores; stability_suite_bvh as stability_suite
+snell_timeout(600 materials specialized_equals_all_features hostile_scenes bvh_equals_flat)
+snell_timeout(900 lanes_equal_scalar stability_suite float_vs_double stability_suite_bvh)

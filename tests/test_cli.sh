@@ -191,6 +191,44 @@ expect_unwritable "-o an existing directory" "Is a directory" -o outdir
 expect_unwritable "--png an existing directory" "Is a directory" -o ok_dir.exr --png outdir
 expect_unwritable "-o under a regular file" "Not a directory" -o plainfile/x.exr
 ls ok_dir.exr* outdir/* > /dev/null 2>&1 && fail "unwritable outputs left files: $(ls)" || pass
+# Issue 24: outputs replace only regular files. A device, FIFO or socket is refused (exit 1, before
+# the render) and left as it is (as root, -o /dev/null used to replace the device node with an EXR);
+# a symbolic link is written through to its target (the link stays a link; a dangling one's target
+# is created); a file with other hard links is refused; a replaced file keeps its mode.
+for dev in /dev/null /dev/full; do
+    expect_unwritable "-o $dev" "it is a character device, not a regular file (outputs replace only regular files)" -o "$dev"
+    [ -c "$dev" ] && pass || fail "$dev is no longer a character device: $(ls -l "$dev")"
+done
+mkfifo fifo.exr fifo.png
+timeout 20 "$snell" render ok.json -q -o fifo.exr 2> err.txt; rc=$?
+[ $rc -eq 1 ] && grep -qx "snell: cannot write fifo.exr: it is a FIFO, not a regular file (outputs replace only regular files)" err.txt &&
+    [ -p fifo.exr ] && pass || fail "-o a FIFO: exit $rc: $(cat err.txt) $(ls -l fifo.exr)"
+expect_unwritable "--png a FIFO" "it is a FIFO, not a regular file (outputs replace only regular files)" -o fifo_ok.exr --png fifo.png
+rm -f fifo.exr fifo.png fifo_ok.exr
+python3 -c 'import socket, sys; s = socket.socket(socket.AF_UNIX); s.bind(sys.argv[1])' sock.exr 2> /dev/null &&
+    expect_unwritable "-o a socket" "it is a socket, not a regular file (outputs replace only regular files)" -o sock.exr
+rm -f sock.exr
+mkdir -p targets
+echo old > targets/real.exr
+ln -s targets/real.exr link.exr
+ln -s targets/new.png dangling.png
+"$snell" render ok.json -q -o link.exr --png dangling.png 2> err.txt; rc=$?
+if [ $rc -eq 0 ] && [ -L link.exr ] && [ "$(readlink link.exr)" = targets/real.exr ] && [ "$(field targets/real.exr spp)" = 2 ] &&
+    [ -L dangling.png ] && [ -s targets/new.png ] && ! ls targets/*.tmp.* ./*.tmp.* > /dev/null 2>&1; then
+    pass
+else
+    fail "outputs through symbolic links: exit $rc: $(cat err.txt) $(ls -l . targets)"
+fi
+echo old > linked.exr
+ln linked.exr other-name.exr
+expect_unwritable "-o a file with two hard links" "it has 2 hard links, which replacing it would break (remove it or choose another path)" -o linked.exr
+[ "$(cat other-name.exr)" = old ] && pass || fail "a refused hard-linked output changed"
+rm -f linked.exr other-name.exr
+echo old > private.exr
+chmod 600 private.exr
+"$snell" render ok.json -q -o private.exr 2> err.txt; rc=$?
+[ $rc -eq 0 ] && [ "$(stat -c %a private.exr)" = 600 ] && [ "$(field private.exr spp)" = 2 ] && pass ||
+    fail "a replaced file's mode: exit $rc, mode $(stat -c %a private.exr): $(cat err.txt)"
 # A read-only directory: root writes anywhere, so as root the render runs as nobody (setpriv).
 mkdir -p readonly
 chmod 555 readonly
@@ -224,10 +262,12 @@ if [ "$(id -u)" -eq 0 ] && mount -t tmpfs -o size=1m snell-test small 2> /dev/nu
     # room at the start, none at the end (the disk fills during the render): exit 3, the error,
     # no success summary, no temporary file
     umount small && mounts=() && mount -t tmpfs -o size=4m snell-test small && mounts+=("$work/small")
-    "$snell" render ok.json -o small/y.exr --png small/y.png --width 256 --height 256 --seconds 3 2> err.txt & pid=$!
-    sleep 1
+    rm -f ready
+    SNELL_READY_FILE=ready spawn "$snell" render ok.json -o small/y.exr --png small/y.png --width 256 --height 256 \
+        --seconds 3 2> err.txt
+    wait_stage ready render $pid
     dd if=/dev/zero of=small/fill bs=1M count=8 2> /dev/null
-    wait $pid; rc=$?
+    reap_one $pid
     if [ $rc -eq 3 ] && grep -q "^snell: cannot write small/y\.\(exr\|png\): No space left on device$" err.txt &&
         ! grep -q "^rendered\|^interrupted" err.txt && ! ls small/*.tmp.* > /dev/null 2>&1; then
         pass
@@ -290,13 +330,16 @@ ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left behind: $(ls)" || pa
 spp=$("$probe" timed.exr | sed -n 's/.*spp=\([0-9]*\) .*/\1/p')
 if [ $rc -eq 0 ] && [ "${spp:-0}" -gt 2 ]; then pass; else fail "--seconds: exit $rc, spp ${spp:-none}"; fi
 
-# Ctrl-C: finishes the pass, writes the image so far with its true spp, exits 130.
+# Ctrl-C: finishes the pass, writes the image so far with its true spp, exits 130. Each process
+# that gets a signal is started by spawn (default dispositions) with SNELL_READY_FILE, and the
+# signal waits for its stage "render" (the first pass about to be launched), not for a sleep.
 big=$(printf '%s' "$base" | sed 's/"width": 8, "height": 6/"width": 64, "height": 48/')
 printf '%s' "$big" > long.json
-"$snell" render long.json -q -o long.exr --spp 100000000 --snapshot-every 0.5 & pid=$!
-sleep 3
+rm -f ready
+SNELL_READY_FILE=ready spawn "$snell" render long.json -q -o long.exr --spp 100000000 --snapshot-every 0.5 2> err.txt
+wait_stage ready render $pid
 kill -INT $pid
-wait $pid; rc=$?
+reap_one $pid
 spp=$("$probe" long.exr 2>/dev/null | sed -n 's/.*spp=\([0-9]*\) .*/\1/p')
 if [ $rc -eq 130 ] && [ "${spp:-0}" -gt 0 ] && [ "${spp:-0}" -lt 100000000 ]; then pass; else fail "SIGINT: exit $rc, spp ${spp:-none}"; fi
 ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left after SIGINT: $(ls)" || pass
@@ -305,11 +348,11 @@ ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left after SIGINT: $(ls)"
 # its true spp, exit 128 + the signal's number.
 for sig in TERM HUP; do
     want=$((128 + $(kill -l $sig)))
-    rm -f sig.exr
-    "$snell" render long.json -q -o sig.exr --spp 100000000 2> err.txt & pid=$!
-    sleep 2
+    rm -f sig.exr ready
+    SNELL_READY_FILE=ready spawn "$snell" render long.json -q -o sig.exr --spp 100000000 2> err.txt
+    wait_stage ready render $pid
     kill -$sig $pid
-    wait $pid; rc=$?
+    reap_one $pid
     spp=$("$probe" sig.exr 2>/dev/null | sed -n 's/.*spp=\([0-9]*\) .*/\1/p')
     if [ $rc -eq $want ] && [ "${spp:-0}" -gt 0 ] && [ "${spp:-0}" -lt 100000000 ] &&
         grep -qx "snell: interrupted (SIG$sig): finishing the pass in flight, then writing sig.exr (the same signal again stops at once)" err.txt; then
@@ -322,49 +365,93 @@ ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left after SIGTERM/SIGHUP
 
 # The first signal is acknowledged at once, while the pass in flight (80000 samples of this small
 # image: seconds, even at the packet kernel's rate) still runs; the image then holds that whole pass.
-"$snell" render long.json -o ack.exr --spp 100000000 --samples-per-launch 80000 2> err.txt & pid=$!
-sleep 0.6
+rm -f ready
+SNELL_READY_FILE=ready spawn "$snell" render long.json -o ack.exr --spp 100000000 --samples-per-launch 80000 2> err.txt
+wait_stage ready render $pid
 kill -INT $pid
-sleep 0.4
+for _ in $(seq 100); do grep -q "^snell: interrupted (SIGINT)" err.txt && break; sleep 0.05; done
 if kill -0 $pid 2> /dev/null && grep -q "^snell: interrupted (SIGINT): finishing the pass in flight, then writing ack.exr" err.txt; then
     pass
 else
     fail "no acknowledgement while the pass runs: $(cat err.txt)"
 fi
-wait $pid; rc=$?
+reap_one $pid
 spp=$("$probe" ack.exr 2>/dev/null | sed -n 's/.*spp=\([0-9]*\) .*/\1/p')
 [ $rc -eq 130 ] && [ "${spp:-0}" -ge 8000 ] && grep -q "^interrupted after $spp spp" err.txt && pass ||
     fail "acknowledged SIGINT: exit $rc, spp ${spp:-none}: $(cat err.txt)"
 
 # A second Ctrl-C during the write ends the process at once, but leaves neither a truncated output
-# nor a temporary file: the write of a 2048x2048 EXR and PNG takes long enough to hit.
+# nor a temporary file: the second signal follows the stage "write sky.exr" (the temporary file
+# about to be written; a 2048x2048 EXR and PNG take a while).
 printf '%s' '{"camera": {"position": [0, 0, 4], "look_at": [0, 0, 0], "fov": 40},
  "image": {"width": 2048, "height": 2048}, "render": {"spp": 1}, "background": [0.5, 0.7, 1],
  "materials": {}, "objects": []}' > sky.json
-hit=0
-for attempt in 1 2 3; do
-    rm -f sky.exr sky.png
-    "$snell" render sky.json -o sky.exr --png sky.png --spp 100000000 2> err.txt & pid=$!
-    sleep 1.5
-    kill -INT $pid
-    seen=0
-    for _ in $(seq 2000); do
-        if [ -e sky.exr.tmp.$pid ] || [ -e sky.png.tmp.$pid ]; then seen=1; kill -INT $pid; break; fi
-        kill -0 $pid 2> /dev/null || break
-        sleep 0.002
-    done
-    wait $pid; rc=$?
-    [ $seen -eq 1 ] || continue
-    hit=1
-    if [ $rc -eq 130 ] && ! grep -q "^interrupted after" err.txt && ! ls ./*.tmp.* > /dev/null 2>&1 &&
-        { [ ! -e sky.exr ] || "$probe" sky.exr > /dev/null; }; then
+rm -f sky.exr sky.png ready
+SNELL_READY_FILE=ready spawn "$snell" render sky.json -o sky.exr --png sky.png --spp 100000000 2> err.txt
+wait_stage ready render $pid && kill -INT $pid
+wait_stage ready "write sky.exr" $pid && kill -INT $pid
+reap_one $pid
+if [ $rc -eq 130 ] && ! grep -q "^interrupted after" err.txt && ! ls ./*.tmp.* > /dev/null 2>&1 &&
+    { [ ! -e sky.exr ] || "$probe" sky.exr > /dev/null; }; then
+    pass
+else
+    fail "second SIGINT during the write: exit $rc, files $(ls sky.*): $(cat err.txt)"
+fi
+rm -f sky.exr sky.png
+
+# Issue 24: a first signal during the final write (the render already complete) lets the write
+# finish, and the summary says the render and its image are complete (it said "interrupted after").
+rm -f sky.exr sky.png ready
+SNELL_READY_FILE=ready spawn "$snell" render sky.json -o sky.exr --png sky.png --spp 1 2> err.txt
+wait_stage ready "write sky.exr" $pid && kill -TERM $pid
+reap_one $pid
+if [ $rc -eq 143 ] && grep -q "^rendered 1 spp at 2048x2048" err.txt &&
+    grep -qx "snell: SIGTERM came during the write: the render was complete, and so is its image" err.txt &&
+    [ "$(field sky.exr spp)" = 1 ] && [ -s sky.png ]; then
+    pass
+else
+    fail "SIGTERM during the final write: exit $rc: $(cat err.txt)"
+fi
+rm -f sky.exr sky.png
+
+# Issue 24: a signal the process started with ignored stays ignored: nohup's SIGHUP, and SIGINT and
+# SIGHUP ignored by the parent before exec. The ignored signals go first, then SIGTERM: exit 143
+# (a caught SIGHUP or SIGINT would have made it 129 or 130).
+# ignored NAME SIGNALS COMMAND...
+ignored() {
+    local name=$1 sigs=$2
+    shift 2
+    rm -f ready ign.exr
+    SNELL_READY_FILE=ready spawn "$@" render long.json -q -o ign.exr --spp 100000000 2> err.txt
+    wait_stage ready render $pid || return
+    for sig in $sigs; do kill -$sig $pid; done
+    kill -TERM $pid
+    reap_one $pid
+    if [ $rc -eq 143 ] && grep -qx "snell: interrupted (SIGTERM): finishing the pass in flight, then writing ign.exr (the same signal again stops at once)" err.txt &&
+        [ "$(field ign.exr spp)" -gt 0 ] 2> /dev/null; then
         pass
     else
-        fail "second SIGINT during the write: exit $rc, files $(ls sky.*): $(cat err.txt)"
+        fail "$name: exit $rc (want 143): $(cat err.txt)"
     fi
-    break
-done
-[ $hit -eq 1 ] || fail "the second SIGINT never met the write in 3 attempts"
+}
+ignored "nohup" HUP nohup "$snell"
+ignored "trap '' HUP INT; exec" "INT HUP" bash -c 'trap "" HUP INT; exec "$0" "$@"' "$snell"
+ignored "a background job's SIGINT and SIGQUIT" "INT QUIT" env --ignore-signal=INT,QUIT "$snell"
+
+# Issue 24: the handlers are installed first thing, so a SIGINT during start-up (here with a cold
+# kernel cache: the build takes seconds) stops the render with its message, exit 130, no output.
+rm -f ready early.exr
+SNELL_READY_FILE=ready POCL_CACHE_DIR="$work/cold-cache" spawn "$snell" render long.json -q -o early.exr --spp 100000000 2> err.txt
+wait_stage ready signals $pid && kill -INT $pid
+reap_one $pid
+if [ $rc -eq 130 ] && ! grep -qx render ready &&
+    grep -qx "snell: interrupted (SIGINT): stopping before the render starts, writing nothing (the same signal again stops at once)" err.txt &&
+    [ ! -e early.exr ] && ! ls ./*.tmp.* > /dev/null 2>&1; then
+    pass
+else
+    fail "SIGINT during start-up: exit $rc, stages $(tr '\n' ' ' < ready): $(cat err.txt)"
+fi
+rm -rf cold-cache
 
 # Temporary files of killed processes (PATH.tmp.PID) are removed by the next write of PATH when
 # their process is gone; nothing else is touched.
@@ -396,5 +483,48 @@ done
 case "$opts" in *SN_HAS_SPHERE*SN_HAS_DIFFUSE*) ;; *) ok=0 ;; esac
 if [ $rc -eq 0 ] && [ $ok -eq 1 ]; then pass; else fail "snell info: $(cat info.txt)"; fi
 "$snell" info spheres.json --no-specialize | grep -q "^left out: nothing" && pass || fail "info --no-specialize leaves something out"
+
+# Issue 24: --stats=json prints one object when the run fails before its statistics: the exit code
+# and the error (usage, an unwritable output, a missing device); with the statistics too.
+json_check() { # NAME WANT_RC JSON_PATTERN ARGS...
+    local name=$1 want=$2 pat=$3
+    shift 3
+    "$snell" render ok.json -q --stats=json "$@" > out.txt 2> err.txt; rc=$?
+    if [ $rc -eq "$want" ] && tail -1 err.txt | grep -q -- "$pat"; then pass; else fail "$name: exit $rc: $(cat err.txt)"; fi
+}
+json_check "--stats=json, unwritable -o" 1 '^{"exit_code":1,"error":"cannot write /nonexistent-dir/x.exr: No such file or directory","stopped_by":null}$' \
+    -o /nonexistent-dir/x.exr
+json_check "--stats=json, --device 5" 3 '^{"exit_code":3,"error":"no OpenCL device 5 .*","stopped_by":null}$' -o dev5.exr --device 5
+json_check "--stats=json, a usage error" 2 '^{"exit_code":2,"error":"usage error (its message is on the line above)","stopped_by":null}$' \
+    -o u.exr --spp 0
+json_check "--stats=json, a render" 0 '"stopped_by":"spp","exit_code":0,"error":null,' -o stats.exr
+
+# Issue 24: an adaptive render that runs out of sample indices (a large --sample-offset: a pixel may
+# take several times the mean spp) says so: stopped by the sample index limit, not by spp.
+"$snell" render "$scenes/refraction.json" --width 32 --height 24 --adaptive --sample-offset 4294967000 --spp 200 \
+    --stats=json -o adaptive-limit.exr 2> err.txt; rc=$?
+mean=$(tail -1 err.txt | sed -n 's/.*"mean_spp":\([0-9.]*\).*/\1/p')
+if awk -v m="${mean:-0}" 'BEGIN { exit !(m >= 200) }'; then
+    [ $rc -eq 0 ] && tail -1 err.txt | grep -q '"stopped_by":"spp"' && pass || fail "adaptive near the last index: exit $rc: $(cat err.txt)"
+else
+    [ $rc -eq 0 ] && tail -1 err.txt | grep -q '"stopped_by":"sample index limit"' && grep -q "stopped by sample index limit" err.txt &&
+        grep -q "^snell: warning: the adaptive rounds ran out of sample indices below 2^32 - 1 (--sample-offset 4294967000) at" err.txt &&
+        pass || fail "adaptive short of its spp (mean ${mean:-?}): exit $rc: $(cat err.txt)"
+fi
+echo "adaptive, --sample-offset 4294967000 --spp 200: mean spp ${mean:-?}"
+
+# Issue 24: a cold kernel build prints nothing of the compiler's (PoCL's clang: "N warnings
+# generated."); with -q stderr stays empty.
+POCL_CACHE_DIR="$work/cold-cache2" "$snell" render ok.json -q -o cold.exr 2> err.txt; rc=$?
+[ $rc -eq 0 ] && [ ! -s err.txt ] && pass || fail "a cold build's stderr: exit $rc: $(cat err.txt)"
+rm -rf cold-cache2
+
+# Issue 24: the progress line shows no estimate below the spp it is trusted from (16); one shown is
+# current, or says the spp it was taken at (never more than the line's own).
+"$snell" render ok.json -o progress.exr --width 384 --height 288 --spp 40 --samples-per-launch 1 2> err.txt; rc=$?
+bad=$(awk '/^progress:/ { spp = $3; sub("/.*", "", spp); if ($0 ~ /est\./ && spp + 0 < 16) print "below 16: " $0;
+    if (match($0, / at [0-9]+ spp/)) { at = substr($0, RSTART + 4) + 0; if (at > spp + 0) print "later: " $0 } }' err.txt)
+lines=$(grep -c "^progress:" err.txt)
+[ $rc -eq 0 ] && [ -z "$bad" ] && [ "$lines" -ge 3 ] && pass || fail "progress estimates: exit $rc, $lines lines: $bad $(cat err.txt)"
 
 finish
