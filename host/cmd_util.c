@@ -109,11 +109,9 @@ int sn_signal_ignored_at_start(int sig)
     return 0;
 }
 
-static void install(int fatal)
+/* on_signal for each signal not ignored at start, the three blocked while it runs */
+static void set_handlers(void)
 {
-    sn_signal_ignored_at_start(SIGINT); /* read before the first handler replaces them */
-    fatal_mode = fatal;
-    for (int k = 0; k < 3; ++k) signal_seen[k] = 0;
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
     sa.sa_handler = on_signal;
@@ -121,6 +119,14 @@ static void install(int fatal)
     for (int k = 0; k < 3; ++k) sigaddset(&sa.sa_mask, k_signals[k]);
     for (int k = 0; k < 3; ++k)
         if (!ignored_at_start[k]) sigaction(k_signals[k], &sa, NULL);
+}
+
+static void install(int fatal)
+{
+    sn_signal_ignored_at_start(SIGINT); /* read before the first handler replaces them */
+    fatal_mode = fatal;
+    for (int k = 0; k < 3; ++k) signal_seen[k] = 0;
+    set_handlers();
 }
 
 int sn_signals_reassert(void)
@@ -141,18 +147,7 @@ int sn_signals_reassert(void)
             }
         }
     }
-    if (replaced) {
-        int fatal = fatal_mode;
-        /* the handlers again, signal_seen kept: install() would clear it */
-        struct sigaction sa;
-        memset(&sa, 0, sizeof sa);
-        sa.sa_handler = on_signal;
-        sigemptyset(&sa.sa_mask);
-        for (int k = 0; k < 3; ++k) sigaddset(&sa.sa_mask, k_signals[k]);
-        for (int k = 0; k < 3; ++k)
-            if (!ignored_at_start[k]) sigaction(k_signals[k], &sa, NULL);
-        fatal_mode = fatal;
-    }
+    if (replaced) set_handlers(); /* the handlers again, signal_seen and the mode kept */
     return replaced;
 }
 

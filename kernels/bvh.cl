@@ -95,18 +95,10 @@ inline void bvh_leaf(Bvh b, uint first, uint count, vec3 o, vec3 d, Nearest *bes
         }
 #endif
 #ifdef SN_HAS_CYLINDER
-        if (kind == SN_PRIM_CYLINDER) {
-            lreal f[SN_CYLINDER_STRIDE];
-            for (int k = 0; k < SN_CYLINDER_STRIDE; ++k) f[k] = (lreal)b.cylinders[SN_CYLINDER_STRIDE * i + k];
-            nearest_update_ordered(best, capped_solve(cylinder_from(f), o, d, 0), SN_PRIM_CYLINDER, i);
-        }
+        if (kind == SN_PRIM_CYLINDER) nearest_update_ordered(best, cylinder_solve_at(b.cylinders, i, o, d), SN_PRIM_CYLINDER, i);
 #endif
 #ifdef SN_HAS_FRUSTUM
-        if (kind == SN_PRIM_FRUSTUM) {
-            lreal f[SN_FRUSTUM_STRIDE];
-            for (int k = 0; k < SN_FRUSTUM_STRIDE; ++k) f[k] = (lreal)b.frustums[SN_FRUSTUM_STRIDE * i + k];
-            nearest_update_ordered(best, capped_solve(frustum_from(f), o, d, 0), SN_PRIM_FRUSTUM, i);
-        }
+        if (kind == SN_PRIM_FRUSTUM) nearest_update_ordered(best, frustum_solve_at(b.frustums, i, o, d), SN_PRIM_FRUSTUM, i);
 #endif
     }
     (void)o; (void)d; (void)keep_root; (void)shadow; (void)inside; (void)best;
@@ -183,23 +175,11 @@ inline void bvh_ref_lanes(Bvh b, luint ref, lint m, vec3 o, vec3 d, Nearest *bes
 #endif
 #ifdef SN_HAS_CYLINDER
     lint cyl = m & (kind == SN_PRIM_CYLINDER);
-    if (LANY(cyl)) {
-        luint at = ISEL(0u, i, cyl) * SN_CYLINDER_STRIDE;
-        lreal f[SN_CYLINDER_STRIDE];
-        for (uint k = 0; k < SN_CYLINDER_STRIDE; ++k) f[k] = gather_real(b.cylinders, at + k);
-        nearest_update_ordered(best, LSEL(R(-1.0), capped_solve(cylinder_from(f), o, d, 0), I2M(cyl)),
-                               (luint)SN_PRIM_CYLINDER, i);
-    }
+    if (LANY(cyl)) nearest_update_ordered(best, cylinder_solve_lanes(b.cylinders, i, cyl, o, d), (luint)SN_PRIM_CYLINDER, i);
 #endif
 #ifdef SN_HAS_FRUSTUM
     lint fru = m & (kind == SN_PRIM_FRUSTUM);
-    if (LANY(fru)) {
-        luint at = ISEL(0u, i, fru) * SN_FRUSTUM_STRIDE;
-        lreal f[SN_FRUSTUM_STRIDE];
-        for (uint k = 0; k < SN_FRUSTUM_STRIDE; ++k) f[k] = gather_real(b.frustums, at + k);
-        nearest_update_ordered(best, LSEL(R(-1.0), capped_solve(frustum_from(f), o, d, 0), I2M(fru)),
-                               (luint)SN_PRIM_FRUSTUM, i);
-    }
+    if (LANY(fru)) nearest_update_ordered(best, frustum_solve_lanes(b.frustums, i, fru, o, d), (luint)SN_PRIM_FRUSTUM, i);
 #endif
     (void)kind; (void)i; (void)m; (void)o; (void)d; (void)best; (void)keep_root; (void)shadow; (void)inside;
 }

@@ -131,16 +131,9 @@ inline Surf capped_surface(Capped s, vec3 o, vec3 d)
 
 /* What cylinder.cl and frustum.cl each need from their NAME_from (a record's fields to a Capped):
  * NAME_nearest, the nearest hit over n records at g (every lane the same record at a time);
- * NAME_load, each lane's record i; NAME_surface, each lane's surface on its record i. */
+ * NAME_load, each lane's record i; NAME_surface, each lane's surface on its record i; NAME_solve_at
+ * and NAME_solve_lanes, one record's or each lane's own record's root. */
 #define SN_CAPPED_KIND(NAME, STRIDE, KIND)                                                              \
-    inline void NAME##_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best)          \
-    {                                                                                                  \
-        for (uint i = 0; i < n; ++i) {                                                                 \
-            lreal f[STRIDE];                                                                           \
-            for (int k = 0; k < STRIDE; ++k) f[k] = (lreal)g[STRIDE * i + k];                          \
-            nearest_update(best, capped_solve(NAME##_from(f), o, d, 0), KIND, i);                      \
-        }                                                                                              \
-    }                                                                                                  \
     inline Capped NAME##_load(__global const real *g, uint n, luint i)                                 \
     {                                                                                                  \
         lreal f[STRIDE];                                                                               \
@@ -150,5 +143,24 @@ inline Surf capped_surface(Capped s, vec3 o, vec3 d)
     inline Surf NAME##_surface(__global const real *g, uint n, luint i, vec3 o, vec3 d)                \
     {                                                                                                  \
         return capped_surface(NAME##_load(g, n, i), o, d);                                             \
+    }                                                                                                  \
+    /* record i (the same in every lane) solved: a BVH leaf's test (bvh.cl) */                         \
+    inline lreal NAME##_solve_at(__global const real *g, uint i, vec3 o, vec3 d)                       \
+    {                                                                                                  \
+        lreal f[STRIDE];                                                                               \
+        for (int k = 0; k < STRIDE; ++k) f[k] = (lreal)g[STRIDE * i + k];                              \
+        return capped_solve(NAME##_from(f), o, d, 0);                                                  \
+    }                                                                                                  \
+    inline void NAME##_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best)          \
+    {                                                                                                  \
+        for (uint i = 0; i < n; ++i) nearest_update(best, NAME##_solve_at(g, i, o, d), KIND, i);       \
+    }                                                                                                  \
+    /* each lane's record i solved in the lanes of m, -1 elsewhere (the per-lane traversal's) */       \
+    inline lreal NAME##_solve_lanes(__global const real *g, luint i, lint m, vec3 o, vec3 d)           \
+    {                                                                                                  \
+        luint at = ISEL(0u, i, m) * STRIDE;                                                            \
+        lreal f[STRIDE];                                                                               \
+        for (uint k = 0; k < STRIDE; ++k) f[k] = gather_real(g, at + k);                               \
+        return LSEL(R(-1.0), capped_solve(NAME##_from(f), o, d, 0), I2M(m));                           \
     }
 #endif
