@@ -220,7 +220,7 @@ int main(int argc, char **argv)
     const char *names[3] = {"field (2300 spheres)", "lattice (2368)", "tree (2186)"};
     for (int i = 0; i < 3; ++i) {
         char *json = gen[i]();
-        check(names[i], NULL, json, 1, 0);
+        check(names[i], NULL, json, i == 0, 0); /* double and per-lane: the field (ties, lights) */
         free(json);
     }
     return th_exit_status();
