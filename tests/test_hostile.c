@@ -38,6 +38,9 @@
 
 static const char *snell;
 static int sanitized; /* ASan+UBSan build: its shadow memory and quarantine void the RSS bound */
+/* A refusal's bound: the sanitizers' allocator makes parsing a 10^6-object file ~3x slower (29 s of
+ * an ASan build on 2 loaded cores, against 9 s released) */
+static double time_limit(void) { return sanitized ? 3 * TIME_LIMIT_S : TIME_LIMIT_S; }
 static char work[256];
 static int failures, cases;
 
@@ -157,7 +160,7 @@ static int sane(const char *label, const Run *r)
 {
     if (r->timed_out) FAILED("killed after %.0f s (a hang)", HANG_LIMIT_S);
     else if (!r->exited) FAILED("killed by signal %d (a crash)", r->sig);
-    else if (r->code == 1 && r->seconds > TIME_LIMIT_S) FAILED("a refusal took %.1f s, over %.0f s", r->seconds, TIME_LIMIT_S);
+    else if (r->code == 1 && r->seconds > time_limit()) FAILED("a refusal took %.1f s, over %.0f s", r->seconds, time_limit());
     else if (!sanitized && r->rss_kb > RSS_BOUND_MB * 1024L) FAILED("peak RSS %ld MB exceeds %d MB", r->rss_kb / 1024, RSS_BOUND_MB);
     else return 1;
     return 0;
