@@ -267,95 +267,12 @@ inline void bvh_nearest_lanes(Bvh b, vec3 o, vec3 d, lmask want, Nearest *best, 
 }
 #endif
 
-
-#if SN_LANES > 1
-#define SN_VSTORE SN_PASTE(vstore, SN_LANES)
-#define SN_VLOAD SN_PASTE(vload, SN_LANES)
-/* The same search as bvh_nearest, one lane's ray at a time through the tree with scalar box tests;
- * a leaf's primitives are solved together, one in each lane, against the lane's ray broadcast. */
-inline void bvh_nearest_rays(Bvh b, vec3 o, vec3 d, lmask want, Nearest *best, bool keep_root, bool shadow,
-                             luint inside, BvhCount *cnt)
-{
-    if (!LANY(want)) return;
-    real ox[SN_LANES], oy[SN_LANES], oz[SN_LANES], dx[SN_LANES], dy[SN_LANES], dz[SN_LANES], bt[SN_LANES],
-        btl[SN_LANES];
-    uint bk[SN_LANES], bi[SN_LANES], ins[SN_LANES];
-    int w[SN_LANES];
-    SN_VSTORE(o.x, 0, ox); SN_VSTORE(o.y, 0, oy); SN_VSTORE(o.z, 0, oz);
-    SN_VSTORE(d.x, 0, dx); SN_VSTORE(d.y, 0, dy); SN_VSTORE(d.z, 0, dz);
-    SN_VSTORE(best->t, 0, bt); SN_VSTORE(best->tl, 0, btl);
-    SN_VSTORE(best->kind, 0, bk); SN_VSTORE(best->index, 0, bi); SN_VSTORE(inside, 0, ins);
-    SN_VSTORE(M2I(want), 0, w);
-    for (uint k = 0; k < SN_LANES; ++k) {
-        if (!w[k]) continue;
-        real t = bt[k], tl = btl[k];
-        uint key = (bk[k] << SN_BVH_REF_SHIFT) | bi[k];
-        const uint target_key = key;
-        real px = ox[k], py = oy[k], pz = oz[k];
-        real ix = R(1.0) / (dx[k] + R(0.0)), iy = R(1.0) / (dy[k] + R(0.0)), iz = R(1.0) / (dz[k] + R(0.0));
-        uint neg = (dx[k] < R(0.0) ? 1u : 0u) | (dy[k] < R(0.0) ? 2u : 0u) | (dz[k] < R(0.0) ? 4u : 0u);
-        vec3 O = v3((lreal)px, (lreal)py, (lreal)pz), D = v3((lreal)dx[k], (lreal)dy[k], (lreal)dz[k]);
-        luint insb = (luint)ins[k];
-        uint stack[SN_BVH_STACK];
-        uint sp = 0, node = 0;
-        for (;;) {
-            __global const SnBvhNode *nd = b.nodes + node;
-            ++cnt->nodes;
-            real lo = R(0.0), hi = t * SN_BVH_T_SLACK;
-#define SN_SLAB1(P, I, K)                                                                                \
-    {                                                                                                    \
-        real a = ((real)nd->lo[K] - P) * I, c = ((real)nd->hi[K] - P) * I;                                 \
-        real tn = a > c ? c : a, tf = (a > c ? a : c) * SN_BVH_TFAR_SCALE;                                \
-        lo = tn > lo ? tn : lo;                                                                          \
-        hi = tf < hi ? tf : hi;                                                                          \
-    }
-            SN_SLAB1(px, ix, 0)
-            SN_SLAB1(py, iy, 1)
-            SN_SLAB1(pz, iz, 2)
-#undef SN_SLAB1
-            if (lo <= hi) {
-                cnt->lanes += 1;
-                uint ca = nd->count_axis, count = ca >> 2;
-                if (count) {
-                    cnt->prims += count;
-                    lint m = LANE_ID < (luint)count;
-                    luint ref = gather_uint(b.refs, ISEL(0u, (luint)nd->link + LANE_ID, m));
-                    Nearest c = {(lreal)t, (luint)(key >> SN_BVH_REF_SHIFT), (luint)(key & SN_BVH_REF_INDEX_MASK), (lreal)tl};
-                    bvh_ref_lanes(b, ref, m, O, D, &c, keep_root, shadow, insb);
-                    real ct[SN_LANES], ctl[SN_LANES];
-                    uint ck[SN_LANES], ci[SN_LANES];
-                    SN_VSTORE(c.t, 0, ct); SN_VSTORE(c.tl, 0, ctl); SN_VSTORE(c.kind, 0, ck); SN_VSTORE(c.index, 0, ci);
-                    for (uint j = 0; j < count; ++j) {
-                        uint kj = (ck[j] << SN_BVH_REF_SHIFT) | ci[j];
-                        if (ct[j] < t || (ct[j] == t && kj < key)) { t = ct[j]; key = kj; tl = ctl[j]; }
-                    }
-                    if (shadow && key != target_key) break;
-                } else {
-                    uint near = node + 1u, far = nd->link;
-                    if ((neg >> (ca & 3u)) & 1u) { uint tt = near; near = far; far = tt; }
-                    stack[sp++] = far;
-                    node = near;
-                    continue;
-                }
-            }
-            if (sp == 0u) break;
-            node = stack[--sp];
-        }
-        bt[k] = t; btl[k] = tl; bk[k] = key >> SN_BVH_REF_SHIFT; bi[k] = key & SN_BVH_REF_INDEX_MASK;
-    }
-    best->t = SN_VLOAD(0, bt); best->tl = SN_VLOAD(0, btl);
-    best->kind = SN_VLOAD(0, bk); best->index = SN_VLOAD(0, bi);
-}
-#endif
-
 /* The traversal rays take: the packet's (at one lane, a GPU's, the single-ray traversal). The
  * per-lane one (-DSN_BVH_LANES) measured 2.5-3.3x slower on an AVX2 CPU, its node and leaf loads
  * gathered per lane, although a packet's visit finds only 6-9% of its lanes entering the node
  * (docs/performance.md). */
 #if SN_LANES > 1 && defined(SN_BVH_LANES)
 #define bvh_search bvh_nearest_lanes
-#elif SN_LANES > 1 && defined(SN_BVH_RAYS)
-#define bvh_search bvh_nearest_rays
 #else
 #define bvh_search bvh_nearest
 #endif
