@@ -42,11 +42,13 @@ backends=(
 )
 fails=0 passes=0
 # compile BACKEND PROGRAM: one build, counted; __OPENCL_VERSION__ is the device's, defined by each
-# OpenCL implementation, not by clang
+# OpenCL implementation, not by clang. -O2, near the drivers' own default (-O3): at -O1 clang 14's
+# AMDGPU register allocator gave up on the double BVH program ("ran out of registers"), which -O2
+# and -O3 compile, in less time.
 compile() {
     # shellcheck disable=SC2086
     if "$clang" -x cl -cl-std=CL1.2 -D__OPENCL_VERSION__=120 -Xclang -finclude-default-header -Wall -Werror \
-        -O1 -target $1 $2 -S "$work/program.cl" -o "$work/out" 2> "$work/err"; then
+        -O2 -target $1 $2 -S "$work/program.cl" -o "$work/out" 2> "$work/err"; then
         passes=$((passes + 1))
     else
         echo "FAIL: $1 with $(echo $2): $(head -c 800 "$work/err")"
