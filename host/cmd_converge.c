@@ -521,133 +521,157 @@ static void print_summary(const Args *a, const Run *run, FILE *f)
 
 /* ---- the command -------------------------------------------------------------------------- */
 
-int sn_cmd_converge(int argc, char **argv)
-{
-    sn_catch_signals(SN_STARTUP_NOTE); /* first: a signal during start-up stops it with a message */
+/* A converge: the command line, the settings, the reference and the runs (one, or two to compare).
+ * Each step below prints its own message and returns the exit status. */
+typedef struct {
     Args a;
-    if (parse(argc, argv, &a)) return SN_EXIT_USAGE;
-    if (a.r.help) {
-        converge_usage(stdout);
-        return SN_EXIT_OK;
-    }
+    int nruns_asked;           /* 2 with --compare-precision or --compare-adaptive, else 1 */
+    char csv_paths[2][4200];   /* --csv, tagged per run when there are two ("": none) */
+    SnSettings set;            /* the reference must match its identity */
+    SnImage ref;               /* --reference (empty: none) */
+    SnImageMeta rm;            /* its header */
+    uint64_t offset;           /* the first sample index of every run */
+    Run runs[2];
+    int nruns;                 /* the runs that started */
     char err[8400];
-    char csv_paths[2][4200] = {"", ""};
-    if (a.compare_precision && a.compare_adaptive) {
+} Converge;
+
+/* The checks of the command line beside the parser's: one comparison at most, and no output that
+ * is an input or another output. */
+static int check_command_line(Converge *cv)
+{
+    const Args *a = &cv->a;
+    if (a->compare_precision && a->compare_adaptive) {
         fprintf(stderr, "snell converge: give one of --compare-precision and --compare-adaptive\n");
         return SN_EXIT_USAGE;
     }
-    int nprec = a.compare_precision || a.compare_adaptive ? 2 : 1;
-    for (int k = 0; k < nprec && a.csv; ++k) {
-        if (a.compare_precision || a.compare_adaptive)
-            tagged_path(a.csv, a.compare_adaptive ? (k ? "adaptive" : "uniform") : k ? "double" : "float", csv_paths[k],
-                        sizeof csv_paths[k]);
+    cv->nruns_asked = a->compare_precision || a->compare_adaptive ? 2 : 1;
+    for (int k = 0; k < cv->nruns_asked && a->csv; ++k) {
+        if (a->compare_precision || a->compare_adaptive)
+            tagged_path(a->csv, a->compare_adaptive ? (k ? "adaptive" : "uniform") : k ? "double" : "float",
+                        cv->csv_paths[k], sizeof cv->csv_paths[k]);
         else
-            snprintf(csv_paths[k], sizeof csv_paths[k], "%s", a.csv);
+            snprintf(cv->csv_paths[k], sizeof cv->csv_paths[k], "%s", a->csv);
     }
-    const SnNamedPath in[] = {{"the scene", a.r.scene}, {"--reference", a.reference}},
-                      out[] = {{"--csv", a.csv ? csv_paths[0] : NULL}, {"--csv", a.csv && nprec > 1 ? csv_paths[1] : NULL},
-                               {"--plot", a.plot}};
-    if (sn_check_distinct_files(in, 2, out, 3, err, sizeof err)) {
-        fprintf(stderr, "snell converge: %s\n", err);
+    const SnNamedPath in[] = {{"the scene", a->r.scene}, {"--reference", a->reference}},
+                      out[] = {{"--csv", a->csv ? cv->csv_paths[0] : NULL},
+                               {"--csv", a->csv && cv->nruns_asked > 1 ? cv->csv_paths[1] : NULL},
+                               {"--plot", a->plot}};
+    if (sn_check_distinct_files(in, 2, out, 3, cv->err, sizeof cv->err)) {
+        fprintf(stderr, "snell converge: %s\n", cv->err);
         return SN_EXIT_USAGE;
     }
-    SnSettings set; /* the reference must match its identity */
-    if (sn_settings_load(&a.r, &set, err, sizeof err)) {
-        fprintf(stderr, "snell: %s\n", err);
+    return SN_EXIT_OK;
+}
+
+/* Reads --reference: it must show the image this render converges to (its integrator, seed and
+ * precision may differ, its scene, size and depth may not). */
+static int load_reference(Converge *cv)
+{
+    const char *path = cv->a.reference;
+    const SnScene *s = &cv->set.scene;
+    SnImage *ref = &cv->ref;
+    if (sn_exr_read(path, ref, &cv->rm, cv->err, sizeof cv->err)) {
+        fprintf(stderr, "snell: %s\n", cv->err);
         return SN_EXIT_INPUT;
     }
-    const SnScene *s = &set.scene;
-    int status = SN_EXIT_OK;
-    SnImage ref = {0};
-    SnImageMeta rm;
-    memset(&rm, 0, sizeof rm);
-    Run runs[2];
-    int nruns = 0;
-    memset(runs, 0, sizeof runs);
-    if (a.reference && sn_exr_read(a.reference, &ref, &rm, err, sizeof err)) {
-        fprintf(stderr, "snell: %s\n", err);
-        status = SN_EXIT_INPUT;
-        goto done;
-    }
-    if (a.reference && (ref.width != s->width || ref.height != s->height)) {
+    if (ref->width != s->width || ref->height != s->height) {
         fprintf(stderr, "snell: %s is %dx%d but the render is %dx%d (pass --width %d --height %d, or make "
-                        "a reference at this size)\n", a.reference, ref.width, ref.height, s->width, s->height,
-                ref.width, ref.height);
-        status = SN_EXIT_INPUT;
-        goto done;
+                        "a reference at this size)\n", path, ref->width, ref->height, s->width, s->height,
+                ref->width, ref->height);
+        return SN_EXIT_INPUT;
     }
-    /* the reference must show the image this render converges to: its integrator, seed and
-     * precision may differ, its scene, size and depth may not */
     char was[128], now[128];
-    const char *what = rm.has_snell ? sn_meta_mismatch(ref.width, ref.height, &rm, s->width, s->height, &set.id, 1, was,
-                                                       now, sizeof was)
-                                    : NULL;
+    const char *what = cv->rm.has_snell ? sn_meta_mismatch(ref->width, ref->height, &cv->rm, s->width, s->height,
+                                                           &cv->set.id, 1, was, now, sizeof was)
+                                        : NULL;
     if (what) {
-        fprintf(stderr, "snell: %s shows another image: its %s is %s, this render's is %s\n", a.reference,
-                what, was, now);
-        status = SN_EXIT_INPUT;
-        goto done;
+        fprintf(stderr, "snell: %s shows another image: its %s is %s, this render's is %s\n", path, what, was, now);
+        return SN_EXIT_INPUT;
     }
-    for (int k = 0; k < nprec && a.csv; ++k) {
-        if (sn_check_writable(csv_paths[k], err, sizeof err)) {
-            fprintf(stderr, "snell: %s\n", err);
-            status = SN_EXIT_INPUT;
-            goto done;
+    return SN_EXIT_OK;
+}
+
+/* Before the runs: --csv and --plot can be created, and gnuplot is there for --plot. */
+static int check_outputs(Converge *cv)
+{
+    const Args *a = &cv->a;
+    for (int k = 0; k < cv->nruns_asked && a->csv; ++k) {
+        if (sn_check_writable(cv->csv_paths[k], cv->err, sizeof cv->err)) {
+            fprintf(stderr, "snell: %s\n", cv->err);
+            return SN_EXIT_INPUT;
         }
     }
-    if (a.plot && sn_check_writable(a.plot, err, sizeof err)) {
-        fprintf(stderr, "snell: %s\n", err);
-        status = SN_EXIT_INPUT;
-        goto done;
+    if (a->plot && sn_check_writable(a->plot, cv->err, sizeof cv->err)) {
+        fprintf(stderr, "snell: %s\n", cv->err);
+        return SN_EXIT_INPUT;
     }
-    if (a.plot && !sn_have_program("gnuplot")) {
+    if (a->plot && !sn_have_program("gnuplot")) {
         fprintf(stderr, "snell: --plot needs gnuplot, which is not on PATH (Debian/Ubuntu: apt-get install "
                         "gnuplot-nox)\n");
-        status = SN_EXIT_SYSTEM;
-        goto done;
+        return SN_EXIT_SYSTEM;
     }
-    /* The same seed as the reference: start after its samples, so the two are independent. */
-    uint64_t offset = 0;
-    if (rm.has_snell && rm.seed == s->seed) offset = sn_meta_sample_end(&rm);
-    if (offset + (a.spp ? a.spp : 0) > SN_LAST_SAMPLE_INDEX) {
+    return SN_EXIT_OK;
+}
+
+/* The first sample index: with the reference's seed, after its samples, so the two are
+ * independent; the runs' samples must stay below 2^32 - 1. */
+static int choose_sample_offset(Converge *cv)
+{
+    const SnImageMeta *rm = &cv->rm;
+    cv->offset = 0;
+    if (rm->has_snell && rm->seed == cv->set.scene.seed) cv->offset = sn_meta_sample_end(rm);
+    if (cv->offset + (cv->a.spp ? cv->a.spp : 0) > SN_LAST_SAMPLE_INDEX) {
         fprintf(stderr, "snell: %s: the sample indices after the reference's would pass 2^32 - 1 (use "
-                        "another --seed)\n", a.reference);
-        status = SN_EXIT_INPUT;
-        goto done;
+                        "another --seed)\n", cv->a.reference);
+        return SN_EXIT_INPUT;
     }
-    const char *integrator = set.id.integrator;
-    if (!a.r.quiet) {
-        printf("converge: %s at %dx%d, integrator %s, seed %u, samples from %llu on; reference %s", a.r.scene,
-               s->width, s->height, integrator, s->seed, (unsigned long long)offset,
-               a.reference ? a.reference : "none (the estimated error alone)");
-        if (!a.reference)
-            printf("\n");
-        else if (rm.has_snell)
-            printf(" (%llu spp, %s, seed %u)\n", (unsigned long long)rm.spp, rm.precision, rm.seed);
-        else
-            printf(" (no snell header: cannot check it shows this scene)\n");
-        printf("checkpoints: %d per decade of %s\n", a.per_decade, a.spp ? "spp" : "rendering time");
-    }
+    return SN_EXIT_OK;
+}
+
+/* What is about to run: the scene, the samples, the reference and the checkpoints. */
+static void print_plan(const Converge *cv)
+{
+    const Args *a = &cv->a;
+    const SnScene *s = &cv->set.scene;
+    const SnImageMeta *rm = &cv->rm;
+    printf("converge: %s at %dx%d, integrator %s, seed %u, samples from %llu on; reference %s", a->r.scene, s->width,
+           s->height, cv->set.id.integrator, s->seed, (unsigned long long)cv->offset,
+           a->reference ? a->reference : "none (the estimated error alone)");
+    if (!a->reference)
+        printf("\n");
+    else if (rm->has_snell)
+        printf(" (%llu spp, %s, seed %u)\n", (unsigned long long)rm->spp, rm->precision, rm->seed);
+    else
+        printf(" (no snell header: cannot check it shows this scene)\n");
+    printf("checkpoints: %d per decade of %s\n", a->per_decade, a->spp ? "spp" : "rendering time");
+}
+
+/* The runs on --device, each followed by its lines: checkpoints, overhead and fit. A failed run
+ * ends them, the runs so far kept for the outputs. */
+static int render_runs(Converge *cv)
+{
+    const Args *a = &cv->a;
     SnCl cl;
-    if (sn_cl_open(a.r.device, &cl, err, sizeof err)) {
-        fprintf(stderr, "snell: %s\n", err);
-        status = SN_EXIT_SYSTEM;
-        goto done;
+    if (sn_cl_open(a->r.device, &cl, cv->err, sizeof cv->err)) {
+        fprintf(stderr, "snell: %s\n", cv->err);
+        return SN_EXIT_SYSTEM;
     }
     sn_signal_note("stopping after the pass in flight: a last checkpoint, then the results (the same signal "
                      "again stops at once)");
-    for (int k = 0; k < nprec && !sn_interrupted; ++k) {
-        int use_double = a.compare_precision ? k : a.r.use_double, adaptive = a.compare_adaptive ? k : a.r.adaptive;
-        if (run_one(&cl, s, &set.features, &a, use_double, adaptive, offset, a.reference ? &ref : NULL, &runs[k], err,
-                    sizeof err)) {
-            fprintf(stderr, "snell: %s\n", err);
+    int status = SN_EXIT_OK;
+    for (int k = 0; k < cv->nruns_asked && !sn_interrupted; ++k) {
+        int use_double = a->compare_precision ? k : a->r.use_double, adaptive = a->compare_adaptive ? k : a->r.adaptive;
+        int failed = run_one(&cl, &cv->set.scene, &cv->set.features, a, use_double, adaptive, cv->offset,
+                             a->reference ? &cv->ref : NULL, &cv->runs[k], cv->err, sizeof cv->err);
+        cv->nruns = k + 1;
+        if (failed) {
+            fprintf(stderr, "snell: %s\n", cv->err);
             status = SN_EXIT_SYSTEM;
-            nruns = k + 1;
             break;
         }
-        nruns = k + 1;
-        const Run *run = &runs[k];
-        if (!a.r.quiet) {
+        const Run *run = &cv->runs[k];
+        if (!a->r.quiet) {
             double all = run->render_seconds + run->overhead_seconds;
             printf("checkpoints: %zu; read-back and metrics took %.3f s, %.2f%% of the %.3f s (not counted in "
                    "seconds)\n", run->n, run->overhead_seconds, all > 0 ? 100.0 * run->overhead_seconds / all : 0.0,
@@ -655,38 +679,76 @@ int sn_cmd_converge(int argc, char **argv)
             if (run->nonfinite)
                 printf("warning: %llu non-finite samples were dropped\n", (unsigned long long)run->nonfinite);
         }
-        print_summary(&a, run, stdout);
+        print_summary(a, run, stdout);
         fflush(stdout);
     }
     sn_cl_close(&cl);
-    if (nruns > 0 && !a.r.quiet && rm.has_snell && runs[nruns - 1].n > 0) {
+    return status;
+}
+
+/* After the runs: a note when the reference is too noisy for the curve's end, then the CSVs and
+ * the plot of the runs there are. */
+static int write_results(Converge *cv)
+{
+    const Args *a = &cv->a;
+    const Run *runs = cv->runs;
+    int nruns = cv->nruns, status = SN_EXIT_OK;
+    if (nruns > 0 && !a->r.quiet && cv->rm.has_snell && runs[nruns - 1].n > 0) {
         uint64_t last = runs[nruns - 1].p[runs[nruns - 1].n - 1].spp;
-        if (rm.spp < 10 * last)
+        if (cv->rm.spp < 10 * last)
             printf("note: the reference has %llu spp, under 10x the %llu reached here; its own noise flattens the "
                    "end of the curve (the measured MSE is the render's plus the reference's)\n",
-                   (unsigned long long)rm.spp, (unsigned long long)last);
+                   (unsigned long long)cv->rm.spp, (unsigned long long)last);
     }
-    for (int k = 0; k < nruns && a.csv; ++k) {
+    for (int k = 0; k < nruns && a->csv; ++k) {
         if (runs[k].n == 0) continue;
-        if (write_csv(csv_paths[k], &runs[k], err, sizeof err)) {
-            fprintf(stderr, "snell: %s\n", err);
+        if (write_csv(cv->csv_paths[k], &runs[k], cv->err, sizeof cv->err)) {
+            fprintf(stderr, "snell: %s\n", cv->err);
             status = SN_EXIT_SYSTEM;
-        } else if (!a.r.quiet) {
-            printf("csv: %s\n", csv_paths[k]);
+        } else if (!a->r.quiet) {
+            printf("csv: %s\n", cv->csv_paths[k]);
         }
     }
-    if (a.plot && nruns > 0) {
-        if (write_plot(a.plot, &a, integrator, runs, nruns, a.reference != NULL, err, sizeof err)) {
-            fprintf(stderr, "snell: %s\n", err);
+    if (a->plot && nruns > 0) {
+        if (write_plot(a->plot, a, cv->set.id.integrator, runs, nruns, a->reference != NULL, cv->err,
+                       sizeof cv->err)) {
+            fprintf(stderr, "snell: %s\n", cv->err);
             status = SN_EXIT_SYSTEM;
-        } else if (!a.r.quiet) {
-            printf("plot: %s\n", a.plot);
+        } else if (!a->r.quiet) {
+            printf("plot: %s\n", a->plot);
         }
+    }
+    return status;
+}
+
+int sn_cmd_converge(int argc, char **argv)
+{
+    sn_catch_signals(SN_STARTUP_NOTE); /* first: a signal during start-up stops it with a message */
+    Converge converge, *cv = &converge;
+    memset(cv, 0, sizeof *cv);
+    if (parse(argc, argv, &cv->a)) return SN_EXIT_USAGE;
+    if (cv->a.r.help) {
+        converge_usage(stdout);
+        return SN_EXIT_OK;
+    }
+    int status = check_command_line(cv);
+    if (status) return status;
+    if (sn_settings_load(&cv->a.r, &cv->set, cv->err, sizeof cv->err)) {
+        fprintf(stderr, "snell: %s\n", cv->err);
+        return SN_EXIT_INPUT;
+    }
+    if (cv->a.reference) status = load_reference(cv);
+    if (!status) status = check_outputs(cv);
+    if (!status) status = choose_sample_offset(cv);
+    if (!status && !cv->a.r.quiet) print_plan(cv);
+    if (!status) {
+        status = render_runs(cv);
+        int wrote = write_results(cv);
+        if (!status) status = wrote;
     }
     if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_SIGNAL(sn_interrupted);
-done:
-    for (int k = 0; k < 2; ++k) free(runs[k].p);
-    sn_image_free(&ref);
-    sn_settings_free(&set);
+    for (int k = 0; k < 2; ++k) free(cv->runs[k].p);
+    sn_image_free(&cv->ref);
+    sn_settings_free(&cv->set);
     return status;
 }
