@@ -496,203 +496,276 @@ static int rank_pass(void *user, SnRenderer *r, double elapsed, int stop, uint64
     return SN_GO_ON;
 }
 
-int sn_cmd_render_mpi(int argc, char **argv)
+/* ---- the command: start, set-up, render, image ------------------------------------------- */
+
+/* One rank of the job: what it parsed and loaded, its renderer, the combination and its render
+ * loop's hook. The steps below either return an exit status and leave the message in msg, for
+ * agree() to report, or are collectives every rank takes part in. */
+typedef struct {
+    Job job;
+    long threads; /* OpenCL threads a rank (limit_opencl_threads) */
+    SnRenderArgs a;
+    char out[4096], msg[700];
+    SnSettings set;
+    int have_scene, have_r;
+    SnCl cl;
+    SnRenderer r;
+    SnAdaptive ad;
+    Combine c;
+    RankLoop x;
+    SnLoopEnd end;
+} Rank;
+
+/* MPI, this rank's place in the job, its OpenCL threads and the signal handlers: 0, or the exit
+ * status when MPI does not start. */
+static int start_rank(Rank *k, int *argc, char ***argv)
 {
-    if (MPI_Init(&argc, &argv) != MPI_SUCCESS) {
+    if (MPI_Init(argc, argv) != MPI_SUCCESS) {
         fprintf(stderr, "snell: cannot initialise MPI\n");
         return SN_EXIT_SYSTEM;
     }
-    Job job;
+    Job *job = &k->job;
     MPI_Comm_set_errhandler(MPI_COMM_WORLD, MPI_ERRORS_RETURN);
-    MPI_Comm_rank(MPI_COMM_WORLD, &job.rank);
-    MPI_Comm_size(MPI_COMM_WORLD, &job.size);
-    if (gethostname(job.host, sizeof job.host)) snprintf(job.host, sizeof job.host, "?");
-    job.host[sizeof job.host - 1] = '\0';
-    long threads = limit_opencl_threads();
+    MPI_Comm_rank(MPI_COMM_WORLD, &job->rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &job->size);
+    if (gethostname(job->host, sizeof job->host)) snprintf(job->host, sizeof job->host, "?");
+    job->host[sizeof job->host - 1] = '\0';
+    k->threads = limit_opencl_threads();
     /* the handlers before the set-up: a signal during it stops the job (the loop's first agreement) */
-    sn_catch_signals(job.rank == 0 ? SN_STARTUP_NOTE : NULL);
+    sn_catch_signals(job->rank == 0 ? SN_STARTUP_NOTE : NULL);
+    return 0;
+}
 
-    /* The command line: --help on any rank ends the job (rank 0 printed it); a usage error too. */
-    SnRenderArgs a;
-    int rc = parse_args(&job, argc, argv, &a);
-    uint64_t help = rc == 0 && a.help;
-    sum_u64(&job, &help, 1, "parsing the command line");
-    int status = agree(&job, rc, "its command line is not valid (see snell render --help)", rc > 0);
+/* The command line on every rank: 0 to go on; else the agreed exit status, or *help when --help on
+ * any rank ends the job (rank 0 printed it). */
+static int agree_command_line(Rank *k, int argc, char **argv, int *help)
+{
+    int rc = parse_args(&k->job, argc, argv, &k->a);
+    uint64_t asked = rc == 0 && k->a.help;
+    sum_u64(&k->job, &asked, 1, "parsing the command line");
+    *help = asked != 0;
+    return agree(&k->job, rc, "its command line is not valid (see snell render --help)", rc > 0);
+}
+
+/* The scene and the checks of what the job can render: its sample range, the ranks an image can
+ * record, and on rank 0 (which writes) the outputs and the host image. 0, or the code with msg. */
+static int load_scene(Rank *k)
+{
+    if (sn_settings_load(&k->a, &k->set, k->msg, sizeof k->msg)) return SN_EXIT_INPUT;
+    k->have_scene = 1;
+    const SnScene *s = &k->set.scene;
+    if (sn_check_sample_range(&k->a, s, k->msg, sizeof k->msg)) return SN_EXIT_USAGE;
+    if (k->job.size > SN_MAX_SAMPLE_RANGES) {
+        snprintf(k->msg, sizeof k->msg, "at most %d ranks can render one image (an image records at most that many "
+                                        "sample ranges), got %d", SN_MAX_SAMPLE_RANGES, k->job.size);
+        return SN_EXIT_USAGE;
+    }
+    int code = 0;
+    if (k->job.rank == 0) sn_outputs_ready(&k->a, k->out, s->width, s->height, &k->c.img, &code, k->msg, sizeof k->msg);
+    return code;
+}
+
+/* Every rank must render the same image: rank 0's identity against each rank's own (a collective;
+ * code: this rank's so far, which it returns, or a mismatch's). */
+static int check_same_image(Rank *k, int code)
+{
+    char id[192] = "", id0[192];
+    if (!code) sn_identity_text(&k->set.id, id, sizeof id);
+    memcpy(id0, id, sizeof id);
+    MPI_Request req;
+    if (MPI_Ibcast(id0, (int)sizeof id0, MPI_CHAR, 0, MPI_COMM_WORLD, &req) != MPI_SUCCESS)
+        abandon(&k->job, "sharing the scene's identity");
+    wait_for(&k->job, &req, "sharing the scene's identity");
+    if (!code && id0[0] && strcmp(id, id0) != 0) {
+        snprintf(k->msg, sizeof k->msg, "%s renders another image than rank 0 (%s; rank 0: %s): every rank must read "
+                                        "the same scene with the same options", k->a.scene, id, id0);
+        code = SN_EXIT_INPUT;
+    }
+    return code;
+}
+
+/* This rank's device and renderer, the combination's buffers and, with --adaptive, its rounds
+ * (each rank renders every sample of its own rows; the job plans). 0, or the code with msg. */
+static int open_rank_renderer(Rank *k)
+{
+    const SnScene *s = &k->set.scene;
+    Combine *c = &k->c;
+    if (sn_open_renderer(&k->a, &k->set, &k->cl, &k->r, k->msg, sizeof k->msg)) return SN_EXIT_SYSTEM;
+    k->have_r = 1;
+    size_t npix = (size_t)s->width * (size_t)s->height;
+    c->strip = malloc((npix < STRIP_PIXELS ? npix : STRIP_PIXELS) * 3 * sizeof *c->strip);
+    int ok = c->strip != NULL;
+    if (k->job.rank == 0) {
+        c->all = malloc((size_t)k->job.size * G_COUNT * sizeof *c->all);
+        c->ranges = malloc(SN_MAX_SAMPLE_RANGES * sizeof *c->ranges);
+        ok = ok && c->all && c->ranges && !sn_sums_init(&c->sums, s->width, s->height);
+    }
+    if (!ok) {
+        snprintf(k->msg, sizeof k->msg, "out of memory for a %dx%d image", s->width, s->height);
+        return SN_EXIT_SYSTEM;
+    }
+    if (k->a.adaptive) {
+        if (sn_adaptive_init(&k->ad, &k->r, (k->a.seconds > 0 || k->a.target_error > 0) && !k->a.spp ? 0 : s->spp,
+                             k->job.rank, k->job.size, k->msg, sizeof k->msg))
+            return SN_EXIT_SYSTEM;
+        k->c.ad = &k->ad;
+    }
+    return 0;
+}
+
+/* The set-up on every rank (scene, ranges, output, device), each taking part in every step, ended
+ * by the status check. Returns the agreed status. */
+static int set_up_rank(Rank *k)
+{
+    sn_output_path(&k->a, ".exr", k->out, sizeof k->out);
+    int code = load_scene(k);
+    code = check_same_image(k, code);
+    if (!code) code = open_rank_renderer(k);
+    return agree(&k->job, code, k->msg, 0);
+}
+
+/* This rank's sample indices (the ranges of the header comment): the samples it renders into
+ * x->mine and the first into r->sample_offset. total: the job's spp (0: open-ended). */
+static void assign_samples(Rank *k, uint64_t total)
+{
+    uint64_t n = (uint64_t)k->job.size, rank = (uint64_t)k->job.rank, first = k->a.sample_offset;
+    if (k->c.ad) { /* every rank from the first sample index, each its own pixels */
+        k->x.mine = 0;
+        k->r.sample_offset = first;
+    } else if (total) {
+        uint64_t q = total / n, rem = total % n;
+        k->x.mine = q + (rank < rem);
+        k->r.sample_offset = first + rank * q + (rank < rem ? rank : rem);
+    } else {
+        uint64_t block = (SN_LAST_SAMPLE_INDEX - first) / n;
+        k->x.mine = block;
+        k->r.sample_offset = first + rank * block;
+    }
+}
+
+/* This rank's samples, by the render loop with the ranks' agreement as its hook. Returns the
+ * agreed status. */
+static int render_rank(Rank *k)
+{
+    const SnRenderArgs *a = &k->a;
+    uint64_t total = (a->seconds > 0 || a->target_error > 0) && !a->spp ? 0 : k->set.scene.spp; /* 0: open-ended */
+    assign_samples(k, total);
+    char note[8400];
+    snprintf(note, sizeof note, "finishing the pass in flight on every rank, then writing %s%s%s (the same signal "
+             "again stops at once)", k->out, a->png ? " and " : "", a->png ? a->png : "");
+    sn_signal_note(k->job.rank == 0 ? note : NULL);
+    SnLoop loop = sn_loop_for(&k->r, &k->set, a);
+    loop.open_ended = 0; /* with --seconds alone every rank's block of sample indices is its target */
+    loop.target = k->c.ad ? total : k->x.mine; /* adaptive: the mean spp, the rounds' own end */
+    loop.adaptive = k->c.ad;
+    loop.progress = k->job.rank == 0 && !a->quiet;
+    loop.progress_target = total;
+    loop.hook = rank_pass;
+    loop.user = &k->x;
+    k->x.last_snap = sn_now();
+    k->x.next_check = sn_target_next_check(0);
+    int failed = sn_render_loop(&loop, &k->end, k->msg, sizeof k->msg) != 0 || k->x.write_failed;
+    int status = k->x.status;
+    if (!status) status = agree(&k->job, failed ? SN_EXIT_SYSTEM : 0, k->msg, 0);
+    return status;
+}
+
+/* Rank 0, after the write: the job's --stats figures, the summary line and the warnings. */
+static void report_job(Rank *k)
+{
+    const SnRenderArgs *a = &k->a;
+    const SnRenderer *r = &k->r;
+    const Combine *c = &k->c;
+    SnStats *st = &k->c.stats;
+    SnEstimate e;
+    st->has_est = c->sums.spp >= 2 && sn_estimate(&c->img, &e) == 0;
+    st->est_rmse = st->has_est ? e.rmse : 0;
+    st->est_relmse = st->has_est ? e.relmse : 0;
+    st->width = r->width;
+    st->height = r->height;
+    st->lanes = r->lanes;
+    st->seconds = k->end.seconds;
+    st->build_seconds = r->build_seconds;
+    st->device = k->cl.name;
+    st->options = r->options;
+    st->stop = sn_stop_name(k->end.stop);
+    st->device_bytes = r->device_bytes;
+    st->bytes_per_pixel = sn_renderer_bytes_per_pixel(r->use_double);
+    st->ranks = k->job.size;
+    st->threads_per_rank = k->threads;
+    if (!a->quiet) {
+        double seconds = k->end.seconds, ms = (double)st->samples / (seconds > 0 ? seconds : 1e-9) / 1e6;
+        char est[128] = "", spp[96];
+        if (st->has_est) snprintf(est, sizeof est, ", est. RMSE %.4g relMSE %.4g", st->est_rmse, st->est_relmse);
+        if (c->ad)
+            snprintf(spp, sizeof spp, "%.1f spp a pixel on average (adaptive, at most %llu)",
+                     (double)st->samples / ((double)r->width * r->height), (unsigned long long)st->spp);
+        else
+            snprintf(spp, sizeof spp, "%llu spp", (unsigned long long)st->spp);
+        fprintf(stderr, "%s %s at %dx%d on %d rank%s in %.2f s (%.2f Msamples/s, kernel build %.2f s%s%s) "
+                        "-> %s%s%s\n",
+                k->x.interrupted ? "interrupted after" : "rendered", spp, r->width, r->height, k->job.size,
+                k->job.size == 1 ? "" : "s", seconds, ms, r->build_seconds, est,
+                k->end.stop == SN_STOP_TARGET ? "; stopped by target error" : "", k->out, a->png ? ", " : "",
+                a->png ? a->png : "");
+        if (c->n_ranges > 1)
+            fprintf(stderr, "sample ranges: %d disjoint ranges (snell:sampleRanges in the header)\n", c->n_ranges);
+    }
+    if (a->stats) sn_stats_print(st, a->stats);
+    if (st->nonfinite && !a->quiet)
+        fprintf(stderr, "snell: warning: %llu non-finite samples were dropped\n", (unsigned long long)st->nonfinite);
+}
+
+/* The image: every rank's sums to rank 0, which writes it and reports. The other ranks do not wait
+ * for the write (after Ctrl-C, mpirun's kill timeout runs): a failed write is rank 0's exit status,
+ * which mpirun reports as the job's. */
+static int write_job_image(Rank *k)
+{
+    int status = combine(&k->c);
+    if (!status && k->job.rank == 0 &&
+        write_combined(&k->c, &k->set, &k->a, k->out, k->end.seconds, k->msg, sizeof k->msg)) {
+        fprintf(stderr, "snell: %s\n", k->msg);
+        status = SN_EXIT_SYSTEM;
+    }
+    if (!status && k->job.rank == 0) report_job(k);
+    return status;
+}
+
+static void close_rank(Rank *k)
+{
+    if (k->c.ad) sn_adaptive_free(k->c.ad);
+    if (k->have_r) {
+        sn_renderer_free(&k->r);
+        sn_cl_close(&k->cl);
+    }
+    if (k->have_scene) sn_settings_free(&k->set);
+    free(k->c.strip);
+    free(k->c.all);
+    free(k->c.ranges);
+    sn_sums_free(&k->c.sums);
+    sn_image_free(&k->c.img);
+}
+
+int sn_cmd_render_mpi(int argc, char **argv)
+{
+    Rank rank, *k = &rank;
+    memset(k, 0, sizeof *k);
+    int status = start_rank(k, &argc, &argv), help = 0;
+    if (status) return status;
+    status = agree_command_line(k, argc, argv, &help);
     if (status || help) {
         MPI_Finalize();
         return status;
     }
-
-    /* Set-up: scene, ranges, output, device; every rank takes part in every step. */
-    char msg[700] = "", out[4096];
-    int code = 0, have_scene = 0, have_r = 0;
-    sn_output_path(&a, ".exr", out, sizeof out);
-    SnSettings set;
-    SnCl cl;
-    SnRenderer r;
-    Combine c;
-    memset(&c, 0, sizeof c);
-    memset(&r, 0, sizeof r);
-    c.job = &job;
-    c.r = &r;
-    if (sn_settings_load(&a, &set, msg, sizeof msg))
-        code = SN_EXIT_INPUT;
-    else
-        have_scene = 1;
-    const SnScene *s = &set.scene;
-    if (!code && sn_check_sample_range(&a, s, msg, sizeof msg)) code = SN_EXIT_USAGE;
-    if (!code && job.size > SN_MAX_SAMPLE_RANGES) {
-        snprintf(msg, sizeof msg, "at most %d ranks can render one image (an image records at most that many "
-                                  "sample ranges), got %d", SN_MAX_SAMPLE_RANGES, job.size);
-        code = SN_EXIT_USAGE;
-    }
-    /* rank 0 writes: its outputs can be created and have room, its host image is allocated */
-    if (!code && job.rank == 0) sn_outputs_ready(&a, out, s->width, s->height, &c.img, &code, msg, sizeof msg);
-    /* Every rank must render the same scene: rank 0's identity against each rank's own. */
-    char id[192] = "", id0[192];
-    if (!code) sn_identity_text(&set.id, id, sizeof id);
-    memcpy(id0, id, sizeof id);
-    MPI_Request req;
-    if (MPI_Ibcast(id0, (int)sizeof id0, MPI_CHAR, 0, MPI_COMM_WORLD, &req) != MPI_SUCCESS)
-        abandon(&job, "sharing the scene's identity");
-    wait_for(&job, &req, "sharing the scene's identity");
-    if (!code && id0[0] && strcmp(id, id0) != 0) {
-        snprintf(msg, sizeof msg, "%s renders another image than rank 0 (%s; rank 0: %s): every rank must read the "
-                                  "same scene with the same options", a.scene, id, id0);
-        code = SN_EXIT_INPUT;
-    }
-    if (!code) {
-        if (sn_open_renderer(&a, &set, &cl, &r, msg, sizeof msg))
-            code = SN_EXIT_SYSTEM;
-        else
-            have_r = 1;
-    }
-    if (!code) {
-        size_t npix = (size_t)s->width * (size_t)s->height;
-        c.strip = malloc((npix < STRIP_PIXELS ? npix : STRIP_PIXELS) * 3 * sizeof *c.strip);
-        int ok = c.strip != NULL;
-        if (job.rank == 0) {
-            c.all = malloc((size_t)job.size * G_COUNT * sizeof *c.all);
-            c.ranges = malloc(SN_MAX_SAMPLE_RANGES * sizeof *c.ranges);
-            ok = ok && c.all && c.ranges && !sn_sums_init(&c.sums, s->width, s->height);
-        }
-        if (!ok) {
-            snprintf(msg, sizeof msg, "out of memory for a %dx%d image", s->width, s->height);
-            code = SN_EXIT_SYSTEM;
-        }
-    }
-    SnAdaptive ad;
-    if (!code && a.adaptive) { /* each rank renders every sample of its own rows; the job plans */
-        if (sn_adaptive_init(&ad, &r, (a.seconds > 0 || a.target_error > 0) && !a.spp ? 0 : s->spp, job.rank,
-                             job.size, msg, sizeof msg))
-            code = SN_EXIT_SYSTEM;
-        else
-            c.ad = &ad;
-    }
-    status = agree(&job, code, msg, 0);
-
-    /* This rank's samples, by the render loop with the ranks' agreement as its hook. */
-    RankLoop x = {&job, &c, &set, &a, out, 0, 0, 0, 0, 0, 0, 0, msg, sizeof msg};
-    SnLoopEnd end = {SN_STOP_FAILED, 0, 0, 0, 0};
-    if (!status) {
-        uint64_t total = (a.seconds > 0 || a.target_error > 0) && !a.spp ? 0 : s->spp; /* 0: open-ended */
-        uint64_t n = (uint64_t)job.size, rank = (uint64_t)job.rank;
-        if (c.ad) { /* every rank from the first sample index, each its own pixels */
-            x.mine = 0;
-            r.sample_offset = a.sample_offset;
-        } else if (total) {
-            uint64_t q = total / n, rem = total % n;
-            x.mine = q + (rank < rem);
-            r.sample_offset = a.sample_offset + rank * q + (rank < rem ? rank : rem);
-        } else {
-            uint64_t block = (SN_LAST_SAMPLE_INDEX - a.sample_offset) / n;
-            x.mine = block;
-            r.sample_offset = a.sample_offset + rank * block;
-        }
-
-        char note[8400];
-        snprintf(note, sizeof note, "finishing the pass in flight on every rank, then writing %s%s%s (the same signal "
-                 "again stops at once)", out, a.png ? " and " : "", a.png ? a.png : "");
-        sn_signal_note(job.rank == 0 ? note : NULL);
-        SnLoop loop = sn_loop_for(&r, &set, &a);
-        loop.open_ended = 0; /* with --seconds alone every rank's block of sample indices is its target */
-        loop.target = c.ad ? total : x.mine; /* adaptive: the mean spp, the rounds' own end */
-        loop.adaptive = c.ad;
-        loop.progress = job.rank == 0 && !a.quiet;
-        loop.progress_target = total;
-        loop.hook = rank_pass;
-        loop.user = &x;
-        x.last_snap = sn_now();
-        x.next_check = sn_target_next_check(0);
-        int failed = sn_render_loop(&loop, &end, msg, sizeof msg) != 0 || x.write_failed;
-        status = x.status;
-        if (!status) status = agree(&job, failed ? SN_EXIT_SYSTEM : 0, msg, 0);
-    }
-
-    /* The image: every rank's sums to rank 0, which writes it. The other ranks do not wait for the
-     * write (after Ctrl-C, mpirun's kill timeout runs): a failed write is rank 0's exit status,
-     * which mpirun reports as the job's. */
-    if (!status && x.job_spp > 0) {
-        status = combine(&c);
-        if (!status && job.rank == 0 && write_combined(&c, &set, &a, out, end.seconds, msg, sizeof msg)) {
-            fprintf(stderr, "snell: %s\n", msg);
-            status = SN_EXIT_SYSTEM;
-        }
-        if (!status && job.rank == 0) {
-            SnStats *st = &c.stats;
-            SnEstimate e;
-            st->has_est = c.sums.spp >= 2 && sn_estimate(&c.img, &e) == 0;
-            st->est_rmse = st->has_est ? e.rmse : 0;
-            st->est_relmse = st->has_est ? e.relmse : 0;
-            st->width = r.width;
-            st->height = r.height;
-            st->lanes = r.lanes;
-            st->seconds = end.seconds;
-            st->build_seconds = r.build_seconds;
-            st->device = cl.name;
-            st->options = r.options;
-            st->stop = sn_stop_name(end.stop);
-            st->device_bytes = r.device_bytes;
-            st->bytes_per_pixel = sn_renderer_bytes_per_pixel(r.use_double);
-            st->ranks = job.size;
-            st->threads_per_rank = threads;
-            if (!a.quiet) {
-                double ms = (double)st->samples / (end.seconds > 0 ? end.seconds : 1e-9) / 1e6;
-                char est[128] = "", spp[96];
-                if (st->has_est) snprintf(est, sizeof est, ", est. RMSE %.4g relMSE %.4g", e.rmse, e.relmse);
-                if (c.ad)
-                    snprintf(spp, sizeof spp, "%.1f spp a pixel on average (adaptive, at most %llu)",
-                             (double)st->samples / ((double)r.width * r.height), (unsigned long long)st->spp);
-                else
-                    snprintf(spp, sizeof spp, "%llu spp", (unsigned long long)st->spp);
-                fprintf(stderr, "%s %s at %dx%d on %d rank%s in %.2f s (%.2f Msamples/s, kernel build %.2f s%s%s) "
-                                "-> %s%s%s\n",
-                        x.interrupted ? "interrupted after" : "rendered", spp, r.width, r.height,
-                        job.size, job.size == 1 ? "" : "s", end.seconds, ms, r.build_seconds, est,
-                        end.stop == SN_STOP_TARGET ? "; stopped by target error" : "", out, a.png ? ", " : "",
-                        a.png ? a.png : "");
-                if (c.n_ranges > 1)
-                    fprintf(stderr, "sample ranges: %d disjoint ranges (snell:sampleRanges in the header)\n",
-                            c.n_ranges);
-            }
-            if (a.stats) sn_stats_print(st, a.stats);
-            if (st->nonfinite && !a.quiet)
-                fprintf(stderr, "snell: warning: %llu non-finite samples were dropped\n",
-                        (unsigned long long)st->nonfinite);
-        }
-    }
-    if (c.ad) sn_adaptive_free(c.ad);
-    if (have_r) {
-        sn_renderer_free(&r);
-        sn_cl_close(&cl);
-    }
-    if (have_scene) sn_settings_free(&set);
-    free(c.strip);
-    free(c.all);
-    free(c.ranges);
-    sn_sums_free(&c.sums);
-    sn_image_free(&c.img);
+    k->c.job = &k->job;
+    k->c.r = &k->r;
+    k->x = (RankLoop){&k->job, &k->c, &k->set, &k->a, k->out, 0, 0, 0, 0, 0, 0, 0, k->msg, sizeof k->msg};
+    k->end = (SnLoopEnd){SN_STOP_FAILED, 0, 0, 0, 0};
+    status = set_up_rank(k);
+    if (!status) status = render_rank(k);
+    if (!status && k->x.job_spp > 0) status = write_job_image(k);
+    close_rank(k);
     MPI_Finalize();
-    if (status == SN_EXIT_OK && x.interrupted) status = SN_EXIT_SIGNAL(x.interrupted);
+    if (status == SN_EXIT_OK && k->x.interrupted) status = SN_EXIT_SIGNAL(k->x.interrupted);
     return status;
 }
