@@ -6,20 +6,17 @@
  * minimises it (Lagrange), a gain of mean(q)/mean(sqrt q)^2 over uniform sampling. For a fixed
  * time, with c_i the cost of a sample of pixel i, n_i proportional to sqrt(q_i / c_i) does; the
  * cost is the pixel's path segments a sample (the kernel counts them beside its sums), which
- * misses what a packet's divergence adds (refraction scene at 1024 spp: +13% segments, 1.20x a
- * lane slot; showcase at 128 spp: +8.5%, 1.12x).
+ * misses what a packet's divergence adds (docs/validation.md, "Adaptive sampling").
  *
  * Unbiased: pixel i's weight is estimated from its 8 neighbours' samples, never its own. A count
  * chosen from a pixel's own samples biases its mean: a pixel that met a firefly early gets many
- * more samples, which dilute it, one that has not met it yet gets few — measured on the refraction
- * scene's caustic at 64 spp, the image's mean fell 1.6% (24 standard errors) below the reference
- * when the weight included the pixel itself, and the relMSE "gain" (3.9x at equal spp) was mostly
- * that bias. Since each pixel's random numbers are its own streams, a count that depends only on
- * other pixels' samples is independent of the pixel's samples, and its mean stays unbiased (only
- * the plan's image-wide sums and the rounding's carry, +-1 sample, see the pixel at all). The
- * neighbours' q use their own means in the denominator (estimate.c's robust limit would look at
- * pixel i again); caustics, glass and penumbrae are larger than a pixel, so the neighbourhood
- * tells the pixel's noise well (1.6x at equal spp on that caustic, unbiased); its cost likewise.
+ * more samples, which dilute it, one that has not met it yet gets few (docs/validation.md,
+ * "Adaptive sampling", measures the bias). Since each pixel's random numbers are its own streams,
+ * a count that depends only on other pixels' samples is independent of the pixel's samples, and
+ * its mean stays unbiased (only the plan's image-wide sums and the rounding's carry, +-1 sample,
+ * see the pixel at all). The neighbours' q use their own means in the denominator (estimate.c's
+ * robust limit would look at pixel i again); caustics, glass and penumbrae are larger than a
+ * pixel, so the neighbourhood tells the pixel's noise well; its cost likewise.
  *
  * Then, because a few samples make a poor estimate of a variance, the weight sqrt(q / c) is kept
  * within [SN_ADAPTIVE_FLOOR, SN_ADAPTIVE_CEIL] times its mean, so no region starves (its estimate
@@ -38,18 +35,15 @@
 #include "estimate.h"
 #include "metrics.h"
 
-/* The weights' bounds, times their mean. The cap: 4 gained the most at equal time on the
- * refraction scene (320x240: 1.22 against 1.14 with 8, 1.27 with 3; at 48x36, where its caustic is
- * a few pixels, equal spp 1.33 against 1.29 with 8), showcase alike for 3-8 (its weights rarely
- * reach it); re-tried with the balanced lanes, 3 and 4 are within the noise of each other. */
+/* The weights' bounds, times their mean: the floor so that no region starves, the cap where the
+ * gain at equal time was largest (docs/validation.md, "Figures behind the code"). */
 #define SN_ADAPTIVE_FLOOR 0.1
 #define SN_ADAPTIVE_CEIL 4.0
 /* A plan whose weights would gain less than this (mean(w^2)/mean(w)^2) is made uniform: adapting
  * has a cost of its own, above all in the packet kernel, where the pixels given more samples
- * (edges, corners) make packets of unlike paths: on the evenly lit cornell scene the same
- * segments took 20% longer, which a gain of 1.09 does not repay. The plans of evenly noisy
- * bundled scenes gain 1.04-1.11, those of uneven ones 1.5-3.2 (320x240, 16-spp start, before the
- * cost weighed in). */
+ * (edges, corners) make packets of unlike paths, which a small gain does not repay; the bound lies
+ * between the gains of evenly and unevenly noisy scenes (docs/validation.md, "Figures behind the
+ * code"). */
 #define SN_ADAPTIVE_MIN_GAIN 1.25
 
 /* Pixel (x, y)'s per-sample relative variance, averaged over its channels, over b^2 + 0.01^2:
@@ -279,7 +273,7 @@ void sn_adaptive_begin_round(SnAdaptive *ad, const SnRenderer *r, const uint32_t
         return;
     }
     /* this process's pixels of the round in row-major order: neighbours share a packet, whose
-     * rays then stay coherent (sorting them by count scattered the packets' pixels: 1-10% slower) */
+     * rays then stay coherent (sorting them by count scattered the packets' pixels, and was slower) */
     size_t listed = 0;
     uint64_t mine = 0;
     for (size_t e = 0; e < ad->mine; ++e) {
@@ -373,7 +367,7 @@ int sn_adaptive_pass(SnAdaptive *ad, SnRenderer *r, uint32_t mean_spp, int *roun
      * plan, B the sum of the round's launch budgets so far: a launch is every pixel of the round
      * with a share of its samples, so that its packets' lanes get alike work (render.c lays them
      * out). Launches of whole plans, a few pixels each, gave some lanes 2 pixels of a noisy
-     * region and others 3: occupancy 74% against 97% uniform on the refraction scene. A launch
+     * region and others 3, and left lanes idle (docs/validation.md, "Adaptive sampling"). A launch
      * whose shares all round to nothing is skipped; the last gives what is left. */
     uint64_t budget = (uint64_t)mean_spp * ad->mine, total = 0;
     while (total == 0) {

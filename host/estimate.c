@@ -10,10 +10,8 @@
  * which is independent of the pixel's own samples, so E[v / (bn^2 + e^2)] = E[v] E[1 / (bn^2 +
  * e^2)]: v stays unbiased, and the denominator is off only by the neighbours' noise and the
  * image's variation over 3 pixels (edges: next to a brighter neighbour the estimate is low, next
- * to a darker one high). Measured against converged references in docs/validation.md (the
- * neighbours' mean alone overestimated 2-3x on scenes with small bright objects at 256 spp; the
- * own mean alone, the naive estimate, underestimated 25x on the glass sphere's caustic). Sums
- * are per row and then over rows, as in metrics.c. */
+ * to a darker one high); either mean alone was far off (docs/validation.md, "The estimate against
+ * the truth"). Sums are per row and then over rows, as in metrics.c. */
 #include "estimate.h"
 
 #include <math.h>
@@ -21,12 +19,9 @@
 
 #include "metrics.h"
 
-/* The relative standard error below which a pixel's own mean is its relMSE's denominator. Between
- * 0.15 and 0.25 the own mean still moves with v (the samples that raise one raise the other), and
- * dark pixels near glass looked converged: with 0.25 the estimate was 0.80-0.82x the true relMSE
- * on showcase at 256 spp (48x36 and 160x120), 0.88-0.91x on SmallptGPU's box, and `--target-error
- * 0.01` stopped showcase at 1.40x E; with 0.15, 0.92-0.99x, while the evenly lit scenes moved by at
- * most 0.05 (8 seeds each at 16, 64, 256 spp; docs/validation.md). */
+/* The relative standard error below which a pixel's own mean is its relMSE's denominator: above
+ * it the own mean still moves with v (the samples that raise one raise the other), and dark pixels
+ * near glass look converged (docs/validation.md, "Figures behind the code"). */
 #define SN_EST_TRUST 0.15
 
 double sn_var_of_mean(double sum, double sq, uint64_t n)

@@ -84,8 +84,8 @@ static const struct {
 #define SN_BUFFER_OF(r, i) ((cl_mem *)((char *)(r) + k_buffers[i].at))
 
 /* Work-items a work-group, within the kernel's limit, and smaller for small images so that every
- * thread gets groups: on a CPU device, where a work-item is a packet of paths, 4 (measured against
- * 8 to 64 on the SmallptGPU scene: fewer, larger work-items, more pixels for each lane); elsewhere
+ * thread gets groups: on a CPU device, where a work-item is a packet of paths, 4 (fewer, larger
+ * work-items give each lane more pixels; docs/performance.md, "Figures behind the code"); elsewhere
  * 64 (one path a work-item, warps and wavefronts of 32 or 64). */
 #define SN_LOCAL_SIZE_CPU 4
 #define SN_LOCAL_SIZE 64
@@ -244,8 +244,8 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
 
 /* Pixels each lane traces in turn: on a CPU device as many as leave 16 work-groups a compute unit
  * (up to 64), so that the idle tail of a packet, whose lanes finish their paths at different steps,
- * is short next to each lane's work (SmallptGPU scene, 640x480: lane occupancy 79% with 8 pixels a
- * lane, 92% with 64); 1 elsewhere (a GPU wants every work-item it can get). */
+ * is short next to each lane's work (docs/performance.md, "Figures behind the code"); 1 elsewhere (a
+ * GPU wants every work-item it can get). */
 #define SN_GROUPS_PER_UNIT 16
 #define SN_PIXELS_PER_LANE_MAX 64
 static cl_uint pixels_per_lane(const SnRenderer *r, size_t npix)
@@ -279,8 +279,7 @@ static unsigned load_bucket(uint32_t c)
  * largest entry to the least loaded lane: each lane's last items are small, and long paths
  * (glass) do not pile up in one lane. In row-major order a lane's pixels are every 16th of the
  * packet's, and an edge of a region given many samples put 2 such pixels in some lanes and 3 in
- * others (refraction scene, adaptive: lane occupancy 79% against 97% uniform; by count in a fixed
- * snake 93%; by count x cost to the least loaded 95.7%, showcase 91.4% -> 94.6%). A pixel's
+ * others, which left lanes idle (docs/performance.md, "Figures behind the code"). A pixel's
  * samples stay with one lane and in order, so the bits do not change; the packet's pixels stay
  * its own (neighbours, a row or two). */
 #define SN_MAX_LANES 16

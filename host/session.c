@@ -462,9 +462,9 @@ SnLoop sn_loop_for(SnRenderer *r, const SnSettings *set, const SnRenderArgs *a)
 }
 
 /* A launch's work: short, for the progress bar and a prompt stop on a signal; an adaptive
- * render's longer, since each of its launches balances the round's whole list of pixels anew
- * (render.c) and ends in a tail where the last, heaviest work-groups run alone: with 0.1 s, a
- * round of the showcase scene at 320x240 took ~4 launches, and 0.4 s (one) cut its time ~5%. */
+ * render's longer, about one launch a round, since each of its launches balances the round's whole
+ * list of pixels anew (render.c) and ends in a tail where the last, heaviest work-groups run alone
+ * (docs/performance.md, "Figures behind the code"). */
 #define SN_LAUNCH_SECONDS 0.1
 #define SN_ADAPTIVE_LAUNCH_SECONDS 0.4
 

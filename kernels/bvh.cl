@@ -268,9 +268,8 @@ inline void bvh_nearest_lanes(Bvh b, vec3 o, vec3 d, lmask want, Nearest *best, 
 #endif
 
 /* The traversal rays take: the packet's (at one lane, a GPU's, the single-ray traversal). The
- * per-lane one (-DSN_BVH_LANES) measured 2.5-3.3x slower on an AVX2 CPU, its node and leaf loads
- * gathered per lane, although a packet's visit finds only 6-9% of its lanes entering the node
- * (docs/performance.md). */
+ * per-lane one (-DSN_BVH_LANES) is slower on a CPU, its node and leaf loads gathered per lane
+ * (docs/performance.md, "Scale"). */
 #if SN_LANES > 1 && defined(SN_BVH_LANES)
 #define bvh_search bvh_nearest_lanes
 #else

@@ -337,12 +337,11 @@ inline vec3 nee_sample(Scene sc, Lights lt, Surf s, vec3 nf, vec3 background, Ra
     ok = ok & (cosv > R(0.0)) & (pdf_l > R(0.0));
     if (!LANY(ok)) return v3s(R(0.0));
     *shadow_rays += LCOUNT(ok);
-    /* The light is seen when it is the nearest hit. (An any-hit test against the light's t, with an
-     * interval pre-test per sphere, measured 5% slower on the SmallptGPU scene with the scalar
-     * kernel, and per-packet culling 0.92x with this one: see docs/performance.md.) An area sample
-     * must be that hit itself, not a nearer point of its own primitive (SN_LIGHT_REACH_TOL).
-     * Spheres around the light leave the search where the ray starts inside them (sphere.cl):
-     * SmallptGPU's six wall spheres, ~12% of its kernel time. */
+    /* The light is seen when it is the nearest hit (an any-hit test and per-packet culling were
+     * slower: docs/performance.md, "Levers measured"). An area sample must be that hit itself, not
+     * a nearer point of its own primitive (SN_LIGHT_REACH_TOL). Spheres around the light leave the
+     * search where the ray starts inside them (sphere.cl), since a ray cannot leave a convex
+     * sphere on the way (docs/performance.md, "Levers measured"). */
     vec3 so = spawn_origin(s, wl);
     lint to_light = target_kind != SN_PRIM_NONE;
 #ifdef SN_HAS_BVH

@@ -59,8 +59,8 @@ inline void sphere_nearest(__global const real *g, uint n, vec3 o, vec3 d, Neare
 {
 #if defined(SN_N_SPHERE) && SN_N_SPHERE <= 16 /* host/feature_set.h: SN_FIXED_COUNT_MAX */
     /* the count baked in: unrolled by hand, so that the long sqrt-divide chains of several
-     * spheres' solves overlap (LLVM keeps the 9-sphere loop rolled, and PoCL's front end refuses
-     * a #pragma unroll: SmallptGPU scene 0.73 -> 0.66 s, smallpt 0.95x) */
+     * spheres' solves overlap (LLVM keeps the loop rolled, and PoCL's front end refuses a
+     * #pragma unroll; docs/performance.md, "Levers measured") */
 #define SN_SPHERE_AT(i) if (i < n) sphere_solve_into(g, i, o, d, best, keep_root);
     SN_FOR_16(SN_SPHERE_AT)
 #undef SN_SPHERE_AT
