@@ -91,7 +91,7 @@ inline void bvh_leaf(Bvh b, uint first, uint count, vec3 o, vec3 d, Nearest *bes
                 t = LSEL(t, R(-1.0), skip);
             }
             lmask m = nearest_update_ordered(best, t, SN_PRIM_SPHERE, i);
-            if (keep_root) best->tl = LSEL(best->tl, tl, m);
+            if (keep_root) best->sphere_root = LSEL(best->sphere_root, tl, m);
         }
 #endif
 #ifdef SN_HAS_CYLINDER
@@ -158,7 +158,7 @@ inline void bvh_ref_lanes(Bvh b, luint ref, lint m, vec3 o, vec3 d, Nearest *bes
 #ifdef SN_HAS_SPHERE
     lint sph = m & (kind == SN_PRIM_SPHERE);
     if (LANY(sph)) {
-        luint at = ISEL(0u, i, sph) * SN_SPHERE_STRIDE;
+        luint at = USEL(0u, i, sph) * SN_SPHERE_STRIDE;
         vec3 c = vgather(b.spheres, at + SN_SPHERE_CENTER);
         lreal rad = gather_real(b.spheres, at + SN_SPHERE_RADIUS);
         lreal tl;
@@ -170,7 +170,7 @@ inline void bvh_ref_lanes(Bvh b, luint ref, lint m, vec3 o, vec3 d, Nearest *bes
             t = LSEL(t, R(-1.0), skip);
         }
         lmask won = nearest_update_ordered(best, t, (luint)SN_PRIM_SPHERE, i);
-        if (keep_root) best->tl = LSEL(best->tl, tl, won);
+        if (keep_root) best->sphere_root = LSEL(best->sphere_root, tl, won);
     }
 #endif
 #ifdef SN_HAS_CYLINDER
@@ -203,7 +203,7 @@ inline void bvh_nearest_lanes(Bvh b, vec3 o, vec3 d, lmask want, Nearest *best, 
     while (LANY(live)) {
         lint walk = live & (leaf_count == 0u);
         if (LANY(walk)) {
-            luint at = ISEL(0u, node, walk) * 8u; /* SnBvhNode: 8 words */
+            luint at = USEL(0u, node, walk) * 8u; /* SnBvhNode: 8 words */
             vec3 lo = v3(gather_float(nf, at), gather_float(nf, at + 1u), gather_float(nf, at + 2u));
             vec3 hi = v3(gather_float(nf, at + 4u), gather_float(nf, at + 5u), gather_float(nf, at + 6u));
             luint link = gather_uint(nu, at + 3u), ca = gather_uint(nu, at + 7u);
@@ -229,27 +229,27 @@ inline void bvh_nearest_lanes(Bvh b, vec3 o, vec3 d, lmask want, Nearest *best, 
             /* inner: on to the nearer child by the lane's own direction, the other pushed */
             lint neg = select(select(neg_z, neg_y, axis == 1u), neg_x, axis == 0u);
             luint first = node + 1u, second = link;
-            luint far = ISEL(second, first, neg), near = ISEL(first, second, neg);
+            luint far = USEL(second, first, neg), near = USEL(first, second, neg);
 #define SN_PUSH_LANE(S)                                                                                  \
     if ((inner)S) stack[(sp)S * SN_LANES + (LANE_ID)S] = (far)S;
             SN_FOR_LANES(SN_PUSH_LANE)
 #undef SN_PUSH_LANE
-            sp += ISEL(0u, 1u, inner);
-            node = ISEL(node, near, inner);
-            leaf_first = ISEL(leaf_first, link, leaf);
-            leaf_count = ISEL(leaf_count, count, leaf);
+            sp += USEL(0u, 1u, inner);
+            node = USEL(node, near, inner);
+            leaf_first = USEL(leaf_first, link, leaf);
+            leaf_count = USEL(leaf_count, count, leaf);
             /* a leaf taken or a box missed: the next node from the stack, or done */
             lint pop = walk & !inner;
             lint done = pop & (sp == 0u);
             live = live & !(done & (leaf_count == 0u));
             lint take = pop & (sp != 0u);
-            sp -= ISEL(0u, 1u, take);
+            sp -= USEL(0u, 1u, take);
 #define SN_POP_LANE(S)                                                                                   \
     if ((take)S) (node)S = stack[(sp)S * SN_LANES + (LANE_ID)S];
             SN_FOR_LANES(SN_POP_LANE)
 #undef SN_POP_LANE
             /* a lane whose stack ran out with a leaf in hand searches no more after it */
-            leaf_count = ISEL(leaf_count, leaf_count | 0x80000000u, done & (leaf_count != 0u));
+            leaf_count = USEL(leaf_count, leaf_count | 0x80000000u, done & (leaf_count != 0u));
         }
         lint pending = live & (leaf_count != 0u);
         uint n_pending = lsum_u(LCOUNT(pending)), n_walking = lsum_u(LCOUNT(live & (leaf_count == 0u)));
@@ -258,10 +258,10 @@ inline void bvh_nearest_lanes(Bvh b, vec3 o, vec3 d, lmask want, Nearest *best, 
         for (uint k = 0; LANY(pending & (k < cnt_l)); ++k) {
             lint m = pending & (k < cnt_l);
             cnt->prims += lsum_u(LCOUNT(m));
-            bvh_ref_lanes(b, gather_uint(b.refs, ISEL(0u, leaf_first + k, m)), m, o, d, best, keep_root, shadow, inside);
+            bvh_ref_lanes(b, gather_uint(b.refs, USEL(0u, leaf_first + k, m)), m, o, d, best, keep_root, shadow, inside);
         }
         live = live & !(pending & ((leaf_count & 0x80000000u) != 0u));
-        leaf_count = ISEL(leaf_count, 0u, pending);
+        leaf_count = USEL(leaf_count, 0u, pending);
         if (shadow) live = live & ((best->kind == target_kind) & (best->index == target));
     }
 }

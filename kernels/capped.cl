@@ -15,15 +15,15 @@
  *   rim or the seam hits one of them: no leaks. A cone's apex keeps a cap of that radius, and a
  *   ray from inside that rounding made every test reject leaves through the end plane it crosses
  *   (both found by tests/test_intersect.c: rays through the tip, nearly along a generator).
- * Axis frame: z in [-hh, hh] along unit w from the centre m; radius r(z) = rm + k z, ra at z = -hh
- * (the 'from' end) and rb at z = +hh. */
+ * Axis frame: z in [-half_height, half_height] along unit w from the centre m; radius r(z) =
+ * mid_radius + slope z, r_from at z = -half_height (the 'from' end) and r_to at z = +half_height. */
 #if defined(SN_HAS_CYLINDER) || defined(SN_HAS_FRUSTUM)
 
 /* A capped primitive in each lane: the same one in every lane while the nearest hit is searched,
  * each lane's own winner for its surface. */
 typedef struct {
     vec3 m, w;
-    lreal hh, rm, k, ra, rb, bound;
+    lreal half_height, mid_radius, slope, r_from, r_to, bound; /* layout.h SN_CAPPED_*, SN_FRUSTUM_* */
 } Capped;
 
 typedef struct {
@@ -33,16 +33,16 @@ typedef struct {
 
 /* From a record's axis frame (layout.h SN_CAPPED_*, each a lane: the same or each lane's own) and
  * its radii, which cylinder.cl and frustum.cl read each from its own fields. */
-inline Capped capped_make(const lreal *f, lreal rm, lreal k, lreal ra, lreal rb, lreal bound)
+inline Capped capped_make(const lreal *f, lreal mid_radius, lreal slope, lreal r_from, lreal r_to, lreal bound)
 {
     Capped s;
     s.m = vload_l(f + SN_CAPPED_CENTER);
-    s.hh = f[SN_CAPPED_HALF_HEIGHT];
+    s.half_height = f[SN_CAPPED_HALF_HEIGHT];
     s.w = vload_l(f + SN_CAPPED_AXIS);
-    s.rm = rm;
-    s.k = k;
-    s.ra = ra;
-    s.rb = rb;
+    s.mid_radius = mid_radius;
+    s.slope = slope;
+    s.r_from = r_from;
+    s.r_to = r_to;
     s.bound = bound;
     return s;
 }
@@ -62,8 +62,8 @@ inline lreal capped_solve(Capped s, vec3 o, vec3 d, CappedRoot *root)
     luint part = 3u;
 
     /* trunk: a t^2 + 2 b t + c = 0 */
-    lreal rho = s.rm + s.k * fz; /* radius at the origin's height */
-    lreal kdz = s.k * dz;
+    lreal rho = s.mid_radius + s.slope * fz; /* radius at the origin's height */
+    lreal kdz = s.slope * dz;
     lreal vl = vlength(v), ul2 = vdot(u, u), ul = sqrt(ul2);
     lreal a = (vl - fabs(kdz)) * (vl + fabs(kdz));
     lreal b = vdot(u, v) - kdz * rho;
@@ -79,31 +79,31 @@ inline lreal capped_solve(Capped s, vec3 o, vec3 d, CappedRoot *root)
     lmask real_roots = disc >= R(0.0);
     lreal q = -(b + copysign(sqrt(fmax(disc, R(0.0))), b));
     lreal t1 = q / a, t2 = c / q;
-    lmask m = real_roots & (shift + t1 > R(0.0)) & (t1 < best) & (fabs(fz + t1 * dz) <= s.hh + tol);
+    lmask m = real_roots & (shift + t1 > R(0.0)) & (t1 < best) & (fabs(fz + t1 * dz) <= s.half_height + tol);
     best = LSEL(best, t1, m);
     part = USEL(part, 0u, m);
-    m = real_roots & (shift + t2 > R(0.0)) & (t2 < best) & (fabs(fz + t2 * dz) <= s.hh + tol);
+    m = real_roots & (shift + t2 > R(0.0)) & (t2 < best) & (fabs(fz + t2 * dz) <= s.half_height + tol);
     best = LSEL(best, t2, m);
     part = USEL(part, 0u, m);
 
-    /* caps: planes z = -hh and z = +hh, hit within their radius plus tol. A cone's apex, an end of
+    /* caps: planes z = -half_height and z = +half_height, hit within their radius plus tol. A cone's apex, an end of
      * radius 0, keeps a cap of radius tol: the trunk roots of a ray through the tip can land just
-     * past it (beyond hh + tol), and the ray would be missed or hit on the far side. */
+     * past it (beyond half_height + tol), and the ray would be missed or hit on the far side. */
     lmask crosses = dz != R(0.0);
-    lreal tb = (-s.hh - fz) / dz, tt = (s.hh - fz) / dz;
+    lreal tb = (-s.half_height - fz) / dz, tt = (s.half_height - fz) / dz;
     vec3 pb = vmad(u, tb, v), pt = vmad(u, tt, v);
-    lreal rb2 = (s.ra + tol) * (s.ra + tol), rt2 = (s.rb + tol) * (s.rb + tol);
+    lreal rb2 = (s.r_from + tol) * (s.r_from + tol), rt2 = (s.r_to + tol) * (s.r_to + tol);
     m = crosses & (shift + tb > R(0.0)) & (tb < best) & (vdot(pb, pb) <= rb2);
     best = LSEL(best, tb, m);
     part = USEL(part, 1u, m);
     m = crosses & (shift + tt > R(0.0)) & (tt < best) & (vdot(pt, pt) <= rt2);
     best = LSEL(best, tt, m);
     part = USEL(part, 2u, m);
-    /* From inside (c < 0 and |fz| < hh, in this solver's own view) a ray must leave. Where rounding
+    /* From inside (c < 0 and |fz| < half_height, in this solver's own view) a ray must leave. Where rounding
      * rejected every candidate, it leaves through the end plane it crosses first. (A ray leaving
      * near a cone's apex along a generator: its trunk roots, c/q with small q, land past the tip.) */
-    m = I2M(part == 3u) & (c < R(0.0)) & (fabs(fz) < s.hh) & crosses;
-    best = LSEL(best, (copysign(s.hh, dz) - fz) / dz, m);
+    m = I2M(part == 3u) & (c < R(0.0)) & (fabs(fz) < s.half_height) & crosses;
+    best = LSEL(best, (copysign(s.half_height, dz) - fz) / dz, m);
     part = USEL(part, USEL(1u, 2u, dz > R(0.0)), m);
     lmask hit = in_bound & I2M(part != 3u);
     if (root) { root->shift = shift; root->tl = best; root->part = part; }
@@ -122,9 +122,9 @@ inline Surf capped_surface(Capped s, vec3 o, vec3 d)
     vec3 pw = vmad(vcross_accurate(f, s.w), r.tl, vcross_accurate(d, s.w)); /* p x w */
     vec3 radial = vcross(s.w, pw);                                          /* p's part off the axis */
     lreal rl = vlength(radial);
-    vec3 trunk = vnormalize(vsub(v3(radial.x / rl, radial.y / rl, radial.z / rl), vscale(s.k, s.w)));
+    vec3 trunk = vnormalize(vsub(v3(radial.x / rl, radial.y / rl, radial.z / rl), vscale(s.slope, s.w)));
     /* the apex of a cone: the axis, pointing out of the tip */
-    trunk = vsel(trunk, vsel(vneg(s.w), s.w, s.rb == R(0.0)), !(rl > R(0.0)));
+    trunk = vsel(trunk, vsel(vneg(s.w), s.w, s.r_to == R(0.0)), !(rl > R(0.0)));
     out.n = vsel(vsel(trunk, s.w, I2M(r.part == 2u)), vneg(s.w), I2M(r.part == 1u));
     return out;
 }
@@ -158,7 +158,7 @@ inline Surf capped_surface(Capped s, vec3 o, vec3 d)
     /* each lane's record i solved in the lanes of m, -1 elsewhere (the per-lane traversal's) */       \
     inline lreal NAME##_solve_lanes(__global const real *g, luint i, lint m, vec3 o, vec3 d)           \
     {                                                                                                  \
-        luint at = ISEL(0u, i, m) * STRIDE;                                                            \
+        luint at = USEL(0u, i, m) * STRIDE;                                                            \
         lreal f[STRIDE];                                                                               \
         for (uint k = 0; k < STRIDE; ++k) f[k] = gather_real(g, at + k);                               \
         return LSEL(R(-1.0), capped_solve(NAME##_from(f), o, d, 0), I2M(m));                           \

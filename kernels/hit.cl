@@ -4,10 +4,10 @@
  * (point, normal, error bound) is computed once afterwards from each lane's own primitive. */
 
 typedef struct {
-    lreal t;     /* nearest hit so far */
-    luint kind;  /* SN_PRIM_* */
-    luint index; /* index within its type */
-    lreal tl;    /* a sphere's root after its solve's shift (sphere.cl), kept by the nearest-hit search */
+    lreal t;           /* nearest hit so far */
+    luint kind;        /* SN_PRIM_* */
+    luint index;       /* index within its type */
+    lreal sphere_root; /* a sphere's root from its solve's shifted origin (sphere.cl), for its surface */
 } Nearest;
 
 typedef struct {
@@ -46,7 +46,7 @@ inline lmask nearest_update_ordered(Nearest *best, lreal t, luint kind, luint in
 }
 
 /* The index of each lane's hit where it is of type `kind`, else 0 (a valid index to load). */
-inline luint nearest_index_of(Nearest h, uint kind) { return ISEL(0u, h.index, h.kind == kind); }
+inline luint nearest_index_of(Nearest h, uint kind) { return USEL(0u, h.index, h.kind == kind); }
 
 /* Origin for a ray leaving the surface in direction w: pushed off along the normal to w's side by
  * the hit point's error bound (pbrt-v4's OffsetRayOrigin idea), so it cannot re-hit the surface

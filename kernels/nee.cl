@@ -81,11 +81,11 @@ inline Capped capped_sel(Capped a, Capped b, lmask m)
     Capped c;
     c.m = vsel(a.m, b.m, m);
     c.w = vsel(a.w, b.w, m);
-    c.hh = LSEL(a.hh, b.hh, m);
-    c.rm = LSEL(a.rm, b.rm, m);
-    c.k = LSEL(a.k, b.k, m);
-    c.ra = LSEL(a.ra, b.ra, m);
-    c.rb = LSEL(a.rb, b.rb, m);
+    c.half_height = LSEL(a.half_height, b.half_height, m);
+    c.mid_radius = LSEL(a.mid_radius, b.mid_radius, m);
+    c.slope = LSEL(a.slope, b.slope, m);
+    c.r_from = LSEL(a.r_from, b.r_from, m);
+    c.r_to = LSEL(a.r_to, b.r_to, m);
     c.bound = LSEL(a.bound, b.bound, m);
     return c;
 }
@@ -98,13 +98,13 @@ inline Capped capped_at(Scene sc, luint kind, luint index, lmask want)
 #ifdef SN_HAS_CYLINDER
     lint cy = M2I(want) & (kind == SN_PRIM_CYLINDER);
     if (LANY(cy))
-        c = capped_sel(c, cylinder_load(sc.geom + scene_base(sc, SN_PRIM_CYLINDER), sc.n_cylinder, ISEL(0u, index, cy)),
+        c = capped_sel(c, cylinder_load(sc.geom + scene_base(sc, SN_PRIM_CYLINDER), sc.n_cylinder, USEL(0u, index, cy)),
                        I2M(cy));
 #endif
 #ifdef SN_HAS_FRUSTUM
     lint fr = M2I(want) & (kind == SN_PRIM_FRUSTUM);
     if (LANY(fr))
-        c = capped_sel(c, frustum_load(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM), sc.n_frustum, ISEL(0u, index, fr)),
+        c = capped_sel(c, frustum_load(sc.geom + scene_base(sc, SN_PRIM_FRUSTUM), sc.n_frustum, USEL(0u, index, fr)),
                        I2M(fr));
 #endif
     return c;
@@ -113,23 +113,24 @@ inline Capped capped_at(Scene sc, luint kind, luint index, lmask want)
 /* A point uniform in area on each lane's capped primitive c and its outward normal: the cap at
  * 'from' when u0 < p_from, the cap at 'to' when u0 < p_from + p_to (their area shares), else the
  * trunk; (u1, u2) place it. On a disc of radius R the radius is R sqrt(u1). On the trunk the area
- * element is r(z) dz times the (constant) slant factor, so with the radius r = ra + (rb - ra) t
- * linear in t = (z + hh) / 2hh, the cdf of t inverts to r^2 = ra^2 + u1 (rb^2 - ra^2), and
- * t = (r - ra) / (rb - ra) is written u1 (ra + rb) / (ra + r): no 0/0 for a cylinder (ra = rb). */
+ * element is r(z) dz times the (constant) slant factor, so with (ra, rb, hh) = c's (r_from, r_to,
+ * half_height) and the radius r = ra + (rb - ra) t linear in t = (z + hh) / 2hh, the cdf of t
+ * inverts to r^2 = ra^2 + u1 (rb^2 - ra^2), and t = (r - ra) / (rb - ra) is written
+ * u1 (ra + rb) / (ra + r): no 0/0 for a cylinder (ra = rb). */
 inline vec3 capped_sample(Capped c, lreal p_from, lreal p_to, lreal u0, lreal u1, lreal u2, vec3 *n)
 {
     lmask from = u0 < p_from, to = !from & (u0 < p_from + p_to), cap = from | to;
-    lreal rt = sqrt(fmax(c.ra * c.ra + u1 * (c.rb - c.ra) * (c.rb + c.ra), R(0.0)));
-    lreal den = c.ra + rt;
-    lreal t = LSEL(R(0.0), u1 * (c.ra + c.rb) / den, den > R(0.0)); /* den 0: a cone's apex */
-    lreal z = LSEL(c.hh * (R(2.0) * t - R(1.0)), LSEL(c.hh, -c.hh, from), cap);
-    lreal rad = LSEL(rt, LSEL(c.rb, c.ra, from) * sqrt(u1), cap);
+    lreal rt = sqrt(fmax(c.r_from * c.r_from + u1 * (c.r_to - c.r_from) * (c.r_to + c.r_from), R(0.0)));
+    lreal den = c.r_from + rt;
+    lreal t = LSEL(R(0.0), u1 * (c.r_from + c.r_to) / den, den > R(0.0)); /* den 0: a cone's apex */
+    lreal z = LSEL(c.half_height * (R(2.0) * t - R(1.0)), LSEL(c.half_height, -c.half_height, from), cap);
+    lreal rad = LSEL(rt, LSEL(c.r_to, c.r_from, from) * sqrt(u1), cap);
     lreal sphi, cphi;
     sincos_turn(u2, &sphi, &cphi);
     vec3 tu, tv;
     onb(c.w, &tu, &tv);
     vec3 radial = vadd(vscale(cphi, tu), vscale(sphi, tv));
-    *n = vsel(vnormalize(vsub(radial, vscale(c.k, c.w))), vsel(c.w, vneg(c.w), from), cap);
+    *n = vsel(vnormalize(vsub(radial, vscale(c.slope, c.w))), vsel(c.w, vneg(c.w), from), cap);
     return vadd(c.m, vadd(vscale(z, c.w), vscale(rad, radial)));
 }
 
@@ -147,7 +148,7 @@ inline vec3 capped_sample(Capped c, lreal p_from, lreal p_to, lreal u0, lreal u1
 inline luint light_of_hit(Lights lt, Scene sc, Nearest h)
 {
     lint hit = h.kind != SN_PRIM_NONE;
-    return ISEL(SN_NO_LIGHT, table_uint(lt.prim_light, 1u, scene_prim_count(sc), ISEL(0u, scene_prim_index(sc, h), hit)), hit);
+    return USEL(SN_NO_LIGHT, table_uint(lt.prim_light, 1u, scene_prim_count(sc), USEL(0u, scene_prim_index(sc, h), hit)), hit);
 }
 
 /* Solid-angle pdf of sampling each lane's light li from p for a point q (normal nq) where the ray
@@ -161,7 +162,7 @@ inline lreal light_pdf(Lights lt, Scene sc, luint li, vec3 p, vec3 q, vec3 nq)
 #ifdef SN_HAS_SPHERE
     if (LANY(sph)) {
         lreal r;
-        vec3 c = light_sphere_at(sc, lt, ISEL(0u, index, sph), &r);
+        vec3 c = light_sphere_at(sc, lt, USEL(0u, index, sph), &r);
         lreal omc = sphere_cone(p, c, r);
         pdf = LSEL(pdf, prob / (SN_TWO_PI * omc), I2M(sph) & (omc > R(0.0)));
     }
@@ -214,8 +215,8 @@ inline luint light_pick(Lights lt, lreal x)
             luint mid = (lo + hi) >> 1;
             lint live = lo < hi;
             lint up = live & M2I(x >= gather_float(cdf, mid * SN_LIGHT_WORDS));
-            lo = ISEL(lo, mid + 1u, up);
-            hi = ISEL(hi, mid, live & !up);
+            lo = USEL(lo, mid + 1u, up);
+            hi = USEL(hi, mid, live & !up);
         }
         return lo;
     }
@@ -244,7 +245,7 @@ inline Nearest shadow_nearest_bvh(Scene sc, vec3 o, vec3 d, luint inside, lmask 
     lmask sph = want & I2M(target_kind == SN_PRIM_SPHERE);
     if (LANY(sph)) {
         lreal r;
-        vec3 c = sphere_at(sc, ISEL(0u, target, M2I(sph)), &r);
+        vec3 c = sphere_at(sc, USEL(0u, target, sph), &r);
         t = LSEL(t, sphere_solve(o, d, c, r, 0), sph);
     }
 #endif
@@ -287,14 +288,14 @@ inline vec3 nee_sample(Scene sc, Lights lt, Surf s, vec3 nf, vec3 background, Ra
     }
     lmask lit = ok & !bg;
     if (LANY(lit)) {
-        luint li = ISEL(0u, light_pick(lt, u.x), M2I(lit));
+        luint li = USEL(0u, light_pick(lt, u.x), lit);
         luint kind = light_uint(lt, li, SN_LIGHT_KIND), index = light_uint(lt, li, SN_LIGHT_INDEX);
         lreal prob = light_prob(lt, li);
         lmask sph = lit & I2M(kind == SN_PRIM_SPHERE);
 #ifdef SN_HAS_SPHERE
         if (LANY(sph)) {
             lreal r;
-            vec3 c = light_sphere_at(sc, lt, ISEL(0u, index, M2I(sph)), &r);
+            vec3 c = light_sphere_at(sc, lt, USEL(0u, index, sph), &r);
             lreal omc = sphere_cone(s.p, c, r);
             sph = sph & (omc != R(0.0));
             lreal omct = u.y * omc; /* 1 - cos(theta), sampled uniformly in the cone's solid angle */

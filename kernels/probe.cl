@@ -16,7 +16,7 @@ __kernel void sn_probe(__global const real *rays, __global const real *geom, __g
     luint i = (luint)(get_global_id(0) * SN_LANES) + LANE_ID;
     lint valid = i < n;
     if (!LANY(valid)) return;
-    i = ISEL(0u, i, valid);
+    i = USEL(0u, i, valid);
 #ifdef SN_HAS_BVH
     BvhCount count = {0u, 0u, (luint)0u};
     Scene sc = scene_make(geom, prim_mat, 0, 0u, n_sphere, n_plane, n_cylinder, n_frustum, bvh_nodes, bvh_refs, &count);
@@ -53,7 +53,7 @@ __kernel void sn_probe_pixel(__global const uint *pix, const uint width, const u
     luint i = (luint)(get_global_id(0) * SN_LANES) + LANE_ID;
     lint valid = i < n;
     if (!LANY(valid)) return;
-    i = ISEL(0u, i, valid);
+    i = USEL(0u, i, valid);
     luint px, py;
     pixel_xy(gather_uint(pix, i), width, &px, &py);
     scatter_real(out, 2u * i, TO_LREAL(px), valid);
@@ -67,7 +67,7 @@ __kernel void sn_probe_dielectric(__global const real *in, const uint n, __globa
     luint i = (luint)(get_global_id(0) * SN_LANES) + LANE_ID;
     lint valid = i < n;
     if (!LANY(valid)) return;
-    i = ISEL(0u, i, valid) * SN_PROBE_DIELECTRIC_REALS;
+    i = USEL(0u, i, valid) * SN_PROBE_DIELECTRIC_REALS;
     DielectricEvent e = dielectric_eval(vgather(in, i + SN_PROBE_DIEL_D), vgather(in, i + SN_PROBE_DIEL_N),
                                         gather_real(in, i + SN_PROBE_DIEL_IOR));
     lreal f[SN_PROBE_DIELECTRIC_REALS];

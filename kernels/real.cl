@@ -44,7 +44,9 @@ typedef float real;
 #define SN_INV_PI R(0.318309886183790671538) /* a product, not a division (see vnormalize) */
 
 /* Lane types: lreal (a real a lane), lmask (a comparison of lreals: scalar comparisons give 1 and
- * vector ones -1, and LSEL/USEL/LANY read either), luint and lint (indices and their comparisons). */
+ * vector ones -1, and LSEL/USEL/LANY read either), luint and lint (indices and their comparisons).
+ * USEL takes either mask, an lmask or an lint: M2I converts the one (in the double build a long
+ * vector) and leaves the other as it is. */
 #define SN_PASTE2(a, b) a##b
 #define SN_PASTE(a, b) SN_PASTE2(a, b)
 #if SN_LANES == 1
@@ -54,7 +56,6 @@ typedef int lint;
 typedef int lmask;
 #define LSEL(a, b, m) ((m) ? (real)(b) : (real)(a))
 #define USEL(a, b, m) ((m) ? (uint)(b) : (uint)(a))
-#define ISEL(a, b, m) USEL(a, b, m)
 #define LANY(m) (m)
 #define UMASK(b) (b) /* a condition the same in every lane, as a mask */
 #define M2I(m) (m) /* lmask to lint */
@@ -69,7 +70,6 @@ typedef SN_PASTE(int, SN_LANES) lint;
 typedef SN_PASTE(SN_MASK_T, SN_LANES) lmask;
 #define LSEL(a, b, m) select((lreal)(a), (lreal)(b), (m))
 #define USEL(a, b, m) select((luint)(a), (luint)(b), M2I(m))
-#define ISEL(a, b, m) select((luint)(a), (luint)(b), (m))
 #define LANY(m) lany(m)
 #define UMASK(b) ((lmask)((b) ? -1 : 0))
 #ifdef SN_DOUBLE
@@ -222,7 +222,7 @@ inline luint table_uint(__global const uint *g, uint stride, uint n, luint i)
 #else
     if (n > SN_TABLE_BLEND_MAX) return gather_uint(g, i * stride);
     luint v = g[0];
-    for (uint k = 1; k < n; ++k) v = ISEL(v, g[k * stride], i == k);
+    for (uint k = 1; k < n; ++k) v = USEL(v, g[k * stride], i == k);
     return v;
 #endif
 }

@@ -86,7 +86,7 @@ inline lmask path_step(Path *p, lmask alive, Scene sc, Lights lights, RngKey key
         luint li = light_of_hit(lights, sc, h);
         mis = mis & I2M(li != SN_NO_LIGHT);
         if (LANY(mis)) { /* then light 0 exists: the index of lanes without a light */
-            lreal pdf_l = light_pdf(lights, sc, ISEL(0u, li, M2I(mis)), p->prev_p, s.p, s.n);
+            lreal pdf_l = light_pdf(lights, sc, USEL(0u, li, mis), p->prev_p, s.p, s.n);
             le = vsel(le, vscale(power_heuristic(p->pdf_bsdf, pdf_l), le), mis);
         }
     }
@@ -258,15 +258,15 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
     /* item's pixel, first sample and count into the lanes of m */
 #define SN_LOAD_ITEM(m)                                                                                  \
     do {                                                                                                 \
-        luint i_ = ISEL(0u, item, m);                                                                    \
-        pix = ISEL(pix, gather_uint(pixel_list, i_), m);                                                 \
-        begin = ISEL(begin, gather_uint(pixel_begin, i_), m);                                            \
-        count = ISEL(count, gather_uint(pixel_count, i_), m);                                            \
+        luint i_ = USEL(0u, item, m);                                                                    \
+        pix = USEL(pix, gather_uint(pixel_list, i_), m);                                                 \
+        begin = USEL(begin, gather_uint(pixel_begin, i_), m);                                            \
+        count = USEL(count, gather_uint(pixel_count, i_), m);                                            \
     } while (0)
     luint pix = 0u, begin = 0u, count = 0u;
     SN_LOAD_ITEM(valid); /* every listed pixel has samples: the host lists no other */
 #else
-    luint pix = ISEL(0u, first, valid), begin = sample_begin, count = sample_count;
+    luint pix = USEL(0u, first, valid), begin = sample_begin, count = sample_count;
 #endif
     luint px, py;
     pixel_xy(pix, width, &px, &py);
@@ -347,12 +347,12 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
 #ifdef SN_PER_PIXEL_COUNTS
             SN_LOAD_ITEM(more);
 #else
-            pix = ISEL(pix, item, more);
+            pix = USEL(pix, item, more);
 #endif
             pixel_xy(pix, width, &px, &py);
             key.pixel = pix;
             at = SN_ACC_STRIDE * pix;
-            p.sample = ISEL(p.sample, 0u, done);
+            p.sample = USEL(p.sample, 0u, done);
             acc = acc_sel(acc, acc_load(accum, at), I2M(more));
         }
         lmask next = ended & I2M(valid & (p.sample < count));

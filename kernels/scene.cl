@@ -81,9 +81,9 @@ inline uint scene_prim_index_of(Scene sc, uint kind, uint index) { return scene_
 inline luint scene_prim_index(Scene sc, Nearest h)
 {
     luint b = h.index;
-    b += ISEL(0u, sc.n_sphere, h.kind > SN_PRIM_SPHERE);
-    b += ISEL(0u, sc.n_plane, h.kind > SN_PRIM_PLANE);
-    b += ISEL(0u, sc.n_cylinder, h.kind > SN_PRIM_CYLINDER);
+    b += USEL(0u, sc.n_sphere, h.kind > SN_PRIM_SPHERE);
+    b += USEL(0u, sc.n_plane, h.kind > SN_PRIM_PLANE);
+    b += USEL(0u, sc.n_cylinder, h.kind > SN_PRIM_CYLINDER);
     return b;
 }
 
@@ -94,7 +94,7 @@ inline Nearest nearest_none(void)
     best.t = SN_REAL_MAX;
     best.kind = SN_PRIM_NONE;
     best.index = 0u;
-    best.tl = R(0.0);
+    best.sphere_root = R(0.0);
     return best;
 }
 
@@ -156,7 +156,9 @@ inline Surf scene_surface(Scene sc, Nearest h, vec3 o, vec3 d)
     lmask is;
 #ifdef SN_HAS_SPHERE
     is = I2M(h.kind == SN_PRIM_SPHERE);
-    if (LANY(is)) s = surf_sel(s, sphere_surface(sc.geom, sc.n_sphere, nearest_index_of(h, SN_PRIM_SPHERE), h.tl, o, d), is);
+    if (LANY(is))
+        s = surf_sel(s, sphere_surface(sc.geom, sc.n_sphere, nearest_index_of(h, SN_PRIM_SPHERE), h.sphere_root, o, d),
+                     is);
 #endif
 #ifdef SN_HAS_PLANE
     is = I2M(h.kind == SN_PRIM_PLANE);
@@ -185,7 +187,7 @@ inline uint scene_prim_count(Scene sc) { return sc.n_sphere + sc.n_plane + sc.n_
 /* Each lane's material index (a lane that hit nothing gets the first primitive's). */
 inline luint scene_material(Scene sc, Nearest h)
 {
-    return table_uint(sc.prim_mat, 1u, scene_prim_count(sc), ISEL(0u, scene_prim_index(sc, h), h.kind != SN_PRIM_NONE));
+    return table_uint(sc.prim_mat, 1u, scene_prim_count(sc), USEL(0u, scene_prim_index(sc, h), h.kind != SN_PRIM_NONE));
 }
 
 /* A material's fields (layout.h: color, emission, ior, type), each lane its own. */

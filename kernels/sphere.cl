@@ -52,7 +52,7 @@ inline void sphere_solve_into(__global const real *g, uint i, vec3 o, vec3 d, Ne
     lreal t = sphere_solve(o, d, vload_u(g + SN_SPHERE_STRIDE * i + SN_SPHERE_CENTER),
                            (lreal)g[SN_SPHERE_STRIDE * i + SN_SPHERE_RADIUS], &tl);
     lmask m = nearest_update(best, t, SN_PRIM_SPHERE, i);
-    if (keep_root) best->tl = LSEL(best->tl, tl, m);
+    if (keep_root) best->sphere_root = LSEL(best->sphere_root, tl, m);
 }
 
 inline void sphere_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best, bool keep_root)
