@@ -52,15 +52,15 @@ inline void sphere_solve_into(__global const real *g, uint i, vec3 o, vec3 d, Ne
     lreal t = sphere_solve(o, d, vload_u(g + SN_SPHERE_STRIDE * i + SN_SPHERE_CENTER),
                            (lreal)g[SN_SPHERE_STRIDE * i + SN_SPHERE_RADIUS], &tl);
     lmask m = nearest_update(best, t, SN_PRIM_SPHERE, i);
-    if (keep_root) best->tl = LSEL(best->tl, tl, m);
+    if (keep_root) best->sphere_root = LSEL(best->sphere_root, tl, m);
 }
 
 inline void sphere_nearest(__global const real *g, uint n, vec3 o, vec3 d, Nearest *best, bool keep_root)
 {
 #if defined(SN_N_SPHERE) && SN_N_SPHERE <= 16 /* host/feature_set.h: SN_FIXED_COUNT_MAX */
     /* the count baked in: unrolled by hand, so that the long sqrt-divide chains of several
-     * spheres' solves overlap (LLVM keeps the 9-sphere loop rolled, and PoCL's front end refuses
-     * a #pragma unroll: SmallptGPU scene 0.73 -> 0.66 s, smallpt 0.95x) */
+     * spheres' solves overlap (LLVM keeps the loop rolled, and PoCL's front end refuses a
+     * #pragma unroll; docs/performance.md, "Levers measured") */
 #define SN_SPHERE_AT(i) if (i < n) sphere_solve_into(g, i, o, d, best, keep_root);
     SN_FOR_16(SN_SPHERE_AT)
 #undef SN_SPHERE_AT
