@@ -15,6 +15,7 @@ option(SNELL_WERROR "Treat compiler warnings as errors" OFF)
 
 find_package(OpenCL REQUIRED)
 find_package(PNG REQUIRED)
+find_package(Threads REQUIRED) # the --display-server sender
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OPENEXR REQUIRED IMPORTED_TARGET OpenEXR)
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
@@ -88,6 +89,7 @@ add_library(snell_core STATIC
   host/launcher.c
   host/session.c
   host/cmd_util.c
+  host/display.c
   host/cmd_render.c
   host/cmd_compare.c
   host/cmd_reference.c
@@ -98,7 +100,7 @@ add_library(snell_core STATIC
   host/cmd_info.c
   "${SNELL_EMBEDDED}")
 target_include_directories(snell_core PUBLIC host kernels)
-target_link_libraries(snell_core PUBLIC OpenCL::OpenCL PNG::PNG PkgConfig::OPENEXR PkgConfig::JANSSON m)
+target_link_libraries(snell_core PUBLIC OpenCL::OpenCL PNG::PNG PkgConfig::OPENEXR PkgConfig::JANSSON Threads::Threads m)
 target_compile_definitions(snell_core PUBLIC CL_TARGET_OPENCL_VERSION=120)
 if(SNELL_WITH_MPI)
   target_sources(snell_core PRIVATE host/cmd_render_mpi.c)

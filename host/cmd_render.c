@@ -5,6 +5,7 @@
 
 #include "cmd_util.h"
 #include "commands.h"
+#include "display.h"
 #include "launcher.h"
 #include "session.h"
 #include "util.h"
@@ -46,6 +47,7 @@ static int render(int argc, char **argv, SnRenderArgs *ap, char *err, size_t err
     SnImage img = {0};
     SnCl cl;
     SnRenderer r;
+    SnDisplay *display = NULL;
     if (sn_check_sample_range(&a, s, err, errlen)) {
         fprintf(stderr, "snell render: %s\n", err);
         status = SN_EXIT_USAGE;
@@ -55,6 +57,10 @@ static int render(int argc, char **argv, SnRenderArgs *ap, char *err, size_t err
      * image to write them from is allocated */
     if (sn_outputs_ready(&a, out, s->width, s->height, &img, &status, err, errlen)) {
         fprintf(stderr, "snell: %s\n", err);
+        goto done;
+    }
+    if (sn_open_display("render", &a, set, &display)) {
+        status = SN_EXIT_USAGE;
         goto done;
     }
     if (sn_interrupted) { /* during start-up: no kernel to build */
@@ -75,6 +81,7 @@ static int render(int argc, char **argv, SnRenderArgs *ap, char *err, size_t err
     SnLoop loop = sn_loop_for(&r, set, &a);
     loop.out = out;
     loop.img = &img;
+    loop.display = display;
     SnLoopEnd end;
     /* a failed launch leaves the accumulators unknown: nothing more is written */
     if (sn_render_loop(&loop, &end, err, errlen)) {
@@ -88,8 +95,12 @@ static int render(int argc, char **argv, SnRenderArgs *ap, char *err, size_t err
         if (sn_write_render(&r, set, &a, out, &img, end.seconds, &end, err, errlen)) {
             fprintf(stderr, "snell: %s\n", err);
             status = SN_EXIT_SYSTEM;
-        }
+        } else /* the last frame: the image as written */
+            sn_display_final(display, &img, r.pixel_spp ? (double)r.samples_done / ((double)r.width * r.height)
+                                                        : (double)r.spp_done);
     }
+    sn_display_close(display);
+    display = NULL;
     /* a signal after the loop's end (during the write) found the render complete */
     int after = sn_interrupted && end.stop != SN_STOP_SIGNAL;
     SnStats st;
@@ -126,6 +137,7 @@ static int render(int argc, char **argv, SnRenderArgs *ap, char *err, size_t err
     if (st.nonfinite && !a.quiet)
         fprintf(stderr, "snell: warning: %llu non-finite samples were dropped\n", (unsigned long long)st.nonfinite);
 done:
+    sn_display_close(display);
     if (have_r) {
         sn_renderer_free(&r);
         sn_cl_close(&cl);

@@ -11,6 +11,7 @@
 
 #include "adaptive.h"
 #include "bvh.h"
+#include "display.h"
 #include "estimate.h"
 #include "progress.h"
 #include "util.h"
@@ -31,7 +32,8 @@ enum {
 enum {
     OPT_OUTPUT, OPT_PNG, OPT_EXPOSURE, OPT_SPP, OPT_SECONDS, OPT_WIDTH, OPT_HEIGHT, OPT_SEED, OPT_MAX_DEPTH,
     OPT_DEVICE, OPT_SNAPSHOT_EVERY, OPT_PRECISION, OPT_NO_SPECIALIZE, OPT_STATS, OPT_SAMPLES_PER_LAUNCH,
-    OPT_KERNELS, OPT_INTEGRATOR, OPT_SAMPLE_OFFSET, OPT_LANES, OPT_TARGET_ERROR, OPT_ADAPTIVE, OPT_ACCEL, OPT_QUIET, OPT_HELP,
+    OPT_KERNELS, OPT_INTEGRATOR, OPT_SAMPLE_OFFSET, OPT_LANES, OPT_TARGET_ERROR, OPT_ADAPTIVE, OPT_ACCEL, OPT_DISPLAY, OPT_QUIET,
+    OPT_HELP,
     OPT_COUNT
 };
 
@@ -67,6 +69,7 @@ static const struct {
     [OPT_TARGET_ERROR] = {"target-error", required_argument, 0, R | I, 1e-12, 1e6, 0},
     [OPT_ADAPTIVE] = {"adaptive", no_argument, 0, R | C | I, 0, 0, 0},
     [OPT_ACCEL] = {"accel", required_argument, 0, RENDERS, 0, 0, 0},
+    [OPT_DISPLAY] = {"display-server", required_argument, 0, RENDERS, 0, 0, 0},
     [OPT_QUIET] = {"quiet", no_argument, 'q', RENDERS | M, 0, 0, 0},
     [OPT_HELP] = {"help", no_argument, 'h', RENDERS | M | P, 0, 0, 0},
 };
@@ -140,6 +143,15 @@ static int apply_option(const char *command, int id, const char *value, SnRender
         }
         a->stats = value ? SN_STATS_JSON : SN_STATS_TEXT;
         break;
+    case OPT_DISPLAY: {
+        char why[160];
+        if (sn_display_check_address(value, why, sizeof why)) {
+            fprintf(stderr, "snell %s: --display-server: %s\n", command, why);
+            return -1;
+        }
+        a->display = value;
+        break;
+    }
     case OPT_NO_SPECIALIZE: a->no_specialize = 1; break;
     case OPT_ADAPTIVE: a->adaptive = 1; break;
     case OPT_QUIET: a->quiet = 1; break;
@@ -258,6 +270,11 @@ void sn_render_usage(FILE *f)
             "      --samples-per-launch N  fix the samples per launch (default: tuned to ~100 ms;\n"
             "                            400 ms with --adaptive)\n"
             "      --kernels DIR         load kernel sources from DIR instead of the built-in copies\n"
+            "      --display-server HOST:PORT  stream the image as it converges to a viewer that speaks\n"
+            "                            tev's protocol (tev listens on 127.0.0.1:14158), as pbrt-v4\n"
+            "                            does: R, G, B, each pixel's relative error and, adaptive, its\n"
+            "                            spp, at most every 0.25 s and 1%% of the time, and the image as\n"
+            "                            written; an absent or stalled viewer never stops the render\n"
             "  -q, --quiet               no progress and no summary\n"
             "  -h, --help                this help\n"
             "\n"
@@ -440,6 +457,19 @@ int sn_write_render(SnRenderer *r, const SnSettings *set, const SnRenderArgs *a,
     return rc ? -1 : 0;
 }
 
+int sn_open_display(const char *command, const SnRenderArgs *a, const SnSettings *set, SnDisplay **d)
+{
+    *d = NULL;
+    if (!a->display) return 0;
+    char err[600];
+    if (sn_display_open(d, a->display, sn_file_name(a->scene), set->scene.width, set->scene.height, a->adaptive,
+                        a->quiet, err, sizeof err)) {
+        fprintf(stderr, "snell %s: %s\n", command, err);
+        return -1;
+    }
+    return 0;
+}
+
 int sn_open_renderer(const SnRenderArgs *a, const SnSettings *set, SnCl *cl, SnRenderer *r, char *err, size_t errlen)
 {
     if (sn_cl_open(a->device, cl, err, errlen)) return -1;
@@ -458,7 +488,7 @@ SnLoop sn_loop_for(SnRenderer *r, const SnSettings *set, const SnRenderArgs *a)
 {
     int open_ended = (a->seconds > 0 || a->target_error > 0) && !a->spp;
     uint64_t target = open_ended ? 0 : set->scene.spp;
-    return (SnLoop){r, set, a, open_ended, target, NULL, NULL, !a->quiet, target, NULL, NULL, NULL};
+    return (SnLoop){r, set, a, open_ended, target, NULL, NULL, !a->quiet, target, NULL, NULL, NULL, NULL};
 }
 
 /* A launch's work: short, for the progress bar and a prompt stop on a signal; an adaptive
@@ -602,6 +632,7 @@ int sn_render_loop(const SnLoop *l, SnLoopEnd *end, char *err, size_t errlen)
         }
         /* (4) progress (the summary has the rest after a signal), snapshots */
         if (show && !sn_interrupted) sn_progress_update(&prog, shown, elapsed);
+        if (passed && stop == SN_GO_ON) sn_display_pass(l->display, r);
         if (stop != SN_GO_ON) {
             end->stop = stop;
             break;

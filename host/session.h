@@ -51,6 +51,7 @@ typedef struct {
     int accel;                   /* --accel: SN_ACCEL_* */
     double target_error;         /* --target-error: stop at this estimated relMSE (0: none) */
     int adaptive;                /* --adaptive: per-pixel sample counts by estimated error */
+    const char *display;         /* --display-server HOST:PORT: stream the image to a viewer (NULL: none) */
     int help;                    /* -h, --help was given: print the command's help, nothing else */
 } SnRenderArgs;
 
@@ -124,6 +125,11 @@ void sn_image_meta_for(const SnRenderer *r, const SnSettings *set, double second
 int sn_write_image_files(const SnImage *img, const SnImageMeta *meta, const SnRenderArgs *a, const char *out, char *err,
                          size_t errlen);
 
+/* --display-server for a render of set at its size (d NULL without the option): 0, or -1 after a
+ * one-line "snell COMMAND: ..." message (an address that does not resolve: a usage error). */
+struct SnDisplay;
+int sn_open_display(const char *command, const SnRenderArgs *a, const SnSettings *set, struct SnDisplay **d);
+
 /* Opens --device and builds the renderer for set there (with --kernels): 0, or -1 with err and
  * nothing left open. */
 int sn_open_renderer(const SnRenderArgs *a, const SnSettings *set, SnCl *cl, SnRenderer *r, char *err, size_t errlen);
@@ -160,6 +166,7 @@ typedef struct {
     void *user;
     struct SnAdaptive *adaptive; /* with per-pixel counts: the caller's (an MPI rank's, whose
                                     hook plans the rounds); NULL: the loop's own */
+    struct SnDisplay *display;   /* --display-server: a frame after each pass when due (NULL: none) */
 } SnLoop;
 
 /* What a loop ends with: why it stopped, its seconds and its last estimate (has_est 0: none). */

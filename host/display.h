@@ -1,0 +1,69 @@
+/* display.h — a live view of a render in a viewer that speaks tev's IPC protocol
+ * (`--display-server HOST:PORT`, as pbrt-v4 streams its film to tev).
+ *
+ * Over one TCP connection, each message a little-endian uint32 length (itself included), a type
+ * byte and a payload, as pbrt-v4's src/pbrt/util/display.cpp writes them: CreateImage (4) once an
+ * image, then UpdateImage (3) for each 128x128 tile and channel whose contents the viewer does not
+ * hold yet, and CloseImage (2). The channels are R, G, B of the mean, `relative error` (each
+ * pixel's estimated relative standard error, from the variance layer: estimate.h's relMSE term of
+ * the pixel, its square root) and, for adaptive renders, `spp` (each pixel's count). The image's
+ * name says the scene and the spp ("cornell.json 64 spp"); as tev keys images by name, a frame at
+ * new spp is a new image, filled before the one it replaces is closed.
+ *
+ * The viewer never costs the render: a thread of its own (at the lowest priority) converts and
+ * sends, with non-blocking sends (MSG_NOSIGNAL), from the display's one frame buffer; the render
+ * thread fills that buffer only when the sender has finished with it (a frame that would wait is
+ * dropped: none is queued), at most every SN_DISPLAY_EVERY seconds and at most
+ * SN_DISPLAY_SHARE of the render's time (the read-back and the sender's CPU time of the last
+ * frame), and only while a viewer is connected. The last frame — the image as written — is
+ * never dropped: teardown waits for it while the viewer takes bytes, and gives up after
+ * SN_DISPLAY_FINAL_STALL seconds in which it took none. A viewer that is absent, goes away or
+ * never reads stops nothing: the thread reconnects every SN_DISPLAY_RETRY seconds.
+ *
+ * Memory: the frame buffer, 24 bytes a pixel (rgb and variance floats; 28 with per-pixel counts),
+ * one tile message (~66 KiB) and 8 bytes per tile and channel of hashes. */
+#ifndef SNELL_DISPLAY_H
+#define SNELL_DISPLAY_H
+
+#include <stddef.h>
+
+#include "image.h"
+#include "render.h"
+
+#define SN_DISPLAY_EVERY 0.25      /* seconds between frames, at least */
+#define SN_DISPLAY_SHARE 0.01      /* of the render's time a frame may cost, at most */
+#define SN_DISPLAY_RETRY 2.0       /* seconds between connection attempts */
+#define SN_DISPLAY_FINAL_STALL 1.0 /* seconds teardown waits for a viewer that takes no bytes */
+#define SN_DISPLAY_TILE 128
+
+typedef struct SnDisplay SnDisplay;
+
+/* HOST:PORT's form (a host, a colon, a port 1..65535; [v6-address]:PORT too): 0, or -1 with err. */
+int sn_display_check_address(const char *addr, char *err, size_t errlen);
+
+/* Resolves addr (-1 with err when it cannot: a usage error, before the work), allocates the frame
+ * for a width x height render (with per-pixel counts when adaptive; -1 with err when out of
+ * memory) and starts the sender, which connects on its own. label names the image (the scene's
+ * file name); quiet: no notices. */
+int sn_display_open(SnDisplay **out, const char *addr, const char *label, int width, int height, int adaptive,
+                    int quiet, char *err, size_t errlen);
+
+/* Where the image of a frame comes from when it is not the renderer's own samples (a resumed
+ * reference merges its file's, an MPI job adds up its ranks'): fills into (allocated at the render
+ * size, with var, and spp when adaptive) and *spp (the spp the name shows): 0, or -1 to skip the
+ * frame. NULL: sn_renderer_read and the renderer's spp (the mean with per-pixel counts). */
+typedef int (*SnDisplayRead)(void *user, SnRenderer *r, SnImage *into, double *spp);
+void sn_display_set_reader(SnDisplay *d, SnDisplayRead read, void *user);
+
+/* 1 when a frame is wanted now (connected, the sender idle, the rates above allow it). */
+int sn_display_due(SnDisplay *d);
+/* One call after each pass (d NULL: nothing): prints a pending notice and, when a frame is due,
+ * reads the image (by the reader) into the frame buffer and hands it to the sender. */
+void sn_display_pass(SnDisplay *d, SnRenderer *r);
+/* The last frame: img as it was written, spp as its name says; img must stay unchanged until
+ * sn_display_close. d NULL: nothing. */
+void sn_display_final(SnDisplay *d, const SnImage *img, double spp);
+/* Teardown: waits for the last frame as above, stops the sender, frees d (NULL: nothing). */
+void sn_display_close(SnDisplay *d);
+
+#endif
