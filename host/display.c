@@ -46,6 +46,7 @@ struct SnDisplay {
     pthread_cond_t cv;
     /* shared, under mu */
     int state, quit, connected, final_pending, final_done;
+    int stalled; /* teardown gave up on a viewer that took no bytes */
     SnImage frame;
     double frame_spp;
     const SnImage *final_img;
@@ -225,6 +226,9 @@ static int send_message(SnDisplay *d, unsigned char *m, size_t len)
         if (k < 0 && errno == EINTR) continue;
         if (k < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
             if (quitting(d) && sn_now() - d->last_progress >= SN_DISPLAY_FINAL_STALL) {
+                pthread_mutex_lock(&d->mu);
+                d->stalled = 1;
+                pthread_mutex_unlock(&d->mu);
                 disconnect(d, NULL);
                 return LOST;
             }
@@ -590,13 +594,15 @@ void sn_display_close(SnDisplay *d)
     pthread_cond_broadcast(&d->cv);
     /* the last frame: while the sender has it (it gives up on a viewer that takes no bytes) */
     while (d->final_pending == 1 && d->connected) pthread_cond_wait(&d->cv, &d->mu);
-    int unsent = d->final_pending == 3 || (d->final_pending == 1 && !d->connected);
+    /* not sent: 3 (the viewer went away or stalled during it), 1 (none was connected) */
+    int unsent = d->final_pending == 3 || d->final_pending == 1, stalled = d->stalled;
     pthread_mutex_unlock(&d->mu);
     pthread_join(d->thread, NULL);
     print_notice(d);
     if (unsent && !d->quiet)
-        fprintf(stderr, "snell: display server %s: the last frame was not sent (no viewer, or it read nothing "
-                "for %.0f s)\n", d->addr, SN_DISPLAY_FINAL_STALL);
+        fprintf(stderr, "snell: display server %s: the last frame was not sent (%s%.0f s)\n", d->addr,
+                stalled ? "the viewer took no bytes for " : "no viewer connected; retried every ",
+                stalled ? SN_DISPLAY_FINAL_STALL : SN_DISPLAY_RETRY);
     if (d->fd >= 0) close(d->fd);
     pthread_mutex_destroy(&d->mu);
     pthread_cond_destroy(&d->cv);

@@ -255,3 +255,11 @@ snell_timeout(400 intersect_vs_reference nee_unbiased intersect_vs_reference_bvh
 # bvh_equals_flat: 22 s warm, 167 s with a cold cache on loaded cores; stability_suite_bvh as stability_suite
 snell_timeout(600 materials specialized_equals_all_features hostile_scenes bvh_equals_flat)
 snell_timeout(900 lanes_equal_scalar stability_suite float_vs_double stability_suite_bvh)
+
+# Issue 26: --display-server against a fake viewer that speaks tev's protocol (tests/fake_tev.c).
+add_executable(fake_tev fake_tev.c)
+target_link_libraries(fake_tev PRIVATE snell_core)
+add_test(NAME display_server COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_display.sh" $<TARGET_FILE:snell>
+         $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes" $<TARGET_FILE:fake_tev> "${MPIEXEC_EXECUTABLE}")
+set_property(TEST display_server APPEND PROPERTY LABELS device)
+snell_timeout(300 display_server)
