@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "commands.h"
+#include "display.h"
 #include "adaptive.h"
 #include "estimate.h"
 #include "fit.h"
@@ -51,6 +52,7 @@ typedef struct {
     int per_decade;
     int compare_precision;
     int compare_adaptive; /* uniform, then adaptive sampling, at the same precision */
+    SnDisplay *display;   /* --display-server (NULL: none) */
 } Args;
 
 static void converge_usage(FILE *f)
@@ -99,6 +101,8 @@ static void converge_usage(FILE *f)
             "      --no-specialize       build the all-features kernel instead of the scene's own\n"
             "      --lanes N             paths a work-item traces at once (1, 4, 8, 16; default by device)\n"
             "      --kernels DIR         load kernel sources from DIR instead of the built-in copies\n"
+            "      --display-server HOST:PORT  stream each run's image as it converges to tev (see render\n"
+            "                            --help); its last frame is the run's last checkpoint\n"
             "  -q, --quiet               print only the fit lines\n"
             "  -h, --help                this help\n"
             "\n"
@@ -185,6 +189,7 @@ typedef struct {
     double clock; /* rendering seconds so far */
     double per_sample;
     int quiet;
+    SnDisplay *display; /* a frame after each pass when due, off the clock */
 } Ctx;
 
 static int add_point(Ctx *x, char *err, size_t errlen)
@@ -228,6 +233,7 @@ static int pass(Ctx *x, uint32_t n, char *err, size_t errlen)
     double dt = sn_now() - t0, traced = (double)(x->r->samples_done - before) / ((double)x->r->width * x->r->height);
     x->clock += dt;
     if (traced > 0) x->per_sample = dt / traced;
+    sn_display_pass(x->display, x->r);
     return 0;
 }
 
@@ -303,8 +309,12 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *features, const
     run->build_seconds = r.build_seconds;
     r.sample_offset = sample_offset;
     SnAdaptive ad;
-    Ctx x = {&r, NULL, ref, {0}, run, 0, 0, a->r.quiet};
-    int rc = sn_image_alloc(&x.img, r.width, r.height) || sn_image_alloc_var(&x.img);
+    Ctx x = {&r, NULL, ref, {0}, run, 0, 0, a->r.quiet, a->display};
+    char label[300];
+    snprintf(label, sizeof label, "%s %s", sn_file_name(a->r.scene), run->name);
+    sn_display_set_label(a->display, label);
+    int rc = sn_image_alloc(&x.img, r.width, r.height) || sn_image_alloc_var(&x.img) ||
+             (adaptive && a->display && sn_image_alloc_spp(&x.img)); /* the counts: the display's channel */
     if (rc) snprintf(err, errlen, "out of memory for a %dx%d image", r.width, r.height);
     if (!rc && adaptive) {
         rc = sn_adaptive_init(&ad, &r, a->spp, 0, 1, err, errlen);
@@ -325,6 +335,9 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *features, const
     /* interrupted: one last checkpoint at where the render stopped */
     if (!rc && sn_interrupted && r.spp_done && (run->n == 0 || run->p[run->n - 1].spp != sn_renderer_spp(&r)))
         rc = add_point(&x, err, errlen);
+    if (!rc && r.spp_done > 0) /* the run's last frame: its last checkpoint's image */
+        sn_display_final(a->display, &x.img, adaptive ? (double)r.samples_done / ((double)r.width * r.height)
+                                                      : (double)r.spp_done);
     if (x.ad) sn_adaptive_free(x.ad);
     run->render_seconds = x.clock;
     if (sn_renderer_nonfinite(&r, &run->nonfinite, err, errlen)) run->nonfinite = 0;
@@ -652,9 +665,13 @@ static void print_plan(const Converge *cv)
 static int render_runs(Converge *cv)
 {
     const Args *a = &cv->a;
+    SnRenderArgs ra = a->r; /* the display's frames with a channel of counts for any adaptive run */
+    ra.adaptive |= a->compare_adaptive;
+    if (sn_open_display("converge", &ra, &cv->set, &cv->a.display)) return SN_EXIT_USAGE;
     SnCl cl;
     if (sn_cl_open(a->r.device, &cl, cv->err, sizeof cv->err)) {
         fprintf(stderr, "snell: %s\n", cv->err);
+        sn_display_close(cv->a.display);
         return SN_EXIT_SYSTEM;
     }
     sn_signal_note("stopping after the pass in flight: a last checkpoint, then the results (the same signal "
@@ -683,6 +700,8 @@ static int render_runs(Converge *cv)
         fflush(stdout);
     }
     sn_cl_close(&cl);
+    sn_display_close(cv->a.display);
+    cv->a.display = NULL;
     return status;
 }
 

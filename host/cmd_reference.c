@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include "commands.h"
+#include "display.h"
 #include "merge.h"
 #include "session.h"
 #include "util.h"
@@ -43,6 +44,7 @@ static void reference_usage(FILE *f)
             "      --no-specialize       build the all-features kernel instead of the scene's own\n"
             "      --lanes N             paths a work-item traces at once (1, 4, 8, 16; default by device)\n"
             "      --kernels DIR         load kernel sources from DIR instead of the built-in copies\n"
+            "      --display-server HOST:PORT  stream the reference as it converges to tev (see render --help)\n"
             "  -q, --quiet               no progress and no summary\n"
             "  -h, --help                this help\n"
             "\n"
@@ -78,22 +80,44 @@ typedef struct {
     char err[1024];
     SnImage *img; /* the image written, and the sums behind it: allocated before the render */
     SnSums *sums;
+    SnImage written; /* img as last written (without its variance where it has none), and its spp */
+    double written_spp;
 } RefCtx;
 
-/* Writes prev (prev_meta->spp samples) merged with the renderer's new samples: the sums of both
- * over the total count (merge.h), the header's sample ranges the union of both. */
+/* prev (prev_meta->spp samples) and the renderer's new samples into x->sums: 0, or -1 with err. */
+static int merge_samples(RefCtx *x, SnRenderer *r, char *err, size_t errlen)
+{
+    sn_sums_clear(x->sums);
+    if (sn_renderer_add_to_sums(r, x->sums, err, errlen)) return -1;
+    if (x->prev && sn_sums_add_mean(x->sums, x->prev, x->prev_meta->spp)) {
+        snprintf(err, errlen, "out of memory adding %s's samples", x->out);
+        return -1;
+    }
+    return 0;
+}
+
+/* --display-server's frames: the reference so far, the file's samples with the new ones. */
+static int display_read(void *user, SnRenderer *r, SnImage *into, double *spp)
+{
+    RefCtx *x = user;
+    char err[512];
+    if (merge_samples(x, r, err, sizeof err)) return -1;
+    if (!x->sums->has_sq) memset(into->var, 0, (size_t)into->width * into->height * 3 * sizeof(float));
+    sn_sums_mean(x->sums, into);
+    *spp = (double)x->sums->spp;
+    return 0;
+}
+
+/* Writes prev merged with the renderer's new samples: the sums of both over the total count
+ * (merge.h), the header's sample ranges the union of both. */
 static int write_reference(RefCtx *x, SnRenderer *r, double seconds, char *err, size_t errlen)
 {
     SnSums *sums = x->sums;
-    sn_sums_clear(sums);
     SnImageMeta meta;
     sn_image_meta_for(r, x->set, seconds, &meta);
-    int rc = sn_renderer_add_to_sums(r, sums, err, errlen);
-    if (!rc && x->prev) {
-        if (sn_sums_add_mean(sums, x->prev, x->prev_meta->spp)) {
-            snprintf(err, errlen, "out of memory adding %s's samples", x->out);
-            return -1;
-        }
+    int rc = merge_samples(x, r, err, errlen);
+    if (rc) return -1;
+    if (x->prev) {
         SnSampleRange mine = {r->sample_offset, r->sample_offset + r->spp_done};
         int n = sn_meta_ranges(x->prev_meta, meta.ranges);
         /* the new samples start after the file's last one: they cannot overlap */
@@ -105,9 +129,11 @@ static int write_reference(RefCtx *x, SnRenderer *r, double seconds, char *err, 
         meta.seconds = x->prev_meta->seconds + seconds;
     }
     if (!rc) sn_sums_mean(sums, x->img);
-    SnImage img = *x->img; /* the variance layer and the estimate only when every part has squares */
-    if (!sums->has_sq) img.var = NULL;
-    if (!rc) rc = sn_write_image_files(&img, &meta, x->a, x->out, err, errlen);
+    SnImage *img = &x->written; /* the variance layer and the estimate only when every part has squares */
+    *img = *x->img;
+    if (!sums->has_sq) img->var = NULL;
+    x->written_spp = (double)sums->spp;
+    if (!rc) rc = sn_write_image_files(img, &meta, x->a, x->out, err, errlen);
     return rc ? -1 : 0;
 }
 
@@ -182,6 +208,7 @@ int sn_cmd_reference(int argc, char **argv)
     SnImage prev = {0}, img = {0};
     SnSums sums = {0};
     int have_prev = 0, status = SN_EXIT_OK;
+    SnDisplay *display = NULL;
     if (access(out, F_OK) == 0) {
         if (sn_exr_read(out, &prev, &prev_meta, err, sizeof err)) {
             fprintf(stderr, "snell: %s (remove it to start over)\n", err);
@@ -220,6 +247,10 @@ int sn_cmd_reference(int argc, char **argv)
     }
     SnCl cl;
     SnRenderer r;
+    if (sn_open_display("reference", &a, &set, &display)) {
+        status = SN_EXIT_USAGE;
+        goto done_scene;
+    }
     if (sn_interrupted) { /* during start-up: no kernel to build */
         status = SN_EXIT_SIGNAL(sn_interrupted);
         goto done_scene;
@@ -230,7 +261,8 @@ int sn_cmd_reference(int argc, char **argv)
         goto done_scene;
     }
     r.sample_offset = first;
-    RefCtx x = {&set, &a, out, have_prev ? &prev : NULL, &prev_meta, sn_now(), 0, "", &img, &sums};
+    RefCtx x = {&set, &a, out, have_prev ? &prev : NULL, &prev_meta, sn_now(), 0, "", &img, &sums, {0}, 0};
+    sn_display_set_reader(display, display_read, &x);
     char note[4400];
     snprintf(note, sizeof note, "finishing the pass in flight, then writing %s, still resumable (the same signal again "
              "stops at once)", out);
@@ -241,6 +273,7 @@ int sn_cmd_reference(int argc, char **argv)
     loop.target = loop.progress_target = target ? target - (have_prev ? prev_meta.spp : 0) : 0;
     loop.hook = on_pass;
     loop.user = &x;
+    loop.display = display;
     SnLoopEnd end;
     /* a failed launch leaves the accumulators unknown, a failed snapshot was reported: no more writes */
     if (sn_render_loop(&loop, &end, err, sizeof err)) {
@@ -252,7 +285,10 @@ int sn_cmd_reference(int argc, char **argv)
     } else if (r.spp_done > 0 && write_reference(&x, &r, end.seconds, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         status = SN_EXIT_SYSTEM;
-    }
+    } else if (r.spp_done > 0) /* the last frame: the reference as written */
+        sn_display_final(display, &x.written, x.written_spp);
+    sn_display_close(display);
+    display = NULL;
     if (status == SN_EXIT_OK && !a.quiet && r.spp_done > 0) {
         uint64_t total = r.spp_done + (have_prev ? prev_meta.spp : 0);
         double seconds = end.seconds, ms = (double)r.width * r.height * (double)r.spp_done / (seconds > 0 ? seconds : 1e-9) / 1e6;
@@ -271,6 +307,7 @@ int sn_cmd_reference(int argc, char **argv)
     sn_cl_close(&cl);
     if (status == SN_EXIT_OK && sn_interrupted) status = SN_EXIT_SIGNAL(sn_interrupted);
 done_scene:
+    sn_display_close(display);
     sn_sums_free(&sums);
     sn_image_free(&img);
     sn_image_free(&prev);

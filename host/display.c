@@ -45,7 +45,8 @@ struct SnDisplay {
     pthread_mutex_t mu;
     pthread_cond_t cv;
     /* shared, under mu */
-    int state, quit, connected, final_pending, final_done;
+    int state, quit, connected;
+    int final_pending; /* the last frame: 1 waiting for the sender, 2 sent, 3 not sent */
     int stalled; /* teardown gave up on a viewer that took no bytes */
     SnImage frame;
     double frame_spp;
@@ -113,10 +114,11 @@ static void set_notice(SnDisplay *d, const char *text)
     pthread_mutex_unlock(&d->mu);
 }
 
-static int quitting(SnDisplay *d)
+/* Teardown or the last frame waits: a connection attempt or a stalled send gives up. */
+static int hurried(SnDisplay *d)
 {
     pthread_mutex_lock(&d->mu);
-    int q = d->quit;
+    int q = d->quit || d->final_pending == 1;
     pthread_mutex_unlock(&d->mu);
     return q;
 }
@@ -157,7 +159,7 @@ static int try_connect(SnDisplay *d)
             double t0 = sn_now();
             rc = -1;
             errno = ETIMEDOUT;
-            while (sn_now() - t0 < 1.0 && !quitting(d)) {
+            while (sn_now() - t0 < 1.0 && !hurried(d)) {
                 struct pollfd pf = {fd, POLLOUT, 0};
                 int n = poll(&pf, 1, POLL_MS);
                 if (n > 0) {
@@ -225,10 +227,12 @@ static int send_message(SnDisplay *d, unsigned char *m, size_t len)
         }
         if (k < 0 && errno == EINTR) continue;
         if (k < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
-            if (quitting(d) && sn_now() - d->last_progress >= SN_DISPLAY_FINAL_STALL) {
-                pthread_mutex_lock(&d->mu);
-                d->stalled = 1;
-                pthread_mutex_unlock(&d->mu);
+            /* teardown gives up at once; the last frame after SN_DISPLAY_FINAL_STALL s without a byte */
+            pthread_mutex_lock(&d->mu);
+            int give_up = d->quit || (d->final_pending == 1 && sn_now() - d->last_progress >= SN_DISPLAY_FINAL_STALL);
+            d->stalled |= give_up && !d->quit;
+            pthread_mutex_unlock(&d->mu);
+            if (give_up) {
                 disconnect(d, NULL);
                 return LOST;
             }
@@ -314,10 +318,12 @@ static float channel_value(const SnImage *img, int x, int y, int c)
 static int send_frame(SnDisplay *d, const SnImage *img, double spp, int final)
 {
     char name[NAME_MAX_LEN];
+    pthread_mutex_lock(&d->mu);
     if (d->nch > CH_SPP)
         snprintf(name, sizeof name, "%s %.1f spp mean", d->label, spp);
     else
         snprintf(name, sizeof name, "%s %.0f spp", d->label, spp);
+    pthread_mutex_unlock(&d->mu);
     int fresh = strcmp(name, d->cur) != 0, ntiles = d->tiles_x * d->tiles_y;
     if (fresh) {
         if (d->cur[0] && strcmp(d->cur, d->shown) != 0 && send_close(d, d->cur) != SENT) return LOST;
@@ -334,7 +340,7 @@ static int send_frame(SnDisplay *d, const SnImage *img, double spp, int final)
         for (int c = 0; c < d->nch; ++c) {
             if (!final) {
                 pthread_mutex_lock(&d->mu);
-                int give_way = d->final_pending || (d->quit && !d->final_pending);
+                int give_way = d->final_pending == 1 || d->quit;
                 pthread_mutex_unlock(&d->mu);
                 if (give_way) return YIELD;
             }
@@ -389,15 +395,14 @@ static void *sender(void *arg)
     (void)setpriority(PRIO_PROCESS, (id_t)syscall(SYS_gettid), 19); /* best effort */
     pthread_mutex_lock(&d->mu);
     for (;;) {
-        if (d->final_pending && !d->final_done && d->fd >= 0) { /* the last frame, from the caller's image */
+        if (d->final_pending == 1 && d->fd >= 0) { /* the last frame, from the caller's image */
             const SnImage *img = d->final_img;
             double spp = d->final_spp;
             if (d->state == READY) d->state = FREE; /* an intermediate one never sent: dropped */
             pthread_mutex_unlock(&d->mu);
             int rc = send_frame(d, img, spp, 1);
             pthread_mutex_lock(&d->mu);
-            d->final_done = 1;
-            d->final_pending = rc == SENT ? 2 : 3; /* 2: sent, 3: not */
+            d->final_pending = rc == SENT ? 2 : 3;
             pthread_cond_broadcast(&d->cv);
             continue;
         }
@@ -582,7 +587,26 @@ void sn_display_final(SnDisplay *d, const SnImage *img, double spp)
     d->final_img = img;
     d->final_spp = spp;
     d->final_pending = 1;
+    d->stalled = 0;
     pthread_cond_broadcast(&d->cv);
+    /* while the sender has it (it gives up on a viewer that takes no bytes) */
+    while (d->final_pending == 1 && d->connected) pthread_cond_wait(&d->cv, &d->mu);
+    int sent = d->final_pending == 2, stalled = d->stalled;
+    d->final_pending = 0;
+    d->final_img = NULL;
+    pthread_mutex_unlock(&d->mu);
+    print_notice(d);
+    if (!sent && !d->quiet)
+        fprintf(stderr, "snell: display server %s: the last frame was not sent (%s%.0f s)\n", d->addr,
+                stalled ? "the viewer took no bytes for " : "no viewer connected; retried every ",
+                stalled ? SN_DISPLAY_FINAL_STALL : SN_DISPLAY_RETRY);
+}
+
+void sn_display_set_label(SnDisplay *d, const char *label)
+{
+    if (!d) return;
+    pthread_mutex_lock(&d->mu);
+    snprintf(d->label, sizeof d->label, "%s", label);
     pthread_mutex_unlock(&d->mu);
 }
 
@@ -592,17 +616,8 @@ void sn_display_close(SnDisplay *d)
     pthread_mutex_lock(&d->mu);
     d->quit = 1;
     pthread_cond_broadcast(&d->cv);
-    /* the last frame: while the sender has it (it gives up on a viewer that takes no bytes) */
-    while (d->final_pending == 1 && d->connected) pthread_cond_wait(&d->cv, &d->mu);
-    /* not sent: 3 (the viewer went away or stalled during it), 1 (none was connected) */
-    int unsent = d->final_pending == 3 || d->final_pending == 1, stalled = d->stalled;
     pthread_mutex_unlock(&d->mu);
     pthread_join(d->thread, NULL);
-    print_notice(d);
-    if (unsent && !d->quiet)
-        fprintf(stderr, "snell: display server %s: the last frame was not sent (%s%.0f s)\n", d->addr,
-                stalled ? "the viewer took no bytes for " : "no viewer connected; retried every ",
-                stalled ? SN_DISPLAY_FINAL_STALL : SN_DISPLAY_RETRY);
     if (d->fd >= 0) close(d->fd);
     pthread_mutex_destroy(&d->mu);
     pthread_cond_destroy(&d->cv);

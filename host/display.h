@@ -60,10 +60,13 @@ int sn_display_due(SnDisplay *d);
 /* One call after each pass (d NULL: nothing): prints a pending notice and, when a frame is due,
  * reads the image (by the reader) into the frame buffer and hands it to the sender. */
 void sn_display_pass(SnDisplay *d, SnRenderer *r);
-/* The last frame: img as it was written, spp as its name says; img must stay unchanged until
- * sn_display_close. d NULL: nothing. */
+/* The last frame: img as it was written, spp as its name says. Returns once it is sent, or the
+ * viewer took no bytes for SN_DISPLAY_FINAL_STALL s, or none is connected (a notice says so);
+ * the display then goes on (converge's next run). d NULL: nothing. */
 void sn_display_final(SnDisplay *d, const SnImage *img, double spp);
-/* Teardown: waits for the last frame as above, stops the sender, frees d (NULL: nothing). */
+/* The name's label from now on (converge's runs). */
+void sn_display_set_label(SnDisplay *d, const char *label);
+/* Teardown: stops the sender (an intermediate frame in flight is given up), frees d (NULL: nothing). */
 void sn_display_close(SnDisplay *d);
 
 #endif

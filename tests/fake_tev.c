@@ -4,7 +4,8 @@
  *                                          renderer closes it, the image left open must equal
  *                                          OUT.exr (R, G, B bit for bit, spp), every tile of it
  *                                          must have arrived (or be zero), the name must say the
- *                                          EXR's spp; exit 0 when all holds
+ *                                          EXR's spp; exit 0 when all holds (OUT.exr "-": no
+ *                                          EXR, one image left open)
  *   fake_tev PORTFILE die N [PORT]         read N messages, then close and exit 0
  *   fake_tev PORTFILE never [PORT]         accept, never read (until killed, at most 300 s)
  *
@@ -149,6 +150,11 @@ static int verify(const char *exr)
     if (open != 1) {
         fprintf(stderr, "fake_tev: %d images open at the end, expected 1\n", open);
         return 1;
+    }
+    if (strcmp(exr, "-") == 0) { /* no image to hold it against: the stream's shape alone */
+        printf("fake_tev: %ld CreateImage, %ld UpdateImage, %ld CloseImage; last image '%s' (%dx%d, %d channels)\n",
+               n_create, n_update, n_close, im->name, im->w, im->h, im->nch);
+        return 0;
     }
     SnImage img = {0};
     SnImageMeta *meta = calloc(1, sizeof *meta);

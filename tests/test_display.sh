@@ -57,6 +57,21 @@ reap_one "$r" 60
 [ "$rc" -eq 130 ] && pass || fail "interrupted render: exit $rc"
 viewed "interrupted" p5
 
+# ---- reference (fresh, then resumed: the frames hold the file's samples too) and converge
+viewer p10 view ref.exr || exit 1
+check "reference" 0 "" "$snell" reference "$scene" -q --width 100 --height 80 --spp 8 -o ref.exr --display-server "127.0.0.1:$port"
+viewed "reference" p10
+viewer p11 view ref.exr || exit 1
+check "reference resumed" 0 "" "$snell" reference "$scene" -q --width 100 --height 80 --spp 24 -o ref.exr \
+    --display-server "127.0.0.1:$port"
+viewed "reference resumed" p11
+viewer p12 view - || exit 1
+check "converge" 0 "" "$snell" converge "$scene" -q --width 100 --height 80 --spp 16 --compare-precision \
+    --display-server "127.0.0.1:$port"
+reap_one "$viewer" 60
+[ "$rc" -eq 0 ] && grep -q "last image 'cornell.json double 16 spp' (100x80, 4 channels)" p12.out && pass ||
+    fail "converge: fake_tev exit $rc: $(cat p12.out)"
+
 # ---- a viewer that dies mid-render: the render goes on, and streams to the next one
 viewer p6 die 3 || exit 1
 spawn env SNELL_READY_FILE=ready6 "$snell" render "$scene" "${size[@]}" --seconds 8 -o die.exr \
