@@ -38,6 +38,7 @@
 
 #include "adaptive.h"
 #include "commands.h"
+#include "display.h"
 #include "estimate.h"
 #include "merge.h"
 #include "session.h"
@@ -449,7 +450,17 @@ typedef struct {
     uint64_t next_check; /* --target-error without --adaptive: the job's spp of the next check */
     char *msg;
     size_t msglen;
+    SnDisplay *display; /* rank 0: --display-server (NULL: none, and on the other ranks) */
 } RankLoop;
+
+/* --display-server's frames on rank 0: the job's image, combined. */
+static int display_read(void *user, SnRenderer *r, SnImage *into, double *spp)
+{
+    const Combine *c = user;
+    sn_sums_mean(&c->sums, into);
+    *spp = c->ad ? (double)c->stats.samples / ((double)r->width * r->height) : (double)c->sums.spp;
+    return 0;
+}
 
 static int rank_pass(void *user, SnRenderer *r, double elapsed, int stop, uint64_t *shown)
 {
@@ -460,12 +471,13 @@ static int rank_pass(void *user, SnRenderer *r, double elapsed, int stop, uint64
     /* failed, SIGINT, SIGTERM, SIGHUP, out of time, samples left, spp (adaptive: samples), snapshot
      * due, waiting for the next adaptive round */
     SnAdaptive *ad = x->c->ad;
-    uint64_t v[9] = {(uint64_t)(stop == SN_STOP_FAILED || x->write_failed), (uint64_t)(sn_interrupted == SIGINT),
-                     (uint64_t)(sn_interrupted == SIGTERM), (uint64_t)(sn_interrupted == SIGHUP),
-                     (uint64_t)(a->seconds > 0 && elapsed >= a->seconds),
-                     (uint64_t)(ad ? !sn_adaptive_done(ad, r) : r->spp_done < x->mine),
-                     ad ? r->samples_done : r->spp_done, (uint64_t)snap, (uint64_t)(ad && sn_adaptive_waiting(ad))};
-    sum_u64(job, v, 9, "exchanging the ranks' progress");
+    uint64_t v[10] = {(uint64_t)(stop == SN_STOP_FAILED || x->write_failed), (uint64_t)(sn_interrupted == SIGINT),
+                      (uint64_t)(sn_interrupted == SIGTERM), (uint64_t)(sn_interrupted == SIGHUP),
+                      (uint64_t)(a->seconds > 0 && elapsed >= a->seconds),
+                      (uint64_t)(ad ? !sn_adaptive_done(ad, r) : r->spp_done < x->mine),
+                      ad ? r->samples_done : r->spp_done, (uint64_t)snap, (uint64_t)(ad && sn_adaptive_waiting(ad)),
+                      (uint64_t)sn_display_due(x->display)}; /* and rank 0's display wants a frame */
+    sum_u64(job, v, 10, "exchanging the ranks' progress");
     x->job_spp = v[6];
     *shown = ad ? v[6] / ((uint64_t)r->width * (uint64_t)r->height) : v[6];
     if (v[0] || v[1] || v[2] || v[3] || v[4] || v[5] == 0) {
@@ -492,6 +504,12 @@ static int rank_pass(void *user, SnRenderer *r, double elapsed, int stop, uint64
         if (job->rank == 0 && v[6] && write_combined(x->c, x->set, a, x->out, elapsed, x->msg, x->msglen))
             x->write_failed = 1;
         x->last_snap = sn_now();
+    }
+    if (v[9]) { /* a frame for rank 0's display: the job's image (a snapshot's, or combined now) */
+        double t0 = sn_now();
+        if (!v[7] && (x->status = combine(x->c))) return SN_STOP_FAILED;
+        sn_display_add_cost(x->display, sn_now() - t0);
+        sn_display_pass(x->display, r);
     }
     return SN_GO_ON;
 }
@@ -562,6 +580,11 @@ static int load_scene(Rank *k)
     }
     int code = 0;
     if (k->job.rank == 0) sn_outputs_ready(&k->a, k->out, s->width, s->height, &k->c.img, &code, k->msg, sizeof k->msg);
+    if (!code && k->job.rank == 0 && k->a.display &&
+        sn_display_open(&k->x.display, k->a.display, sn_file_name(k->a.scene), s->width, s->height, k->a.adaptive,
+                        k->a.quiet, k->msg, sizeof k->msg))
+        code = SN_EXIT_USAGE;
+    sn_display_set_reader(k->x.display, display_read, &k->c);
     return code;
 }
 
@@ -727,12 +750,18 @@ static int write_job_image(Rank *k)
         fprintf(stderr, "snell: %s\n", k->msg);
         status = SN_EXIT_SYSTEM;
     }
-    if (!status && k->job.rank == 0) report_job(k);
+    if (!status && k->job.rank == 0) { /* the last frame: the image as written */
+        const Combine *c = &k->c;
+        sn_display_final(k->x.display, &c->img, c->ad ? (double)c->stats.samples / ((double)k->r.width * k->r.height)
+                                                      : (double)c->sums.spp);
+        report_job(k);
+    }
     return status;
 }
 
 static void close_rank(Rank *k)
 {
+    sn_display_close(k->x.display);
     if (k->c.ad) sn_adaptive_free(k->c.ad);
     if (k->have_r) {
         sn_renderer_free(&k->r);
@@ -759,7 +788,7 @@ int sn_cmd_render_mpi(int argc, char **argv)
     }
     k->c.job = &k->job;
     k->c.r = &k->r;
-    k->x = (RankLoop){&k->job, &k->c, &k->set, &k->a, k->out, 0, 0, 0, 0, 0, 0, 0, k->msg, sizeof k->msg};
+    k->x = (RankLoop){&k->job, &k->c, &k->set, &k->a, k->out, 0, 0, 0, 0, 0, 0, 0, k->msg, sizeof k->msg, NULL};
     k->end = (SnLoopEnd){SN_STOP_FAILED, 0, 0, 0, 0};
     status = set_up_rank(k);
     if (!status) status = render_rank(k);

@@ -53,6 +53,7 @@ struct SnDisplay {
     const SnImage *final_img;
     double final_spp;
     double cost;      /* the last frame's read-back and the sender's CPU time for it */
+    double extra_cost; /* sn_display_add_cost's, for the next frame */
     double last_read; /* when the render thread last filled the frame */
     char notice[400];
     /* the sender's own */
@@ -557,6 +558,14 @@ int sn_display_due(SnDisplay *d)
     return due;
 }
 
+void sn_display_add_cost(SnDisplay *d, double seconds)
+{
+    if (!d) return;
+    pthread_mutex_lock(&d->mu);
+    d->extra_cost += seconds;
+    pthread_mutex_unlock(&d->mu);
+}
+
 void sn_display_pass(SnDisplay *d, SnRenderer *r)
 {
     if (!d) return;
@@ -571,7 +580,8 @@ void sn_display_pass(SnDisplay *d, SnRenderer *r)
     double now = sn_now();
     pthread_mutex_lock(&d->mu);
     d->last_read = now;
-    d->cost = now - t0; /* the sender adds its CPU time for this frame */
+    d->cost = now - t0 + d->extra_cost; /* the sender adds its CPU time for this frame */
+    d->extra_cost = 0;
     if (ok) {
         d->frame_spp = spp;
         d->state = READY;

@@ -55,8 +55,11 @@ int sn_display_open(SnDisplay **out, const char *addr, const char *label, int wi
 typedef int (*SnDisplayRead)(void *user, SnRenderer *r, SnImage *into, double *spp);
 void sn_display_set_reader(SnDisplay *d, SnDisplayRead read, void *user);
 
-/* 1 when a frame is wanted now (connected, the sender idle, the rates above allow it). */
+/* 1 when a frame is wanted now (connected, the sender idle, the rates above allow it; d NULL: 0). */
 int sn_display_due(SnDisplay *d);
+/* Seconds the next frame's image cost before the reader (an MPI job's combination): counted in
+ * the share the frames take. */
+void sn_display_add_cost(SnDisplay *d, double seconds);
 /* One call after each pass (d NULL: nothing): prints a pending notice and, when a frame is due,
  * reads the image (by the reader) into the frame buffer and hands it to the sender. */
 void sn_display_pass(SnDisplay *d, SnRenderer *r);

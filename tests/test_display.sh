@@ -72,6 +72,22 @@ reap_one "$viewer" 60
 [ "$rc" -eq 0 ] && grep -q "last image 'cornell.json double 16 spp' (100x80, 4 channels)" p12.out && pass ||
     fail "converge: fake_tev exit $rc: $(cat p12.out)"
 
+# ---- an MPI job: rank 0 streams the job's image (uniform and adaptive)
+if [ -n "$mpiexec" ] && [ -x "$mpiexec" ]; then
+    export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_plm=isolated OMPI_MCA_btl=self,vader \
+        OMPI_MCA_btl_vader_single_copy_mechanism=none ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0"
+    for mode in "" --adaptive; do
+        viewer p13 view mpi.exr || exit 1
+        check "mpi $mode" 0 "" timeout 120 "$mpiexec" --oversubscribe -np 2 "$snell" render "$scene" -q --width 160 \
+            --height 120 --spp 48 $mode -o mpi.exr --display-server "127.0.0.1:$port"
+        viewed "mpirun -np 2 $mode" p13
+    done
+    check "mpi bad address" 2 "cannot resolve" timeout 120 "$mpiexec" --oversubscribe -np 2 "$snell" render "$scene" \
+        -q --spp 1 -o mpibad.exr --display-server no.such.host.invalid:14158
+else
+    echo "no mpiexec: the MPI case is skipped"
+fi
+
 # ---- a viewer that dies mid-render: the render goes on, and streams to the next one
 viewer p6 die 3 || exit 1
 spawn env SNELL_READY_FILE=ready6 "$snell" render "$scene" "${size[@]}" --seconds 8 -o die.exr \
