@@ -233,7 +233,7 @@ static int pass(Ctx *x, uint32_t n, char *err, size_t errlen)
     double dt = sn_now() - t0, traced = (double)(x->r->samples_done - before) / ((double)x->r->width * x->r->height);
     x->clock += dt;
     if (traced > 0) x->per_sample = dt / traced;
-    sn_display_pass(x->display, x->r);
+    sn_display_pass(x->display, x->r, NULL);
     return 0;
 }
 

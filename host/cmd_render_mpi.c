@@ -509,7 +509,7 @@ static int rank_pass(void *user, SnRenderer *r, double elapsed, int stop, uint64
         double t0 = sn_now();
         if (!v[7] && (x->status = combine(x->c))) return SN_STOP_FAILED;
         sn_display_add_cost(x->display, sn_now() - t0);
-        sn_display_pass(x->display, r);
+        sn_display_pass(x->display, r, NULL);
     }
     return SN_GO_ON;
 }

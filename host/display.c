@@ -54,6 +54,7 @@ struct SnDisplay {
     double final_spp;
     double cost;      /* the last frame's read-back and the sender's CPU time for it */
     double extra_cost; /* sn_display_add_cost's, for the next frame */
+    long frames;       /* handed to the sender so far */
     double last_read; /* when the render thread last filled the frame */
     char notice[400];
     /* the sender's own */
@@ -299,20 +300,43 @@ static uint64_t hash_floats(const float *v, size_t n)
     return h;
 }
 
-/* Channel c of pixel (x, y) of img. */
-static float channel_value(const SnImage *img, int x, int y, int c)
+/* Pixel (x, y)'s relative error: the square root of its relMSE term (estimate.h), over its channels. */
+static float relative_error(const SnImage *img, int x, int y)
 {
-    size_t i = (size_t)y * (size_t)img->width + (size_t)x;
-    if (c < 3) return img->rgb[i * 3 + (size_t)c];
-    if (c == CH_SPP) return img->spp ? (float)img->spp[i] : 0.0f;
-    if (!img->var) return 0.0f; /* relative error: sqrt of the pixel's relMSE term, over its channels */
+    if (!img->var) return 0.0f;
     const double eps2 = SN_METRICS_REL_EPSILON * SN_METRICS_REL_EPSILON;
+    size_t i = ((size_t)y * (size_t)img->width + (size_t)x) * 3;
     double rel = 0;
     for (int k = 0; k < 3; ++k) {
-        double v = img->var[i * 3 + (size_t)k], b = sn_estimate_limit(img, x, y, k);
+        double v = img->var[i + (size_t)k], b = sn_estimate_limit(img, x, y, k);
         rel += v / (b * b + eps2);
     }
     return (float)sqrt(rel / 3.0);
+}
+
+/* The tile at (x0, y0), w x h, of img: each channel's values into d->tile (SN_DISPLAY_TILE^2 floats a
+ * channel); nonzero[c]: channel c has a value whose bits are not all zero. */
+static void fill_tile(SnDisplay *d, const SnImage *img, int x0, int y0, int w, int h, int nonzero[CH_MAX])
+{
+    const size_t plane = SN_DISPLAY_TILE * SN_DISPLAY_TILE;
+    uint32_t any[CH_MAX] = {0};
+    for (int y = 0; y < h; ++y) {
+        size_t row = (size_t)(y0 + y) * (size_t)img->width + (size_t)x0;
+        for (int x = 0; x < w; ++x) {
+            size_t o = (size_t)y * (size_t)w + (size_t)x;
+            float v[CH_MAX];
+            memcpy(v, &img->rgb[(row + (size_t)x) * 3], 3 * sizeof(float));
+            v[CH_ERR] = relative_error(img, x0 + x, y0 + y);
+            v[CH_SPP] = img->spp ? (float)img->spp[row + (size_t)x] : 0.0f;
+            for (int c = 0; c < d->nch; ++c) {
+                uint32_t u;
+                memcpy(&u, &v[c], 4);
+                any[c] |= u;
+                d->tile[(size_t)c * plane + o] = v[c];
+            }
+        }
+    }
+    for (int c = 0; c < CH_MAX; ++c) nonzero[c] = any[c] != 0;
 }
 
 /* Sends img as the frame named after spp: SENT, LOST or YIELD (give way to the last frame). */
@@ -335,45 +359,37 @@ static int send_frame(SnDisplay *d, const SnImage *img, double spp, int final)
     }
     int grab = fresh && d->shown[0]; /* the new image takes the view once it is whole */
     for (int t = 0; t < ntiles; ++t) {
+        if (!final) {
+            pthread_mutex_lock(&d->mu);
+            int give_way = d->final_pending == 1 || d->quit;
+            pthread_mutex_unlock(&d->mu);
+            if (give_way) return YIELD;
+        }
         int x0 = (t % d->tiles_x) * SN_DISPLAY_TILE, y0 = (t / d->tiles_x) * SN_DISPLAY_TILE;
         int w = d->width - x0 < SN_DISPLAY_TILE ? d->width - x0 : SN_DISPLAY_TILE;
         int h = d->height - y0 < SN_DISPLAY_TILE ? d->height - y0 : SN_DISPLAY_TILE;
+        int nonzero[CH_MAX];
+        fill_tile(d, img, x0, y0, w, h, nonzero);
         for (int c = 0; c < d->nch; ++c) {
-            if (!final) {
-                pthread_mutex_lock(&d->mu);
-                int give_way = d->final_pending == 1 || d->quit;
-                pthread_mutex_unlock(&d->mu);
-                if (give_way) return YIELD;
-            }
+            const float *values = d->tile + (size_t)c * SN_DISPLAY_TILE * SN_DISPLAY_TILE;
+            size_t k = (size_t)t * (size_t)d->nch + (size_t)c, n = (size_t)w * (size_t)h;
+            uint64_t hv = hash_floats(values, n);
+            int last = grab && t == ntiles - 1 && c == d->nch - 1;
+            int same = d->known[k] ? d->hash[k] == hv : !nonzero[c]; /* a fresh image holds zeros */
+            d->hash[k] = hv;
+            d->known[k] = 1;
+            if (same && !last) continue;
             unsigned char *p = d->msg + 4;
             *p++ = MSG_UPDATE_IMAGE;
-            unsigned char *grab_at = p++;
-            *grab_at = 0;
+            *p++ = (unsigned char)last;
             p = put_string(p, name);
             p = put_string(p, k_channels[c]);
             p = put_i32(p, x0);
             p = put_i32(p, y0);
             p = put_i32(p, w);
             p = put_i32(p, h);
-            int nonzero = 0;
-            for (int y = 0; y < h; ++y)
-                for (int x = 0; x < w; ++x) {
-                    float v = channel_value(img, x0 + x, y0 + y, c);
-                    uint32_t u;
-                    memcpy(&u, &v, 4);
-                    nonzero |= u != 0;
-                    d->tile[y * w + x] = v;
-                }
-            size_t k = (size_t)t * (size_t)d->nch + (size_t)c;
-            uint64_t hv = hash_floats(d->tile, (size_t)w * (size_t)h);
-            int last = grab && t == ntiles - 1 && c == d->nch - 1;
-            int same = d->known[k] ? d->hash[k] == hv : !nonzero; /* a fresh image holds zeros */
-            d->hash[k] = hv;
-            d->known[k] = 1;
-            if (same && !last) continue;
-            *grab_at = (unsigned char)last;
-            memcpy(p, d->tile, (size_t)w * (size_t)h * sizeof(float));
-            p += (size_t)w * (size_t)h * sizeof(float);
+            memcpy(p, values, n * sizeof(float)); /* little-endian floats, as the host's (x86, ARM) */
+            p += n * sizeof(float);
             if (send_message(d, d->msg, (size_t)(p - d->msg)) != SENT) return LOST;
         }
     }
@@ -432,7 +448,7 @@ static void *sender(void *arg)
             send_frame(d, &d->frame, spp, 0);
             double used = thread_cpu() - c0;
             pthread_mutex_lock(&d->mu);
-            d->cost += used;
+            d->cost += used; /* counted in full, though the sender yields to the render's threads */
             d->state = FREE;
             continue;
         }
@@ -477,7 +493,7 @@ int sn_display_open(SnDisplay **out, const char *addr, const char *label, int wi
         d->hash = malloc((size_t)tx * (size_t)ty * (size_t)nch * sizeof *d->hash);
         d->known = calloc((size_t)tx * (size_t)ty * (size_t)nch, 1);
         d->msg = malloc(SN_DISPLAY_TILE * SN_DISPLAY_TILE * sizeof(float) + 2 * NAME_MAX_LEN + 64);
-        d->tile = malloc(SN_DISPLAY_TILE * SN_DISPLAY_TILE * sizeof(float));
+        d->tile = malloc((size_t)nch * SN_DISPLAY_TILE * SN_DISPLAY_TILE * sizeof(float));
     }
     if (!d || !d->hash || !d->known || !d->msg || !d->tile || sn_image_alloc(&d->frame, width, height) ||
         sn_image_alloc_var(&d->frame) || (adaptive && sn_image_alloc_spp(&d->frame))) {
@@ -493,7 +509,7 @@ int sn_display_open(SnDisplay **out, const char *addr, const char *label, int wi
     d->tiles_y = ty;
     d->nch = nch;
     d->quiet = quiet;
-    d->last_read = -1e9;
+    d->last_read = -1;
     pthread_mutex_init(&d->mu, NULL);
     pthread_cond_init(&d->cv, NULL);
     /* the signals stay the render thread's: the sender starts with all of them blocked */
@@ -551,9 +567,11 @@ int sn_display_due(SnDisplay *d)
     if (!d) return 0;
     double now = sn_now();
     pthread_mutex_lock(&d->mu);
-    double wait = d->cost / SN_DISPLAY_SHARE;
+    if (d->last_read < 0) d->last_read = now; /* the first call: the render's start */
+    /* before any frame, the cost guessed from the size */
+    double cost = d->frames ? d->cost : SN_DISPLAY_GUESS_PER_PIXEL * d->width * d->height;
     int due = d->connected && d->state == FREE && !d->quit && now - d->last_read >= SN_DISPLAY_EVERY &&
-              now - d->last_read >= wait;
+              now - d->last_read >= cost / SN_DISPLAY_SHARE;
     pthread_mutex_unlock(&d->mu);
     return due;
 }
@@ -566,7 +584,19 @@ void sn_display_add_cost(SnDisplay *d, double seconds)
     pthread_mutex_unlock(&d->mu);
 }
 
-void sn_display_pass(SnDisplay *d, SnRenderer *r)
+/* Copies the planes img has (rgb, var, spp) into the frame; zeros for a variance it has not. */
+static void copy_frame(SnDisplay *d, const SnImage *img)
+{
+    size_t n = (size_t)d->width * (size_t)d->height;
+    memcpy(d->frame.rgb, img->rgb, 3 * n * sizeof(float));
+    if (img->var)
+        memcpy(d->frame.var, img->var, 3 * n * sizeof(float));
+    else
+        memset(d->frame.var, 0, 3 * n * sizeof(float));
+    if (d->frame.spp && img->spp) memcpy(d->frame.spp, img->spp, n * sizeof(uint32_t));
+}
+
+void sn_display_pass(SnDisplay *d, SnRenderer *r, const SnImage *fresh)
 {
     if (!d) return;
     print_notice(d);
@@ -574,8 +604,13 @@ void sn_display_pass(SnDisplay *d, SnRenderer *r)
     double t0 = sn_now(), spp = r->pixel_spp ? (double)r->samples_done / ((double)r->width * r->height)
                                              : (double)r->spp_done;
     char err[512];
-    int ok = d->read ? d->read(d->read_user, r, &d->frame, &spp) == 0
-                     : sn_renderer_read(r, &d->frame, err, sizeof err) == 0;
+    int ok = 1;
+    if (d->read)
+        ok = d->read(d->read_user, r, &d->frame, &spp) == 0;
+    else if (fresh && (fresh->spp || !d->frame.spp)) /* the loop's own read of this pass: a copy */
+        copy_frame(d, fresh);
+    else
+        ok = sn_renderer_read(r, &d->frame, err, sizeof err) == 0;
     if (ok && r->spp_done < 2) memset(d->frame.var, 0, (size_t)d->width * d->height * 3 * sizeof(float));
     double now = sn_now();
     pthread_mutex_lock(&d->mu);
@@ -583,6 +618,7 @@ void sn_display_pass(SnDisplay *d, SnRenderer *r)
     d->cost = now - t0 + d->extra_cost; /* the sender adds its CPU time for this frame */
     d->extra_cost = 0;
     if (ok) {
+        d->frames++;
         d->frame_spp = spp;
         d->state = READY;
         pthread_cond_broadcast(&d->cv);

@@ -35,6 +35,9 @@
 #define SN_DISPLAY_RETRY 2.0       /* seconds between connection attempts */
 #define SN_DISPLAY_FINAL_STALL 1.0 /* seconds teardown waits for a viewer that takes no bytes */
 #define SN_DISPLAY_TILE 128
+/* The first frame's cost before one is measured, a pixel: a read-back measured 45 ms at 640x480
+ * (150 ns a pixel) on the project's 2 loaded cores; the first frame waits for cost / share. */
+#define SN_DISPLAY_GUESS_PER_PIXEL 50e-9
 
 typedef struct SnDisplay SnDisplay;
 
@@ -61,8 +64,9 @@ int sn_display_due(SnDisplay *d);
  * the share the frames take. */
 void sn_display_add_cost(SnDisplay *d, double seconds);
 /* One call after each pass (d NULL: nothing): prints a pending notice and, when a frame is due,
- * reads the image (by the reader) into the frame buffer and hands it to the sender. */
-void sn_display_pass(SnDisplay *d, SnRenderer *r);
+ * puts the image into the frame buffer and hands it to the sender: the reader's, else a copy of
+ * fresh (the image the loop read back in this pass, for its estimate; NULL: none), else a read. */
+void sn_display_pass(SnDisplay *d, SnRenderer *r, const SnImage *fresh);
 /* The last frame: img as it was written, spp as its name says. Returns once it is sent, or the
  * viewer took no bytes for SN_DISPLAY_FINAL_STALL s, or none is connected (a notice says so);
  * the display then goes on (converge's next run). d NULL: nothing. */

@@ -632,7 +632,7 @@ int sn_render_loop(const SnLoop *l, SnLoopEnd *end, char *err, size_t errlen)
         }
         /* (4) progress (the summary has the rest after a signal), snapshots */
         if (show && !sn_interrupted) sn_progress_update(&prog, shown, elapsed);
-        if (passed && stop == SN_GO_ON) sn_display_pass(l->display, r);
+        if (passed && stop == SN_GO_ON) sn_display_pass(l->display, r, have ? l->img : NULL);
         if (stop != SN_GO_ON) {
             end->stop = stop;
             break;

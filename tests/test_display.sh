@@ -39,6 +39,8 @@ viewer p2 view odd.exr || exit 1
 check "render 1 spp" 0 "" "$snell" render "$scene" -q --width 131 --height 257 --spp 1 -o odd.exr \
     --display-server "localhost:$port"
 viewed "131x257, 1 spp" p2
+# one frame: R, G, B of its 6 tiles, and no relative error (zero at 1 spp: the tiles a fresh image holds)
+grep -q "1 CreateImage, 18 UpdateImage, 0 CloseImage" p2.out && pass || fail "1 spp: not 18 tiles: $(cat p2.out)"
 viewer p3 view tiny.exr || exit 1
 check "render 1x1" 0 "" "$snell" render "$scene" -q --width 1 --height 1 --spp 3 -o tiny.exr --display-server "127.0.0.1:$port"
 viewed "1x1" p3
