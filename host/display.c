@@ -409,7 +409,7 @@ static void *sender(void *arg)
 {
     SnDisplay *d = arg;
     /* below the render's threads: the view takes what CPU they leave (Linux: a thread's own nice) */
-    (void)setpriority(PRIO_PROCESS, (id_t)syscall(SYS_gettid), 19); /* best effort */
+    int niced = setpriority(PRIO_PROCESS, (id_t)syscall(SYS_gettid), 19) == 0;
     pthread_mutex_lock(&d->mu);
     for (;;) {
         if (d->final_pending == 1 && d->fd >= 0) { /* the last frame, from the caller's image */
@@ -448,7 +448,9 @@ static void *sender(void *arg)
             send_frame(d, &d->frame, spp, 0);
             double used = thread_cpu() - c0;
             pthread_mutex_lock(&d->mu);
-            d->cost += used; /* counted in full, though the sender yields to the render's threads */
+            /* at nice 19 the scheduler keeps the sender to ~1.5% of a core the render's threads want
+             * (CFS weights 15 : 1024): its CPU is not the render's; else it counts in full */
+            if (!niced) d->cost += used;
             d->state = FREE;
             continue;
         }

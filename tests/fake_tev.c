@@ -52,6 +52,31 @@ static Image *find(const char *name)
     return NULL;
 }
 
+/* With FAKE_TEV_FRAMES=DIR, an image as the viewer held it when it was closed (or at the end): its
+ * R, G, B as DIR/NNN.png and its relative error (x4, clamped, grey) as DIR/NNN-error.png, NNN in
+ * order (what docs/display.png was made from). */
+static void dump(const Image *im)
+{
+    static int n;
+    const char *dir = getenv("FAKE_TEV_FRAMES");
+    if (!dir || !*dir || im->nch < 4) return;
+    SnImage img = {0};
+    if (sn_image_alloc(&img, im->w, im->h)) return;
+    size_t npix = (size_t)im->w * im->h;
+    for (int pass = 0; pass < 2; ++pass) {
+        for (size_t k = 0; k < npix; ++k)
+            for (int c = 0; c < 3; ++c) {
+                float e = im->data[3][k] * 4.0f;
+                img.rgb[k * 3 + c] = pass ? (e > 1 ? 1 : e) : im->data[c][k];
+            }
+        char path[4200], err[512];
+        snprintf(path, sizeof path, "%s/%03d%s.png", dir, n, pass ? "-error" : "");
+        if (sn_png_write(path, &img, 0, err, sizeof err)) fprintf(stderr, "fake_tev: %s\n", err);
+    }
+    printf("fake_tev: frame %03d: %s\n", n++, im->name);
+    sn_image_free(&img);
+}
+
 static void drop(Image *im)
 {
     for (int c = 0; c < im->nch; ++c) {
@@ -132,6 +157,7 @@ static void handle(const unsigned char *m, size_t len)
         const char *name = get_string(&p, end);
         Image *im = find(name);
         if (!im) die("CloseImage of an image not open");
+        dump(im);
         drop(im);
     } else
         die("a message of a type pbrt-v4 does not send");
@@ -151,6 +177,7 @@ static int verify(const char *exr)
         fprintf(stderr, "fake_tev: %d images open at the end, expected 1\n", open);
         return 1;
     }
+    dump(im);
     if (strcmp(exr, "-") == 0) { /* no image to hold it against: the stream's shape alone */
         printf("fake_tev: %ld CreateImage, %ld UpdateImage, %ld CloseImage; last image '%s' (%dx%d, %d channels)\n",
                n_create, n_update, n_close, im->name, im->w, im->h, im->nch);
