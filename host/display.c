@@ -47,7 +47,8 @@ struct SnDisplay {
     /* shared, under mu */
     int state, quit, connected;
     int final_pending; /* the last frame: 1 waiting for the sender, 2 sent, 3 not sent */
-    int stalled; /* teardown gave up on a viewer that took no bytes */
+    int stalled;        /* the last frame gave up on a viewer that took no bytes */
+    int ever_connected; /* else the notice that none is there says it all */
     SnImage frame;
     double frame_spp;
     const SnImage *final_img;
@@ -185,7 +186,7 @@ static int try_connect(SnDisplay *d)
         d->cur[0] = d->shown[0] = '\0';
         d->last_progress = sn_now();
         pthread_mutex_lock(&d->mu);
-        d->connected = 1;
+        d->connected = d->ever_connected = 1;
         pthread_mutex_unlock(&d->mu);
         if (d->announced_down) {
             char text[400];
@@ -639,12 +640,12 @@ void sn_display_final(SnDisplay *d, const SnImage *img, double spp)
     pthread_cond_broadcast(&d->cv);
     /* while the sender has it (it gives up on a viewer that takes no bytes) */
     while (d->final_pending == 1 && d->connected) pthread_cond_wait(&d->cv, &d->mu);
-    int sent = d->final_pending == 2, stalled = d->stalled;
+    int sent = d->final_pending == 2, stalled = d->stalled, ever = d->ever_connected;
     d->final_pending = 0;
     d->final_img = NULL;
     pthread_mutex_unlock(&d->mu);
     print_notice(d);
-    if (!sent && !d->quiet)
+    if (!sent && ever && !d->quiet)
         fprintf(stderr, "snell: display server %s: the last frame was not sent (%s%.0f s)\n", d->addr,
                 stalled ? "the viewer took no bytes for " : "no viewer connected; retried every ",
                 stalled ? SN_DISPLAY_FINAL_STALL : SN_DISPLAY_RETRY);

@@ -122,7 +122,7 @@ reap_one "$viewer" 10
 check "nothing listening" 0 "the render goes on" "$snell" render "$scene" "${size[@]}" --spp 8 -o none.exr \
     --display-server "127.0.0.1:$port"
 n=$(grep -c "display server" err.txt)
-[ "$n" -le 2 ] && [ "$(field none.exr spp)" = 8 ] && pass || fail "nothing listening: $n notices: $(cat err.txt)"
+[ "$n" -eq 1 ] && [ "$(field none.exr spp)" = 8 ] && pass || fail "nothing listening: $n notices: $(cat err.txt)"
 
 # ---- a bad HOST:PORT: a usage error before the work (no output)
 for bad in localhost localhost: :14158 localhost:0 localhost:65536 localhost:x1 "[::1:14158" no.such.host.invalid:14158; do
