@@ -304,13 +304,21 @@ int main(int argc, char **argv)
             off += len;
             if (dying && ++messages >= limit) {
                 close(fd);
+                free(buf);
+                for (int i = 0; i < MAX_IMAGES; ++i)
+                    if (images[i].live) drop(&images[i]);
                 return 0;
             }
         }
         memmove(buf, buf + off, have - off);
         have -= off;
     }
+    free(buf);
     if (have) die("the stream ended inside a message");
     if (dying) return 0;
-    return verify(argv[3]);
+    int rc = verify(argv[3]);
+    for (int i = 0; i < MAX_IMAGES; ++i)
+        if (images[i].live) drop(&images[i]);
+    fflush(stdout);
+    return rc;
 }
