@@ -10,18 +10,22 @@
  * name says the scene and the spp ("cornell.json 64 spp"); as tev keys images by name, a frame at
  * new spp is a new image, filled before the one it replaces is closed.
  *
- * The viewer never costs the render: a thread of its own (at the lowest priority) converts and
- * sends, with non-blocking sends (MSG_NOSIGNAL), from the display's one frame buffer; the render
- * thread fills that buffer only when the sender has finished with it (a frame that would wait is
- * dropped: none is queued), at most every SN_DISPLAY_EVERY seconds and at most
- * SN_DISPLAY_SHARE of the render's time (the read-back and the sender's CPU time of the last
- * frame), and only while a viewer is connected. The last frame — the image as written — is
- * never dropped: teardown waits for it while the viewer takes bytes, and gives up after
- * SN_DISPLAY_FINAL_STALL seconds in which it took none. A viewer that is absent, goes away or
- * never reads stops nothing: the thread reconnects every SN_DISPLAY_RETRY seconds.
+ * The viewer never costs the render: a thread of its own (at nice 19) converts and sends, with
+ * non-blocking sends (MSG_NOSIGNAL), from the display's one frame buffer; the render thread fills
+ * that buffer only when the sender has finished with it (a frame that would wait is dropped: none
+ * is queued), only while a viewer is connected, at most every SN_DISPLAY_EVERY seconds and at
+ * most SN_DISPLAY_SHARE of the render's time: the time since the last frame is at least that
+ * frame's cost over the share (the first frame's guessed from the size), the cost being the
+ * render thread's read-back or copy (and the sender's CPU time where it could not lower its
+ * priority). A viewer that stops reading holds the buffer, so no more frames are read at all.
+ * The last frame (the image as written) is never dropped: sn_display_final waits for it while the
+ * viewer takes bytes and gives up after SN_DISPLAY_FINAL_STALL seconds in which it took none. A
+ * viewer that is absent or goes away stops nothing: the thread reconnects every SN_DISPLAY_RETRY
+ * seconds, each new connection starting with a new image.
  *
- * Memory: the frame buffer, 24 bytes a pixel (rgb and variance floats; 28 with per-pixel counts),
- * one tile message (~66 KiB) and 8 bytes per tile and channel of hashes. */
+ * Memory: the frame buffer, 24 bytes a pixel (rgb and variance floats; 28 with per-pixel counts:
+ * 384 MiB at 4096x4096), a tile of each channel and one message (~0.4 MiB) and 9 bytes per tile and
+ * channel (hash, known). */
 #ifndef SNELL_DISPLAY_H
 #define SNELL_DISPLAY_H
 
@@ -33,7 +37,7 @@
 #define SN_DISPLAY_EVERY 0.25      /* seconds between frames, at least */
 #define SN_DISPLAY_SHARE 0.01      /* of the render's time a frame may cost, at most */
 #define SN_DISPLAY_RETRY 2.0       /* seconds between connection attempts */
-#define SN_DISPLAY_FINAL_STALL 1.0 /* seconds teardown waits for a viewer that takes no bytes */
+#define SN_DISPLAY_FINAL_STALL 1.0 /* seconds the last frame waits for a viewer that takes no bytes */
 #define SN_DISPLAY_TILE 128
 /* The first frame's cost before one is measured, a pixel: a read-back measured 45 ms at 640x480
  * (150 ns a pixel) on the project's 2 loaded cores; the first frame waits for cost / share. */
