@@ -582,7 +582,7 @@ static int load_scene(Rank *k)
     if (k->job.rank == 0) sn_outputs_ready(&k->a, k->out, s->width, s->height, &k->c.img, &code, k->msg, sizeof k->msg);
     if (!code && k->job.rank == 0 && k->a.display &&
         sn_display_open(&k->x.display, k->a.display, sn_file_name(k->a.scene), s->width, s->height, k->a.adaptive,
-                        k->a.quiet, k->msg, sizeof k->msg))
+                        k->a.quiet ? 0 : k->a.stats ? 2 : 1, k->msg, sizeof k->msg))
         code = SN_EXIT_USAGE;
     sn_display_set_reader(k->x.display, display_read, &k->c);
     return code;

@@ -38,7 +38,7 @@ static const char *const k_channels[CH_MAX] = {"R", "G", "B", "relative error", 
 struct SnDisplay {
     char addr[300], label[256];
     struct addrinfo *ai;
-    int width, height, nch, quiet, tiles_x, tiles_y;
+    int width, height, nch, verbosity, tiles_x, tiles_y;
     SnDisplayRead read;
     void *read_user;
     pthread_t thread;
@@ -56,6 +56,7 @@ struct SnDisplay {
     double cost;      /* the last frame's read-back and the sender's CPU time for it */
     double extra_cost; /* sn_display_add_cost's, for the next frame */
     long frames;       /* handed to the sender so far */
+    double render_cost, sender_cpu; /* in all: the render thread's time for frames, the sender's CPU */
     double last_read; /* when the render thread last filled the frame */
     char notice[400];
     /* the sender's own */
@@ -418,7 +419,9 @@ static void *sender(void *arg)
             double spp = d->final_spp;
             if (d->state == READY) d->state = FREE; /* an intermediate one never sent: dropped */
             pthread_mutex_unlock(&d->mu);
+            double c0 = thread_cpu();
             int rc = send_frame(d, img, spp, 1);
+            d->sender_cpu += thread_cpu() - c0;
             pthread_mutex_lock(&d->mu);
             d->final_pending = rc == SENT ? 2 : 3;
             pthread_cond_broadcast(&d->cv);
@@ -452,6 +455,7 @@ static void *sender(void *arg)
             /* at nice 19 the scheduler keeps the sender to ~1.5% of a core the render's threads want
              * (CFS weights 15 : 1024): its CPU is not the render's; else it counts in full */
             if (!niced) d->cost += used;
+            d->sender_cpu += used;
             d->state = FREE;
             continue;
         }
@@ -472,7 +476,7 @@ static void *sender(void *arg)
 /* ---- the render thread's side -------------------------------------------------------------- */
 
 int sn_display_open(SnDisplay **out, const char *addr, const char *label, int width, int height, int adaptive,
-                    int quiet, char *err, size_t errlen)
+                    int verbosity, char *err, size_t errlen)
 {
     *out = NULL;
     char host[256], port[16];
@@ -511,7 +515,7 @@ int sn_display_open(SnDisplay **out, const char *addr, const char *label, int wi
     d->tiles_x = tx;
     d->tiles_y = ty;
     d->nch = nch;
-    d->quiet = quiet;
+    d->verbosity = verbosity;
     d->last_read = -1;
     pthread_mutex_init(&d->mu, NULL);
     pthread_cond_init(&d->cv, NULL);
@@ -557,7 +561,7 @@ static void print_notice(SnDisplay *d)
     snprintf(text, sizeof text, "%s", d->notice);
     d->notice[0] = '\0';
     pthread_mutex_unlock(&d->mu);
-    if (!text[0] || d->quiet) return;
+    if (!text[0] || d->verbosity < 1) return;
     if (sn_progress_on_line) {
         fputc('\n', stderr);
         sn_progress_on_line = 0;
@@ -619,6 +623,7 @@ void sn_display_pass(SnDisplay *d, SnRenderer *r, const SnImage *fresh)
     pthread_mutex_lock(&d->mu);
     d->last_read = now;
     d->cost = now - t0 + d->extra_cost; /* the sender adds its CPU time for this frame */
+    d->render_cost += d->cost;
     d->extra_cost = 0;
     if (ok) {
         d->frames++;
@@ -645,7 +650,7 @@ void sn_display_final(SnDisplay *d, const SnImage *img, double spp)
     d->final_img = NULL;
     pthread_mutex_unlock(&d->mu);
     print_notice(d);
-    if (!sent && ever && !d->quiet)
+    if (!sent && ever && d->verbosity >= 1)
         fprintf(stderr, "snell: display server %s: the last frame was not sent (%s%.0f s)\n", d->addr,
                 stalled ? "the viewer took no bytes for " : "no viewer connected; retried every ",
                 stalled ? SN_DISPLAY_FINAL_STALL : SN_DISPLAY_RETRY);
@@ -667,6 +672,9 @@ void sn_display_close(SnDisplay *d)
     pthread_cond_broadcast(&d->cv);
     pthread_mutex_unlock(&d->mu);
     pthread_join(d->thread, NULL);
+    if (d->verbosity >= 2) /* --stats: what the view cost */
+        fprintf(stderr, "display: %ld frame%s before the last to %s; %.3f s of the render thread's time, %.3f s of "
+                "the sender's CPU\n", d->frames, d->frames == 1 ? "" : "s", d->addr, d->render_cost, d->sender_cpu);
     if (d->fd >= 0) close(d->fd);
     pthread_mutex_destroy(&d->mu);
     pthread_cond_destroy(&d->cv);

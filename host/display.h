@@ -51,9 +51,10 @@ int sn_display_check_address(const char *addr, char *err, size_t errlen);
 /* Resolves addr (-1 with err when it cannot: a usage error, before the work), allocates the frame
  * for a width x height render (with per-pixel counts when adaptive; -1 with err when out of
  * memory) and starts the sender, which connects on its own. label names the image (the scene's
- * file name); quiet: no notices. */
+ * file name); verbosity 0: nothing printed, 1: the notices, 2: and at sn_display_close a line of
+ * what the frames cost (--stats). */
 int sn_display_open(SnDisplay **out, const char *addr, const char *label, int width, int height, int adaptive,
-                    int quiet, char *err, size_t errlen);
+                    int verbosity, char *err, size_t errlen);
 
 /* Where the image of a frame comes from when it is not the renderer's own samples (a resumed
  * reference merges its file's, an MPI job adds up its ranks'): fills into (allocated at the render

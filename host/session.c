@@ -463,7 +463,7 @@ int sn_open_display(const char *command, const SnRenderArgs *a, const SnSettings
     if (!a->display) return 0;
     char err[600];
     if (sn_display_open(d, a->display, sn_file_name(a->scene), set->scene.width, set->scene.height, a->adaptive,
-                        a->quiet, err, sizeof err)) {
+                        a->quiet ? 0 : a->stats ? 2 : 1, err, sizeof err)) {
         fprintf(stderr, "snell %s: %s\n", command, err);
         return -1;
     }
