@@ -44,6 +44,7 @@ set(SNELL_KERNELS
   kernels/layout.h
   kernels/real.cl
   kernels/rng.cl
+  kernels/sampler.cl
   kernels/camera.cl
   kernels/hit.cl
   kernels/sphere.cl

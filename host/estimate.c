@@ -36,6 +36,15 @@ double sn_var_of_mean(double sum, double sq, uint64_t n)
     return var > 0.0 ? var / dn : 0.0;
 }
 
+double sn_var_of_mean_halves(double sum, double odd, uint64_t n, uint64_t n_odd)
+{
+    if (n_odd == 0 || n_odd >= n) return 0.0;
+    double n1 = (double)n_odd, n0 = (double)(n - n_odd), d = (sum - odd) / n0 - odd / n1;
+    return d * d * (n0 * n1) / ((double)n * (double)n);
+}
+
+uint64_t sn_odd_count(uint64_t first, uint64_t n) { return ((first + n) >> 1) - (first >> 1); }
+
 /* The mean of the 8 neighbours' means of (x, y) in channel c (fewer at the image's border). */
 static double neighbour_mean(const SnImage *img, int x, int y, int c)
 {

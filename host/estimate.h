@@ -13,6 +13,14 @@
  * the unbiased sample variance (sq - sum^2/n) / (n - 1), over n; 0 when n < 2 or when rounding
  * makes it negative. */
 double sn_var_of_mean(double sum, double sq, uint64_t n);
+/* Sobol' samples (kernels/sampler.cl): the estimated variance of the mean of n samples whose
+ * odd-indexed ones (n_odd of them, the second of two independent scrambles) sum to `odd` and all
+ * of them to `sum`, from the two replicates' means m0, m1: (m0 - m1)^2 n0 n1 / n^2, which for
+ * independent replicates has the expectation of the mean's variance whatever their points'
+ * correlation within (for n0 = n1 exactly; 0 when either is empty). */
+double sn_var_of_mean_halves(double sum, double odd, uint64_t n, uint64_t n_odd);
+/* The odd sample indices in [first, first + n). */
+uint64_t sn_odd_count(uint64_t first, uint64_t n);
 
 typedef struct {
     double rmse;   /* sqrt(mean(v)): the expected rmse of the image against its converged limit */

@@ -35,6 +35,7 @@ typedef struct {
     int lanes; /* paths a work-item traces at once (SN_LANES: 1, 4, 8, 16); 0: chosen by the device */
     int per_pixel_counts; /* adaptive sampling: each pixel takes its own count of samples a launch
                              (SN_PER_PIXEL_COUNTS); else every pixel the same */
+    int sampler; /* SN_SAMPLER_* (scene.h): SN_SAMPLER_SOBOL builds -DSN_SAMPLER_SOBOL */
     const char *extra_options; /* more build options (the tests' variants), or NULL */
 } SnFeatures;
 

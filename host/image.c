@@ -255,6 +255,8 @@ static exr_result_t set_meta_attrs(exr_context_t ctx, int part, const SnImageMet
         rv = set_string_attr(ctx, part, "snell:precision", m->precision, sizeof m->precision);
     if (rv == EXR_ERR_SUCCESS)
         rv = set_string_attr(ctx, part, "snell:integrator", m->integrator, sizeof m->integrator);
+    if (rv == EXR_ERR_SUCCESS && m->sampler[0])
+        rv = set_string_attr(ctx, part, "snell:sampler", m->sampler, sizeof m->sampler);
     if (rv == EXR_ERR_SUCCESS && m->max_depth > 0)
         rv = exr_attr_set_double(ctx, part, "snell:maxDepth", (double)m->max_depth);
     if (rv == EXR_ERR_SUCCESS && m->has_est)
@@ -679,6 +681,7 @@ static void read_meta(exr_const_context_t ctx, SnImageMeta *m)
     get_string_attr(ctx, "snell:scene", m->scene, sizeof m->scene);
     get_string_attr(ctx, "snell:precision", m->precision, sizeof m->precision);
     get_string_attr(ctx, "snell:integrator", m->integrator, sizeof m->integrator);
+    get_string_attr(ctx, "snell:sampler", m->sampler, sizeof m->sampler);
     double e2;
     if (get_number_attr(ctx, "snell:estRMSE", &d) && get_number_attr(ctx, "snell:estRelMSE", &e2)) {
         m->has_est = 1;

@@ -37,6 +37,7 @@ typedef struct {
     /* The estimator's settings, each its own attribute so that a refusal can name the one that
      * differs (with size, seed, precision and the scene above: the image's identity). */
     char integrator[8];     /* "path" or "nee", as it took effect (snell:integrator; "" if not recorded) */
+    char sampler[12];       /* "sobol" (snell:sampler), or "" for independent samples: not recorded */
     uint32_t max_depth;     /* render.max_depth as rendered (snell:maxDepth; 0 if not recorded) */
     int has_snell;          /* on read: 1 if the file carried snell:spp */
     /* The image's estimated error (snell:estRMSE, snell:estRelMSE), each defined as `snell compare`

@@ -47,8 +47,8 @@ int sn_render_lanes(const SnFeatures *f, int is_cpu, unsigned native_float, int 
 
 void sn_render_build_options(const SnFeatures *f, int use_double, int lanes, char *buf, size_t n)
 {
-    snprintf(buf, n, "-cl-std=CL1.2%s -DSN_LANES=%d%s", use_double ? " -DSN_DOUBLE" : "", lanes,
-             f->per_pixel_counts ? " -DSN_PER_PIXEL_COUNTS" : "");
+    snprintf(buf, n, "-cl-std=CL1.2%s -DSN_LANES=%d%s%s", use_double ? " -DSN_DOUBLE" : "", lanes,
+             f->per_pixel_counts ? " -DSN_PER_PIXEL_COUNTS" : "", f->sampler == SN_SAMPLER_SOBOL ? " -DSN_SAMPLER_SOBOL" : "");
     sn_features_options(f, buf, n);
     if (f->extra_options) {
         size_t len = strlen(buf);
@@ -107,6 +107,7 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     r->use_double = use_double;
     r->seed = s->seed;
     r->max_depth = (uint32_t)s->max_depth;
+    r->sampler = f->sampler;
     if (use_double && !cl->has_fp64) {
         snprintf(err, errlen, "device %s has no double precision (cl_khr_fp64); use --precision float", cl->name);
         return -1;
@@ -564,6 +565,8 @@ typedef struct {
     uint32_t *spp_out;        /* the image's counts (NULL: not wanted) */
     uint64_t spp;             /* every pixel's count, or: */
     const uint32_t *pixel_spp; /* each pixel's (NULL: uniform) */
+    int sobol;                /* sq holds the odd samples' sums (kernels/render.cl acc_add) */
+    uint64_t first;           /* the first sample index (every pixel's) */
 } MeanOut;
 
 static void strip_to_mean(void *user, size_t first, size_t n, const double *sums, const double *sq)
@@ -574,7 +577,10 @@ static void strip_to_mean(void *user, size_t first, size_t n, const double *sums
         double inv = spp ? 1.0 / (double)spp : 0.0;
         for (size_t k = 3 * i; k < 3 * i + 3; ++k) {
             m->rgb[3 * first + k] = (float)(sums[k] * inv);
-            if (m->var) m->var[3 * first + k] = (float)sn_var_of_mean(sums[k], sq[k], spp);
+            if (m->var)
+                m->var[3 * first + k] = (float)(m->sobol ? sn_var_of_mean_halves(sums[k], sq[k], spp,
+                                                                                 sn_odd_count(m->first, spp))
+                                                         : sn_var_of_mean(sums[k], sq[k], spp));
         }
         if (m->spp_out) m->spp_out[first + i] = (uint32_t)spp;
     }
@@ -583,7 +589,8 @@ static void strip_to_mean(void *user, size_t first, size_t n, const double *sums
 /* The image into img and, when segments is non-null, each pixel's path segments. */
 static int read_image(SnRenderer *r, SnImage *img, float *segments, char *err, size_t errlen)
 {
-    MeanOut m = {img->rgb, img->var, img->spp, r->spp_done, r->pixel_spp};
+    MeanOut m = {img->rgb, img->var, img->spp, r->spp_done, r->pixel_spp, r->sampler == SN_SAMPLER_SOBOL,
+                 r->sample_offset};
     return for_each_strip(r, img->var != NULL, segments, strip_to_mean, &m, err, errlen);
 }
 

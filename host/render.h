@@ -34,6 +34,7 @@ typedef struct {
                                  set it to show it changes no bits) */
     uint32_t seed;
     uint32_t max_depth;
+    int sampler;            /* SN_SAMPLER_*: with Sobol' the accumulators' second sums are the odd samples' */
     uint64_t sample_offset; /* first sample index of this render */
     uint64_t spp_done;      /* samples per pixel accumulated so far (per-pixel counts: the largest) */
     /* Per-pixel counts (features->per_pixel_counts): each pixel's samples so far, on the host;

@@ -339,10 +339,12 @@ static int load_camera(const Ctx *c, json_t *root, SnScene *s)
     return 0;
 }
 
+const char *const sn_sampler_names[2] = {"independent", "sobol"};
+
 static int load_image_render(const Ctx *c, json_t *root, SnScene *s)
 {
     static const char *const ikeys[] = {"width", "height", NULL};
-    static const char *const rkeys[] = {"spp", "max_depth", "seed", NULL};
+    static const char *const rkeys[] = {"spp", "max_depth", "seed", "sampler", NULL};
     static const double black[3] = {0, 0, 0};
     int st;
     double w, h, spp, depth, seed;
@@ -363,6 +365,18 @@ static int load_image_render(const Ctx *c, json_t *root, SnScene *s)
     s->spp = (uint64_t)spp;
     s->max_depth = (int)depth;
     s->seed = (uint32_t)seed;
+    s->sampler = SN_SAMPLER_INDEPENDENT;
+    json_t *sm = json_object_get(r, "sampler");
+    if (sm) {
+        s->sampler = -1;
+        for (int i = 0; i < 2; ++i)
+            if (json_is_string(sm) && strcmp(json_string_value(sm), sn_sampler_names[i]) == 0) s->sampler = i;
+        if (s->sampler < 0) {
+            char got[64];
+            describe(sm, got, sizeof got);
+            return fail(c, "render.sampler", "expected \"independent\" or \"sobol\", got %s", got);
+        }
+    }
     return get_vec3(c, "", root, "background", 0, black, NONNEGATIVE, s->background);
 }
 

@@ -44,12 +44,17 @@ typedef struct {
     int material;   /* index into materials */
 } SnSceneObject;
 
+/* render.sampler, and --sampler: where a sample's random numbers come from (kernels/sampler.cl). */
+enum { SN_SAMPLER_INDEPENDENT, SN_SAMPLER_SOBOL };
+extern const char *const sn_sampler_names[2]; /* "independent", "sobol" */
+
 typedef struct {
     double position[3], look_at[3], up[3], fov;
     int width, height;
     uint64_t spp;
     int max_depth;
     uint32_t seed;
+    int sampler; /* render.sampler: SN_SAMPLER_* (snell's, beyond the contract) */
     double background[3];
     SnSceneMaterial *materials;
     int n_materials;

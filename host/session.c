@@ -31,7 +31,7 @@ enum {
 enum {
     OPT_OUTPUT, OPT_PNG, OPT_EXPOSURE, OPT_SPP, OPT_SECONDS, OPT_WIDTH, OPT_HEIGHT, OPT_SEED, OPT_MAX_DEPTH,
     OPT_DEVICE, OPT_SNAPSHOT_EVERY, OPT_PRECISION, OPT_NO_SPECIALIZE, OPT_STATS, OPT_SAMPLES_PER_LAUNCH,
-    OPT_KERNELS, OPT_INTEGRATOR, OPT_SAMPLE_OFFSET, OPT_LANES, OPT_TARGET_ERROR, OPT_ADAPTIVE, OPT_ACCEL, OPT_QUIET, OPT_HELP,
+    OPT_KERNELS, OPT_INTEGRATOR, OPT_SAMPLER, OPT_SAMPLE_OFFSET, OPT_LANES, OPT_TARGET_ERROR, OPT_ADAPTIVE, OPT_ACCEL, OPT_QUIET, OPT_HELP,
     OPT_COUNT
 };
 
@@ -62,6 +62,7 @@ static const struct {
     [OPT_SAMPLES_PER_LAUNCH] = {"samples-per-launch", required_argument, 0, R | F | I, 1, 1e6, 1},
     [OPT_KERNELS] = {"kernels", required_argument, 0, RENDERS, 0, 0, 0},
     [OPT_INTEGRATOR] = {"integrator", required_argument, 0, RENDERS, 0, 0, 0},
+    [OPT_SAMPLER] = {"sampler", required_argument, 0, RENDERS, 0, 0, 0},
     [OPT_SAMPLE_OFFSET] = {"sample-offset", required_argument, 0, R | I, 0, 4294967294.0, 1},
     [OPT_LANES] = {"lanes", required_argument, 0, RENDERS, 1, 16, 1},
     [OPT_TARGET_ERROR] = {"target-error", required_argument, 0, R | I, 1e-12, 1e6, 0},
@@ -133,6 +134,10 @@ static int apply_option(const char *command, int id, const char *value, SnRender
         if ((k = option_choice(command, name, value, integrators)) < 0) return -1;
         a->integrator = k == 0 ? SN_INTEGRATOR_PATH : SN_INTEGRATOR_NEE;
         break;
+    case OPT_SAMPLER:
+        if ((k = option_choice(command, name, value, sn_sampler_names)) < 0) return -1;
+        a->sampler = k;
+        break;
     case OPT_STATS:
         if (value && strcmp(value, "json") != 0) {
             fprintf(stderr, "snell %s: --stats=%s: expected --stats or --stats=json\n", command, value);
@@ -155,6 +160,7 @@ int sn_parse_command_line(int argc, char **argv, const char *command, unsigned m
 {
     memset(a, 0, sizeof *a);
     a->seed = -1;
+    a->sampler = -1;
     a->device = 0;
     a->use_double = (mask & SN_CMD_REFERENCE) != 0; /* a reference is double unless told */
     /* the command's own options first (getopt returns them as 256 + k), then the table's it takes;
@@ -245,6 +251,9 @@ void sn_render_usage(FILE *f)
             "      --precision P         float (default) or double (reference precision; needs fp64)\n"
             "      --integrator I        path (BSDF sampling only) or nee (next-event estimation with MIS;\n"
             "                            the default wherever the scene has a light to sample)\n"
+            "      --sampler S           independent (default: every number its own hash) or sobol\n"
+            "                            (Owen-scrambled Sobol', two independent replicates for the\n"
+            "                            error estimate); overrides render.sampler\n"
             "      --no-specialize       build the all-features kernel instead of the scene's own\n"
             "      --accel auto|bvh|flat a BVH over the spheres, cylinders and frustums, or every ray testing\n"
             "                            every primitive (auto: a BVH where spheres + %d x cylinders and\n"
@@ -288,6 +297,7 @@ int sn_settings_load(const SnRenderArgs *a, SnSettings *set, char *err, size_t e
     if (a->seed >= 0) s->seed = (uint32_t)a->seed;
     if (a->max_depth) s->max_depth = a->max_depth;
     if (a->spp) s->spp = a->spp;
+    if (a->sampler >= 0) s->sampler = a->sampler;
     SnFeatures *f = &set->features;
     if (a->no_specialize)
         sn_features_all(f);
@@ -297,6 +307,7 @@ int sn_settings_load(const SnRenderArgs *a, SnSettings *set, char *err, size_t e
     if (a->accel != SN_ACCEL_AUTO) f->on[SN_FEAT_BVH] = a->accel == SN_ACCEL_BVH;
     f->lanes = a->lanes;
     f->per_pixel_counts = a->adaptive;
+    f->sampler = s->sampler;
     set->use_double = a->use_double;
     SnImageMeta *m = &set->id;
     snprintf(m->scene, sizeof m->scene, "%016llx-%dx%d-d%d", (unsigned long long)s->hash, s->width, s->height,
@@ -305,6 +316,8 @@ int sn_settings_load(const SnRenderArgs *a, SnSettings *set, char *err, size_t e
     snprintf(m->precision, sizeof m->precision, "%s", a->use_double ? "double" : "float");
     snprintf(m->integrator, sizeof m->integrator, "%s", sn_features_nee_effective(f, s) ? "nee" : "path");
     m->max_depth = (uint32_t)s->max_depth;
+    /* independent records nothing: its images are those of the snell before the sampler */
+    snprintf(m->sampler, sizeof m->sampler, "%s", s->sampler == SN_SAMPLER_SOBOL ? "sobol" : "");
     return 0;
 }
 
@@ -315,7 +328,8 @@ void sn_settings_free(SnSettings *set)
 
 void sn_identity_text(const SnImageMeta *id, char *buf, size_t n)
 {
-    snprintf(buf, n, "scene %s, integrator %s, seed %u, %s", id->scene, id->integrator, id->seed, id->precision);
+    snprintf(buf, n, "scene %s, integrator %s, seed %u, %s%s%s", id->scene, id->integrator, id->seed, id->precision,
+             id->sampler[0] ? ", sampler " : "", id->sampler);
 }
 
 /* ---- outputs ---------------------------------------------------------------------------- */

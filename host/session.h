@@ -46,6 +46,7 @@ typedef struct {
     int stats;                   /* SN_STATS_* */
     uint32_t samples_per_launch; /* 0: tuned */
     int integrator;              /* SN_INTEGRATOR_* */
+    int sampler;                 /* --sampler: SN_SAMPLER_* (-1: the scene's render.sampler) */
     uint64_t sample_offset;      /* --sample-offset: the first sample index (default 0) */
     int lanes;                   /* --lanes: SN_LANES (0: by device) */
     int accel;                   /* --accel: SN_ACCEL_* */

@@ -15,8 +15,6 @@
 
 #define SN_RR_DEPTH 3u /* Russian roulette starts after this many scattering events */
 
-#define SN_NEE_DIM 0x10000u /* random-number dimensions of light samples: SN_NEE_DIM + depth */
-
 #ifndef SN_HAS_NEE
 typedef int Lights; /* unused placeholder: the path integrator samples no lights */
 #endif
@@ -38,7 +36,7 @@ typedef struct {
 inline void path_start(Path *p, lmask m, __global const real *cam, luint px, luint py, RngKey key, uint width,
                        uint height)
 {
-    Rand4 j = rng4(key, 0u);
+    Rand4 j = sample4(key, 0u);
     vec3 origin = vload_u(cam + SN_CAM_POS);
     p->o = vsel(p->o, origin, m);
     p->d = vsel(p->d, camera_direction(cam, px, py, j.x, j.y, width, height), m);
@@ -98,7 +96,7 @@ inline lmask path_step(Path *p, lmask alive, Scene sc, Lights lights, RngKey key
 #endif
     alive = alive & I2M(p->depth != max_depth);
     if (!LANY(alive)) return alive;
-    Rand4 u = rng4(key, p->depth + 1u);
+    Rand4 u = sample4(key, p->depth + 1u);
     vec3 wi = d;
     vec3 beta = p->beta;
     lmask is;
@@ -108,7 +106,7 @@ inline lmask path_step(Path *p, lmask alive, Scene sc, Lights lights, RngKey key
         vec3 nf = vsel(vneg(s.n), s.n, vdot(d, s.n) < R(0.0)); /* two-sided: the side the ray came from */
         vec3 albedo = m.color;
 #ifdef SN_HAS_NEE
-        vec3 direct = nee_sample(sc, lights, s, nf, background, rng4(key, SN_NEE_DIM + p->depth), is,
+        vec3 direct = nee_sample(sc, lights, s, nf, background, sample4_light(key, p->depth), is,
                                  shadow_rays);
         p->L = vsel(p->L, vadd(p->L, vmul(vmul(beta, albedo), direct)), is);
 #endif
@@ -212,15 +210,24 @@ inline Acc acc_sel(Acc a, Acc b, lmask m)
     return a;
 }
 
-/* A sample's radiance L into each lane's sums (+0 leaves a lane's as they are). */
-inline void acc_add(Acc *a, vec3 L)
+/* A sample's radiance L into each lane's sums (+0 leaves a lane's as they are). The second sum,
+ * for the pixel's variance: independent samples, the sum of squares; Sobol' (sampler.cl), the sum
+ * of the odd-indexed samples (`odd`: the lanes whose sample index is odd), the second of the two
+ * independent replicates, whose mean against the even ones' tells the error (host/estimate.c). */
+inline void acc_add(Acc *a, vec3 L, lmask odd)
 {
     compensated_add(&a->sum.x, &a->comp.x, L.x);
     compensated_add(&a->sum.y, &a->comp.y, L.y);
     compensated_add(&a->sum.z, &a->comp.z, L.z);
-    compensated_add(&a->sq.x, &a->sq_comp.x, L.x * L.x); /* the squares, for the pixel's variance */
-    compensated_add(&a->sq.y, &a->sq_comp.y, L.y * L.y);
-    compensated_add(&a->sq.z, &a->sq_comp.z, L.z * L.z);
+#ifdef SN_SAMPLER_SOBOL
+    vec3 q = vsel(v3s(R(0.0)), L, odd);
+#else
+    (void)odd;
+    vec3 q = vmul(L, L); /* the squares, for the pixel's variance */
+#endif
+    compensated_add(&a->sq.x, &a->sq_comp.x, q.x);
+    compensated_add(&a->sq.y, &a->sq_comp.y, q.y);
+    compensated_add(&a->sq.z, &a->sq_comp.z, q.z);
 }
 
 #pragma clang attribute pop /* real.cl: the helpers end here */
@@ -316,7 +323,7 @@ __kernel void sn_render(__global real *accum, /* per pixel SN_ACC_STRIDE reals: 
         lmask bad = ended & !(isfinite(L.x) & isfinite(L.y) & isfinite(L.z));
         nonfinite += LCOUNT(bad);
         L = vsel(v3s(R(0.0)), L, ended & !bad); /* what each lane adds: +0 unless its path ended */
-        acc_add(&acc, L);
+        acc_add(&acc, L, I2M((key.sample & 1u) != 0u));
         p.sample += LCOUNT(ended);
         lint done = M2I(ended) & (p.sample == count); /* the pixel has its samples: on to the next */
         if (LANY(done)) {
