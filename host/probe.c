@@ -35,6 +35,8 @@ typedef struct {
  * parameters are args[0 .. nargs - 2] in layout.h's order, then the output of out_reals reals, read
  * back into out as doubles. */
 #define MAX_ARGS 16
+_Static_assert(SN_PROBE_SMP_ARG_OUT == SN_PROBE_SMP_ARGS - 1 && SN_PROBE_SMP_ARGS <= MAX_ARGS,
+               "the sampler probe's output is its last parameter");
 _Static_assert(SN_PROBE_ARG_OUT == SN_PROBE_ARGS - 1 && SN_PROBE_DIEL_ARG_OUT == SN_PROBE_DIEL_ARGS - 1
                    && SN_PROBE_PIX_ARG_OUT == SN_PROBE_PIX_ARGS - 1 && SN_PROBE_ARGS <= MAX_ARGS
                    && SN_PROBE_DIEL_ARGS <= MAX_ARGS && SN_PROBE_PIX_ARGS <= MAX_ARGS,
@@ -193,5 +195,30 @@ int sn_probe_dielectric(SnCl *cl, int use_double, const double *in, size_t n, do
     int rc = run(cl, options, "sn_probe_dielectric", args, SN_PROBE_DIEL_ARGS, n, lanes, use_double, reals, out, err,
                  errlen);
     free(ri);
+    return rc;
+}
+
+int sn_probe_sampler(SnCl *cl, int sobol, uint32_t pixel, uint32_t seed, uint32_t dim, uint32_t begin,
+                     uint32_t per_pixel, size_t n, uint32_t *out, char *err, size_t errlen)
+{
+    char options[256];
+    SnFeatures auto_lanes = {0};
+    int lanes = sn_render_lanes(&auto_lanes, cl->is_cpu, cl->native_float, 0);
+    snprintf(options, sizeof options, "-cl-std=CL1.2 -DSN_PROBE -DSN_LANES=%d%s", lanes,
+             sobol ? " -DSN_SAMPLER_SOBOL" : "");
+    cl_uint nn = (cl_uint)n;
+    Arg args[SN_PROBE_SMP_ARGS] = {
+        [SN_PROBE_SMP_ARG_PIXEL] = {&pixel, sizeof pixel, 0}, [SN_PROBE_SMP_ARG_SEED] = {&seed, sizeof seed, 0},
+        [SN_PROBE_SMP_ARG_DIM] = {&dim, sizeof dim, 0},       [SN_PROBE_SMP_ARG_BEGIN] = {&begin, sizeof begin, 0},
+        [SN_PROBE_SMP_ARG_PER_PIXEL] = {&per_pixel, sizeof per_pixel, 0}, [SN_PROBE_SMP_ARG_N] = {&nn, sizeof nn, 0},
+    };
+    double *d = malloc((n ? 4 * n : 1) * sizeof *d);
+    if (!d) {
+        snprintf(err, errlen, "out of memory for %zu probe outputs", 4 * n);
+        return -1;
+    }
+    int rc = run(cl, options, "sn_probe_sampler", args, SN_PROBE_SMP_ARGS, n, lanes, 0, 4 * n, d, err, errlen);
+    for (size_t i = 0; rc == 0 && i < 4 * n; ++i) out[i] = (uint32_t)d[i];
+    free(d);
     return rc;
 }

@@ -27,5 +27,11 @@ int sn_probe_run_opts(SnCl *cl, const SnScene *scene, int use_double, const char
 int sn_probe_pixel(SnCl *cl, int use_double, const uint32_t *pix, size_t n, uint32_t width, double *out, char *err,
                    size_t errlen);
 int sn_probe_dielectric(SnCl *cl, int use_double, const double *in, size_t n, double *out, char *err, size_t errlen);
+/* kernels/sampler.cl's sample4 (sobol: -DSN_SAMPLER_SOBOL, else independent) for dimension set dim
+ * of pixels pixel, pixel + 1, ..., samples begin .. begin + per_pixel - 1 each, n in all:
+ * out[4i + c] coordinate c of item i (pixel + i / per_pixel, sample begin + i % per_pixel) as a
+ * 24-bit integer (the uniform times 2^24), float build. 0, or -1 with err. */
+int sn_probe_sampler(SnCl *cl, int sobol, uint32_t pixel, uint32_t seed, uint32_t dim, uint32_t begin,
+                     uint32_t per_pixel, size_t n, uint32_t *out, char *err, size_t errlen);
 
 #endif

@@ -198,6 +198,13 @@ enum {
 enum { SN_PROBE_DIEL_ARG_IN, SN_PROBE_DIEL_ARG_N, SN_PROBE_DIEL_ARG_OUT, SN_PROBE_DIEL_ARGS };
 /* sn_probe_pixel: pixel indices in, per index its column and row out (as reals) */
 enum { SN_PROBE_PIX_ARG_IN, SN_PROBE_PIX_ARG_WIDTH, SN_PROBE_PIX_ARG_N, SN_PROBE_PIX_ARG_OUT, SN_PROBE_PIX_ARGS };
+/* sn_probe_sampler: dimension set `dim` of pixels pixel, pixel + 1, ..., each its samples begin ..
+ * begin + per_pixel - 1 (of seed), n in all; out four uniforms a sample as reals, times 2^24
+ * (exact: 24-bit values) */
+enum {
+    SN_PROBE_SMP_ARG_PIXEL, SN_PROBE_SMP_ARG_SEED, SN_PROBE_SMP_ARG_DIM, SN_PROBE_SMP_ARG_BEGIN,
+    SN_PROBE_SMP_ARG_PER_PIXEL, SN_PROBE_SMP_ARG_N, SN_PROBE_SMP_ARG_OUT, SN_PROBE_SMP_ARGS
+};
 
 /* Checked by both compilers, the host's and the device's: each record's fields fit its stride, and
  * the structs are laid out as their word numbers say. One condition each (OpenCL C's clang warns

@@ -60,6 +60,24 @@ __kernel void sn_probe_pixel(__global const uint *pix, const uint width, const u
     scatter_real(out, 2u * i + 1u, TO_LREAL(py), valid);
 }
 
+/* sampler.cl's sample4 (the sampler the program is built with) for dimension set dim of pixels
+ * pixel, pixel + 1, ..., samples begin .. begin + per_pixel - 1 each, n in all: out 4 a sample,
+ * times 2^24. */
+__kernel void sn_probe_sampler(const uint pixel, const uint seed, const uint dim, const uint begin,
+                               const uint per_pixel, const uint n, __global real *out)
+{
+    luint i = (luint)(get_global_id(0) * SN_LANES) + LANE_ID;
+    lint valid = i < n;
+    if (!LANY(valid)) return;
+    i = ISEL(0u, i, valid);
+    RngKey key = {(luint)pixel + i / per_pixel, (luint)begin + i % per_pixel, seed};
+    Rand4 u = sample4(key, (luint)dim);
+    scatter_real(out, 4u * i, u.x * R(0x1.0p24), valid);
+    scatter_real(out, 4u * i + 1u, u.y * R(0x1.0p24), valid);
+    scatter_real(out, 4u * i + 2u, u.z * R(0x1.0p24), valid);
+    scatter_real(out, 4u * i + 3u, u.w * R(0x1.0p24), valid);
+}
+
 #ifdef SN_HAS_DIELECTRIC
 /* One dielectric interaction per input (d.xyz, n.xyz, ior): out F, reflected.xyz, refracted.xyz. */
 __kernel void sn_probe_dielectric(__global const real *in, const uint n, __global real *out)

@@ -21,13 +21,15 @@
 
 #ifdef SN_SAMPLER_SOBOL
 
+/* The bits of each lane in reverse order: within each byte, then the bytes (a byte swap, which the
+ * compiler makes one shuffle; 1.37x -> 1.28x the independent render's time on SmallptGPU's planes
+ * against a fifth swap stage). */
 inline luint sn_reverse_bits(luint x)
 {
     x = ((x >> 1u) & 0x55555555u) | ((x & 0x55555555u) << 1u);
     x = ((x >> 2u) & 0x33333333u) | ((x & 0x33333333u) << 2u);
     x = ((x >> 4u) & 0x0f0f0f0fu) | ((x & 0x0f0f0f0fu) << 4u);
-    x = ((x >> 8u) & 0x00ff00ffu) | ((x & 0x00ff00ffu) << 8u);
-    return (x >> 16u) | (x << 16u);
+    return (x >> 24u) | ((x >> 8u) & 0xff00u) | ((x << 8u) & 0xff0000u) | (x << 24u);
 }
 
 /* Burley's Laine-Karras-style permutation: each bit flipped by a hash of the bits below it (a

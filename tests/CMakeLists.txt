@@ -179,6 +179,10 @@ add_test(NAME hostile_scenes COMMAND test_hostile $<TARGET_FILE:snell> $<BOOL:${
 snell_test(test_fp64)
 add_test(NAME no_fp64_device COMMAND test_fp64)
 
+# Issue 27: the sampler against independent references, and the bits of sobol renders.
+snell_test(test_sampler)
+add_test(NAME sampler_properties COMMAND test_sampler "${CMAKE_SOURCE_DIR}/scenes")
+
 # Issue 14: the error an image estimates for itself against its true error (docs/validation.md).
 snell_test(test_estimate)
 add_test(NAME estimate_vs_truth COMMAND test_estimate "${CMAKE_SOURCE_DIR}/scenes" "${CMAKE_SOURCE_DIR}/scenes/bench")
@@ -205,7 +209,7 @@ add_test(NAME timeouts_set COMMAND "${CMAKE_COMMAND}" -DCTEST=${CMAKE_CTEST_COMM
 # whole suite stays the CI gate. A test added without a label here is still run by `ctest`.
 set_property(TEST test_image test_metrics test_reference cmd_helpers test_merge compare fit fuzz_regressions
              adaptive_plan lights_inside timeouts_set APPEND PROPERTY LABELS unit)
-foreach(t render_properties cli merge_cli fresnel_snell materials specialized_equals_all_features
+foreach(t render_properties sampler_properties cli merge_cli fresnel_snell materials specialized_equals_all_features
           lanes_equal_scalar float_vs_double analysis_cli intersect_vs_reference nee_unbiased stability_suite
           stability_self_check hostile_scenes no_fp64_device estimate_vs_truth target_error nee_shapes nee_inside
           nee_disk_irradiance adaptive_render bvh_equals_flat intersect_vs_reference_bvh stability_suite_bvh)
@@ -249,6 +253,7 @@ snell_timeout(30 test_image test_metrics cmd_helpers test_merge compare fit adap
 snell_timeout(60 test_reference host_layering no_fp64_device stability_self_check)
 snell_timeout(120 fresnel_snell)
 snell_timeout(200 target_error)
+snell_timeout(300 sampler_properties)
 snell_timeout(300 merge_cli analysis_cli adaptive_render render_properties cli mpi_render fuzz_scene_loader
               kernels_compile_for_gpus estimate_vs_truth nee_shapes nee_inside nee_disk_irradiance scale_tools)
 snell_timeout(400 intersect_vs_reference nee_unbiased intersect_vs_reference_bvh)

@@ -108,6 +108,7 @@ int th_render_file(const char *path, const TestRender *opt, SnImage *img, uint64
     if (opt->accel) f.on[SN_FEAT_BVH] = opt->accel == 2;
     f.extra_options = opt->kernel_options;
     f.lanes = opt->lanes;
+    f.sampler = opt->sampler >= 0 ? opt->sampler : s.sampler;
     SnRenderer r;
     if (sn_renderer_init(&r, th_cl(), &s, &f, opt->use_double, NULL, err, sizeof err)) {
         fprintf(stderr, "harness: %s\n", err);
@@ -115,6 +116,7 @@ int th_render_file(const char *path, const TestRender *opt, SnImage *img, uint64
         return -1;
     }
     r.pixels_per_lane = opt->pixels_per_lane;
+    r.sample_offset = opt->sample_offset;
     uint64_t left = s.spp;
     int rc = 0;
     while (left && !rc) {

@@ -26,9 +26,11 @@ typedef struct {
     double **squares;            /* when set: the raw per-pixel sums of squares (likewise) */
     int variance;                /* img gets its variance plane (img->var) */
     int accel;                   /* 0: the scene's choice; 1: flat loops; 2: the BVH */
+    int sampler;                 /* -1: the scene's render.sampler; else SN_SAMPLER_* */
+    uint64_t sample_offset;      /* the first sample index */
 } TestRender;
 
-#define TEST_RENDER_DEFAULTS {0, 0, 0, 0, -1, 0, 0, NULL, 0, 0, 0, NULL, NULL, NULL, NULL, 0, 0}
+#define TEST_RENDER_DEFAULTS {0, 0, 0, 0, -1, 0, 0, NULL, 0, 0, 0, NULL, NULL, NULL, NULL, 0, 0, -1, 0}
 
 /* OpenCL device 0, opened once for every render of the test (REQUIRE). */
 SnCl *th_cl(void);
