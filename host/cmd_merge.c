@@ -173,6 +173,11 @@ int sn_cmd_merge(int argc, char **argv)
             }
         }
         if (status != SN_EXIT_OK) break;
+        if (m->sampler[0]) { /* sobol: the variance needs each part's odd samples' means, which no layer
+                                holds yet (issue 27): the means merge, the estimate does not */
+            free(img.var);
+            img.var = NULL;
+        }
         if (sn_sums_add_mean(&sums, &img, m->spp)) {
             fprintf(stderr, "snell: out of memory for a %dx%d image\n", width, height);
             status = SN_EXIT_SYSTEM;
@@ -204,7 +209,9 @@ int sn_cmd_merge(int argc, char **argv)
         char r0[64], more[64] = "";
         sn_range_text(out->ranges[0], r0, sizeof r0);
         if (out->n_ranges > 1) snprintf(more, sizeof more, " and %d more disjoint ranges", out->n_ranges - 1);
-        char est[128] = " (no estimate: an input has no variance layer)";
+        char est[128];
+        snprintf(est, sizeof est, " (no estimate: %s)",
+                 out->sampler[0] ? "sobol parts merge without their variance" : "an input has no variance layer");
         if (out->has_est) snprintf(est, sizeof est, " (est. RMSE %.4g relMSE %.4g)", out->est_rmse, out->est_relmse);
         char spp[96];
         snprintf(spp, sizeof spp, "%llu spp", (unsigned long long)out->spp);

@@ -177,6 +177,11 @@ int sn_cmd_reference(int argc, char **argv)
         return SN_EXIT_INPUT;
     }
     const SnScene *s = &set.scene;
+    if (s->sampler == SN_SAMPLER_SOBOL) { /* its resumption merges moments, which sobol's are not (issue 27) */
+        fprintf(stderr, "snell reference: --sampler sobol: a reference renders independent samples\n");
+        sn_settings_free(&set);
+        return SN_EXIT_USAGE;
+    }
     SnImageMeta prev_meta;
     memset(&prev_meta, 0, sizeof prev_meta);
     SnImage prev = {0}, img = {0};

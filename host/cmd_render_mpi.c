@@ -541,6 +541,11 @@ int sn_cmd_render_mpi(int argc, char **argv)
         have_scene = 1;
     const SnScene *s = &set.scene;
     if (!code && sn_check_sample_range(&a, s, msg, sizeof msg)) code = SN_EXIT_USAGE;
+    if (!code && s->sampler == SN_SAMPLER_SOBOL && job.size > 1) { /* issue 27: not yet */
+        snprintf(msg, sizeof msg, "--sampler sobol renders on one rank only so far (the ranks' error estimate "
+                                  "is not combined yet): use --sampler independent, or one rank");
+        code = SN_EXIT_USAGE;
+    }
     if (!code && job.size > SN_MAX_SAMPLE_RANGES) {
         snprintf(msg, sizeof msg, "at most %d ranks can render one image (an image records at most that many "
                                   "sample ranges), got %d", SN_MAX_SAMPLE_RANGES, job.size);
