@@ -190,10 +190,18 @@ add_test(NAME target_error COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_target
          $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes")
 
 # Issue 14: adaptive sampling's plan (no device) and the renders it drives.
+# and the three under the sobol sampler (issue 27: its estimate is as honest)
+add_test(NAME estimate_vs_truth_sobol COMMAND test_estimate "${CMAKE_SOURCE_DIR}/scenes" "${CMAKE_SOURCE_DIR}/scenes/bench")
+add_test(NAME target_error_sobol COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_target.sh" $<TARGET_FILE:snell>
+         $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes")
+set_tests_properties(estimate_vs_truth_sobol target_error_sobol PROPERTIES ENVIRONMENT SN_TEST_SAMPLER=sobol)
 snell_test(test_adaptive_plan)
 add_test(NAME adaptive_plan COMMAND test_adaptive_plan)
 add_test(NAME adaptive_render COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_adaptive.sh" $<TARGET_FILE:snell>
          $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes")
+add_test(NAME adaptive_render_sobol COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_adaptive.sh" $<TARGET_FILE:snell>
+         $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes")
+set_tests_properties(adaptive_render_sobol PROPERTIES ENVIRONMENT SN_TEST_SAMPLER=sobol)
 
 # Shadow rays leave out the spheres around their light: which spheres lights.c marks.
 snell_test(test_lights)
@@ -212,7 +220,8 @@ set_property(TEST test_image test_metrics test_reference cmd_helpers test_merge 
 foreach(t render_properties sampler_properties cli merge_cli fresnel_snell materials specialized_equals_all_features
           lanes_equal_scalar float_vs_double analysis_cli intersect_vs_reference nee_unbiased stability_suite
           stability_self_check hostile_scenes no_fp64_device estimate_vs_truth target_error nee_shapes nee_inside
-          nee_disk_irradiance adaptive_render bvh_equals_flat intersect_vs_reference_bvh stability_suite_bvh)
+          nee_disk_irradiance adaptive_render bvh_equals_flat intersect_vs_reference_bvh stability_suite_bvh
+          estimate_vs_truth_sobol target_error_sobol adaptive_render_sobol)
   if(TEST ${t})
     set_property(TEST ${t} APPEND PROPERTY LABELS device)
   endif()
@@ -253,7 +262,9 @@ snell_timeout(30 test_image test_metrics cmd_helpers test_merge compare fit adap
 snell_timeout(60 test_reference host_layering no_fp64_device stability_self_check)
 snell_timeout(120 fresnel_snell)
 snell_timeout(200 target_error)
-snell_timeout(300 sampler_properties)
+snell_timeout(600 sampler_properties)
+snell_timeout(300 estimate_vs_truth_sobol adaptive_render_sobol)
+snell_timeout(200 target_error_sobol)
 snell_timeout(300 merge_cli analysis_cli adaptive_render render_properties cli mpi_render fuzz_scene_loader
               kernels_compile_for_gpus estimate_vs_truth nee_shapes nee_inside nee_disk_irradiance scale_tools)
 snell_timeout(400 intersect_vs_reference nee_unbiased intersect_vs_reference_bvh)

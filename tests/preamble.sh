@@ -23,6 +23,14 @@ trap 'exit 129' HUP
 trap 'exit 130' INT
 trap 'exit 143' TERM
 cd "$work" || exit 1
+# SN_TEST_SAMPLER=sobol runs a script's `snell render`s with --sampler sobol (its references, by
+# `snell reference`, stay independent): issue 27's estimate, target and adaptive tests under sobol
+if [ -n "${SN_TEST_SAMPLER:-}" ]; then
+    real_snell=$snell snell=$work/snell-sampler
+    printf '#!/bin/sh\nif [ "$1" = render ]; then shift; exec "%s" render --sampler "%s" "$@"; fi\nexec "%s" "$@"\n' \
+        "$real_snell" "$SN_TEST_SAMPLER" "$real_snell" > "$snell"
+    chmod +x "$snell"
+fi
 fails=0 passes=0
 fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
 pass() { passes=$((passes + 1)); }

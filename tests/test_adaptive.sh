@@ -76,7 +76,11 @@ awk -v x="$(field t1.exr est_relmse)" 'BEGIN { exit !(x <= 0.05) }' && pass || f
     fail "merged counts: $("$probe" m.exr)"
 grep -q "64.0 spp a pixel on average (adaptive)" err.txt && pass || fail "merge summary: $(cat err.txt)"
 "$snell" merge a.exr -o m1.exr 2> /dev/null
-[ "$(field m1.exr hash)" = "$h" ] && pass || fail "one adaptive part merged alone changed: $("$probe" m1.exr)"
+if [ "${SN_TEST_SAMPLER:-}" = sobol ]; then # sobol parts merge without their variance layer (issue 27)
+    [ "$(metric m1.exr a.exr max_abs)" = 0 ] && pass || fail "one adaptive sobol part merged alone changed"
+else
+    [ "$(field m1.exr hash)" = "$h" ] && pass || fail "one adaptive part merged alone changed: $("$probe" m1.exr)"
+fi
 "$snell" merge a.exr u2.exr -o m2.exr 2> /dev/null # adaptive + uniform (samples 0..11 overlap 0..39)
 [ $? -eq 1 ] && pass || fail "overlapping adaptive and uniform parts merged"
 "$snell" render "$s" -q "${size[@]}" --spp 10 --sample-offset 5000 -o u3.exr

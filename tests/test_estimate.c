@@ -11,14 +11,19 @@
 #include "estimate.h"
 #include "harness.h"
 #include "metrics.h"
+#include "scene.h"
 
 #define W 48
 #define H 36
 #define SEEDS 2
 
+/* SN_TEST_SAMPLER=sobol: the renders under test (not the reference) use the sobol sampler */
+static int test_sampler = -1;
+
 static int render(const char *path, uint64_t spp, long long seed, SnImage *img)
 {
     TestRender o = TEST_RENDER_DEFAULTS;
+    o.sampler = seed == 1000 ? SN_SAMPLER_INDEPENDENT : test_sampler;
     o.width = W;
     o.height = H;
     o.spp = spp;
@@ -104,6 +109,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: test_estimate SCENES_DIR [BENCH_SCENES_DIR]\n");
         return 2;
     }
+    const char *smp = getenv("SN_TEST_SAMPLER");
+    if (smp && strcmp(smp, "sobol") == 0) test_sampler = SN_SAMPLER_SOBOL;
     uint64_t ref_spp = getenv("SNELL_EST_REF_SPP") ? strtoull(getenv("SNELL_EST_REF_SPP"), NULL, 10) : 4096;
     printf("| scene | spp | true RMSE | est. RMSE | est/true | true relMSE | est. relMSE | est/true | naive/true |\n");
     printf("|---|---|---|---|---|---|---|---|---|\n");
