@@ -10,7 +10,8 @@
  * which is independent of the pixel's own samples, so E[v / (bn^2 + e^2)] = E[v] E[1 / (bn^2 +
  * e^2)]: v stays unbiased, and the denominator is off only by the neighbours' noise and the
  * image's variation over 3 pixels (edges: next to a brighter neighbour the estimate is low, next
- * to a darker one high). Measured against converged references in docs/validation.md (the
+ * to a darker one high; so the own mean, clamped to [0.7, 1] times the neighbours', is used:
+ * SN_EST_NEIGHBOUR_LOW). Measured against converged references in docs/validation.md (the
  * neighbours' mean alone overestimated 2-3x on scenes with small bright objects at 256 spp; the
  * own mean alone, the naive estimate, underestimated 25x on the glass sphere's caustic). Sums
  * are per row and then over rows, as in metrics.c. */
@@ -28,6 +29,17 @@
  * 0.01` stopped showcase at 1.40x E; with 0.15, 0.92-0.99x, while the evenly lit scenes moved by at
  * most 0.05 (8 seeds each at 16, 64, 256 spp; docs/validation.md). */
 #define SN_EST_TRUST 0.15
+
+/* An untrusted pixel's denominator is its neighbours' mean b, but the pixels whose error dominates
+ * the relMSE are at edges, and a dark pixel beside bright ones (a light's rim, a shadow's edge)
+ * has a neighbours' mean above its own limit: the estimate came out low where the error sits at
+ * edges, as it does under sobol (0.81-0.88x the truth on cylinders, tube-lights, cornell at 64
+ * spp, 48x36, 4 seeds; a true denominator gave 0.93-1.00x). So the denominator is the pixel's own
+ * mean kept within [SN_EST_NEIGHBOUR_LOW b, b]: at most b (a firefly raising the own mean cannot
+ * lower the estimate), at least 0.7 b (an own mean of 0 cannot blow it up). 0.7 against 0.5, 0.6,
+ * 0.8: smallpt at 64 spp overestimates as it falls (1.20x at 0.7, 1.31x at 0.5), the edge scenes
+ * underestimate as it rises (docs/validation.md). */
+#define SN_EST_NEIGHBOUR_LOW 0.7
 
 double sn_var_of_mean(double sum, double sq, uint64_t n)
 {
@@ -67,8 +79,9 @@ double sn_estimate_limit(const SnImage *img, int x, int y, int c)
     size_t i = ((size_t)y * (size_t)img->width + (size_t)x) * 3 + (size_t)c;
     double v = img->var[i], m = img->rgb[i];
     if (v < SN_EST_TRUST * SN_EST_TRUST * m * m) return m;
-    double b = neighbour_mean(img, x, y, c); /* not trusted: the neighbours' */
-    return isfinite(b) ? b : m;               /* (a 1x1 image has none) */
+    double b = neighbour_mean(img, x, y, c); /* not trusted: the neighbours', */
+    if (!isfinite(b)) return m;               /* (a 1x1 image has none) */
+    return fmin(fmax(m, SN_EST_NEIGHBOUR_LOW * b), b); /* the own mean kept within [0.7 b, b] */
 }
 
 int sn_estimate(const SnImage *img, SnEstimate *e)
