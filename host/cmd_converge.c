@@ -33,7 +33,8 @@ typedef struct {
 typedef struct {
     int use_double;
     int adaptive; /* --adaptive sampling (per-pixel counts) */
-    const char *name; /* in tables, plots and file names: the precision, or uniform/adaptive */
+    int sampler;  /* SN_SAMPLER_* */
+    const char *name; /* in tables, plots and file names: the precision, uniform/adaptive or the sampler */
     int width, height;
     Point *p;
     size_t n;
@@ -51,6 +52,7 @@ typedef struct {
     int per_decade;
     int compare_precision;
     int compare_adaptive; /* uniform, then adaptive sampling, at the same precision */
+    int compare_sampler;  /* independent, then sobol samples, at the same precision */
 } Args;
 
 static void converge_usage(FILE *f)
@@ -89,6 +91,9 @@ static void converge_usage(FILE *f)
             "      --adaptive            adaptive sampling, as `snell render --adaptive` (spp: the mean)\n"
             "      --compare-adaptive    run uniform, then adaptive sampling, with the same seed: two\n"
             "                            tables, two fits, one plot (CSV: PATH-uniform.csv, PATH-adaptive.csv)\n"
+            "      --sampler S           independent or sobol (as `snell render --sampler`)\n"
+            "      --compare-sampler     run independent, then sobol samples, with the same seed: two\n"
+            "                            tables, two fits, one plot (CSV: PATH-independent.csv, PATH-sobol.csv)\n"
             "      --per-decade K        checkpoints per decade (1..50, default 6)\n"
             "      --width W, --height H image size (1..%d; overrides the scene)\n"
             "      --seed S              random seed (overrides the scene)\n"
@@ -110,10 +115,11 @@ static void converge_usage(FILE *f)
 }
 
 /* converge's own options, beside render's it shares (--spp and --seconds set the checkpoints) */
-enum { O_REF, O_CSV, O_PLOT, O_CMP, O_CMP_ADAPTIVE, O_PER_DECADE, O_COUNT };
+enum { O_REF, O_CSV, O_PLOT, O_CMP, O_CMP_ADAPTIVE, O_CMP_SAMPLER, O_PER_DECADE, O_COUNT };
 static const SnOwnOption k_own[O_COUNT] = {
     [O_REF] = {"reference", 1}, [O_CSV] = {"csv", 1},
     [O_PLOT] = {"plot", 1}, [O_CMP] = {"compare-precision", 0}, [O_CMP_ADAPTIVE] = {"compare-adaptive", 0},
+    [O_CMP_SAMPLER] = {"compare-sampler", 0},
     [O_PER_DECADE] = {"per-decade", 1}};
 
 static int own_option(void *user, int which, const char *value)
@@ -136,6 +142,7 @@ static int own_option(void *user, int which, const char *value)
         break;
     case O_CMP: a->compare_precision = 1; break;
     case O_CMP_ADAPTIVE: a->compare_adaptive = 1; break;
+    case O_CMP_SAMPLER: a->compare_sampler = 1; break;
     case O_PER_DECADE:
         if (sn_opt_number(cmd, "per-decade", value, 1, 50, 1, &v)) return -1;
         a->per_decade = (int)v;
@@ -278,16 +285,20 @@ static int run_time(Ctx *x, double limit, int per_decade, char *err, size_t errl
 
 /* Builds a renderer for one precision and sampling and runs the checkpoints; -1 with err. */
 static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *features, const Args *a, int use_double,
-                   int adaptive, uint64_t sample_offset, const SnImage *ref, Run *run, char *err, size_t errlen)
+                   int adaptive, int sampler, uint64_t sample_offset, const SnImage *ref, Run *run, char *err,
+                   size_t errlen)
 {
     memset(run, 0, sizeof *run);
     run->use_double = use_double;
     run->adaptive = adaptive;
-    run->name = a->compare_adaptive ? (adaptive ? "adaptive" : "uniform")
-                : adaptive          ? (use_double ? "double, adaptive" : "float, adaptive")
-                                    : use_double ? "double" : "float";
+    run->sampler = sampler;
+    run->name = a->compare_sampler    ? sn_sampler_names[sampler]
+                : a->compare_adaptive ? (adaptive ? "adaptive" : "uniform")
+                : adaptive            ? (use_double ? "double, adaptive" : "float, adaptive")
+                                      : use_double ? "double" : "float";
     SnFeatures own = *features, *f = &own;
     own.per_pixel_counts = adaptive;
+    own.sampler = sampler;
     run->width = s->width;
     run->height = s->height;
     run->p = calloc(MAX_CHECKPOINTS, sizeof *run->p);
@@ -315,7 +326,7 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *features, const
     sn_signals_reassert(); /* the compiler's own handlers (build, first launch) out again */
     if (!rc && !a->r.quiet) {
         printf("\n%s%s:\n%10s %10s %12s %12s %12s %12s %11s\n", run->name,
-               a->compare_adaptive || adaptive ? " sampling" : " precision", "seconds",
+               a->compare_sampler ? " sampler" : a->compare_adaptive || adaptive ? " sampling" : " precision", "seconds",
                "spp", "rmse", "relmse", "est.rmse", "est.relmse", "Msamples/s");
         fflush(stdout);
     }
@@ -532,15 +543,18 @@ int sn_cmd_converge(int argc, char **argv)
     }
     char err[8400];
     char csv_paths[2][4200] = {"", ""};
-    if (a.compare_precision && a.compare_adaptive) {
-        fprintf(stderr, "snell converge: give one of --compare-precision and --compare-adaptive\n");
+    if (a.compare_precision + a.compare_adaptive + a.compare_sampler > 1) {
+        fprintf(stderr, "snell converge: give one of --compare-precision, --compare-adaptive and --compare-sampler\n");
         return SN_EXIT_USAGE;
     }
-    int nprec = a.compare_precision || a.compare_adaptive ? 2 : 1;
+    int nprec = a.compare_precision || a.compare_adaptive || a.compare_sampler ? 2 : 1;
     for (int k = 0; k < nprec && a.csv; ++k) {
-        if (a.compare_precision || a.compare_adaptive)
-            tagged_path(a.csv, a.compare_adaptive ? (k ? "adaptive" : "uniform") : k ? "double" : "float", csv_paths[k],
-                        sizeof csv_paths[k]);
+        if (nprec > 1)
+            tagged_path(a.csv, a.compare_sampler    ? sn_sampler_names[k]
+                               : a.compare_adaptive ? (k ? "adaptive" : "uniform")
+                               : k                  ? "double"
+                                                    : "float",
+                        csv_paths[k], sizeof csv_paths[k]);
         else
             snprintf(csv_paths[k], sizeof csv_paths[k], "%s", a.csv);
     }
@@ -638,8 +652,9 @@ int sn_cmd_converge(int argc, char **argv)
                      "again stops at once)");
     for (int k = 0; k < nprec && !sn_interrupted; ++k) {
         int use_double = a.compare_precision ? k : a.r.use_double, adaptive = a.compare_adaptive ? k : a.r.adaptive;
-        if (run_one(&cl, s, &set.features, &a, use_double, adaptive, offset, a.reference ? &ref : NULL, &runs[k], err,
-                    sizeof err)) {
+        int sampler = a.compare_sampler ? (k ? SN_SAMPLER_SOBOL : SN_SAMPLER_INDEPENDENT) : set.features.sampler;
+        if (run_one(&cl, s, &set.features, &a, use_double, adaptive, sampler, offset, a.reference ? &ref : NULL,
+                    &runs[k], err, sizeof err)) {
             fprintf(stderr, "snell: %s\n", err);
             status = SN_EXIT_SYSTEM;
             nruns = k + 1;

@@ -113,8 +113,8 @@ const char *sn_meta_mismatch(int aw, int ah, const SnImageMeta *am, int bw, int 
         return "seed";
     }
     if (!same_expectation && strings_differ(am->precision, bm->precision, va, vb, n)) return "precision";
-    /* "" is independent: say so rather than "(not recorded)" */
-    if (strcmp(am->sampler, bm->sampler) != 0) {
+    /* "" is independent: say so rather than "(not recorded)"; either converges to the same image */
+    if (!same_expectation && strcmp(am->sampler, bm->sampler) != 0) {
         snprintf(va, n, "%s", am->sampler[0] ? am->sampler : "independent");
         snprintf(vb, n, "%s", bm->sampler[0] ? bm->sampler : "independent");
         return "sampler";

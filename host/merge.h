@@ -35,7 +35,7 @@ void sn_range_text(SnSampleRange r, char *buf, size_t n);
  * scene id when one image is from before snell:integrator (another identity) — with
  * the two values written to va and vb (n bytes each). With `same_expectation` only what changes
  * the image the samples converge to is compared (size, max depth, scene: a reference for
- * `snell converge` may have another seed, precision or integrator). */
+ * `snell converge` may have another seed, precision, integrator or sampler). */
 const char *sn_meta_mismatch(int aw, int ah, const SnImageMeta *am, int bw, int bh, const SnImageMeta *bm,
                              int same_expectation, char *va, char *vb, size_t n);
 

@@ -175,7 +175,14 @@ check "converge --compare-adaptive" 0 "fit (adaptive)" "$snell" converge tiny.js
 [ -s a-uniform.csv ] && [ -s a-adaptive.csv ] && [ -s a.png ] && grep -q "^adaptive sampling:" out.txt && pass ||
     fail "compare-adaptive outputs: $(ls)"
 [ "$(tail -1 a-adaptive.csv | cut -d, -f2)" = 64 ] && pass || fail "adaptive CSV's last spp: $(tail -1 a-adaptive.csv)"
-check "converge: one comparison at a time" 2 "one of --compare-precision and --compare-adaptive" "$snell" converge tiny.json --spp 8 --compare-adaptive --compare-precision
+# independent against sobol samples (issue 27): two CSVs, one plot; the reference (independent)
+# shows the same image whatever the sampler
+check "converge --compare-sampler" 0 "fit (sobol)" "$snell" converge tiny.json --reference ref.exr --spp 32 --compare-sampler --csv s.csv --plot s.png
+[ -s s-independent.csv ] && [ -s s-sobol.csv ] && [ -s s.png ] && grep -q "^sobol sampler:" out.txt && pass ||
+    fail "compare-sampler outputs: $(ls)"
+check "converge --sampler sobol against an independent reference" 0 "fit (float)" "$snell" converge tiny.json --reference ref.exr --spp 16 --sampler sobol
+check "converge: one comparison at a time" 2 "one of --compare-precision, --compare-adaptive and --compare-sampler" "$snell" converge tiny.json --spp 8 --compare-adaptive --compare-precision
+check "converge: one comparison at a time (sampler)" 2 "one of --compare-precision" "$snell" converge tiny.json --spp 8 --compare-sampler --compare-precision
 ls ./*.tmp.* > /dev/null 2>&1 && fail "temporary files left behind: $(ls)" || pass
 
 finish
