@@ -305,6 +305,7 @@ static int combine(Combine *c)
         c->n_ranges = 0;
         uint64_t largest = c->sums.spp; /* adaptive: the largest count (reduce_counts) */
         c->sums.spp = 0;
+        c->sums.n_odd = 0;
         st->nonfinite = st->segments = st->shadow = st->lane_slots = 0;
         st->peak_rss_bytes = 0;
         uint64_t kernel_us = 0;
@@ -321,6 +322,10 @@ static int combine(Combine *c)
                 code = SN_EXIT_SYSTEM;
             }
             c->sums.spp += ri[G_SPP];
+            if (c->sums.sobol) { /* the odd indices of each rank's range (adaptive: every pixel's from one) */
+                c->sums.n_odd += sn_odd_count(ri[G_FIRST], ri[G_SPP]);
+                c->sums.odd_first = ri[G_FIRST];
+            }
             st->nonfinite += ri[G_NONFINITE];
             kernel_us += ri[G_KERNEL_US];
             st->segments += ri[G_SEGMENTS];
@@ -541,11 +546,6 @@ int sn_cmd_render_mpi(int argc, char **argv)
         have_scene = 1;
     const SnScene *s = &set.scene;
     if (!code && sn_check_sample_range(&a, s, msg, sizeof msg)) code = SN_EXIT_USAGE;
-    if (!code && s->sampler == SN_SAMPLER_SOBOL && job.size > 1) { /* issue 27: not yet */
-        snprintf(msg, sizeof msg, "--sampler sobol renders on one rank only so far (the ranks' error estimate "
-                                  "is not combined yet): use --sampler independent, or one rank");
-        code = SN_EXIT_USAGE;
-    }
     if (!code && job.size > SN_MAX_SAMPLE_RANGES) {
         snprintf(msg, sizeof msg, "at most %d ranks can render one image (an image records at most that many "
                                   "sample ranges), got %d", SN_MAX_SAMPLE_RANGES, job.size);
@@ -580,6 +580,7 @@ int sn_cmd_render_mpi(int argc, char **argv)
             c.all = malloc((size_t)job.size * G_COUNT * sizeof *c.all);
             c.ranges = malloc(SN_MAX_SAMPLE_RANGES * sizeof *c.ranges);
             ok = ok && c.all && c.ranges && !sn_sums_init(&c.sums, s->width, s->height);
+            c.sums.sobol = s->sampler == SN_SAMPLER_SOBOL; /* the second sums add up across ranks as well */
         }
         if (!ok) {
             snprintf(msg, sizeof msg, "out of memory for a %dx%d image", s->width, s->height);

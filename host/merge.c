@@ -131,6 +131,8 @@ int sn_sums_init(SnSums *s, int width, int height)
     s->sum = s->sq = NULL;
     s->n = NULL;
     s->has_sq = 1;
+    s->sobol = 0;
+    s->n_odd = s->odd_first = 0;
     if (width <= 0 || height <= 0) return -1;
     s->sum = calloc((size_t)width * (size_t)height * 3, sizeof *s->sum);
     s->sq = calloc((size_t)width * (size_t)height * 3, sizeof *s->sq);
@@ -157,6 +159,7 @@ void sn_sums_clear(SnSums *s)
     s->n = NULL;
     s->spp = 0;
     s->has_sq = 1;
+    s->n_odd = 0;
 }
 
 uint64_t sn_sums_count(const SnSums *s, size_t pixel) { return s->n ? s->n[pixel] : s->spp; }
@@ -198,7 +201,10 @@ void sn_sums_mean(const SnSums *s, SnImage *img)
         double inv = n ? 1.0 / (double)n : 0.0;
         for (size_t i = 3 * p; i < 3 * p + 3; ++i) {
             img->rgb[i] = (float)(s->sum[i] * inv);
-            if (img->var && s->has_sq) img->var[i] = (float)sn_var_of_mean(s->sum[i], s->sq[i], n);
+            if (img->var && s->has_sq)
+                img->var[i] = (float)(s->sobol ? sn_var_of_mean_halves(s->sum[i], s->sq[i], n,
+                                                                       s->n ? sn_odd_count(s->odd_first, n) : s->n_odd)
+                                               : sn_var_of_mean(s->sum[i], s->sq[i], n));
         }
         if (img->spp) img->spp[p] = (uint32_t)n;
     }

@@ -50,6 +50,9 @@ typedef struct {
                      parts' snell:spp, each the largest count of its part) */
     uint64_t *n;  /* NULL while every part had spp samples in each pixel; else width*height: each
                      pixel's samples (a part with an spp channel, from adaptive sampling, was added) */
+    int sobol;    /* sq holds the odd-indexed samples' sums (kernels/render.cl acc_add), not squares */
+    uint64_t n_odd;     /* sobol, every pixel alike: the odd sample indices among the spp added */
+    uint64_t odd_first; /* sobol, per-pixel counts: every pixel's samples are [odd_first, + n) */
 } SnSums;
 
 int sn_sums_init(SnSums *s, int width, int height); /* zeros; 0 ok, -1 out of memory */

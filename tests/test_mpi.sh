@@ -49,6 +49,31 @@ mpi 2 "$snell" render "$scene" "${opts[@]}" --spp 8 --sample-offset 8 -o upper.e
 "$snell" merge lower.exr upper.exr -o merged16.exr -q && pass || fail "merge of an MPI piece: exit $?"
 within merged16.exr one16.exr 1e-5
 
+# issue 27: sobol on N ranks: each rank's second sums (its odd samples' sums) add up like the sums,
+# so the image and its estimate are one process's, on an even split (8 + 8) and an uneven one
+# (3 + 2 + 2: ranks start at odd sample indices), and adaptive sampling's bits are one process's
+"$snell" render "$scene" "${opts[@]}" --spp 16 --sampler sobol -o sob1.exr
+mpi 2 "$snell" render "$scene" "${opts[@]}" --spp 16 --sampler sobol -o sob2.exr; rc=$?
+[ $rc -eq 0 ] && [ "$(field sob2.exr spp)" = 16 ] && pass || fail "sobol, np 2: exit $rc, $("$probe" sob2.exr 2>&1)"
+within sob2.exr sob1.exr 1e-5
+e1=$(field sob1.exr est_relmse) e2=$(field sob2.exr est_relmse)
+awk -v a="${e1:-0}" -v b="${e2:-1}" 'BEGIN { exit !(a > 0 && (a - b) / a < 1e-5 && (b - a) / a < 1e-5) }' && pass ||
+    fail "sobol: 2 ranks' estimate ${e2:-none} is not one process's ${e1:-none}"
+if [ -z "$quick" ]; then
+"$snell" render "$scene" "${opts[@]}" --spp 7 --sampler sobol -o sob7.exr
+mpi 3 "$snell" render "$scene" "${opts[@]}" --spp 7 --sampler sobol -o sob7x3.exr; rc=$?
+[ $rc -eq 0 ] && pass || fail "sobol, np 3 --spp 7: exit $rc"
+within sob7x3.exr sob7.exr 1e-5
+e1=$(field sob7.exr est_relmse) e2=$(field sob7x3.exr est_relmse)
+awk -v a="${e1:-0}" -v b="${e2:-1}" 'BEGIN { exit !(a > 0 && (a - b) / a < 1e-5 && (b - a) / a < 1e-5) }' && pass ||
+    fail "sobol: 3 ranks' estimate ${e2:-none} is not one process's ${e1:-none}"
+"$snell" render "$scenes/refraction.json" -q --width 48 --height 36 --spp 40 --adaptive --sampler sobol -o sad1.exr
+mpi 2 "$snell" render "$scenes/refraction.json" -q --width 48 --height 36 --spp 40 --adaptive --sampler sobol \
+    -o sad2.exr; rc=$?
+[ $rc -eq 0 ] && [ -n "$(field sad1.exr hash)" ] && [ "$(field sad2.exr hash)" = "$(field sad1.exr hash)" ] && pass ||
+    fail "sobol adaptive on 2 ranks (exit $rc): $("$probe" sad2.exr 2>&1 | sed -n 3p) against $("$probe" sad1.exr | sed -n 3p)"
+fi
+
 # issue 14: adaptive sampling under mpirun: each rank renders every sample of its own rows and
 # rank 0 plans each round from the job's sums, which are one process's: the image, its variance
 # and its per-pixel counts are one process's bit for bit (hash), on 2 ranks and on 3 (rows split
