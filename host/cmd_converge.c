@@ -34,7 +34,8 @@ typedef struct {
 typedef struct {
     int use_double;
     int adaptive; /* --adaptive sampling (per-pixel counts) */
-    const char *name; /* in tables, plots and file names: the precision, or uniform/adaptive */
+    int sampler;  /* SN_SAMPLER_* */
+    const char *name; /* in tables, plots and file names: the precision, uniform/adaptive or the sampler */
     int width, height;
     Point *p;
     size_t n;
@@ -52,6 +53,7 @@ typedef struct {
     int per_decade;
     int compare_precision;
     int compare_adaptive; /* uniform, then adaptive sampling, at the same precision */
+    int compare_sampler;  /* independent, then sobol samples, at the same precision */
     SnDisplay *display;   /* --display-server (NULL: none) */
 } Args;
 
@@ -91,6 +93,9 @@ static void converge_usage(FILE *f)
             "      --adaptive            adaptive sampling, as `snell render --adaptive` (spp: the mean)\n"
             "      --compare-adaptive    run uniform, then adaptive sampling, with the same seed: two\n"
             "                            tables, two fits, one plot (CSV: PATH-uniform.csv, PATH-adaptive.csv)\n"
+            "      --sampler S           independent or sobol (as `snell render --sampler`)\n"
+            "      --compare-sampler     run independent, then sobol samples, with the same seed: two\n"
+            "                            tables, two fits, one plot (CSV: PATH-independent.csv, PATH-sobol.csv)\n"
             "      --per-decade K        checkpoints per decade (1..50, default 6)\n"
             "      --width W, --height H image size (1..%d; overrides the scene)\n"
             "      --seed S              random seed (overrides the scene)\n"
@@ -114,10 +119,11 @@ static void converge_usage(FILE *f)
 }
 
 /* converge's own options, beside render's it shares (--spp and --seconds set the checkpoints) */
-enum { O_REF, O_CSV, O_PLOT, O_CMP, O_CMP_ADAPTIVE, O_PER_DECADE, O_COUNT };
+enum { O_REF, O_CSV, O_PLOT, O_CMP, O_CMP_ADAPTIVE, O_CMP_SAMPLER, O_PER_DECADE, O_COUNT };
 static const SnOwnOption k_own[O_COUNT] = {
     [O_REF] = {"reference", 1}, [O_CSV] = {"csv", 1},
     [O_PLOT] = {"plot", 1}, [O_CMP] = {"compare-precision", 0}, [O_CMP_ADAPTIVE] = {"compare-adaptive", 0},
+    [O_CMP_SAMPLER] = {"compare-sampler", 0},
     [O_PER_DECADE] = {"per-decade", 1}};
 
 static int own_option(void *user, int which, const char *value)
@@ -140,6 +146,7 @@ static int own_option(void *user, int which, const char *value)
         break;
     case O_CMP: a->compare_precision = 1; break;
     case O_CMP_ADAPTIVE: a->compare_adaptive = 1; break;
+    case O_CMP_SAMPLER: a->compare_sampler = 1; break;
     case O_PER_DECADE:
         if (sn_opt_number(cmd, "per-decade", value, 1, 50, 1, &v)) return -1;
         a->per_decade = (int)v;
@@ -284,16 +291,20 @@ static int run_time(Ctx *x, double limit, int per_decade, char *err, size_t errl
 
 /* Builds a renderer for one precision and sampling and runs the checkpoints; -1 with err. */
 static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *features, const Args *a, int use_double,
-                   int adaptive, uint64_t sample_offset, const SnImage *ref, Run *run, char *err, size_t errlen)
+                   int adaptive, int sampler, uint64_t sample_offset, const SnImage *ref, Run *run, char *err,
+                   size_t errlen)
 {
     memset(run, 0, sizeof *run);
     run->use_double = use_double;
     run->adaptive = adaptive;
-    run->name = a->compare_adaptive ? (adaptive ? "adaptive" : "uniform")
-                : adaptive          ? (use_double ? "double, adaptive" : "float, adaptive")
-                                    : use_double ? "double" : "float";
+    run->sampler = sampler;
+    run->name = a->compare_sampler    ? sn_sampler_names[sampler]
+                : a->compare_adaptive ? (adaptive ? "adaptive" : "uniform")
+                : adaptive            ? (use_double ? "double, adaptive" : "float, adaptive")
+                                      : use_double ? "double" : "float";
     SnFeatures own = *features, *f = &own;
     own.per_pixel_counts = adaptive;
+    own.sampler = sampler;
     run->width = s->width;
     run->height = s->height;
     run->p = calloc(MAX_CHECKPOINTS, sizeof *run->p);
@@ -325,7 +336,7 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *features, const
     sn_signals_reassert(); /* the compiler's own handlers (build, first launch) out again */
     if (!rc && !a->r.quiet) {
         printf("\n%s%s:\n%10s %10s %12s %12s %12s %12s %11s\n", run->name,
-               a->compare_adaptive || adaptive ? " sampling" : " precision", "seconds",
+               a->compare_sampler ? " sampler" : a->compare_adaptive || adaptive ? " sampling" : " precision", "seconds",
                "spp", "rmse", "relmse", "est.rmse", "est.relmse", "Msamples/s");
         fflush(stdout);
     }
@@ -538,7 +549,7 @@ static void print_summary(const Args *a, const Run *run, FILE *f)
  * Each step below prints its own message and returns the exit status. */
 typedef struct {
     Args a;
-    int nruns_asked;           /* 2 with --compare-precision or --compare-adaptive, else 1 */
+    int nruns_asked;           /* 2 with --compare-precision, --compare-adaptive or --compare-sampler, else 1 */
     char csv_paths[2][4200];   /* --csv, tagged per run when there are two ("": none) */
     SnSettings set;            /* the reference must match its identity */
     SnImage ref;               /* --reference (empty: none) */
@@ -554,14 +565,17 @@ typedef struct {
 static int check_command_line(Converge *cv)
 {
     const Args *a = &cv->a;
-    if (a->compare_precision && a->compare_adaptive) {
-        fprintf(stderr, "snell converge: give one of --compare-precision and --compare-adaptive\n");
+    if (a->compare_precision + a->compare_adaptive + a->compare_sampler > 1) {
+        fprintf(stderr, "snell converge: give one of --compare-precision, --compare-adaptive and --compare-sampler\n");
         return SN_EXIT_USAGE;
     }
-    cv->nruns_asked = a->compare_precision || a->compare_adaptive ? 2 : 1;
+    cv->nruns_asked = a->compare_precision || a->compare_adaptive || a->compare_sampler ? 2 : 1;
     for (int k = 0; k < cv->nruns_asked && a->csv; ++k) {
-        if (a->compare_precision || a->compare_adaptive)
-            tagged_path(a->csv, a->compare_adaptive ? (k ? "adaptive" : "uniform") : k ? "double" : "float",
+        if (cv->nruns_asked > 1)
+            tagged_path(a->csv, a->compare_sampler    ? sn_sampler_names[k]
+                               : a->compare_adaptive ? (k ? "adaptive" : "uniform")
+                               : k                  ? "double"
+                                                    : "float",
                         cv->csv_paths[k], sizeof cv->csv_paths[k]);
         else
             snprintf(cv->csv_paths[k], sizeof cv->csv_paths[k], "%s", a->csv);
@@ -679,7 +693,8 @@ static int render_runs(Converge *cv)
     int status = SN_EXIT_OK;
     for (int k = 0; k < cv->nruns_asked && !sn_interrupted; ++k) {
         int use_double = a->compare_precision ? k : a->r.use_double, adaptive = a->compare_adaptive ? k : a->r.adaptive;
-        int failed = run_one(&cl, &cv->set.scene, &cv->set.features, a, use_double, adaptive, cv->offset,
+        int sampler = a->compare_sampler ? (k ? SN_SAMPLER_SOBOL : SN_SAMPLER_INDEPENDENT) : cv->set.features.sampler;
+        int failed = run_one(&cl, &cv->set.scene, &cv->set.features, a, use_double, adaptive, sampler, cv->offset,
                              a->reference ? &cv->ref : NULL, &cv->runs[k], cv->err, sizeof cv->err);
         cv->nruns = k + 1;
         if (failed) {

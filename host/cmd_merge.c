@@ -215,6 +215,11 @@ static int add_input(Merge *m, int i)
         }
     }
     if ((status = add_ranges(m, i, nr))) return status;
+    if (meta->sampler[0]) { /* sobol: the variance needs each part's odd samples' means, which no layer
+                               holds yet (issue 27): the means merge, the estimate does not */
+        free(m->img.var);
+        m->img.var = NULL;
+    }
     if (sn_sums_add_mean(&m->sums, &m->img, meta->spp)) {
         fprintf(stderr, "snell: out of memory for a %dx%d image\n", m->width, m->height);
         return SN_EXIT_SYSTEM;
@@ -255,7 +260,9 @@ static void report(const Merge *m, const SnRenderArgs *a)
     char r0[64], more[64] = "";
     sn_range_text(out->ranges[0], r0, sizeof r0);
     if (out->n_ranges > 1) snprintf(more, sizeof more, " and %d more disjoint ranges", out->n_ranges - 1);
-    char est[128] = " (no estimate: an input has no variance layer)";
+    char est[128];
+    snprintf(est, sizeof est, " (no estimate: %s)",
+             out->sampler[0] ? "sobol parts merge without their variance" : "an input has no variance layer");
     if (out->has_est) snprintf(est, sizeof est, " (est. RMSE %.4g relMSE %.4g)", out->est_rmse, out->est_relmse);
     char spp[96];
     snprintf(spp, sizeof spp, "%llu spp", (unsigned long long)out->spp);

@@ -306,6 +306,7 @@ static int combine(Combine *c)
         c->n_ranges = 0;
         uint64_t largest = c->sums.spp; /* adaptive: the largest count (reduce_counts) */
         c->sums.spp = 0;
+        c->sums.n_odd = 0;
         st->nonfinite = st->segments = st->shadow = st->lane_slots = 0;
         st->peak_rss_bytes = 0;
         uint64_t kernel_us = 0;
@@ -322,6 +323,10 @@ static int combine(Combine *c)
                 code = SN_EXIT_SYSTEM;
             }
             c->sums.spp += ri[G_SPP];
+            if (c->sums.sobol) { /* the odd indices of each rank's range (adaptive: every pixel's from one) */
+                c->sums.n_odd += sn_odd_count(ri[G_FIRST], ri[G_SPP]);
+                c->sums.odd_first = ri[G_FIRST];
+            }
             st->nonfinite += ri[G_NONFINITE];
             kernel_us += ri[G_KERNEL_US];
             st->segments += ri[G_SEGMENTS];
@@ -622,6 +627,7 @@ static int open_rank_renderer(Rank *k)
         c->all = malloc((size_t)k->job.size * G_COUNT * sizeof *c->all);
         c->ranges = malloc(SN_MAX_SAMPLE_RANGES * sizeof *c->ranges);
         ok = ok && c->all && c->ranges && !sn_sums_init(&c->sums, s->width, s->height);
+        c->sums.sobol = s->sampler == SN_SAMPLER_SOBOL; /* the second sums add up across ranks as well */
     }
     if (!ok) {
         snprintf(k->msg, sizeof k->msg, "out of memory for a %dx%d image", s->width, s->height);

@@ -10,7 +10,8 @@
  * which is independent of the pixel's own samples, so E[v / (bn^2 + e^2)] = E[v] E[1 / (bn^2 +
  * e^2)]: v stays unbiased, and the denominator is off only by the neighbours' noise and the
  * image's variation over 3 pixels (edges: next to a brighter neighbour the estimate is low, next
- * to a darker one high); either mean alone was far off (docs/validation.md, "The estimate against
+ * to a darker one high; so the own mean, clamped to [0.7, 1] times the neighbours', is used:
+ * SN_EST_NEIGHBOUR_LOW); either mean alone was far off (docs/validation.md, "The estimate against
  * the truth"). Sums are per row and then over rows, as in metrics.c. */
 #include "estimate.h"
 
@@ -24,12 +25,28 @@
  * near glass look converged (docs/validation.md, "Figures behind the code"). */
 #define SN_EST_TRUST 0.15
 
+/* An untrusted pixel's denominator: its own mean kept within [SN_EST_NEIGHBOUR_LOW b, b], b its
+ * neighbours' mean. A dark pixel beside bright ones (a light's rim, a shadow's edge) has a b above
+ * its own limit, and the estimate came out low where the error sits at edges; at most b, so that a
+ * firefly raising the own mean cannot lower the estimate, at least 0.7 b, so that an own mean of 0
+ * cannot blow it up (docs/validation.md, "Figures behind the code"). */
+#define SN_EST_NEIGHBOUR_LOW 0.7
+
 double sn_var_of_mean(double sum, double sq, uint64_t n)
 {
     if (n < 2) return 0.0;
     double dn = (double)n, var = (sq - sum * (sum / dn)) / (dn - 1.0);
     return var > 0.0 ? var / dn : 0.0;
 }
+
+double sn_var_of_mean_halves(double sum, double odd, uint64_t n, uint64_t n_odd)
+{
+    if (n_odd == 0 || n_odd >= n) return 0.0;
+    double n1 = (double)n_odd, n0 = (double)(n - n_odd), d = (sum - odd) / n0 - odd / n1;
+    return d * d * (n0 * n1) / ((double)n * (double)n);
+}
+
+uint64_t sn_odd_count(uint64_t first, uint64_t n) { return ((first + n) >> 1) - (first >> 1); }
 
 /* The mean of the 8 neighbours' means of (x, y) in channel c (fewer at the image's border). */
 static double neighbour_mean(const SnImage *img, int x, int y, int c)
@@ -53,8 +70,9 @@ double sn_estimate_limit(const SnImage *img, int x, int y, int c)
     size_t i = ((size_t)y * (size_t)img->width + (size_t)x) * 3 + (size_t)c;
     double v = img->var[i], m = img->rgb[i];
     if (v < SN_EST_TRUST * SN_EST_TRUST * m * m) return m;
-    double b = neighbour_mean(img, x, y, c); /* not trusted: the neighbours' */
-    return isfinite(b) ? b : m;               /* (a 1x1 image has none) */
+    double b = neighbour_mean(img, x, y, c); /* not trusted: the neighbours', */
+    if (!isfinite(b)) return m;               /* (a 1x1 image has none) */
+    return fmin(fmax(m, SN_EST_NEIGHBOUR_LOW * b), b); /* the own mean kept within [0.7 b, b] */
 }
 
 int sn_estimate(const SnImage *img, SnEstimate *e)

@@ -35,7 +35,7 @@ void sn_range_text(SnSampleRange r, char *buf, size_t n);
  * scene id when one image is from before snell:integrator (another identity) — with
  * the two values written to va and vb (n bytes each). With `same_expectation` only what changes
  * the image the samples converge to is compared (size, max depth, scene: a reference for
- * `snell converge` may have another seed, precision or integrator). */
+ * `snell converge` may have another seed, precision, integrator or sampler). */
 const char *sn_meta_mismatch(int aw, int ah, const SnImageMeta *am, int bw, int bh, const SnImageMeta *bm,
                              int same_expectation, char *va, char *vb, size_t n);
 
@@ -50,6 +50,9 @@ typedef struct {
                      parts' snell:spp, each the largest count of its part) */
     uint64_t *n;  /* NULL while every part had spp samples in each pixel; else width*height: each
                      pixel's samples (a part with an spp channel, from adaptive sampling, was added) */
+    int sobol;    /* sq holds the odd-indexed samples' sums (kernels/render.cl acc_add), not squares */
+    uint64_t n_odd;     /* sobol, every pixel alike: the odd sample indices among the spp added */
+    uint64_t odd_first; /* sobol, per-pixel counts: every pixel's samples are [odd_first, + n) */
 } SnSums;
 
 int sn_sums_init(SnSums *s, int width, int height); /* zeros; 0 ok, -1 out of memory */
