@@ -69,7 +69,7 @@ __kernel void sn_probe_sampler(const uint pixel, const uint seed, const uint dim
     luint i = (luint)(get_global_id(0) * SN_LANES) + LANE_ID;
     lint valid = i < n;
     if (!LANY(valid)) return;
-    i = ISEL(0u, i, valid);
+    i = USEL(0u, i, valid);
     RngKey key = {(luint)pixel + i / per_pixel, (luint)begin + i % per_pixel, seed};
     Rand4 u = sample4(key, (luint)dim);
     scatter_real(out, 4u * i, u.x * R(0x1.0p24), valid);
