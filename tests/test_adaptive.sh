@@ -77,7 +77,8 @@ awk -v x="$(field t1.exr est_relmse)" 'BEGIN { exit !(x <= 0.05) }' && pass || f
 grep -q "64.0 spp a pixel on average (adaptive)" err.txt && pass || fail "merge summary: $(cat err.txt)"
 "$snell" merge a.exr -o m1.exr 2> /dev/null
 if [ "${SN_TEST_SAMPLER:-}" = sobol ]; then # sobol parts merge without their variance layer (issue 27)
-    [ "$(metric m1.exr a.exr max_abs)" = 0 ] && pass || fail "one adaptive sobol part merged alone changed"
+    d=$(metric m1.exr a.exr max_abs) # compare --json prints 0.0
+    awk -v d="${d:-1}" 'BEGIN { exit !(d == 0) }' && pass || fail "one adaptive sobol part merged alone changed: max_abs $d"
 else
     [ "$(field m1.exr hash)" = "$h" ] && pass || fail "one adaptive part merged alone changed: $("$probe" m1.exr)"
 fi
@@ -87,9 +88,12 @@ fi
 "$snell" merge a.exr u3.exr -o m3.exr 2> /dev/null && [ "$(field m3.exr spp_mean)" = "50.000000" ] &&
     [ "$(field m3.exr spp_min)" -ge 26 ] && pass || fail "adaptive + uniform: $("$probe" m3.exr)"
 
-# a reference is uniform: it does not resume an adaptive render
+# a reference is uniform: it does not resume an adaptive render (under sobol the sampler, which a
+# reference's independent samples do not share, is the first difference it names)
 cp a.exr r.exr
 "$snell" reference "$s" -q "${size[@]}" --precision float --spp 80 -o r.exr 2> err.txt
-[ $? -eq 1 ] && grep -q "cannot resume r.exr: it is an adaptive render" err.txt && pass || fail "reference resumed an adaptive render: $(cat err.txt)"
+rc=$? why="it is an adaptive render"
+[ "${SN_TEST_SAMPLER:-}" = sobol ] && why="its sampler is sobol"
+[ $rc -eq 1 ] && grep -q "cannot resume r.exr: $why" err.txt && pass || fail "reference resumed an adaptive render: $(cat err.txt)"
 
 finish
