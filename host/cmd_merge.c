@@ -27,7 +27,10 @@ static void merge_usage(FILE *f)
             "The variance layers combine too: each input's sum of squares is rebuilt from its mean,\n"
             "variance of the mean and spp, so the merged variance and estimated error are those of\n"
             "one render of all the samples; if any input has no variance layer (an older file, or 1\n"
-            "spp), the output has none and no estimate.\n"
+            "spp), the output has none and no estimate. Sobol parts carry their odd-indexed samples'\n"
+            "means (odd.R/G/B) instead, whose sums merge likewise; a merged sobol image with per-pixel\n"
+            "counts from several parts keeps its estimate but not that layer, so it merges again\n"
+            "without one.\n"
             "\n"
             "options:\n"
             "  -o, --output PATH     the merged EXR (required; not one of the inputs)\n"
@@ -215,12 +218,9 @@ static int add_input(Merge *m, int i)
         }
     }
     if ((status = add_ranges(m, i, nr))) return status;
-    if (meta->sampler[0]) { /* sobol: the variance needs each part's odd samples' means, which no layer
-                               holds yet (issue 27): the means merge, the estimate does not */
-        free(m->img.var);
-        m->img.var = NULL;
-    }
-    if (sn_sums_add_mean(&m->sums, &m->img, meta->spp)) {
+    /* sobol: the estimate comes from the two replicates' means, each part's odd.R/G/B layer */
+    if (meta->sampler[0] ? sn_sums_add_sobol(&m->sums, &m->img, meta->spp, m->mine, nr)
+                         : sn_sums_add_mean(&m->sums, &m->img, meta->spp)) {
         fprintf(stderr, "snell: out of memory for a %dx%d image\n", m->width, m->height);
         return SN_EXIT_SYSTEM;
     }
@@ -237,8 +237,11 @@ static int write_merged(Merge *m, const SnRenderArgs *a)
     sn_meta_set_ranges(out, out->ranges, out->n_ranges);
     out->seconds = m->seconds;
     snprintf(out->version, sizeof out->version, "%s", SNELL_VERSION);
+    /* sobol's odd layer where a later merge can count each pixel's odd samples from the ranges: a
+     * uniform image, or one part's counts (each pixel's samples a prefix of its one range) */
+    int odd = m->sums.sobol && m->sums.has_sq && (!m->sums.n || m->n == 1);
     if (sn_image_alloc(&m->img, m->width, m->height) || (m->sums.has_sq && sn_image_alloc_var(&m->img)) ||
-        (m->sums.n && sn_image_alloc_spp(&m->img))) {
+        (m->sums.n && sn_image_alloc_spp(&m->img)) || (odd && sn_image_alloc_odd(&m->img))) {
         fprintf(stderr, "snell: out of memory for a %dx%d image\n", m->width, m->height);
         return SN_EXIT_SYSTEM;
     }
@@ -262,7 +265,7 @@ static void report(const Merge *m, const SnRenderArgs *a)
     if (out->n_ranges > 1) snprintf(more, sizeof more, " and %d more disjoint ranges", out->n_ranges - 1);
     char est[128];
     snprintf(est, sizeof est, " (no estimate: %s)",
-             out->sampler[0] ? "sobol parts merge without their variance" : "an input has no variance layer");
+             out->sampler[0] ? "a sobol input has no variance and odd.R/G/B layers" : "an input has no variance layer");
     if (out->has_est) snprintf(est, sizeof est, " (est. RMSE %.4g relMSE %.4g)", out->est_rmse, out->est_relmse);
     char spp[96];
     snprintf(spp, sizeof spp, "%llu spp", (unsigned long long)out->spp);

@@ -240,7 +240,7 @@ int sn_cmd_reference(int argc, char **argv)
     }
     /* what can be known before the render: the outputs can be written and have room, and the host
      * memory to write them from is allocated */
-    if (sn_outputs_ready(&a, out, s->width, s->height, &img, &status, err, sizeof err)) {
+    if (sn_outputs_ready(&a, out, s->width, s->height, 0, &img, &status, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         goto done_scene;
     }

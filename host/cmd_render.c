@@ -55,7 +55,7 @@ static int render(int argc, char **argv, SnRenderArgs *ap, char *err, size_t err
     }
     /* what can be known before the render: the outputs can be written and have room, and the host
      * image to write them from is allocated */
-    if (sn_outputs_ready(&a, out, s->width, s->height, &img, &status, err, errlen)) {
+    if (sn_outputs_ready(&a, out, s->width, s->height, s->sampler == SN_SAMPLER_SOBOL, &img, &status, err, errlen)) {
         fprintf(stderr, "snell: %s\n", err);
         goto done;
     }

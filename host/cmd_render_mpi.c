@@ -584,7 +584,7 @@ static int load_scene(Rank *k)
         return SN_EXIT_USAGE;
     }
     int code = 0;
-    if (k->job.rank == 0) sn_outputs_ready(&k->a, k->out, s->width, s->height, &k->c.img, &code, k->msg, sizeof k->msg);
+    if (k->job.rank == 0) sn_outputs_ready(&k->a, k->out, s->width, s->height, s->sampler == SN_SAMPLER_SOBOL, &k->c.img, &code, k->msg, sizeof k->msg);
     if (!code && k->job.rank == 0 && k->a.display &&
         sn_display_open(&k->x.display, k->a.display, sn_file_name(k->a.scene), s->width, s->height, k->a.adaptive,
                         k->a.quiet ? 0 : k->a.stats ? 2 : 1, k->msg, sizeof k->msg))

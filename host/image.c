@@ -47,7 +47,7 @@ int sn_image_alloc(SnImage *img, int width, int height)
 {
     if (!img) return -1;
     img->width = img->height = 0;
-    img->rgb = img->var = NULL;
+    img->rgb = img->var = img->odd = NULL;
     img->spp = NULL;
     if (width <= 0 || height <= 0) return -1;
     size_t pixels = (size_t)width;
@@ -68,7 +68,8 @@ void sn_image_free(SnImage *img)
     free(img->rgb);
     free(img->var);
     free(img->spp);
-    img->rgb = img->var = NULL;
+    free(img->odd);
+    img->rgb = img->var = img->odd = NULL;
     img->spp = NULL;
     img->width = img->height = 0;
 }
@@ -78,6 +79,13 @@ int sn_image_alloc_var(SnImage *img)
     if (!img || !img->rgb) return -1;
     if (!img->var) img->var = calloc((size_t)img->width * (size_t)img->height * 3, sizeof(float));
     return img->var ? 0 : -1;
+}
+
+int sn_image_alloc_odd(SnImage *img)
+{
+    if (!img || !img->rgb) return -1;
+    if (!img->odd) img->odd = calloc((size_t)img->width * (size_t)img->height * 3, sizeof(float));
+    return img->odd ? 0 : -1;
 }
 
 int sn_image_alloc_spp(SnImage *img)
@@ -189,32 +197,44 @@ static const char *exr_reason(const ExrIo *io, exr_result_t rv)
 
 /* Interleaved SnImage offset of an EXR channel, -1 for one we do not carry: 0..2 for R, G, B in
  * img->rgb, 3..5 for variance.R, variance.G, variance.B in img->var, SN_SPP_CHANNEL for spp in
- * img->spp. */
+ * img->spp, SN_ODD_CHANNEL + 0..2 for odd.R, odd.G, odd.B in img->odd. */
 #define SN_SPP_CHANNEL 6
+#define SN_ODD_CHANNEL 7
+static int rgb_of(const char *c) /* "R", "G", "B": 0..2, else -1 */
+{
+    return c[0] && !c[1] ? (c[0] == 'R' ? 0 : c[0] == 'G' ? 1 : c[0] == 'B' ? 2 : -1) : -1;
+}
 static int rgb_index(const char *name)
 {
-    if (name && strcmp(name, "spp") == 0) return SN_SPP_CHANNEL;
-    if (name && strncmp(name, "variance.", 9) == 0) {
-        int k = name[9] && !name[10] ? (name[9] == 'R' ? 0 : name[9] == 'G' ? 1 : name[9] == 'B' ? 2 : -1) : -1;
+    if (!name) return -1;
+    if (strcmp(name, "spp") == 0) return SN_SPP_CHANNEL;
+    if (strncmp(name, "variance.", 9) == 0) {
+        int k = rgb_of(name + 9);
         return k < 0 ? -1 : 3 + k;
     }
-    if (!name || name[0] == '\0' || name[1] != '\0') return -1;
-    switch (name[0]) {
-    case 'R': return 0;
-    case 'G': return 1;
-    case 'B': return 2;
-    default: return -1;
+    if (strncmp(name, "odd.", 4) == 0) {
+        int k = rgb_of(name + 4);
+        return k < 0 ? -1 : SN_ODD_CHANNEL + k;
     }
+    return rgb_of(name);
+}
+static int is_var(int k) { return k >= 3 && k < SN_SPP_CHANNEL; }
+static int is_odd(int k) { return k >= SN_ODD_CHANNEL; }
+static int comp_of(int k) { return is_odd(k) ? k - SN_ODD_CHANNEL : k % 3; } /* R, G, B: 0, 1, 2 */
+/* The float plane channel k lives in (k is not SN_SPP_CHANNEL). */
+static float *plane_of(const SnImage *img, int k)
+{
+    return k < 3 ? img->rgb : is_var(k) ? img->var : img->odd;
 }
 
 /* ---- EXR write --------------------------------------------------------------------------- */
 
-unsigned long long sn_exr_size_bound(int width, int height, int with_spp)
+unsigned long long sn_exr_size_bound(int width, int height, int with_spp, int with_odd)
 {
-    /* pixels (RGB and the variance layer) as 32-bit floats, with zlib's worst-case growth (0.1% and a few bytes per chunk of 16
+    /* pixels (RGB, the variance layer and sobol's odd layer) as 32-bit floats, with zlib's worst-case growth (0.1% and a few bytes per chunk of 16
      * lines), plus the offset table and chunk headers; the header with every attribute (up to
      * 1024 sample ranges of 44 characters) within 64 KiB */
-    unsigned long long raw = (unsigned long long)width * (unsigned long long)height * (with_spp ? 28 : 24); /* RGB, variance(, spp) */
+    unsigned long long raw = (unsigned long long)width * (unsigned long long)height * (24 + (with_spp ? 4 : 0) + (with_odd ? 12 : 0)); /* RGB, variance(, spp)(, odd) */
     unsigned long long chunks = ((unsigned long long)height + 15) / 16;
     return raw + raw / 1000 + chunks * 64 + 65536;
 }
@@ -329,8 +349,8 @@ static exr_result_t chunk_setup(exr_context_t ctx, int part, const SnImage *img,
     for (int ch_i = 0; ch_i < enc->channel_count; ++ch_i) {
         exr_coding_channel_info_t *ch = &enc->channels[ch_i];
         int k = rgb_index(ch->channel_name);
-        if (k < 0 || (k == SN_SPP_CHANNEL && !img->spp) || (k >= 3 && k < SN_SPP_CHANNEL && !img->var))
-            return EXR_ERR_INVALID_ARGUMENT; /* cannot happen: we declared R,G,B (variance, spp) */
+        if (k < 0 || (k == SN_SPP_CHANNEL && !img->spp) || (is_var(k) && !img->var) || (is_odd(k) && !img->odd))
+            return EXR_ERR_INVALID_ARGUMENT; /* cannot happen: we declared R,G,B (variance, spp, odd) */
         if (k == SN_SPP_CHANNEL) {
             ch->encode_from_ptr = (const uint8_t *)(img->spp + (size_t)ci.start_y * (size_t)img->width);
             ch->user_pixel_stride = (int32_t)sizeof(uint32_t);
@@ -339,8 +359,8 @@ static exr_result_t chunk_setup(exr_context_t ctx, int part, const SnImage *img,
             ch->user_bytes_per_element = (int16_t)sizeof(uint32_t);
             continue;
         }
-        const float *plane = k < 3 ? img->rgb : img->var;
-        ch->encode_from_ptr = (const uint8_t *)(plane + ((size_t)ci.start_y * (size_t)img->width) * 3 + k % 3);
+        const float *plane = plane_of(img, k);
+        ch->encode_from_ptr = (const uint8_t *)(plane + ((size_t)ci.start_y * (size_t)img->width) * 3 + comp_of(k));
         ch->user_pixel_stride = (int32_t)(3 * sizeof(float));
         ch->user_line_stride = row_bytes;
         ch->user_data_type = EXR_PIXEL_FLOAT;
@@ -465,6 +485,9 @@ static exr_result_t exr_write_stream(ExrIo *io, const char *name, const SnImage 
     static const char *const var_names[3] = {"variance.R", "variance.G", "variance.B"};
     for (int c = 0; c < 3 && rv == EXR_ERR_SUCCESS && img->var; ++c)
         rv = exr_add_channel(ctx, part, var_names[c], EXR_PIXEL_FLOAT, EXR_PERCEPTUALLY_LINEAR, 1, 1);
+    static const char *const odd_names[3] = {"odd.R", "odd.G", "odd.B"};
+    for (int c = 0; c < 3 && rv == EXR_ERR_SUCCESS && img->var && img->odd; ++c)
+        rv = exr_add_channel(ctx, part, odd_names[c], EXR_PIXEL_FLOAT, EXR_PERCEPTUALLY_LINEAR, 1, 1);
     if (rv == EXR_ERR_SUCCESS && img->spp)
         rv = exr_add_channel(ctx, part, "spp", EXR_PIXEL_UINT, EXR_PERCEPTUALLY_LINEAR, 1, 1);
     if (rv == EXR_ERR_SUCCESS && meta) rv = set_meta_attrs(ctx, part, meta);
@@ -533,7 +556,7 @@ static exr_result_t decode_chunk(exr_const_context_t ctx, const exr_chunk_info_t
     for (int c = 0; c < dec.channel_count; ++c) {
         exr_coding_channel_info_t *ch = &dec.channels[c];
         int k = rgb_index(ch->channel_name);
-        if ((k >= 3 && k < SN_SPP_CHANNEL && !img->var) || (k == SN_SPP_CHANNEL && !img->spp)) k = -1;
+        if ((is_var(k) && !img->var) || (k == SN_SPP_CHANNEL && !img->spp) || (is_odd(k) && !img->odd)) k = -1;
         if (k == SN_SPP_CHANNEL && ch->height != 0) {
             ch->decode_to_ptr = (uint8_t *)(img->spp + (size_t)y0 * (size_t)img->width + (size_t)x0);
             ch->user_pixel_stride = (int32_t)sizeof(uint32_t);
@@ -548,8 +571,8 @@ static exr_result_t decode_chunk(exr_const_context_t ctx, const exr_chunk_info_t
             ch->user_line_stride = 0;
             continue;
         }
-        ch->decode_to_ptr = (uint8_t *)((k < 3 ? img->rgb : img->var) +
-                                        ((size_t)y0 * (size_t)img->width + (size_t)x0) * 3 + k % 3);
+        ch->decode_to_ptr = (uint8_t *)(plane_of(img, k) + ((size_t)y0 * (size_t)img->width + (size_t)x0) * 3 +
+                                        comp_of(k));
         ch->user_pixel_stride = (int32_t)(3 * sizeof(float));
         ch->user_line_stride = img->width * (int32_t)(3 * sizeof(float));
         ch->user_data_type = EXR_PIXEL_FLOAT; /* half converts to float */
@@ -753,11 +776,12 @@ static int exr_read_context(exr_context_t ctx, const ExrIo *io, SnImage *img, Sn
         snprintf(why, whylen, "out of memory for %lld x %lld pixels", (long long)w, (long long)h);
         return -1;
     }
-    int var_found = 0, spp_found = 0; /* the variance layer: all three channels, unsubsampled */
+    int var_found = 0, odd_found = 0, spp_found = 0; /* a layer: all three channels, unsubsampled */
     for (int i = 0; i < chl->num_channels; ++i) {
         const exr_attr_chlist_entry_t *e = &chl->entries[i];
         int k = rgb_index(e->name.str);
-        var_found += k >= 3 && k < SN_SPP_CHANNEL && e->x_sampling == 1 && e->y_sampling == 1;
+        var_found += is_var(k) && e->x_sampling == 1 && e->y_sampling == 1;
+        odd_found += is_odd(k) && e->x_sampling == 1 && e->y_sampling == 1;
         spp_found |= k == SN_SPP_CHANNEL;
         if (k == SN_SPP_CHANNEL && (e->pixel_type != EXR_PIXEL_UINT || e->x_sampling != 1 || e->y_sampling != 1)) {
             snprintf(why, whylen, "channel spp (samples per pixel) is not an unsubsampled 32-bit uint channel");
@@ -771,6 +795,11 @@ static int exr_read_context(exr_context_t ctx, const ExrIo *io, SnImage *img, Sn
         return -1;
     }
     if (var_found == 3 && sn_image_alloc_var(img) != 0) {
+        snprintf(why, whylen, "out of memory for %lld x %lld pixels", (long long)w, (long long)h);
+        sn_image_free(img);
+        return -1;
+    }
+    if (var_found == 3 && odd_found == 3 && sn_image_alloc_odd(img) != 0) { /* odd without variance: unused */
         snprintf(why, whylen, "out of memory for %lld x %lld pixels", (long long)w, (long long)h);
         sn_image_free(img);
         return -1;
@@ -789,7 +818,7 @@ int sn_exr_read(const char *path, SnImage *img, SnImageMeta *meta, char *err, si
 {
     if (img) {
         img->width = img->height = 0;
-        img->rgb = img->var = NULL;
+        img->rgb = img->var = img->odd = NULL;
         img->spp = NULL;
     }
     if (meta) memset(meta, 0, sizeof *meta);

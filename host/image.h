@@ -15,6 +15,9 @@ typedef struct {
     uint32_t *spp; /* NULL (every pixel has the header's snell:spp samples), or width*height counts:
                       each pixel's own samples, from adaptive sampling (the EXR's 32-bit uint
                       channel `spp`) */
+    float *odd; /* NULL, or width*height*3 floats: under the sobol sampler, the mean of each pixel's
+                   odd-indexed samples (the EXR's odd.R, odd.G, odd.B; written only beside the
+                   variance layer), which lets parts merge with their error estimate */
 } SnImage;
 
 /* A run of sample indices [begin, end) of the counter-based random streams. */
@@ -56,10 +59,11 @@ int sn_image_alloc(SnImage *img, int width, int height); /* 0 ok, -1 out of memo
 void sn_image_free(SnImage *img); /* and its variance plane, if any */
 int sn_image_alloc_var(SnImage *img); /* the (zeroed) variance plane of an allocated image; 0 ok */
 int sn_image_alloc_spp(SnImage *img); /* the (zeroed) sample-count plane of an allocated image; 0 ok */
+int sn_image_alloc_odd(SnImage *img); /* the (zeroed) odd-samples plane of an allocated image; 0 ok */
 
 /* Upper bounds of the files the writers below make for a width x height image, header and
  * compression's worst case included: what an output needs on disk. */
-unsigned long long sn_exr_size_bound(int width, int height, int with_spp); /* with_spp: the spp channel too */
+unsigned long long sn_exr_size_bound(int width, int height, int with_spp, int with_odd); /* the spp channel, the odd layer too */
 unsigned long long sn_png_size_bound(int width, int height);
 
 /* All return 0 on success; on failure -1 with a one-line message (naming the path) in err.

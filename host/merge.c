@@ -129,7 +129,7 @@ int sn_sums_init(SnSums *s, int width, int height)
     s->height = height;
     s->spp = 0;
     s->sum = s->sq = NULL;
-    s->n = NULL;
+    s->n = s->n_odd_px = NULL;
     s->has_sq = 1;
     s->sobol = 0;
     s->n_odd = s->odd_first = 0;
@@ -146,8 +146,9 @@ void sn_sums_free(SnSums *s)
     free(s->sum);
     free(s->sq);
     free(s->n);
+    free(s->n_odd_px);
     s->sum = s->sq = NULL;
-    s->n = NULL;
+    s->n = s->n_odd_px = NULL;
 }
 
 void sn_sums_clear(SnSums *s)
@@ -156,7 +157,8 @@ void sn_sums_clear(SnSums *s)
     memset(s->sum, 0, count * sizeof *s->sum);
     memset(s->sq, 0, count * sizeof *s->sq);
     free(s->n);
-    s->n = NULL;
+    free(s->n_odd_px);
+    s->n = s->n_odd_px = NULL;
     s->spp = 0;
     s->has_sq = 1;
     s->n_odd = 0;
@@ -193,18 +195,52 @@ int sn_sums_add_mean(SnSums *s, const SnImage *mean, uint64_t spp)
     return 0;
 }
 
+/* Pixel p's odd sample indices, a sobol image's second replicate. */
+static uint64_t odd_count(const SnSums *s, size_t p, uint64_t n)
+{
+    return s->n_odd_px ? s->n_odd_px[p] : s->n ? sn_odd_count(s->odd_first, n) : s->n_odd;
+}
+
+int sn_sums_add_sobol(SnSums *s, const SnImage *mean, uint64_t spp, const SnSampleRange *ranges, int nr)
+{
+    size_t npix = (size_t)s->width * (size_t)s->height;
+    s->sobol = 1;
+    if (!mean->odd || !mean->var || (mean->spp && nr != 1)) s->has_sq = 0;
+    uint64_t odd = 0; /* a uniform part's odd indices, every pixel's */
+    for (int k = 0; k < nr; ++k) odd += sn_odd_count(ranges[k].begin, ranges[k].end - ranges[k].begin);
+    if (mean->spp && !s->n_odd_px) { /* the first part with counts of its own: every pixel's odd count */
+        uint64_t *n_odd = malloc(npix * sizeof *n_odd + 1);
+        if (!n_odd) return -1;
+        for (size_t p = 0; p < npix; ++p) n_odd[p] = odd_count(s, p, sn_sums_count(s, p));
+        s->n_odd_px = n_odd;
+    }
+    if (mean->spp && sn_sums_count_per_pixel(s)) return -1;
+    for (size_t p = 0; p < npix; ++p) {
+        uint64_t n = mean->spp ? mean->spp[p] : spp, n1 = mean->spp ? sn_odd_count(ranges[0].begin, n) : odd;
+        for (size_t i = 3 * p; i < 3 * p + 3; ++i) {
+            s->sum[i] += (double)mean->rgb[i] * (double)n;
+            if (s->has_sq) s->sq[i] += (double)mean->odd[i] * (double)n1;
+        }
+        if (s->n) s->n[p] += n;
+        if (s->n_odd_px) s->n_odd_px[p] += n1;
+    }
+    s->spp += spp;
+    s->n_odd += odd;
+    return 0;
+}
+
 void sn_sums_mean(const SnSums *s, SnImage *img)
 {
     size_t npix = (size_t)s->width * (size_t)s->height;
     for (size_t p = 0; p < npix; ++p) {
-        uint64_t n = sn_sums_count(s, p);
+        uint64_t n = sn_sums_count(s, p), n1 = s->sobol ? odd_count(s, p, n) : 0;
         double inv = n ? 1.0 / (double)n : 0.0;
         for (size_t i = 3 * p; i < 3 * p + 3; ++i) {
             img->rgb[i] = (float)(s->sum[i] * inv);
             if (img->var && s->has_sq)
-                img->var[i] = (float)(s->sobol ? sn_var_of_mean_halves(s->sum[i], s->sq[i], n,
-                                                                       s->n ? sn_odd_count(s->odd_first, n) : s->n_odd)
+                img->var[i] = (float)(s->sobol ? sn_var_of_mean_halves(s->sum[i], s->sq[i], n, n1)
                                                : sn_var_of_mean(s->sum[i], s->sq[i], n));
+            if (img->odd && img->var && s->has_sq && s->sobol) img->odd[i] = n1 ? (float)(s->sq[i] / (double)n1) : 0.0f;
         }
         if (img->spp) img->spp[p] = (uint32_t)n;
     }

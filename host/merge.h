@@ -53,6 +53,8 @@ typedef struct {
     int sobol;    /* sq holds the odd-indexed samples' sums (kernels/render.cl acc_add), not squares */
     uint64_t n_odd;     /* sobol, every pixel alike: the odd sample indices among the spp added */
     uint64_t odd_first; /* sobol, per-pixel counts: every pixel's samples are [odd_first, + n) */
+    uint64_t *n_odd_px; /* NULL, or width*height: sobol parts merged with per-pixel counts, each
+                           pixel's odd sample indices (then n_odd and odd_first are not used) */
 } SnSums;
 
 int sn_sums_init(SnSums *s, int width, int height); /* zeros; 0 ok, -1 out of memory */
@@ -64,14 +66,20 @@ void sn_sums_clear(SnSums *s); /* back to no samples (zeros, has_sq 1) */
  * (an older file, or one of 1 spp, which has no variance) leaves has_sq 0: no estimate. */
 /* With mean->spp (per-pixel counts) each pixel's own count is its spp. 0 ok, -1 out of memory. */
 int sn_sums_add_mean(SnSums *s, const SnImage *mean, uint64_t spp);
+/* Adds a sobol part (s->sobol set): its means and, from its odd samples' means (mean->odd), their
+ * sums; the odd counts come from its nr sample ranges, or with per-pixel counts (mean->spp) from
+ * the one range each pixel's samples are a prefix of. A part without mean->odd and mean->var, or
+ * with counts over several ranges, leaves has_sq 0: no estimate. 0 ok, -1 out of memory. */
+int sn_sums_add_sobol(SnSums *s, const SnImage *mean, uint64_t spp, const SnSampleRange *ranges, int nr);
 /* The samples pixel i holds. */
 uint64_t sn_sums_count(const SnSums *s, size_t pixel);
 /* Keeps each pixel's count from now on (s->n, every pixel s->spp so far), for the first part with
  * counts of its own. 0 ok, -1 out of memory. */
 int sn_sums_count_per_pixel(SnSums *s);
 /* The mean of the samples added (zeros when none): img must be allocated at the size; when
- * img->var is allocated and the squares are known, the variance of each pixel's mean; when
- * img->spp is allocated, each pixel's count (which must fit 32 bits: sample indices do). */
+ * img->var is allocated and the squares are known, the variance of each pixel's mean (and under
+ * sobol, with img->odd allocated, the odd samples' means); when img->spp is allocated, each
+ * pixel's count (which must fit 32 bits: sample indices do). */
 void sn_sums_mean(const SnSums *s, SnImage *img);
 
 #endif

@@ -560,7 +560,7 @@ static int for_each_strip(SnRenderer *r, int squares, float *segments,
 }
 
 typedef struct {
-    float *rgb, *var;
+    float *rgb, *var, *odd;   /* odd: sobol's odd-indexed samples' means (NULL: not wanted) */
     uint32_t *spp_out;        /* the image's counts (NULL: not wanted) */
     uint64_t spp;             /* every pixel's count, or: */
     const uint32_t *pixel_spp; /* each pixel's (NULL: uniform) */
@@ -574,12 +574,13 @@ static void strip_to_mean(void *user, size_t first, size_t n, const double *sums
     for (size_t i = 0; i < n; ++i) {
         uint64_t spp = m->pixel_spp ? m->pixel_spp[first + i] : m->spp;
         double inv = spp ? 1.0 / (double)spp : 0.0;
+        uint64_t n_odd = sn_odd_count(m->first, spp);
         for (size_t k = 3 * i; k < 3 * i + 3; ++k) {
             m->rgb[3 * first + k] = (float)(sums[k] * inv);
             if (m->var)
-                m->var[3 * first + k] = (float)(m->sobol ? sn_var_of_mean_halves(sums[k], sq[k], spp,
-                                                                                 sn_odd_count(m->first, spp))
+                m->var[3 * first + k] = (float)(m->sobol ? sn_var_of_mean_halves(sums[k], sq[k], spp, n_odd)
                                                          : sn_var_of_mean(sums[k], sq[k], spp));
+            if (m->var && m->odd && m->sobol) m->odd[3 * first + k] = n_odd ? (float)(sq[k] / (double)n_odd) : 0.0f;
         }
         if (m->spp_out) m->spp_out[first + i] = (uint32_t)spp;
     }
@@ -588,7 +589,7 @@ static void strip_to_mean(void *user, size_t first, size_t n, const double *sums
 /* The image into img and, when segments is non-null, each pixel's path segments. */
 static int read_image(SnRenderer *r, SnImage *img, float *segments, char *err, size_t errlen)
 {
-    MeanOut m = {img->rgb, img->var, img->spp, r->spp_done, r->pixel_spp, r->sampler == SN_SAMPLER_SOBOL,
+    MeanOut m = {img->rgb, img->var, img->odd, img->spp, r->spp_done, r->pixel_spp, r->sampler == SN_SAMPLER_SOBOL,
                  r->sample_offset};
     return for_each_strip(r, img->var != NULL, segments, strip_to_mean, &m, err, errlen);
 }

@@ -397,22 +397,23 @@ int sn_check_sample_range(const SnRenderArgs *a, const SnScene *s, char *err, si
     return 0;
 }
 
-int sn_outputs_ready(const SnRenderArgs *a, const char *out, int width, int height, SnImage *img, int *code, char *err,
-                     size_t errlen)
+int sn_outputs_ready(const SnRenderArgs *a, const char *out, int width, int height, int sobol, SnImage *img, int *code,
+                     char *err, size_t errlen)
 {
     *code = SN_EXIT_INPUT;
     if (sn_check_writable(out, err, errlen) || (a->png && sn_check_writable(a->png, err, errlen))) return -1;
     *code = SN_EXIT_SYSTEM;
     const char *paths[2] = {out, a->png};
-    const unsigned long long bytes[2] = {sn_exr_size_bound(width, height, a->adaptive),
+    const unsigned long long bytes[2] = {sn_exr_size_bound(width, height, a->adaptive, sobol),
                                          sn_png_size_bound(width, height)};
     if (sn_check_free_space(paths, bytes, 2, err, errlen)) return -1;
-    /* the variance layer beside, and an adaptive render's counts */
+    /* the variance layer beside, an adaptive render's counts, and sobol's odd samples' means */
     if (img && (sn_image_alloc(img, width, height) || sn_image_alloc_var(img) ||
-                (a->adaptive && sn_image_alloc_spp(img)))) {
+                (a->adaptive && sn_image_alloc_spp(img)) || (sobol && sn_image_alloc_odd(img)))) {
         sn_image_free(img);
         snprintf(err, errlen, "out of memory: the %dx%d image needs %.1f MiB of host memory", width, height,
-                 (double)width * height * (6 * sizeof(float) + (a->adaptive ? sizeof(uint32_t) : 0)) / 1048576.0);
+                 (double)width * height *
+                     ((sobol ? 9 : 6) * sizeof(float) + (a->adaptive ? sizeof(uint32_t) : 0)) / 1048576.0);
         return -1;
     }
     *code = SN_EXIT_OK;
@@ -443,7 +444,7 @@ int sn_write_image_files(const SnImage *img, const SnImageMeta *meta, const SnRe
     }
     *m = *meta;
     SnImage with = *img; /* one sample a pixel has no variance: no layer */
-    if (meta->spp < 2) with.var = NULL;
+    if (meta->spp < 2) with.var = with.odd = NULL;
     sn_estimate_into_meta(&with, m);
     int rc = sn_exr_write(out, &with, m, err, errlen);
     free(m);

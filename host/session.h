@@ -116,9 +116,10 @@ int sn_check_sample_range(const SnRenderArgs *a, const SnScene *s, char *err, si
 /* Before a render, what can be known about writing its image: out and --png can be created (else
  * *code SN_EXIT_INPUT), their file systems have room for the largest files they can become and
  * img (when not NULL) is allocated at width x height with its variance plane, and with
- * --adaptive its sample counts (else *code SN_EXIT_SYSTEM). 0, or -1 with err and *code. */
-int sn_outputs_ready(const SnRenderArgs *a, const char *out, int width, int height, SnImage *img, int *code, char *err,
-                     size_t errlen);
+ * --adaptive its sample counts, and with sobol (the effective sampler) its odd samples' means (else
+ * *code SN_EXIT_SYSTEM). 0, or -1 with err and *code. */
+int sn_outputs_ready(const SnRenderArgs *a, const char *out, int width, int height, int sobol, SnImage *img, int *code,
+                     char *err, size_t errlen);
 /* The header of the image a renderer holds: the identity, its spp, sample range and seconds. */
 void sn_image_meta_for(const SnRenderer *r, const SnSettings *set, double seconds, SnImageMeta *m);
 /* Writes the EXR (and the PNG preview with --png); with img->var and spp >= 2, the variance layer

@@ -39,6 +39,10 @@ snell_test(test_merge)
 add_test(NAME test_merge COMMAND test_merge)
 add_test(NAME merge_cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_merge.sh" $<TARGET_FILE:snell>
          $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes")
+# issue 27: sobol parts merge with their estimate (each part's odd samples' means, odd.R/G/B)
+add_test(NAME merge_cli_sobol COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_merge.sh" $<TARGET_FILE:snell>
+         $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes")
+set_tests_properties(merge_cli_sobol PROPERTIES ENVIRONMENT SN_TEST_SAMPLER=sobol)
 if(SNELL_WITH_MPI)
   # The sanitizer build runs the quick subset (equality, merge, a rank without a device).
   set(mpi_mode "")
@@ -217,7 +221,7 @@ add_test(NAME timeouts_set COMMAND "${CMAKE_COMMAND}" -DCTEST=${CMAKE_CTEST_COMM
 # whole suite stays the CI gate. A test added without a label here is still run by `ctest`.
 set_property(TEST test_image test_metrics test_reference cmd_helpers test_merge compare fit fuzz_regressions
              adaptive_plan lights_inside timeouts_set APPEND PROPERTY LABELS unit)
-foreach(t render_properties sampler_properties cli merge_cli fresnel_snell materials specialized_equals_all_features
+foreach(t render_properties sampler_properties cli merge_cli merge_cli_sobol fresnel_snell materials specialized_equals_all_features
           lanes_equal_scalar float_vs_double analysis_cli intersect_vs_reference nee_unbiased stability_suite
           stability_self_check hostile_scenes no_fp64_device estimate_vs_truth target_error nee_shapes nee_inside
           nee_disk_irradiance adaptive_render bvh_equals_flat intersect_vs_reference_bvh stability_suite_bvh
@@ -265,7 +269,7 @@ snell_timeout(200 target_error)
 snell_timeout(600 sampler_properties)
 snell_timeout(300 estimate_vs_truth_sobol adaptive_render_sobol)
 snell_timeout(200 target_error_sobol)
-snell_timeout(300 merge_cli analysis_cli adaptive_render render_properties cli mpi_render fuzz_scene_loader
+snell_timeout(300 merge_cli merge_cli_sobol analysis_cli adaptive_render render_properties cli mpi_render fuzz_scene_loader
               kernels_compile_for_gpus estimate_vs_truth nee_shapes nee_inside nee_disk_irradiance scale_tools)
 snell_timeout(400 intersect_vs_reference nee_unbiased intersect_vs_reference_bvh)
 # bvh_equals_flat: 22 s warm, 167 s with a cold cache on loaded cores; stability_suite_bvh as stability_suite

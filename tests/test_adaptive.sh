@@ -76,9 +76,11 @@ awk -v x="$(field t1.exr est_relmse)" 'BEGIN { exit !(x <= 0.05) }' && pass || f
     fail "merged counts: $("$probe" m.exr)"
 grep -q "64.0 spp a pixel on average (adaptive)" err.txt && pass || fail "merge summary: $(cat err.txt)"
 "$snell" merge a.exr -o m1.exr 2> /dev/null
-if [ "${SN_TEST_SAMPLER:-}" = sobol ]; then # sobol parts merge without their variance layer (issue 27)
+if [ "${SN_TEST_SAMPLER:-}" = sobol ]; then # the variance is rebuilt from the replicates' float means (issue 27)
     d=$(metric m1.exr a.exr max_abs) # compare --json prints 0.0
     awk -v d="${d:-1}" 'BEGIN { exit !(d == 0) }' && pass || fail "one adaptive sobol part merged alone changed: max_abs $d"
+    awk -v a="$(field a.exr est_rmse)" -v b="$(field m1.exr est_rmse)" 'BEGIN { exit !(a > 0 && b > 0.999 * a && b < 1.001 * a) }' &&
+        pass || fail "one adaptive sobol part merged alone: its estimate $(field m1.exr est_rmse), the part's $(field a.exr est_rmse)"
 else
     [ "$(field m1.exr hash)" = "$h" ] && pass || fail "one adaptive part merged alone changed: $("$probe" m1.exr)"
 fi
@@ -86,7 +88,7 @@ fi
 [ $? -eq 1 ] && pass || fail "overlapping adaptive and uniform parts merged"
 "$snell" render "$s" -q "${size[@]}" --spp 10 --sample-offset 5000 -o u3.exr
 "$snell" merge a.exr u3.exr -o m3.exr 2> /dev/null && [ "$(field m3.exr spp_mean)" = "50.000000" ] &&
-    [ "$(field m3.exr spp_min)" -ge 26 ] && pass || fail "adaptive + uniform: $("$probe" m3.exr)"
+    [ "$(field m3.exr spp_min)" -ge 26 ] && [ -n "$(field m3.exr est_rmse)" ] && pass || fail "adaptive + uniform: $("$probe" m3.exr)"
 
 # a reference is uniform: it does not resume an adaptive render (under sobol the sampler, which a
 # reference's independent samples do not share, is the first difference it names)

@@ -426,7 +426,7 @@ static void test_missing_channels(void)
     char path[600], err[512] = "";
     path_in_dir(path, sizeof path, "y.exr");
     const FixtureChan y_only[1] = {{"Y", EXR_PIXEL_FLOAT, plane}};
-    SnImage img = {1, 1, NULL, NULL, NULL};
+    SnImage img = {1, 1, NULL, NULL, NULL, NULL};
     REQUIRE(write_fixture(path, 4, 2, 0, 0, 0, EXR_COMPRESSION_NONE, y_only, 1) == 0, "could not write Y fixture");
     CHECK(sn_exr_read(path, &img, NULL, err, sizeof err) == -1, "Y-only file read");
     CHECK(strstr(err, path) && strstr(err, "missing channels R G B") && strstr(err, "Y"), "message: %s", err);
@@ -522,7 +522,7 @@ static void test_write_errors(void)
     path_in_dir(path, sizeof path, "keep.exr");
     img.rgb[0] = 7.0f;
     CHECK(sn_exr_write(path, &img, NULL, err, sizeof err) == 0, "write: %s", err);
-    SnImage bad = {3, 3, NULL, NULL, NULL};
+    SnImage bad = {3, 3, NULL, NULL, NULL, NULL};
     CHECK(sn_exr_write(path, &bad, NULL, err, sizeof err) == -1, "NULL pixels accepted");
     CHECK(strstr(err, path) != NULL, "message: %s", err);
     SnImage back;

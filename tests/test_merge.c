@@ -2,12 +2,14 @@
  * the cap), snell:sampleRanges through an EXR file and back (and malformed ones refused), the
  * spp-weighted sums, and `snell merge` on hand-made images: weights by spp, the union of ranges,
  * refusals of files that are not parts of one render. */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
 #include "commands.h"
+#include "estimate.h"
 #include "harness.h"
 #include "merge.h"
 #include "util.h"
@@ -274,6 +276,81 @@ static void test_merge_command(void)
     free(m);
 }
 
+/* Issue 27: sobol parts (an adaptive one, each pixel a prefix of its range, and a uniform one at
+ * an odd offset) merged from their means, variances and odd samples' means (float, as files hold
+ * them) give the variance of the mean the two replicates of all the samples give, computed here
+ * from the samples themselves (to 1e-4: the replicates' difference is rebuilt from float means);
+ * and the file's odd layer survives a write and a read. */
+static double sample_value(size_t p, uint64_t k) { return 0.3 + 0.1 * (double)p + 0.05 * (double)((k * 7919u) % 13u); }
+static void sobol_part(SnImage *img, const uint32_t *counts, uint64_t spp, uint64_t first)
+{
+    for (size_t p = 0; p < (size_t)img->width * (size_t)img->height; ++p) {
+        uint64_t n = counts ? counts[p] : spp, n1 = sn_odd_count(first, n);
+        double sum = 0.0, odd = 0.0;
+        for (uint64_t k = first; k < first + n; ++k) {
+            sum += sample_value(p, k);
+            if (k & 1u) odd += sample_value(p, k);
+        }
+        for (int c = 0; c < 3; ++c) {
+            img->rgb[3 * p + c] = (float)(sum / (double)n);
+            img->var[3 * p + c] = (float)sn_var_of_mean_halves(sum, odd, n, n1);
+            img->odd[3 * p + c] = (float)(odd / (double)n1);
+        }
+        if (counts) img->spp[p] = (uint32_t)n;
+    }
+}
+
+static void test_sobol_sums(void)
+{
+    enum { W = 3, H = 2 };
+    uint32_t counts[W * H] = {4, 9, 16, 5, 7, 12};
+    SnImage a, b, out, back;
+    CHECK(sn_image_alloc(&a, W, H) == 0 && sn_image_alloc_var(&a) == 0 && sn_image_alloc_odd(&a) == 0 &&
+              sn_image_alloc_spp(&a) == 0 && sn_image_alloc(&b, W, H) == 0 && sn_image_alloc_var(&b) == 0 &&
+              sn_image_alloc_odd(&b) == 0 && sn_image_alloc(&out, W, H) == 0 && sn_image_alloc_var(&out) == 0 &&
+              sn_image_alloc_odd(&out) == 0,
+          "alloc");
+    sobol_part(&a, counts, 16, 0);
+    sobol_part(&b, NULL, 11, 101);
+    char err[256];
+    CHECK(sn_exr_write(th_path("sobol.exr"), &a, NULL, err, sizeof err) == 0, "write: %s", err);
+    CHECK(sn_exr_read(th_path("sobol.exr"), &back, NULL, err, sizeof err) == 0 && back.odd && back.var && back.spp &&
+              memcmp(back.odd, a.odd, sizeof(float) * 3 * W * H) == 0,
+          "the odd layer through a file: %s", err);
+    sn_image_free(&back);
+    SnSums s;
+    SnSampleRange ra = {0, 16}, rb = {101, 112};
+    CHECK(sn_sums_init(&s, W, H) == 0, "sums");
+    CHECK(sn_sums_add_sobol(&s, &b, 11, &rb, 1) == 0 && sn_sums_add_sobol(&s, &a, 16, &ra, 1) == 0 && s.has_sq,
+          "add the parts");
+    sn_sums_mean(&s, &out);
+    for (size_t p = 0; p < W * H; ++p) {
+        double sum = 0.0, odd = 0.0;
+        uint64_t n = counts[p] + 11, n1 = sn_odd_count(0, counts[p]) + sn_odd_count(101, 11);
+        for (uint64_t k = 0; k < counts[p]; ++k) {
+            sum += sample_value(p, k);
+            if (k & 1u) odd += sample_value(p, k);
+        }
+        for (uint64_t k = 101; k < 112; ++k) {
+            sum += sample_value(p, k);
+            if (k & 1u) odd += sample_value(p, k);
+        }
+        double v = sn_var_of_mean_halves(sum, odd, n, n1);
+        CHECK(fabs(out.rgb[3 * p] - sum / (double)n) < 1e-6 && fabs(out.var[3 * p] - v) <= 1e-4 * v + 1e-12 &&
+                  fabs(out.odd[3 * p] - odd / (double)n1) < 1e-6,
+              "pixel %zu: mean %g (%g), variance %g (%g)", p, out.rgb[3 * p], sum / (double)n, out.var[3 * p], v);
+    }
+    /* without the odd layer, no estimate */
+    free(b.odd);
+    b.odd = NULL;
+    sn_sums_clear(&s);
+    CHECK(sn_sums_add_sobol(&s, &b, 11, &rb, 1) == 0 && !s.has_sq, "a sobol part without odd.R/G/B: no estimate");
+    sn_sums_free(&s);
+    sn_image_free(&a);
+    sn_image_free(&b);
+    sn_image_free(&out);
+}
+
 int main(void)
 {
     th_temp_dir("merge");
@@ -281,6 +358,7 @@ int main(void)
     test_mismatch();
     test_header_ranges();
     test_merge_command();
+    test_sobol_sums();
     th_remove_temp_dir();
     return th_exit_status();
 }

@@ -20,7 +20,8 @@ check "merge halves" 0 "merged 2 images: 16 spp at 24x18, samples 0..15" "$snell
 within m.exr whole.exr 1e-5
 "$probe" m.exr | grep -q "width=24 height=18 spp=16 seed=0" && pass || fail "merged header: $("$probe" m.exr)"
 # issue 14: the moments merge, so the merged image states the error one render of all the samples
-# does (its variance layer and estimates, up to the float rounding of the stored means and variances)
+# does (its variance layer and estimates, up to the float rounding of the stored means and variances);
+# under sobol (merge_cli_sobol) the two replicates' means merge instead, from each part's odd.R/G/B
 est_of() { "$probe" "$1" | sed -n 's/.*variance=\([^ ]*\) est_rmse=\([^ ]*\) est_relmse=\(.*\)$/\1 \2 \3/p'; }
 read -r wv we wr <<< "$(est_of whole.exr)"
 read -r mv me mr <<< "$(est_of m.exr)"
@@ -31,7 +32,9 @@ then pass; else fail "merged estimate differs from one render's: $("$probe" m.ex
 # an input without its variance layer (1 spp has none; older files none at all): merged without an estimate
 r --spp 1 --sample-offset 16 -o one.exr
 "$probe" one.exr | grep -q "variance=none est=none" && pass || fail "1 spp: $("$probe" one.exr)"
-check "merge without a variance layer" 0 "no estimate: an input has no variance layer" "$snell" merge m.exr one.exr -o mv.exr
+why="an input has no variance layer" # under sobol (issue 27) the layers its estimate needs
+[ "${SN_TEST_SAMPLER:-}" = sobol ] && why="a sobol input has no variance and odd.R/G/B layers"
+check "merge without a variance layer" 0 "no estimate: $why" "$snell" merge m.exr one.exr -o mv.exr
 "$probe" mv.exr | grep -q "variance=none est=none" && pass || fail "merged with 1 spp: $("$probe" mv.exr)"
 # three pieces, out of order, the middle one last: the gap then closes
 r --spp 5 -o p0.exr
