@@ -197,17 +197,17 @@ int sn_cmd_reference(int argc, char **argv)
     sn_output_path(&a, "-ref.exr", out, sizeof out);
     const SnNamedPath scene[] = {{"the scene", a.scene}};
     if (sn_check_image_outputs("reference", scene, 1, &a, out)) return SN_EXIT_USAGE;
+    if (a.sampler == SN_SAMPLER_SOBOL) { /* its resumption merges moments, which sobol's are not (issue 27) */
+        fprintf(stderr, "snell reference: --sampler sobol: a reference renders independent samples\n");
+        return SN_EXIT_USAGE;
+    }
+    a.sampler = SN_SAMPLER_INDEPENDENT; /* whatever the scene's render.sampler says */
     SnSettings set; /* and the identity this render's header will have, to match an existing file against */
     if (sn_settings_load(&a, &set, err, sizeof err)) {
         fprintf(stderr, "snell: %s\n", err);
         return SN_EXIT_INPUT;
     }
     const SnScene *s = &set.scene;
-    if (s->sampler == SN_SAMPLER_SOBOL) { /* its resumption merges moments, which sobol's are not (issue 27) */
-        fprintf(stderr, "snell reference: --sampler sobol: a reference renders independent samples\n");
-        sn_settings_free(&set);
-        return SN_EXIT_USAGE;
-    }
     SnImageMeta prev_meta;
     memset(&prev_meta, 0, sizeof prev_meta);
     SnImage prev = {0}, img = {0};

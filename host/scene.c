@@ -365,7 +365,7 @@ static int load_image_render(const Ctx *c, json_t *root, SnScene *s)
     s->spp = (uint64_t)spp;
     s->max_depth = (int)depth;
     s->seed = (uint32_t)seed;
-    s->sampler = SN_SAMPLER_INDEPENDENT;
+    s->sampler = SN_SAMPLER_SOBOL; /* the default by measurement (issue 27: docs/validation.md) */
     json_t *sm = json_object_get(r, "sampler");
     if (sm) {
         s->sampler = -1;

@@ -206,6 +206,8 @@ add_test(NAME adaptive_render COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_ada
 add_test(NAME adaptive_render_sobol COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_adaptive.sh" $<TARGET_FILE:snell>
          $<TARGET_FILE:exr_probe> "${CMAKE_SOURCE_DIR}/scenes")
 set_tests_properties(adaptive_render_sobol PROPERTIES ENVIRONMENT SN_TEST_SAMPLER=sobol)
+# sobol is the default (issue 27): these three keep testing independent samples by name
+set_tests_properties(merge_cli target_error adaptive_render PROPERTIES ENVIRONMENT SN_TEST_SAMPLER=independent)
 
 # Shadow rays leave out the spheres around their light: which spheres lights.c marks.
 snell_test(test_lights)

@@ -108,7 +108,7 @@ int th_render_file(const char *path, const TestRender *opt, SnImage *img, uint64
     if (opt->accel) f.on[SN_FEAT_BVH] = opt->accel == 2;
     f.extra_options = opt->kernel_options;
     f.lanes = opt->lanes;
-    f.sampler = opt->sampler >= 0 ? opt->sampler : s.sampler;
+    f.sampler = opt->sampler >= 0 ? opt->sampler : SN_SAMPLER_INDEPENDENT;
     SnRenderer r;
     if (sn_renderer_init(&r, th_cl(), &s, &f, opt->use_double, NULL, err, sizeof err)) {
         fprintf(stderr, "harness: %s\n", err);

@@ -26,7 +26,8 @@ typedef struct {
     double **squares;            /* when set: the raw per-pixel sums of squares (likewise) */
     int variance;                /* img gets its variance plane (img->var) */
     int accel;                   /* 0: the scene's choice; 1: flat loops; 2: the BVH */
-    int sampler;                 /* -1: the scene's render.sampler; else SN_SAMPLER_* */
+    int sampler;                 /* SN_SAMPLER_*; -1: independent, whatever the scene says (the
+                                    statistics and references these tests calibrate assume it) */
     uint64_t sample_offset;      /* the first sample index */
 } TestRender;
 

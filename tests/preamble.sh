@@ -23,8 +23,9 @@ trap 'exit 129' HUP
 trap 'exit 130' INT
 trap 'exit 143' TERM
 cd "$work" || exit 1
-# SN_TEST_SAMPLER=sobol runs a script's `snell render`s with --sampler sobol (its references, by
-# `snell reference`, stay independent): issue 27's estimate, target and adaptive tests under sobol
+# SN_TEST_SAMPLER=S runs a script's `snell render`s with --sampler S (its references, by `snell
+# reference`, stay independent): the estimate, target, adaptive and merge tests under each sampler
+# by name, whatever the default (sobol, issue 27)
 if [ -n "${SN_TEST_SAMPLER:-}" ]; then
     real_snell=$snell snell=$work/snell-sampler
     printf '#!/bin/sh\nif [ "$1" = render ]; then shift; exec "%s" render --sampler "%s" "$@"; fi\nexec "%s" "$@"\n' \

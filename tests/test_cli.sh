@@ -253,7 +253,7 @@ mkdir -p small
 if [ "$(id -u)" -eq 0 ] && mount -t tmpfs -o size=1m snell-test small 2> /dev/null; then
     mounts+=("$work/small")
     "$snell" render ok.json -o small/x.exr --width 512 --height 512 2> err.txt; rc=$?
-    if [ $rc -eq 3 ] && grep -qx "snell: cannot write small/x.exr: its file system has 1.0 MiB free, and the image needs up to 6.1 MiB" err.txt &&
+    if [ $rc -eq 3 ] && grep -qx "snell: cannot write small/x.exr: its file system has 1.0 MiB free, and the image needs up to 9.1 MiB" err.txt &&
         [ "$(wc -l < err.txt)" -eq 1 ] && [ -z "$(ls small)" ]; then
         pass
     else
@@ -282,14 +282,15 @@ if [ "$sanitized" = 1 ]; then
     echo "note: the memory-limit cases skipped (ASan's shadow memory does not fit under ulimit -v)"
 else
     (ulimit -v 2000000; "$snell" render ok.json -q -o huge.exr --width 16384 --height 16384 2> err.txt); rc=$?
-    if [ $rc -eq 3 ] && grep -qx "snell: out of memory: the 16384x16384 image needs 6144.0 MiB of host memory" err.txt &&
+    if [ $rc -eq 3 ] && grep -qx "snell: out of memory: the 16384x16384 image needs 9216.0 MiB of host memory" err.txt &&
         [ ! -e huge.exr ]; then
         pass
     else
         fail "a host image past the memory limit: exit $rc: $(cat err.txt)"
     fi
-    # the host image (with its variance layer, 1.5 GiB) fits, the device buffers (4 GiB) do not: PoCL used to abort (an assertion, 134)
-    (ulimit -v 2000000; "$snell" render ok.json -q -o huge.exr --width 8192 --height 8192 2> err.txt); rc=$?
+    # the host image (with its variance layer, 1.5 GiB; sobol's odd layer would make it 2.25) fits, the device
+    # buffers (4 GiB) do not: PoCL used to abort (an assertion, 134)
+    (ulimit -v 2000000; "$snell" render ok.json -q -o huge.exr --width 8192 --height 8192 --sampler independent 2> err.txt); rc=$?
     if [ $rc -eq 3 ] && grep -q "^snell: out of memory: the render needs 4096.0 MiB of device memory on .*, more than it may allocate now" err.txt &&
         [ "$(wc -l < err.txt)" -eq 1 ] && [ ! -e huge.exr ]; then
         pass
