@@ -28,6 +28,18 @@ done
 "$snell" --help | grep -q "converge SCENE.json" && pass || fail "snell --help does not list converge"
 check "reference without spp" 2 "--spp" "$snell" reference tiny.json -q
 check "reference bad precision" 2 "precision" "$snell" reference tiny.json --spp 4 --precision half
+# issue 27: sobol is the default sampler of a render, not of a reference, which renders independent
+# samples whatever the scene says and refuses to be asked for sobol
+"$snell" render tiny.json -q -o def.exr && "$snell" render tiny.json -q --sampler sobol -o sob.exr &&
+    "$snell" render tiny.json -q --sampler independent -o ind.exr || fail "sampler renders"
+d=$(metric def.exr sob.exr max_abs) i=$(metric def.exr ind.exr max_abs)
+awk -v d="${d:-1}" -v i="${i:-0}" 'BEGIN { exit !(d == 0 && i > 0) }' && pass ||
+    fail "the default sampler is not sobol: max_abs $d against sobol, $i against independent"
+check "reference --sampler sobol" 2 "a reference renders independent samples" "$snell" reference tiny.json --spp 4 --sampler sobol -o r.exr
+sed 's/"seed": 7}/"seed": 7, "sampler": "sobol"}/' tiny.json > tiny-sobol.json
+cmp -s tiny.json tiny-sobol.json && fail "tiny-sobol.json is not another file"
+"$snell" reference tiny.json -q --spp 4 -o r1.exr && "$snell" reference tiny-sobol.json -q --spp 4 -o r2.exr &&
+    [ "$(field r1.exr hash)" = "$(field r2.exr hash)" ] && pass || fail "a reference of a sobol scene is not independent"
 # issue 14: without a reference the curve is the estimated error (its CSV's rmse, relmse empty)
 check "converge without reference" 0 "fit (float): log10 est.rmse" "$snell" converge tiny.json --spp 64 --csv noref.csv
 [ "$(head -1 noref.csv)" = "seconds,spp,rmse,relmse,samples_per_s,est_rmse,est_relmse" ] && pass || fail "no-reference CSV: $(head -2 noref.csv)"
