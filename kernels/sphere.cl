@@ -107,7 +107,16 @@ inline void sphere_nearest_shadow(__global const real *g, uint n, vec3 o, vec3 d
 #endif
 
 /* The surface of each lane's sphere i, its hit found by sphere_nearest with its root tl kept:
- * the solve's start again, not the whole solve. */
+ * the solve's start again, not the whole solve.
+ * Near a tangent the root carries an error of ~sqrt(eps) r along the ray, so the normal of the hit
+ * point tilts by as much and d.n could take the wrong sign: a ray grazing from outside counted as
+ * arriving from inside, and its path was trapped in the sphere (about one sample in 3e7 at a
+ * silhouette). Where the half-chord is that short, the normal is l + s d instead: l the closest
+ * approach's offset from the centre (accurate), s the half-chord signed by the origin's side (exact)
+ * and kept above the rounding of d.l, so the sign of d.n is the side the ray came from. Elsewhere
+ * the hit point's normal is the more accurate (on smallpt's walls of radius 1e5 the half-chord is a
+ * difference of squares of 1e5). */
+#define SN_SPHERE_CHORD_TELL R(0x1.0p-8) /* half-chord / radius below which d.n's sign is in doubt */
 inline Surf sphere_surface(__global const real *g, uint n, luint i, lreal tl, vec3 o, vec3 d)
 {
     lreal f[SN_SPHERE_STRIDE];
@@ -117,6 +126,16 @@ inline Surf sphere_surface(__global const real *g, uint n, luint i, lreal tl, ve
     lreal shift = sphere_recentre(o, d, vload_l(f + SN_SPHERE_CENTER), rad, &fh, &fl);
     Surf out;
     vec3 rel = vadd(vmad(fh, tl, d), fl); /* p - c, from the float-float origin */
+    lreal b = vdot(fh, d) + vdot(fl, d);
+    vec3 l = vadd(vsub(fh, vscale(b, d)), fl);
+    lreal chord = sqrt(fmax(rad * rad - vdot(l, l), R(0.0)));
+    lmask grazing = chord <= SN_SPHERE_CHORD_TELL * rad;
+    if (LANY(grazing)) {
+        /* shifted, the origin was ahead of the sphere: outside; else the exact sign of |f|^2 - r^2 */
+        lmask outside = (shift > R(0.0)) | (vnorm2_minus_sq(fh, fl, rad) > R(0.0));
+        lreal s = fmax(chord, R(32.0) * SN_EPS * rad);
+        rel = vsel(rel, vmad(l, LSEL(s, -s, outside), d), grazing);
+    }
     out.n = vnormalize(vscale(R(1.0) / rad, rel)); /* scaled to about unit length first: no underflow */
     out.p = vmad(vmad(o, shift, d), tl, d);
     out.err = SN_EPS * (vmax_abs(out.p) + fabs(tl));
