@@ -28,7 +28,8 @@ typedef struct {
 
 typedef struct {
     lreal shift, tl;
-    luint part; /* 0 trunk, 1 cap at 'from', 2 cap at 'to' */
+    luint part;  /* 0 trunk, 1 cap at 'from', 2 cap at 'to' */
+    lreal side;  /* a trunk hit: the sign of d.n, -1 arriving from outside, +1 from inside */
 } CappedRoot;
 
 /* From a record's axis frame (layout.h SN_CAPPED_*, each a lane: the same or each lane's own) and
@@ -82,9 +83,17 @@ inline lreal capped_solve(Capped s, vec3 o, vec3 d, CappedRoot *root)
     lmask m = real_roots & (shift + t1 > R(0.0)) & (t1 < best) & (fabs(fz + t1 * dz) <= s.half_height + tol);
     best = LSEL(best, t1, m);
     part = USEL(part, 0u, m);
+    /* The side a trunk hit is reached from, for its normal (capped_surface): d.n has the sign of
+     * d/dt of the quadric, 2(a t + b) = -+2 sqrt(disc) sign(b) at t1 and t2, so the root taken says
+     * it where the roots are told apart; near a tangent (the roots within 2^-8 of the quadric's
+     * scale) the origin's side of the quadric, c's sign, says it. */
+    lreal sb = copysign(R(1.0), b), side = -sb;
     m = real_roots & (shift + t2 > R(0.0)) & (t2 < best) & (fabs(fz + t2 * dz) <= s.half_height + tol);
     best = LSEL(best, t2, m);
     part = USEL(part, 0u, m);
+    side = LSEL(side, sb, m);
+    lmask near_tangent = sqrt(fmax(disc, R(0.0))) <= R(0x1.0p-8) * (fabs(rho) * vl + fabs(kdz) * ul + ul * vl);
+    side = LSEL(side, LSEL(R(1.0), R(-1.0), c > R(0.0)), near_tangent);
 
     /* caps: planes z = -half_height and z = +half_height, hit within their radius plus tol. A cone's apex, an end of
      * radius 0, keeps a cap of radius tol: the trunk roots of a ray through the tip can land just
@@ -106,7 +115,7 @@ inline lreal capped_solve(Capped s, vec3 o, vec3 d, CappedRoot *root)
     best = LSEL(best, (copysign(s.half_height, dz) - fz) / dz, m);
     part = USEL(part, USEL(1u, 2u, dz > R(0.0)), m);
     lmask hit = in_bound & I2M(part != 3u);
-    if (root) { root->shift = shift; root->tl = best; root->part = part; }
+    if (root) { root->shift = shift; root->tl = best; root->part = part; root->side = side; }
     return LSEL(R(-1.0), shift + best, hit);
 }
 
@@ -123,6 +132,13 @@ inline Surf capped_surface(Capped s, vec3 o, vec3 d)
     vec3 radial = vcross(s.w, pw);                                          /* p's part off the axis */
     lreal rl = vlength(radial);
     vec3 trunk = vnormalize(vsub(v3(radial.x / rl, radial.y / rl, radial.z / rl), vscale(s.slope, s.w)));
+    /* Near a tangent the hit point's normal can give d.n the wrong sign (the root's error along the
+     * ray tilts it), and a grazing ray from outside counted as arriving from inside was trapped in
+     * the primitive. Where d.n disagrees with the side the solve found, its part along d is set to
+     * that side, as large as it was. */
+    lreal dn = vdot(d, trunk);
+    lmask wrong = !(dn * r.side > R(32.0) * SN_EPS);
+    trunk = vsel(trunk, vnormalize(vmad(trunk, r.side * fmax(fabs(dn), R(32.0) * SN_EPS) - dn, d)), wrong);
     /* the apex of a cone: the axis, pointing out of the tip */
     trunk = vsel(trunk, vsel(vneg(s.w), s.w, s.r_to == R(0.0)), !(rl > R(0.0)));
     out.n = vsel(vsel(trunk, s.w, I2M(r.part == 2u)), vneg(s.w), I2M(r.part == 1u));

@@ -542,28 +542,45 @@ static void case_cameras(void)
     } else {
         failed_row("10. emitters only behind the camera", "the image is exactly black");
     }
-    /* rays grazing a sphere's silhouette (the view 0.01 degrees wide, centred on a tangent ray): a
-     * normal from a near-tangent root once tilted by ~sqrt(eps), some hits counted as arriving from
-     * inside and their paths trapped in the sphere (kernels/sphere.cl): 34 of these 16384 pixels lost
-     * a sample */
-    const char *grazing =
-        "{\"camera\": {\"position\": [0, 0, 4], \"look_at\": [0, 1.0327955589886444, 0], \"fov\": 1e-2},"
-        " \"image\": {\"width\": 128, \"height\": 128}, \"render\": {\"spp\": 64, \"seed\": 1},"
-        " \"background\": [1, 1, 1], \"materials\": {\"m\": {\"type\": \"diffuse\", \"color\": [1, 1, 1]}},"
-        " \"objects\": [{\"type\": \"sphere\", \"center\": [0, 0, 0], \"radius\": 1, \"material\": \"m\"}]}";
-    if (!render_counted(grazing, &o, &img, &g_nonfinite)) {
-        double dev = 0;
-        long off = 0;
-        for (long i = 0; i < (long)img.width * img.height * 3; ++i) {
-            dev = fmax(dev, fabs(img.rgb[i] - 1));
-            off += fabs(img.rgb[i] - 1) > 1e-5;
+    /* rays grazing a silhouette (a view 0.01 degrees wide, centred on a ray tangent to a sphere, a
+     * cylinder's trunk and a frustum's): the root's error near a tangent tilted the hit point's
+     * normal, some hits counted as arriving from inside, and their paths were trapped in the
+     * primitive (kernels/sphere.cl, capped.cl): 34, 104 and 28 of these 16384 pixels lost samples */
+    static const struct {
+        const char *name, *look_at, *object;
+    } grazing[] = {
+        {"a sphere's", "0, 1.0327955589886444, 0",
+         "{\"type\": \"sphere\", \"center\": [0, 0, 0], \"radius\": 1, \"material\": \"m\"}"},
+        {"a cylinder's", "1.0327955589886444, 0, 0",
+         "{\"type\": \"cylinder\", \"from\": [0, -1, 0], \"to\": [0, 1, 0], \"radius\": 1, \"material\": \"m\"}"},
+        {"a frustum's", "0.7635417155709333, 0, 0",
+         "{\"type\": \"frustum\", \"from\": [0, -1, 0], \"to\": [0, 1, 0], \"radius_from\": 1, \"radius_to\": 0.5, "
+         "\"material\": \"m\"}"},
+    };
+    for (size_t k = 0; k < sizeof grazing / sizeof grazing[0]; ++k) {
+        char json[1024], name[96];
+        snprintf(json, sizeof json,
+                 "{\"camera\": {\"position\": [0, 0, 4], \"look_at\": [%s], \"fov\": 1e-2},"
+                 " \"image\": {\"width\": 128, \"height\": 128}, \"render\": {\"spp\": 64, \"seed\": 1},"
+                 " \"background\": [1, 1, 1], \"materials\": {\"m\": {\"type\": \"diffuse\", \"color\": [1, 1, 1]}},"
+                 " \"objects\": [%s]}",
+                 grazing[k].look_at, grazing[k].object);
+        snprintf(name, sizeof name, "10. rays grazing %s silhouette (white furnace)", grazing[k].name);
+        if (!render_counted(json, &o, &img, &g_nonfinite)) {
+            double dev = 0;
+            long off = 0;
+            for (long i = 0; i < (long)img.width * img.height * 3; ++i) {
+                dev = fmax(dev, fabs(img.rgb[i] - 1));
+                off += fabs(img.rgb[i] - 1) > 1e-5;
+            }
+            char m[96];
+            snprintf(m, sizeof m, "max deviation %.3g, %ld of %d pixel channels off", dev, off,
+                     img.width * img.height * 3);
+            row(name, "every pixel 1 within 1e-5", m, dev <= 1e-5);
+            sn_image_free(&img);
+        } else {
+            failed_row(name, "every pixel 1 within 1e-5");
         }
-        char m[96];
-        snprintf(m, sizeof m, "max deviation %.3g, %ld of %d pixel channels off", dev, off, img.width * img.height * 3);
-        row("10. rays grazing a sphere's silhouette (white furnace)", "every pixel 1 within 1e-5", m, dev <= 1e-5);
-        sn_image_free(&img);
-    } else {
-        failed_row("10. rays grazing a sphere's silhouette (white furnace)", "every pixel 1 within 1e-5");
     }
 }
 
@@ -731,11 +748,11 @@ static void total_row(void)
 
 /* --self-check: every render fails (th_fail_renders) and the binary's --stats=json is lost
  * (SNELL is a wrapper that drops stderr); each case that depends on them must then fail its row,
- * none may leave the table. The rows: 3 scale, 1 smallpt, 24 furnaces, 5 cameras, 2 extremes,
+ * none may leave the table. The rows: 3 scale, 1 smallpt, 24 furnaces, 7 cameras, 2 extremes,
  * 2 sizes and the total. */
 static int self_check(const char *scenes, const char *snell)
 {
-    enum { EXPECTED_ROWS = 3 + 1 + 24 + 5 + 2 + 2 + 1 };
+    enum { EXPECTED_ROWS = 3 + 1 + 24 + 7 + 2 + 2 + 1 };
     th_fail_renders = 1;
     case_scale();
     case_smallpt_planes(scenes);
