@@ -721,18 +721,19 @@ static void case_sizes(const char *snell, int side)
         remove(scene);
         char m[384];
         snprintf(m, sizeof m, "exit %d; %s; max deviation from 1: %.3g", rc, mem, dev);
-        /* 64 bytes/pixel on the device (sums and sums of squares, compensated), the 12-byte image and
-         * its 12-byte variance layer and the library's own on the host, where a CPU device's buffers
-         * are too (for a small side the library's own dominates: the bound then is the 8192x8192 one) */
+        /* 64 bytes/pixel on the device (sums and sums of squares, compensated), the 12-byte image, its
+         * 12-byte variance layer, the default sobol sampler's 12-byte odd layer and the library's own
+         * on the host, where a CPU device's buffers are too (for a small side the library's own
+         * dominates: the bound then is the 8192x8192 one) */
         char name[96];
         double px = (double)side * side, bound_px = px > 8192.0 * 8192 ? px : 8192.0 * 8192;
         char dims[32];
         snprintf(dims, sizeof dims, "%dx%d", side, side);
         int an = dims[0] == '8' || strncmp(dims, "11", 2) == 0 || strncmp(dims, "18", 2) == 0;
         snprintf(name, sizeof name, "12. %s %s image at 1 spp (white furnace)", an ? "an" : "a", dims);
-        row(name, "renders, every pixel 1; device memory = 64 B/pixel; host RSS < 96 B/pixel", m,
+        row(name, "renders, every pixel 1; device memory = 64 B/pixel; host RSS < 108 B/pixel", m,
             rc == 0 && dev >= 0 && dev <= 1e-5 && have_mem && dev_mib <= px * 64 / 1048576 + 64 &&
-                rss_mib < bound_px * 96 / 1048576);
+                rss_mib < bound_px * 108 / 1048576);
     }
 }
 
