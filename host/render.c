@@ -114,20 +114,6 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     }
     r->lanes = sn_render_lanes(f, cl->is_cpu, cl->native_float, use_double);
     sn_render_build_options(f, use_double, r->lanes, r->options, sizeof r->options);
-    if (sn_cl_build(cl, kernel_dir, r->options, &r->program, &r->build_seconds, err, errlen)) return -1;
-    cl_int rc;
-    r->kernel = clCreateKernel(r->program, "sn_render", &rc);
-    if (rc != CL_SUCCESS) {
-        snprintf(err, errlen, "cannot create kernel sn_render: %s", sn_cl_error_name(rc));
-        sn_renderer_free(r);
-        return -1;
-    }
-    size_t wg_max = SN_LOCAL_SIZE;
-    if (clGetKernelWorkGroupInfo(r->kernel, cl->device, CL_KERNEL_WORK_GROUP_SIZE, sizeof wg_max, &wg_max, NULL)
-        != CL_SUCCESS)
-        wg_max = 1;
-    size_t want = cl->is_cpu ? SN_LOCAL_SIZE_CPU : SN_LOCAL_SIZE;
-    r->local_size = wg_max < want ? (wg_max ? wg_max : 1) : want;
     SnPacked p;
     if (sn_pack(s, use_double, &p, err, errlen)) {
         sn_renderer_free(r);
@@ -138,7 +124,8 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
     size_t npix = (size_t)r->width * (size_t)r->height;
     size_t acc_bytes = npix * sn_renderer_bytes_per_pixel(use_double);
     cl_uint stats[SN_STAT_COUNT] = {0};
-    /* ask before allocating: a failed allocation surfaces only at first use, or aborts inside PoCL */
+    /* ask before allocating, and before the build: a failed allocation surfaces only at first use, or
+     * aborts inside PoCL, and a build past a memory limit aborts inside LLVM */
     unsigned long long scene_bytes = (unsigned long long)p.geom_reals * p.real_size + p.n_prims * sizeof(sn_uint) +
                                      (unsigned long long)p.n_materials * sizeof(SnMaterial) + cam_bytes + sizeof stats;
     if (sn_cl_check_memory(cl, acc_bytes + scene_bytes, acc_bytes, err, errlen)) {
@@ -146,6 +133,24 @@ int sn_renderer_init(SnRenderer *r, SnCl *cl, const SnScene *s, const SnFeatures
         sn_renderer_free(r);
         return -1;
     }
+    if (sn_cl_build(cl, kernel_dir, r->options, &r->program, &r->build_seconds, err, errlen)) {
+        sn_pack_free(&p);
+        return -1;
+    }
+    cl_int rc;
+    r->kernel = clCreateKernel(r->program, "sn_render", &rc);
+    if (rc != CL_SUCCESS) {
+        snprintf(err, errlen, "cannot create kernel sn_render: %s", sn_cl_error_name(rc));
+        sn_pack_free(&p);
+        sn_renderer_free(r);
+        return -1;
+    }
+    size_t wg_max = SN_LOCAL_SIZE;
+    if (clGetKernelWorkGroupInfo(r->kernel, cl->device, CL_KERNEL_WORK_GROUP_SIZE, sizeof wg_max, &wg_max, NULL)
+        != CL_SUCCESS)
+        wg_max = 1;
+    size_t want = cl->is_cpu ? SN_LOCAL_SIZE_CPU : SN_LOCAL_SIZE;
+    r->local_size = wg_max < want ? (wg_max ? wg_max : 1) : want;
     int bad = !(r->accum = make_buffer(r, CL_MEM_READ_WRITE, acc_bytes, NULL, "accumulation", err, errlen))
               || !(r->geom = make_buffer(r, CL_MEM_READ_ONLY, p.geom_reals * p.real_size, p.geom, "geometry", err, errlen))
               || !(r->prim_mat = make_buffer(r, CL_MEM_READ_ONLY, p.n_prims * sizeof(sn_uint), p.prim_mat, "material index",

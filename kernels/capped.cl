@@ -94,6 +94,10 @@ inline lreal capped_solve(Capped s, vec3 o, vec3 d, CappedRoot *root)
     side = LSEL(side, sb, m);
     lmask near_tangent = sqrt(fmax(disc, R(0.0))) <= R(0x1.0p-8) * (fabs(rho) * vl + fabs(kdz) * ul + ul * vl);
     side = LSEL(side, LSEL(R(1.0), R(-1.0), c > R(0.0)), near_tangent);
+    /* A cone's quadric has two nappes and its radius changes sign at the apex: there the rules
+     * above failed intersect_vs_reference (rays along the axis re-hit): no side, the hit point's
+     * normal as before */
+    side = LSEL(side, R(0.0), I2M(s.slope != R(0.0)));
 
     /* caps: planes z = -half_height and z = +half_height, hit within their radius plus tol. A cone's apex, an end of
      * radius 0, keeps a cap of radius tol: the trunk roots of a ray through the tip can land just
@@ -134,10 +138,10 @@ inline Surf capped_surface(Capped s, vec3 o, vec3 d)
     vec3 trunk = vnormalize(vsub(v3(radial.x / rl, radial.y / rl, radial.z / rl), vscale(s.slope, s.w)));
     /* Near a tangent the hit point's normal can give d.n the wrong sign (the root's error along the
      * ray tilts it), and a grazing ray from outside counted as arriving from inside was trapped in
-     * the primitive. Where d.n disagrees with the side the solve found, its part along d is set to
-     * that side, as large as it was. */
+     * the primitive. Where d.n disagrees with the side the solve found (a cylinder's only), its part
+     * along d is set to that side, as large as it was. */
     lreal dn = vdot(d, trunk);
-    lmask wrong = !(dn * r.side > R(32.0) * SN_EPS);
+    lmask wrong = (r.side != R(0.0)) & !(dn * r.side > R(32.0) * SN_EPS);
     trunk = vsel(trunk, vnormalize(vmad(trunk, r.side * fmax(fabs(dn), R(32.0) * SN_EPS) - dn, d)), wrong);
     /* the apex of a cone: the axis, pointing out of the tip */
     trunk = vsel(trunk, vsel(vneg(s.w), s.w, s.r_to == R(0.0)), !(rl > R(0.0)));
