@@ -22,14 +22,23 @@ inline lreal sphere_recentre(vec3 o, vec3 d, vec3 c, lreal rad, vec3 *fh, vec3 *
     return shift;
 }
 
+/* The ray's closest approach from the recentred origin (fh, fl): returns b = f.d, with *l = f - b d,
+ * the centre's perpendicular offset, whose length against the radius gives the discriminant. */
+inline lreal sphere_closest(vec3 fh, vec3 fl, vec3 d, vec3 *l)
+{
+    lreal b = vdot(fh, d) + vdot(fl, d);
+    *l = vadd(vsub(fh, vscale(b, d)), fl);
+    return b;
+}
+
 /* Nearest root t > 0 (in the caller's ray parameter) in each lane, or -1; its root after the
  * shift into *tl when tl is non-null. */
 inline lreal sphere_solve(vec3 o, vec3 d, vec3 c, lreal rad, lreal *tl_out)
 {
     vec3 fh, fl;
     lreal shift = sphere_recentre(o, d, c, rad, &fh, &fl);
-    lreal b = vdot(fh, d) + vdot(fl, d);
-    vec3 l = vadd(vsub(fh, vscale(b, d)), fl);
+    vec3 l;
+    lreal b = sphere_closest(fh, fl, d, &l);
     lreal disc = rad * rad - vdot(l, l);
     lmask ok = disc >= R(0.0);
     lreal cc = vnorm2_minus_sq(fh, fl, rad);
@@ -126,8 +135,8 @@ inline Surf sphere_surface(__global const real *g, uint n, luint i, lreal tl, ve
     lreal shift = sphere_recentre(o, d, vload_l(f + SN_SPHERE_CENTER), rad, &fh, &fl);
     Surf out;
     vec3 rel = vadd(vmad(fh, tl, d), fl); /* p - c, from the float-float origin */
-    lreal b = vdot(fh, d) + vdot(fl, d);
-    vec3 l = vadd(vsub(fh, vscale(b, d)), fl);
+    vec3 l;
+    sphere_closest(fh, fl, d, &l);
     lreal chord = sqrt(fmax(rad * rad - vdot(l, l), R(0.0)));
     lmask grazing = chord <= SN_SPHERE_CHORD_TELL * rad;
     if (LANY(grazing)) {
