@@ -347,8 +347,7 @@ static int run_one(SnCl *cl, const SnScene *s, const SnFeatures *features, const
     if (!rc && sn_interrupted && r.spp_done && (run->n == 0 || run->p[run->n - 1].spp != sn_renderer_spp(&r)))
         rc = add_point(&x, err, errlen);
     if (!rc && r.spp_done > 0) /* the run's last frame: its last checkpoint's image */
-        sn_display_final(a->display, &x.img, adaptive ? (double)r.samples_done / ((double)r.width * r.height)
-                                                      : (double)r.spp_done);
+        sn_display_final(a->display, &x.img, sn_renderer_mean_spp(&r));
     if (x.ad) sn_adaptive_free(x.ad);
     run->render_seconds = x.clock;
     if (sn_renderer_nonfinite(&r, &run->nonfinite, err, errlen)) run->nonfinite = 0;
@@ -681,7 +680,8 @@ static int render_runs(Converge *cv)
     const Args *a = &cv->a;
     SnRenderArgs ra = a->r; /* the display's frames with a channel of counts for any adaptive run */
     ra.adaptive |= a->compare_adaptive;
-    if (sn_open_display("converge", &ra, &cv->set, &cv->a.display)) return SN_EXIT_USAGE;
+    int rc = sn_open_display("converge", &ra, &cv->set, &cv->a.display);
+    if (rc) return rc;
     SnCl cl;
     if (sn_cl_open(a->r.device, &cl, cv->err, sizeof cv->err)) {
         fprintf(stderr, "snell: %s\n", cv->err);

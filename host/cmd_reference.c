@@ -252,10 +252,7 @@ int sn_cmd_reference(int argc, char **argv)
     }
     SnCl cl;
     SnRenderer r;
-    if (sn_open_display("reference", &a, &set, &display)) {
-        status = SN_EXIT_USAGE;
-        goto done_scene;
-    }
+    if ((status = sn_open_display("reference", &a, &set, &display))) goto done_scene;
     if (sn_interrupted) { /* during start-up: no kernel to build */
         status = SN_EXIT_SIGNAL(sn_interrupted);
         goto done_scene;
@@ -267,7 +264,8 @@ int sn_cmd_reference(int argc, char **argv)
     }
     r.sample_offset = first;
     RefCtx x = {&set, &a, out, have_prev ? &prev : NULL, &prev_meta, sn_now(), 0, "", &img, &sums, {0}, 0};
-    sn_display_set_reader(display, display_read, &x);
+    if (have_prev) /* a resumed file's frames hold its samples too; a fresh one's are the renderer's */
+        sn_display_set_reader(display, display_read, &x);
     char note[4400];
     snprintf(note, sizeof note, "finishing the pass in flight, then writing %s, still resumable (the same signal again "
              "stops at once)", out);

@@ -59,10 +59,7 @@ static int render(int argc, char **argv, SnRenderArgs *ap, char *err, size_t err
         fprintf(stderr, "snell: %s\n", err);
         goto done;
     }
-    if (sn_open_display("render", &a, set, &display)) {
-        status = SN_EXIT_USAGE;
-        goto done;
-    }
+    if ((status = sn_open_display("render", &a, set, &display))) goto done;
     if (sn_interrupted) { /* during start-up: no kernel to build */
         status = SN_EXIT_SIGNAL(sn_interrupted);
         goto done;
@@ -96,8 +93,7 @@ static int render(int argc, char **argv, SnRenderArgs *ap, char *err, size_t err
             fprintf(stderr, "snell: %s\n", err);
             status = SN_EXIT_SYSTEM;
         } else /* the last frame: the image as written */
-            sn_display_final(display, &img, r.pixel_spp ? (double)r.samples_done / ((double)r.width * r.height)
-                                                        : (double)r.spp_done);
+            sn_display_final(display, &img, sn_renderer_mean_spp(&r));
     }
     sn_display_close(display);
     display = NULL;

@@ -585,10 +585,11 @@ static int load_scene(Rank *k)
     }
     int code = 0;
     if (k->job.rank == 0) sn_outputs_ready(&k->a, k->out, s->width, s->height, s->sampler == SN_SAMPLER_SOBOL, &k->c.img, &code, k->msg, sizeof k->msg);
-    if (!code && k->job.rank == 0 && k->a.display &&
-        sn_display_open(&k->x.display, k->a.display, sn_file_name(k->a.scene), s->width, s->height, k->a.adaptive,
-                        k->a.quiet ? 0 : k->a.stats ? 2 : 1, k->msg, sizeof k->msg))
-        code = SN_EXIT_USAGE;
+    if (!code && k->job.rank == 0 && k->a.display) {
+        int rc = sn_display_open(&k->x.display, k->a.display, sn_file_name(k->a.scene), s->width, s->height,
+                                 k->a.adaptive, k->a.quiet ? 0 : k->a.stats ? 2 : 1, k->msg, sizeof k->msg);
+        code = rc == 0 ? 0 : rc == -1 ? SN_EXIT_USAGE : SN_EXIT_SYSTEM;
+    }
     sn_display_set_reader(k->x.display, display_read, &k->c);
     return code;
 }

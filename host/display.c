@@ -359,7 +359,9 @@ static int send_frame(SnDisplay *d, const SnImage *img, double spp, int final)
         snprintf(d->cur, sizeof d->cur, "%s", name);
         memset(d->known, 0, (size_t)ntiles * (size_t)d->nch);
     }
-    int grab = fresh && d->shown[0]; /* the new image takes the view once it is whole */
+    /* an image not yet shown takes the view once it is whole (also one begun by an earlier frame
+     * that gave way to the final one, of the same name) */
+    int grab = d->shown[0] && strcmp(d->shown, name) != 0;
     for (int t = 0; t < ntiles; ++t) {
         if (!final) {
             pthread_mutex_lock(&d->mu);
@@ -459,7 +461,15 @@ static void *sender(void *arg)
             d->state = FREE;
             continue;
         }
-        /* a viewer that closed between frames: noticed at the next send, or here */
+        /* a viewer that closed between frames is noticed here, not by a frame read back for it (the
+         * sender alone changes d->fd; tev sends nothing, so a byte to peek is an end of file) */
+        char byte;
+        if (recv(d->fd, &byte, 1, MSG_PEEK | MSG_DONTWAIT) == 0) {
+            pthread_mutex_unlock(&d->mu);
+            disconnect(d, "the connection was lost (closed)");
+            pthread_mutex_lock(&d->mu);
+            continue;
+        }
         struct timespec ts;
         clock_gettime(CLOCK_REALTIME, &ts);
         ts.tv_nsec += POLL_MS * 1000000L;
@@ -543,7 +553,7 @@ fail:
         free(d);
     }
     freeaddrinfo(ai);
-    return -1;
+    return -2;
 }
 
 void sn_display_set_reader(SnDisplay *d, SnDisplayRead read, void *user)
@@ -608,8 +618,7 @@ void sn_display_pass(SnDisplay *d, SnRenderer *r, const SnImage *fresh)
     if (!d) return;
     print_notice(d);
     if (!sn_display_due(d)) return;
-    double t0 = sn_now(), spp = r->pixel_spp ? (double)r->samples_done / ((double)r->width * r->height)
-                                             : (double)r->spp_done;
+    double t0 = sn_now(), spp = sn_renderer_mean_spp(r);
     char err[512];
     int ok = 1;
     if (d->read)
@@ -618,7 +627,6 @@ void sn_display_pass(SnDisplay *d, SnRenderer *r, const SnImage *fresh)
         copy_frame(d, fresh);
     else
         ok = sn_renderer_read(r, &d->frame, err, sizeof err) == 0;
-    if (ok && r->spp_done < 2) memset(d->frame.var, 0, (size_t)d->width * d->height * 3 * sizeof(float));
     double now = sn_now();
     pthread_mutex_lock(&d->mu);
     d->last_read = now;

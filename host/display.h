@@ -49,8 +49,8 @@ typedef struct SnDisplay SnDisplay;
 int sn_display_check_address(const char *addr, char *err, size_t errlen);
 
 /* Resolves addr (-1 with err when it cannot: a usage error, before the work), allocates the frame
- * for a width x height render (with per-pixel counts when adaptive; -1 with err when out of
- * memory) and starts the sender, which connects on its own. label names the image (the scene's
+ * for a width x height render (with per-pixel counts when adaptive) and starts the sender (-2 with
+ * err when out of memory or without a thread: a system failure), which connects on its own. label names the image (the scene's
  * file name); verbosity 0: nothing printed, 1: the notices, 2: and at sn_display_close a line of
  * what the frames cost (--stats). */
 int sn_display_open(SnDisplay **out, const char *addr, const char *label, int width, int height, int adaptive,

@@ -103,6 +103,11 @@ static inline uint64_t sn_renderer_spp(const SnRenderer *r)
 {
     return r->pixel_spp ? r->samples_done / ((uint64_t)r->width * (uint64_t)r->height) : r->spp_done;
 }
+/* The same unrounded: what a frame's and the summary's "spp" say. */
+static inline double sn_renderer_mean_spp(const SnRenderer *r)
+{
+    return r->pixel_spp ? (double)r->samples_done / ((double)r->width * (double)r->height) : (double)r->spp_done;
+}
 /* Non-finite samples the kernel counted (and dropped) so far. */
 int sn_renderer_nonfinite(SnRenderer *r, uint64_t *count, char *err, size_t errlen);
 /* Rays the kernel traced so far: path segments (camera rays and rays leaving scattering events)

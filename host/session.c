@@ -477,12 +477,10 @@ int sn_open_display(const char *command, const SnRenderArgs *a, const SnSettings
     *d = NULL;
     if (!a->display) return 0;
     char err[600];
-    if (sn_display_open(d, a->display, sn_file_name(a->scene), set->scene.width, set->scene.height, a->adaptive,
-                        a->quiet ? 0 : a->stats ? 2 : 1, err, sizeof err)) {
-        fprintf(stderr, "snell %s: %s\n", command, err);
-        return -1;
-    }
-    return 0;
+    int rc = sn_display_open(d, a->display, sn_file_name(a->scene), set->scene.width, set->scene.height, a->adaptive,
+                             a->quiet ? 0 : a->stats ? 2 : 1, err, sizeof err);
+    if (rc) fprintf(stderr, "snell %s: %s\n", command, err);
+    return rc == 0 ? SN_EXIT_OK : rc == -1 ? SN_EXIT_USAGE : SN_EXIT_SYSTEM;
 }
 
 int sn_open_renderer(const SnRenderArgs *a, const SnSettings *set, SnCl *cl, SnRenderer *r, char *err, size_t errlen)

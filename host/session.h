@@ -127,8 +127,9 @@ void sn_image_meta_for(const SnRenderer *r, const SnSettings *set, double second
 int sn_write_image_files(const SnImage *img, const SnImageMeta *meta, const SnRenderArgs *a, const char *out, char *err,
                          size_t errlen);
 
-/* --display-server for a render of set at its size (d NULL without the option): 0, or -1 after a
- * one-line "snell COMMAND: ..." message (an address that does not resolve: a usage error). */
+/* --display-server for a render of set at its size (d NULL without the option): SN_EXIT_OK, or
+ * after a one-line "snell COMMAND: ..." message the exit status: SN_EXIT_USAGE for an address that
+ * does not resolve, SN_EXIT_SYSTEM when the frame or the sender cannot be had. */
 struct SnDisplay;
 int sn_open_display(const char *command, const SnRenderArgs *a, const SnSettings *set, struct SnDisplay **d);
 
