@@ -81,17 +81,12 @@ inline void sn_sobol4_bits(luint index, luint h, luint s0, luint s1, luint s2, l
 /* Dimension set `dim` of each lane's sample: its seeds from pcg4d of (pixel, replicate, seed, set). */
 inline Rand4 sobol4(RngKey k, luint dim)
 {
-    luint x = k.pixel * 1664525u + 1013904223u, y = ((k.sample & 1u) ^ 0x50b01u) * 1664525u + 1013904223u;
-    luint z = (luint)(k.seed * 1664525u + 1013904223u), w = dim * 1664525u + 1013904223u;
-    x += y * w; y += z * x; z += x * y; w += y * z;
-    x ^= x >> 16u; y ^= y >> 16u; z ^= z >> 16u; w ^= w >> 16u;
-    x += y * w; y += z * x; z += x * y; w += y * z;
+    luint x = k.pixel, y = (k.sample & 1u) ^ 0x50b01u, z = (luint)k.seed, w = dim;
+    pcg4d(&x, &y, &z, &w);
     luint h = (x ^ (w >> 15u)) * 0x2c1b3c6du;
     luint b[4];
     sn_sobol4_bits(k.sample >> 1u, h ^ (h >> 12u), x, y, z, w, b);
-    Rand4 r = {TO_LREAL(b[0] >> 8u) * R(0x1.0p-24), TO_LREAL(b[1] >> 8u) * R(0x1.0p-24),
-               TO_LREAL(b[2] >> 8u) * R(0x1.0p-24), TO_LREAL(b[3] >> 8u) * R(0x1.0p-24)};
-    return r;
+    return rand4_of_bits(b[0], b[1], b[2], b[3]);
 }
 
 /* Dimension set `dim`: the camera's (0) and each bounce's BSDF sample (1 + depth: x, y the
