@@ -74,7 +74,8 @@ inline lreal capped_solve(Capped s, vec3 o, vec3 d, CappedRoot *root)
      * Lagrange's, a difference of two lengths squared, where b^2 and ac are large and cancel; b^2 - ac
      * itself (one fma) where a is small: for a ray nearly along a cone's generator gl and xl agree to
      * their last few bits and the Lagrange form is all rounding (a chord of 0.8 sizes went missing). */
-    lreal e_lagrange = (gl + xl) * (fabs(rho) * vl + fabs(kdz) * ul + ul * vl);
+    lreal scale = fabs(rho) * vl + fabs(kdz) * ul + ul * vl; /* of b, sqrt(ac) and the roots' chord */
+    lreal e_lagrange = (gl + xl) * scale;
     lreal e_direct = fabs(b) * (ul * vl + fabs(kdz * rho)) + fabs(a) * (ul2 + rho * rho) + fabs(c) * (vl * vl + kdz * kdz);
     lreal disc = LSEL((gl - xl) * (gl + xl), diff_of_products(b, b, a, c), e_direct < e_lagrange);
     lmask real_roots = disc >= R(0.0);
@@ -92,7 +93,7 @@ inline lreal capped_solve(Capped s, vec3 o, vec3 d, CappedRoot *root)
     best = LSEL(best, t2, m);
     part = USEL(part, 0u, m);
     side = LSEL(side, sb, m);
-    lmask near_tangent = sqrt(fmax(disc, R(0.0))) <= R(0x1.0p-8) * (fabs(rho) * vl + fabs(kdz) * ul + ul * vl);
+    lmask near_tangent = sqrt(fmax(disc, R(0.0))) <= SN_TANGENT_TELL * scale;
     side = LSEL(side, LSEL(R(1.0), R(-1.0), c > R(0.0)), near_tangent);
     /* A cone's quadric has two nappes and its radius changes sign at the apex: there the rules
      * above failed intersect_vs_reference (rays along the axis re-hit): no side, the hit point's
@@ -141,8 +142,8 @@ inline Surf capped_surface(Capped s, vec3 o, vec3 d)
      * the primitive. Where d.n disagrees with the side the solve found (a cylinder's only), its part
      * along d is set to that side, as large as it was. */
     lreal dn = vdot(d, trunk);
-    lmask wrong = (r.side != R(0.0)) & !(dn * r.side > R(32.0) * SN_EPS);
-    trunk = vsel(trunk, vnormalize(vmad(trunk, r.side * fmax(fabs(dn), R(32.0) * SN_EPS) - dn, d)), wrong);
+    lmask wrong = (r.side != R(0.0)) & !(dn * r.side > SN_TANGENT_FLOOR);
+    trunk = vsel(trunk, vnormalize(vmad(trunk, r.side * fmax(fabs(dn), SN_TANGENT_FLOOR) - dn, d)), wrong);
     /* the apex of a cone: the axis, pointing out of the tip */
     trunk = vsel(trunk, vsel(vneg(s.w), s.w, s.r_to == R(0.0)), !(rl > R(0.0)));
     out.n = vsel(vsel(trunk, s.w, I2M(r.part == 2u)), vneg(s.w), I2M(r.part == 1u));

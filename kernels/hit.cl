@@ -48,6 +48,13 @@ inline lmask nearest_update_ordered(Nearest *best, lreal t, luint kind, luint in
 /* The index of each lane's hit where it is of type `kind`, else 0 (a valid index to load). */
 inline luint nearest_index_of(Nearest h, uint kind) { return USEL(0u, h.index, h.kind == kind); }
 
+/* Near a tangent a root's error along the ray tilts the hit point's normal (sphere.cl, capped.cl):
+ * below this ratio of the half-chord to the size the side a ray came from is taken from the solve,
+ * and the normal's part along d kept at least SN_TANGENT_FLOOR (relative), above the rounding of
+ * the dot products that read it. */
+#define SN_TANGENT_TELL R(0x1.0p-8)
+#define SN_TANGENT_FLOOR (R(32.0) * SN_EPS)
+
 /* Origin for a ray leaving the surface in direction w: pushed off along the normal to w's side by
  * the hit point's error bound (pbrt-v4's OffsetRayOrigin idea), so it cannot re-hit the surface
  * it starts on. */

@@ -125,7 +125,6 @@ inline void sphere_nearest_shadow(__global const real *g, uint n, vec3 o, vec3 d
  * and kept above the rounding of d.l, so the sign of d.n is the side the ray came from. Elsewhere
  * the hit point's normal is the more accurate (on smallpt's walls of radius 1e5 the half-chord is a
  * difference of squares of 1e5). */
-#define SN_SPHERE_CHORD_TELL R(0x1.0p-8) /* half-chord / radius below which d.n's sign is in doubt */
 inline Surf sphere_surface(__global const real *g, uint n, luint i, lreal tl, vec3 o, vec3 d)
 {
     lreal f[SN_SPHERE_STRIDE];
@@ -138,11 +137,11 @@ inline Surf sphere_surface(__global const real *g, uint n, luint i, lreal tl, ve
     vec3 l;
     sphere_closest(fh, fl, d, &l);
     lreal chord = sqrt(fmax(rad * rad - vdot(l, l), R(0.0)));
-    lmask grazing = chord <= SN_SPHERE_CHORD_TELL * rad;
+    lmask grazing = chord <= SN_TANGENT_TELL * rad;
     if (LANY(grazing)) {
         /* shifted, the origin was ahead of the sphere: outside; else the exact sign of |f|^2 - r^2 */
         lmask outside = (shift > R(0.0)) | (vnorm2_minus_sq(fh, fl, rad) > R(0.0));
-        lreal s = fmax(chord, R(32.0) * SN_EPS * rad);
+        lreal s = fmax(chord, SN_TANGENT_FLOOR * rad);
         rel = vsel(rel, vmad(l, LSEL(s, -s, outside), d), grazing);
     }
     out.n = vnormalize(vscale(R(1.0) / rad, rel)); /* scaled to about unit length first: no underflow */
