@@ -289,8 +289,11 @@ else
         fail "a host image past the memory limit: exit $rc: $(cat err.txt)"
     fi
     # the host image (with its variance layer, 1.5 GiB; sobol's odd layer would make it 2.25) fits, the device
-    # buffers (4 GiB) do not: PoCL used to abort (an assertion, 134)
-    (ulimit -v 2000000; "$snell" render ok.json -q -o huge.exr --width 8192 --height 8192 --sampler independent 2> err.txt); rc=$?
+    # buffers (4 GiB) do not: PoCL used to abort (an assertion, 134); and the check comes before the
+    # kernel build, which under the limit with nothing cached ran LLVM out of memory (also 134)
+    mkdir -p cold-cache
+    (ulimit -v 2000000; POCL_CACHE_DIR=$work/cold-cache "$snell" render ok.json -q -o huge.exr --width 8192 --height 8192 \
+        --sampler independent 2> err.txt); rc=$?
     if [ $rc -eq 3 ] && grep -q "^snell: out of memory: the render needs 4096.0 MiB of device memory on .*, more than it may allocate now" err.txt &&
         [ "$(wc -l < err.txt)" -eq 1 ] && [ ! -e huge.exr ]; then
         pass
